@@ -1,0 +1,209 @@
+//! Baking a plant model: the base solutions B_0..B_18 per band, stored as the quantity a
+//! fragment samples at run time.
+//!
+//! Stored quantity ("scattered density"): for B_j (j = 1..18), the sampled density (sum of the
+//! moving f_i, plus f_0 under `seed`) minus the uncollided beam along c_j. The renderer adds
+//! direct sunlight itself with shadow rays, so keeping the unscattered beam here would count it
+//! twice (notes, defect 5). For B_0 (ambient) the whole density is kept: no other term carries
+//! skylight. Tiny negative differences from f32 rounding are clamped to 0.
+//!
+//! Left out when not needed: B_0 when the ambient scale is 0; all but one band when the optics
+//! are grey.
+
+pub mod file;
+pub mod preview;
+
+use std::path::Path;
+use std::time::Instant;
+
+use glam::Mat4;
+use serde::Serialize;
+
+pub use file::{BakeHeader, SolveStat};
+
+use crate::config::BakeSettings;
+use crate::error::{Error, Result};
+use crate::lattice::d3q19::Q;
+use crate::lattice::grid::{Boundary, Dims};
+use crate::lattice::omega::Omega;
+use crate::scene::optics::is_grey;
+use crate::solve::problem::Problem;
+use crate::solve::steady::SteadySolver;
+use crate::solve::uncollided::uncollided;
+
+/// What a bake needs of a model: its lattice density and where the lattice sits.
+pub struct BakeInput {
+    pub model: String,
+    pub dims: Dims,
+    pub nu: Vec<f32>,
+    pub model_to_lattice: Mat4,
+}
+
+impl BakeInput {
+    pub fn content_hash(&self) -> u64 {
+        let mut h = xxhash_rust::xxh3::Xxh3::new();
+        for v in self.dims.as_array() {
+            h.update(&(v as u64).to_le_bytes());
+        }
+        h.update(bytemuck::cast_slice(&self.nu));
+        h.update(bytemuck::cast_slice(&self.model_to_lattice.to_cols_array()));
+        h.digest()
+    }
+}
+
+/// The solves a bake will run.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Plan {
+    pub solutions: Vec<usize>,
+    pub bands: usize,
+}
+
+pub fn plan(settings: &BakeSettings) -> Plan {
+    let first = if settings.ambient_scale > 0.0 { 0 } else { 1 };
+    let bands = if is_grey(&settings.bands) {
+        1
+    } else {
+        settings.bands.len()
+    };
+    Plan {
+        solutions: (first..Q).collect(),
+        bands,
+    }
+}
+
+/// The cache key: everything that determines a bake's contents.
+pub fn key(input: &BakeInput, settings: &BakeSettings) -> u64 {
+    #[derive(Serialize)]
+    struct K<'a> {
+        content: u64,
+        settings: &'a BakeSettings,
+        version: u32,
+    }
+    let json = serde_json::to_vec(&K {
+        content: input.content_hash(),
+        settings,
+        version: file::FORMAT_VERSION,
+    })
+    .unwrap();
+    xxhash_rust::xxh3::xxh3_64(&json)
+}
+
+/// A baked model in memory.
+pub struct Bake {
+    pub header: BakeHeader,
+    /// [solution][band][node].
+    pub payload: Vec<f32>,
+}
+
+impl Bake {
+    /// Field of base solution `j` in solved band `b`.
+    pub fn field(&self, j: usize, b: usize) -> Option<&[f32]> {
+        let s = self.header.solutions.iter().position(|&x| x == j)?;
+        let n = self.header.nodes();
+        let k = (s * self.header.solved_bands + b) * n;
+        self.payload.get(k..k + n)
+    }
+
+    pub fn save(&self, path: &Path) -> Result<()> {
+        file::write(path, &self.header, &self.payload)
+    }
+
+    pub fn load(path: &Path) -> Result<Self> {
+        let (header, payload) = file::read(path)?;
+        Ok(Bake { header, payload })
+    }
+
+    /// Loads a bake and refuses it unless it was made from this input with these settings.
+    pub fn load_expecting(path: &Path, input: &BakeInput, settings: &BakeSettings) -> Result<Self> {
+        let bake = Self::load(path)?;
+        let want = format!("{:016x}", key(input, settings));
+        if bake.header.key != want {
+            return Err(Error::bad_file(
+                path,
+                format!(
+                    "bake does not match: made for {} (key {}), expected key {want} for {}: bake again",
+                    bake.header.model, bake.header.key, input.model
+                ),
+            ));
+        }
+        Ok(bake)
+    }
+}
+
+/// Warm start for B_j: the uncollided beam(s) already in place (exact in empty space).
+fn warm_start(dims: Dims, nu: &[f32], sigma_t: f64, j: usize) -> Vec<f32> {
+    let n = dims.nodes();
+    let mut f = vec![0.0f32; Q * n];
+    let dirs: Vec<usize> = if j == 0 { (1..Q).collect() } else { vec![j] };
+    for i in dirs {
+        f[i * n..(i + 1) * n].copy_from_slice(&uncollided(dims, nu, sigma_t, i));
+    }
+    f
+}
+
+/// Runs every solve of the plan. `on_unit` is told after each (solution, band).
+pub fn bake(
+    input: &BakeInput,
+    settings: &BakeSettings,
+    solver: &mut dyn SteadySolver,
+    mut on_unit: impl FnMut(&SolveStat),
+) -> Result<Bake> {
+    settings.validate()?;
+    let plan = plan(settings);
+    let dims = input.dims;
+    let n = dims.nodes();
+    let nu_max = input.nu.iter().fold(0.0f32, |m, &v| m.max(v)) as f64;
+    if input.nu.iter().any(|v| !(0.0..=1.0).contains(v)) {
+        return Err(Error::invalid(
+            "density nu",
+            input.model.as_str(),
+            "every node needs 0 <= nu <= 1",
+        ));
+    }
+    let mut payload = vec![0.0f32; plan.solutions.len() * plan.bands * n];
+    let mut stats = Vec::new();
+    for (s, &j) in plan.solutions.iter().enumerate() {
+        for b in 0..plan.bands {
+            let medium = settings.bands[b].medium()?;
+            let omega = Omega::new(medium, settings.solver.transport, nu_max.max(1e-6))?;
+            let init = warm_start(dims, &input.nu, medium.sigma_t(), j);
+            let beam = (j > 0).then(|| init[j * n..(j + 1) * n].to_vec());
+            let problem = Problem::new(dims, input.nu.clone(), omega, Boundary::base(j), init);
+            let t = Instant::now();
+            let state = solver.solve(&problem, &settings.solver, None)?;
+            let out = &mut payload[(s * plan.bands + b) * n..][..n];
+            match beam {
+                Some(u) => {
+                    for ((o, r), u) in out.iter_mut().zip(&state.density).zip(&u) {
+                        *o = (r - u).max(0.0);
+                    }
+                }
+                None => out.copy_from_slice(&state.density),
+            }
+            let stat = SolveStat {
+                solution: j,
+                band: b,
+                steps: state.steps,
+                residual: state.residual,
+                converged: state.converged,
+                seconds: t.elapsed().as_secs_f64(),
+            };
+            on_unit(&stat);
+            stats.push(stat);
+        }
+    }
+    let header = BakeHeader {
+        model: input.model.clone(),
+        content_hash: format!("{:016x}", input.content_hash()),
+        key: format!("{:016x}", key(input, settings)),
+        dims: dims.as_array(),
+        model_to_lattice: input.model_to_lattice.to_cols_array(),
+        solver: settings.solver.clone(),
+        bands: settings.bands.clone(),
+        solved_bands: plan.bands,
+        solutions: plan.solutions,
+        quantity: "scattered density: B_0 total, B_j minus the uncollided beam".into(),
+        stats,
+    };
+    Ok(Bake { header, payload })
+}

@@ -1,0 +1,51 @@
+//! PNG previews of a bake: a vertical slice through the lattice centre of the ambient solution
+//! and of the solution for light travelling straight down (-z, B_6), side by side.
+
+use std::path::Path;
+
+use super::Bake;
+use crate::error::{Error, Result};
+use crate::io::atomic::write_atomic;
+
+/// sRGB encoding of a linear value in [0, 1].
+pub fn srgb(v: f32) -> u8 {
+    let v = v.clamp(0.0, 1.0);
+    let e = if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    };
+    (e * 255.0 + 0.5) as u8
+}
+
+pub fn write_preview(bake: &Bake, path: &Path) -> Result<()> {
+    let [nx, ny, nz] = bake.header.dims;
+    let panels: Vec<&[f32]> = [0, 6].iter().filter_map(|&j| bake.field(j, 0)).collect();
+    if panels.is_empty() {
+        return Ok(());
+    }
+    let (w, h) = (nx * panels.len() + 4 * (panels.len() - 1), nz);
+    let mut img = image::GrayImage::new(w as u32, h as u32);
+    let y = ny / 2;
+    for (p, field) in panels.iter().enumerate() {
+        let max = field.iter().fold(0.0f32, |m, &v| m.max(v)).max(1e-12);
+        for z in 0..nz {
+            for x in 0..nx {
+                let v = field[x + nx * (y + ny * z)] / max;
+                // z up: row 0 is the top of the lattice.
+                img.put_pixel(
+                    (p * (nx + 4) + x) as u32,
+                    (nz - 1 - z) as u32,
+                    image::Luma([srgb(v)]),
+                );
+            }
+        }
+    }
+    let mut bytes = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| Error::bad_file(path, format!("PNG encoding failed: {e}")))?;
+    write_atomic(path, &bytes)
+}

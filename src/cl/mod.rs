@@ -1,0 +1,25 @@
+//! OpenCL plumbing: device discovery and choice, the once-per-process program build with its
+//! generated prelude, checked kernel creation, and the host/kernel struct layouts.
+
+pub mod buffer;
+pub mod kernel;
+pub mod layout;
+pub mod prelude;
+pub mod program;
+pub mod runtime;
+
+pub use runtime::{list_devices, runtime, DeviceInfo, Runtime};
+
+use crate::error::Error;
+
+/// Converts an OpenCL status into the crate error, naming what was being done.
+pub(crate) fn cl_err(
+    context: impl Into<String>,
+) -> impl FnOnce(opencl3::error_codes::ClError) -> Error {
+    let context = context.into();
+    move |e| Error::OpenCl {
+        context,
+        code: e.0,
+        name: e.to_string(),
+    }
+}

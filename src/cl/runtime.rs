@@ -1,0 +1,160 @@
+//! Platforms, devices and the process-wide OpenCL runtime.
+//!
+//! The device is chosen once per process: `--device` (which sets `FORESTCL_DEVICE`) or the
+//! environment variable, else the first usable device. The selector is a global index from
+//! `forestcl info` ("1"), a platform:device pair ("0:1"), or part of the device name.
+
+use std::sync::OnceLock;
+
+use opencl3::context::Context;
+use opencl3::device::{Device, CL_DEVICE_TYPE_ALL};
+use opencl3::platform::get_platforms;
+use opencl3::program::Program;
+
+use super::cl_err;
+use super::program::build_program;
+use crate::error::{Error, Result};
+
+/// Environment variable naming the device selector.
+pub const DEVICE_ENV: &str = "FORESTCL_DEVICE";
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DeviceInfo {
+    /// Position in the overall list, as `--device` takes it.
+    pub index: usize,
+    pub platform_index: usize,
+    pub device_index: usize,
+    pub platform: String,
+    pub name: String,
+    pub vendor: String,
+    pub version: String,
+    pub compute_units: u32,
+    pub global_mem_bytes: u64,
+    pub max_work_group_size: usize,
+    #[serde(skip)]
+    id: usize,
+}
+
+/// Lists every device of every platform. No platform at all is an error, not an empty list.
+pub fn list_devices() -> Result<Vec<DeviceInfo>> {
+    let platforms = get_platforms().map_err(|e| Error::NoDevice {
+        detail: format!(
+            "no OpenCL platform found ({e}); install an ICD such as PoCL \
+             (apt-get install pocl-opencl-icd ocl-icd-opencl-dev)"
+        ),
+    })?;
+    let mut out = Vec::new();
+    for (pi, p) in platforms.iter().enumerate() {
+        let pname = p.name().unwrap_or_else(|_| "?".into());
+        let Ok(ids) = p.get_devices(CL_DEVICE_TYPE_ALL) else {
+            continue;
+        };
+        for (di, id) in ids.into_iter().enumerate() {
+            let d = Device::new(id);
+            out.push(DeviceInfo {
+                index: out.len(),
+                platform_index: pi,
+                device_index: di,
+                platform: pname.clone(),
+                name: d.name().unwrap_or_default(),
+                vendor: d.vendor().unwrap_or_default(),
+                version: d.version().unwrap_or_default(),
+                compute_units: d.max_compute_units().unwrap_or(0),
+                global_mem_bytes: d.global_mem_size().unwrap_or(0),
+                max_work_group_size: d.max_work_group_size().unwrap_or(0),
+                id: id as usize,
+            });
+        }
+    }
+    if out.is_empty() {
+        return Err(Error::NoDevice {
+            detail: format!("{} OpenCL platform(s) but no device", platforms.len()),
+        });
+    }
+    Ok(out)
+}
+
+/// Picks a device by selector (see module docs); `None` or empty picks the first.
+pub fn choose(devices: &[DeviceInfo], selector: Option<&str>) -> Result<DeviceInfo> {
+    let sel = selector.map(str::trim).unwrap_or("");
+    let found = if sel.is_empty() {
+        devices.first()
+    } else if let Ok(k) = sel.parse::<usize>() {
+        devices.get(k)
+    } else if let Some((p, d)) = sel
+        .split_once(':')
+        .and_then(|(p, d)| Some((p.parse::<usize>().ok()?, d.parse::<usize>().ok()?)))
+    {
+        devices
+            .iter()
+            .find(|x| x.platform_index == p && x.device_index == d)
+    } else {
+        let s = sel.to_lowercase();
+        devices
+            .iter()
+            .find(|x| x.name.to_lowercase().contains(&s) || x.platform.to_lowercase().contains(&s))
+    };
+    found.cloned().ok_or_else(|| {
+        let names: Vec<String> = devices
+            .iter()
+            .map(|d| format!("{}: {}", d.index, d.name))
+            .collect();
+        Error::invalid(
+            "device",
+            sel,
+            &format!("no such device; available: {}", names.join("; ")),
+        )
+    })
+}
+
+/// The device, its context and the built program, shared by the whole process.
+pub struct Runtime {
+    pub info: DeviceInfo,
+    pub device: Device,
+    pub context: Context,
+    pub program: Program,
+    /// Seconds the program build took (cold builds are 0.6-1 s on PoCL).
+    pub build_seconds: f64,
+}
+
+static RUNTIME: OnceLock<std::result::Result<Runtime, String>> = OnceLock::new();
+
+/// The process-wide runtime, created on first use from `FORESTCL_DEVICE`.
+pub fn runtime() -> Result<&'static Runtime> {
+    RUNTIME
+        .get_or_init(|| {
+            let sel = std::env::var(DEVICE_ENV).ok();
+            Runtime::create(sel.as_deref()).map_err(|e| e.to_string())
+        })
+        .as_ref()
+        .map_err(|detail| Error::NoDevice {
+            detail: detail.clone(),
+        })
+}
+
+impl Runtime {
+    fn create(selector: Option<&str>) -> Result<Runtime> {
+        let info = choose(&list_devices()?, selector)?;
+        let device = Device::new(info.id as _);
+        let context = Context::from_device(&device)
+            .map_err(cl_err(format!("creating a context on {}", info.name)))?;
+        let t = std::time::Instant::now();
+        let program = build_program(&context, &device)?;
+        let rt = Runtime {
+            info,
+            device,
+            context,
+            program,
+            build_seconds: t.elapsed().as_secs_f64(),
+        };
+        super::program::check_layouts(&rt)?;
+        Ok(rt)
+    }
+
+    /// A new in-order command queue (one per solver, so solvers on threads do not serialise).
+    pub fn queue(&self) -> Result<opencl3::command_queue::CommandQueue> {
+        #[allow(deprecated)]
+        opencl3::command_queue::CommandQueue::create_default(&self.context, 0)
+            .map_err(cl_err("creating a command queue"))
+    }
+}

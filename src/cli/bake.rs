@@ -1,0 +1,114 @@
+//! `forestcl bake`: the base solutions of the built-in crown, the main job until scenes exist.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use forestcl::bake::{bake, plan, preview::write_preview, BakeInput};
+use forestcl::cl::runtime;
+use forestcl::config::Config;
+use forestcl::solve::{Backend, TimeStepping};
+use forestcl::voxels::builtin::builtin_crown;
+
+#[derive(Args)]
+pub struct BakeArgs {
+    /// Nodes on the longest edge (default from the config: 128).
+    #[arg(long)]
+    size: Option<usize>,
+    /// A TOML file with `[bake]` settings (see README).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Output bake file; a PNG preview and a CSV of solve statistics are written beside it.
+    #[arg(short, long, default_value = "out/crown.bake")]
+    out: PathBuf,
+    /// Run the plain-Rust reference instead of the OpenCL kernel (slow; for checking).
+    #[arg(long)]
+    reference: bool,
+}
+
+pub fn run(a: BakeArgs) -> anyhow::Result<()> {
+    let mut cfg = match &a.config {
+        Some(p) => Config::load(p)?,
+        None => Config::default(),
+    };
+    if let Some(n) = a.size {
+        cfg.bake.size = n;
+    }
+    let settings = cfg.bake;
+    settings.validate()?;
+    let (dims, nu) = builtin_crown(settings.size);
+    let input = BakeInput {
+        model: "builtin:crown".into(),
+        dims,
+        nu,
+        model_to_lattice: glam::Mat4::IDENTITY,
+    };
+    let p = plan(&settings);
+    let units = p.solutions.len() * p.bands;
+    let backend = if a.reference {
+        Backend::Reference
+    } else {
+        Backend::OpenCl
+    };
+    let device = if a.reference {
+        "plain-Rust reference".to_string()
+    } else {
+        runtime()?.info.name.clone()
+    };
+    println!(
+        "baking builtin:crown at {}^3: {} solutions x {} band(s) = {units} solves on {device}",
+        settings.size,
+        p.solutions.len(),
+        p.bands
+    );
+    let bar = forestcl::progress::bar(units as u64, "bake");
+    let t = Instant::now();
+    let mut solver = TimeStepping { backend };
+    let names: Vec<String> = settings.bands.iter().map(|b| b.name.clone()).collect();
+    let result = bake(&input, &settings, &mut solver, |s| {
+        bar.inc(1);
+        bar.set_message(format!(
+            "B_{} {}: {} steps",
+            s.solution, names[s.band], s.steps
+        ));
+        if !s.converged {
+            bar.println(format!(
+                "warning: B_{} {} hit the step cap (residual {:.2e})",
+                s.solution, names[s.band], s.residual
+            ));
+        }
+    })?;
+    bar.finish_and_clear();
+    let total = t.elapsed().as_secs_f64();
+    result.save(&a.out)?;
+    let png = a.out.with_extension("preview.png");
+    write_preview(&result, &png)?;
+    let stats = a.out.with_extension("stats.csv");
+    let mut csv = String::from("solution,band,steps,residual,converged,seconds\n");
+    for s in &result.header.stats {
+        csv += &format!(
+            "{},{},{},{:.3e},{},{:.4}\n",
+            s.solution, names[s.band], s.steps, s.residual, s.converged, s.seconds
+        );
+    }
+    forestcl::io::atomic::write_atomic(&stats, csv.as_bytes())?;
+    let st = &result.header.stats;
+    let steps: usize = st.iter().map(|s| s.steps).sum();
+    let solve_s: f64 = st.iter().map(|s| s.seconds).sum();
+    let unconverged = st.iter().filter(|s| !s.converged).count();
+    println!(
+        "{units} solves in {total:.1} s: mean {:.0} steps and {:.2} s per base solution per band, {:.1} MLUPs/s; {}",
+        steps as f64 / units as f64,
+        solve_s / units as f64,
+        (steps * dims.nodes()) as f64 / solve_s / 1e6,
+        if unconverged == 0 { "all converged".to_string() } else { format!("{unconverged} hit the step cap") }
+    );
+    println!(
+        "wrote {} ({:.1} MB), {}, {}",
+        a.out.display(),
+        std::fs::metadata(&a.out).map(|m| m.len()).unwrap_or(0) as f64 / 1e6,
+        png.display(),
+        stats.display()
+    );
+    Ok(())
+}

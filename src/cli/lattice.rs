@@ -1,0 +1,260 @@
+//! `forestcl lattice run` and `forestcl lattice basis`: the model on one lattice, for people
+//! studying it and for the tests.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use clap::{Args, Subcommand, ValueEnum};
+use forestcl::config::SolverSettings;
+use forestcl::lattice::basis::select;
+use forestcl::lattice::d3q19::Q;
+use forestcl::lattice::grid::{point_source, uniform, Boundary, Dims};
+use forestcl::lattice::omega::{Medium, Omega, Transport};
+use forestcl::solve::steady::{new_stepper, run_to_steady, Backend};
+use forestcl::solve::{report, uncollided::uncollided, Problem};
+
+#[derive(Subcommand)]
+pub enum LatticeCommand {
+    /// Run the LB update on an N^3 lattice of uniform density and write the total density.
+    Run(RunArgs),
+    /// The three base solutions and weights for a direction photons travel.
+    Basis(BasisArgs),
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BoundaryKind {
+    Periodic,
+    Fixed,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BackendKind {
+    Opencl,
+    Reference,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Start {
+    /// Nothing inside the lattice at t = 0 (the literal time evolution).
+    Zero,
+    /// The uncollided beams already in place (what bakes use: fewer steps).
+    Uncollided,
+}
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// Nodes per edge.
+    #[arg(long, default_value_t = 64)]
+    size: usize,
+    #[arg(long = "sigma-s")]
+    sigma_s: f64,
+    #[arg(long = "sigma-a")]
+    sigma_a: f64,
+    /// Henyey-Greenstein asymmetry in [-1, 1].
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    g: f64,
+    /// Uniform density nu in [0, 1].
+    #[arg(long, default_value_t = 1.0)]
+    nu: f64,
+    #[arg(long, default_value = "absorbing", value_parser = parse_transport)]
+    transport: Transport,
+    /// point (f_i = w_i at the centre), ambient (boundary all ones) or beam:J (boundary
+    /// f_i = delta_iJ, J = 1..18).
+    #[arg(long, default_value = "point")]
+    source: String,
+    #[arg(long, value_enum, default_value = "fixed")]
+    boundary: BoundaryKind,
+    /// Run exactly K steps.
+    #[arg(long, conflicts_with = "until_converged")]
+    steps: Option<usize>,
+    /// Run to steady state (the default when --steps is not given).
+    #[arg(long)]
+    until_converged: bool,
+    #[arg(long, default_value_t = SolverSettings::default().tolerance)]
+    tolerance: f64,
+    /// Step cap for --until-converged (0: 8 x size).
+    #[arg(long, default_value_t = 0)]
+    max_steps: usize,
+    #[arg(long, value_enum, default_value = "zero")]
+    start: Start,
+    #[arg(long, value_enum, default_value = "opencl")]
+    backend: BackendKind,
+    /// Total density rho = sum of all 19 f_i, float32 .npy of shape (N, N, N) indexed [x, y, z].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Error against run time: residual and error against a converged run per step (CSV, with
+    /// an SVG plot beside it).
+    #[arg(long)]
+    report: Option<PathBuf>,
+}
+
+fn parse_transport(s: &str) -> Result<Transport, String> {
+    s.parse().map_err(|e: forestcl::Error| e.to_string())
+}
+
+#[derive(Args)]
+pub struct BasisArgs {
+    /// Direction photons travel, X,Y,Z in the model's lattice frame.
+    #[arg(long, allow_negative_numbers = true)]
+    dir: String,
+}
+
+pub fn run(c: LatticeCommand) -> anyhow::Result<()> {
+    match c {
+        LatticeCommand::Run(a) => run_lattice(a),
+        LatticeCommand::Basis(a) => basis(a),
+    }
+}
+
+fn basis(a: BasisArgs) -> anyhow::Result<()> {
+    let parts: Vec<f64> = a
+        .dir
+        .split(',')
+        .map(|s| s.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--dir {:?}: expected three numbers X,Y,Z", a.dir))?;
+    let [x, y, z] = parts[..] else {
+        bail!("--dir {:?}: expected three numbers X,Y,Z", a.dir)
+    };
+    let b = select([x, y, z])?;
+    println!(
+        "{}",
+        serde_json::json!({ "dir": [x, y, z], "face": b.face, "indices": b.indices, "weights": b.weights })
+    );
+    Ok(())
+}
+
+fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
+    // Validate everything before any work, so bad input writes nothing.
+    let dims = Dims::cube(a.size)?;
+    if !(0.0..=1.0).contains(&a.nu) {
+        bail!("invalid nu = {}: must lie in [0, 1]", a.nu);
+    }
+    let medium = Medium::new(a.sigma_s, a.sigma_a, a.g)?;
+    let omega = Omega::new(medium, a.transport, a.nu)?;
+    let settings = SolverSettings {
+        tolerance: a.tolerance,
+        max_steps: a.max_steps,
+        check_every: 8,
+        transport: a.transport,
+    };
+    settings.validate()?;
+    let periodic = matches!(a.boundary, BoundaryKind::Periodic);
+    let (boundary, mut initial) = match a.source.as_str() {
+        "point" => (
+            if periodic {
+                Boundary::Periodic
+            } else {
+                Boundary::vacuum()
+            },
+            point_source(dims),
+        ),
+        "ambient" => match periodic {
+            true => (Boundary::Periodic, uniform(dims, &[1.0; Q])),
+            false => (Boundary::base(0), vec![0.0; Q * dims.nodes()]),
+        },
+        s => {
+            let j: usize = s
+                .strip_prefix("beam:")
+                .and_then(|j| j.parse().ok())
+                .filter(|j| (1..Q).contains(j))
+                .with_context(|| format!("invalid --source {s:?}: expected point, ambient or beam:J with J in 1..=18"))?;
+            let bc = Boundary::base(j);
+            match periodic {
+                true => (Boundary::Periodic, uniform(dims, bc.values().unwrap())),
+                false => (bc, vec![0.0; Q * dims.nodes()]),
+            }
+        }
+    };
+    if let (Start::Uncollided, Some(bc)) = (a.start, boundary.values()) {
+        let nu = vec![a.nu as f32; dims.nodes()];
+        let n = dims.nodes();
+        for i in (1..Q).filter(|&i| bc[i] != 0.0) {
+            let u = uncollided(dims, &nu, medium.sigma_t(), i);
+            for (f, u) in initial[i * n..(i + 1) * n].iter_mut().zip(u) {
+                *f = bc[i] * u;
+            }
+        }
+    }
+    let backend = match a.backend {
+        BackendKind::Opencl => Backend::OpenCl,
+        BackendKind::Reference => Backend::Reference,
+    };
+    let problem = Problem::new(
+        dims,
+        vec![a.nu as f32; dims.nodes()],
+        omega,
+        boundary,
+        initial,
+    );
+
+    if let Some(csv) = &a.report {
+        let (reference, run, rows) = report::trace(&problem, &settings, backend)?;
+        report::write(
+            csv,
+            &rows,
+            &format!(
+                "LB solve {}^3, sigma_s {}, sigma_a {}, g {}",
+                a.size, a.sigma_s, a.sigma_a, a.g
+            ),
+        )?;
+        println!(
+            "report: {} ({} rows; reference {} steps, residual {:.2e}); run {} steps, {:.3} s",
+            csv.display(),
+            rows.len(),
+            reference.steps,
+            reference.residual,
+            run.steps,
+            run.seconds
+        );
+    }
+
+    let mut stepper = new_stepper(backend, &problem)?;
+    let t = Instant::now();
+    let (steps, residual, converged) = match a.steps {
+        Some(k) => {
+            let bar = forestcl::progress::bar(k as u64, "steps");
+            let chunk = 16;
+            while stepper.steps_taken() < k {
+                stepper.step(chunk.min(k - stepper.steps_taken()))?;
+                stepper.finish()?;
+                bar.set_position(stepper.steps_taken() as u64);
+            }
+            bar.finish_and_clear();
+            (k, f64::NAN, None)
+        }
+        None => {
+            let bar = forestcl::progress::bar(settings.step_cap(dims) as u64, "solve");
+            let (s, _) = run_to_steady(stepper.as_mut(), &problem, &settings, Some(&bar), None)?;
+            bar.finish_and_clear();
+            (s.steps, s.residual, Some(s.converged))
+        }
+    };
+    let secs = t.elapsed().as_secs_f64();
+    let rho = stepper.density(0)?;
+    if rho.iter().any(|v| !v.is_finite()) {
+        bail!("the solve produced a non-finite density; nothing written");
+    }
+    if let Some(out) = &a.out {
+        forestcl::io::npy::write_f32(out, &dims.as_array(), &rho)?;
+    }
+    let mlups = (dims.nodes() * steps) as f64 / secs / 1e6;
+    let status = match converged {
+        Some(true) => format!("converged, residual {residual:.2e}"),
+        Some(false) => format!(
+            "NOT converged: step cap {} reached, residual {residual:.2e}",
+            settings.step_cap(dims)
+        ),
+        None => "fixed step count".into(),
+    };
+    println!(
+        "{steps} steps, {status}, {secs:.3} s, {mlups:.1} MLUPs/s, total density {:.6e}",
+        rho.iter().map(|&v| v as f64).sum::<f64>()
+    );
+    if converged == Some(false) {
+        // Still a valid result, but a script must be able to tell.
+        eprintln!("forestcl: warning: steady state not reached within the step cap");
+    }
+    Ok(())
+}

@@ -1,0 +1,45 @@
+//! Command definitions; each subcommand's work lives in its own file.
+
+mod bake;
+mod info;
+mod lattice;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "forestcl",
+    version,
+    about = "Relight forest scenes with lattice-Boltzmann lighting on OpenCL"
+)]
+struct Cli {
+    /// OpenCL device: index from `forestcl info`, PLATFORM:DEVICE, or part of its name.
+    #[arg(long, global = true, env = "FORESTCL_DEVICE")]
+    device: Option<String>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List OpenCL platforms and devices.
+    Info(info::InfoArgs),
+    /// Experiments on a single lattice: solves and basis lookups.
+    #[command(subcommand)]
+    Lattice(lattice::LatticeCommand),
+    /// Bake the base solutions B_0..B_18 of a plant (default: the built-in crown).
+    Bake(bake::BakeArgs),
+}
+
+pub fn run() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    if let Some(d) = &cli.device {
+        // The runtime reads the selector when it is first used.
+        std::env::set_var(forestcl::cl::runtime::DEVICE_ENV, d);
+    }
+    match cli.command {
+        Command::Info(a) => info::run(a),
+        Command::Lattice(c) => lattice::run(c),
+        Command::Bake(a) => bake::run(a),
+    }
+}

@@ -1,0 +1,180 @@
+//! Lattice geometry: dimensions, node indexing, boundary conditions and the padded storage
+//! layout the kernels use.
+//!
+//! Compact layout (host side, .npy files): node `(x, y, z)` at `x + nx (y + ny z)`, x fastest.
+//! Direction fields are SoA: `f[i * nodes + n]`.
+//! Storage layout (device): one ghost node on every side, so that every real node reaches its 18
+//! neighbours by a constant linear offset with no bounds checks (notes/platform.md: this is
+//! what lets PoCL emit vector loads).
+
+use super::d3q19::{Q, W};
+use crate::error::{Error, Result};
+
+/// Ghost nodes on each side of the device storage.
+pub const GHOST: usize = 1;
+
+/// Largest supported lattice edge (keeps node counts well inside u32 per axis product).
+pub const MAX_EDGE: usize = 1024;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub struct Dims {
+    pub nx: usize,
+    pub ny: usize,
+    pub nz: usize,
+}
+
+impl Dims {
+    pub fn new(nx: usize, ny: usize, nz: usize) -> Result<Self> {
+        for (name, v) in [("nx", nx), ("ny", ny), ("nz", nz)] {
+            if !(3..=MAX_EDGE).contains(&v) {
+                return Err(Error::invalid(
+                    "lattice size",
+                    format!("{name} = {v}"),
+                    &format!("each edge needs 3..={MAX_EDGE} nodes (boundary, interior, boundary)"),
+                ));
+            }
+        }
+        Ok(Dims { nx, ny, nz })
+    }
+
+    pub fn cube(n: usize) -> Result<Self> {
+        Self::new(n, n, n)
+    }
+
+    pub fn nodes(&self) -> usize {
+        self.nx * self.ny * self.nz
+    }
+
+    pub fn as_array(&self) -> [usize; 3] {
+        [self.nx, self.ny, self.nz]
+    }
+
+    pub fn index(&self, x: usize, y: usize, z: usize) -> usize {
+        x + self.nx * (y + self.ny * z)
+    }
+
+    pub fn coords(&self, n: usize) -> [usize; 3] {
+        [
+            n % self.nx,
+            (n / self.nx) % self.ny,
+            n / (self.nx * self.ny),
+        ]
+    }
+
+    pub fn is_boundary(&self, x: usize, y: usize, z: usize) -> bool {
+        x == 0 || y == 0 || z == 0 || x + 1 == self.nx || y + 1 == self.ny || z + 1 == self.nz
+    }
+
+    /// Storage extents with the ghost shell.
+    pub fn padded(&self) -> [usize; 3] {
+        [
+            self.nx + 2 * GHOST,
+            self.ny + 2 * GHOST,
+            self.nz + 2 * GHOST,
+        ]
+    }
+
+    pub fn padded_nodes(&self) -> usize {
+        let p = self.padded();
+        p[0] * p[1] * p[2]
+    }
+
+    pub fn padded_index(&self, x: usize, y: usize, z: usize) -> usize {
+        let p = self.padded();
+        (x + GHOST) + p[0] * ((y + GHOST) + p[1] * (z + GHOST))
+    }
+
+    /// Bytes of device memory a solve needs: two f buffers of 19 directions plus nu.
+    pub fn solve_bytes(&self) -> usize {
+        self.padded_nodes() * (2 * Q + 1) * 4
+    }
+}
+
+/// What happens at the outermost layer of nodes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Boundary {
+    /// Opposite faces are neighbours; every node is interior.
+    Periodic,
+    /// Boundary nodes are sources held at these values, every step; they hold no matter.
+    Fixed([f32; Q]),
+}
+
+impl Boundary {
+    /// Base solution `B_j`: `f_i = delta_ij` for j = 1..18; `B_0` (ambient): all ones.
+    pub fn base(j: usize) -> Self {
+        assert!(j < Q);
+        let mut bc = [0.0; Q];
+        if j == 0 {
+            bc = [1.0; Q];
+        } else {
+            bc[j] = 1.0;
+        }
+        Boundary::Fixed(bc)
+    }
+
+    /// Empty space outside: nothing comes in.
+    pub fn vacuum() -> Self {
+        Boundary::Fixed([0.0; Q])
+    }
+
+    pub fn values(&self) -> Option<&[f32; Q]> {
+        match self {
+            Boundary::Periodic => None,
+            Boundary::Fixed(v) => Some(v),
+        }
+    }
+}
+
+/// Point source at the centre node: `f_i = w_i` (i = 1..18), `f_0 = 0` (notes, diffusion limit).
+pub fn point_source(dims: Dims) -> Vec<f32> {
+    let n = dims.nodes();
+    let mut f = vec![0.0f32; Q * n];
+    let c = dims.index(dims.nx / 2, dims.ny / 2, dims.nz / 2);
+    for i in 1..Q {
+        f[i * n + c] = W[i] as f32;
+    }
+    f
+}
+
+/// A field with `value[i]` in direction `i` at every node.
+pub fn uniform(dims: Dims, value: &[f32; Q]) -> Vec<f32> {
+    let n = dims.nodes();
+    let mut f = vec![0.0f32; Q * n];
+    for i in 0..Q {
+        f[i * n..(i + 1) * n].fill(value[i]);
+    }
+    f
+}
+
+/// Overwrites boundary nodes of `f` with the fixed values (no-op for periodic).
+pub fn impose_boundary(dims: Dims, boundary: &Boundary, f: &mut [f32]) {
+    let Some(bc) = boundary.values() else { return };
+    let n = dims.nodes();
+    for z in 0..dims.nz {
+        for y in 0..dims.ny {
+            for x in 0..dims.nx {
+                if dims.is_boundary(x, y, z) {
+                    let k = dims.index(x, y, z);
+                    for i in 0..Q {
+                        f[i * n + k] = bc[i];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Density field with boundary nodes cleared: under a fixed boundary they are sources, not
+/// matter, in the kernel and the reference alike.
+pub fn effective_density(dims: Dims, boundary: &Boundary, nu: &[f32]) -> Vec<f32> {
+    let mut out = nu.to_vec();
+    if boundary.values().is_some() {
+        for (k, v) in out.iter_mut().enumerate() {
+            let [x, y, z] = dims.coords(k);
+            if dims.is_boundary(x, y, z) {
+                *v = 0.0;
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,18 @@
+//! forestcl: relighting forest scenes with lattice-Boltzmann global illumination, after
+//! J. E. Steele and R. Geist, "Relighting Forest Ecosystems", ISVC 2009.
+//!
+//! Pipeline, one module each: scene -> voxels -> lattice (model) -> solve -> bake, with OpenCL
+//! plumbing in `cl` and file formats in `io`.
+
+pub mod bake;
+pub mod cl;
+pub mod config;
+pub mod error;
+pub mod io;
+pub mod lattice;
+pub mod progress;
+pub mod scene;
+pub mod solve;
+pub mod voxels;
+
+pub use error::{Error, Result};

@@ -1,0 +1,15 @@
+//! The `forestcl` command line.
+
+mod cli;
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    match cli::run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("forestcl: error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

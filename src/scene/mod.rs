@@ -1,0 +1,3 @@
+//! Scene description: so far, materials' optics.
+
+pub mod optics;

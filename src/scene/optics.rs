@@ -1,0 +1,67 @@
+//! Leaf optics and the lattice parameters that follow from them.
+//!
+//! Built-in leaves: PROSPECT-D band averages (prosail 2.0.5; N = 1.5, Cab = 40, Car = 8,
+//! Cbrown = 0, Cw = 0.01, Cm = 0.009, Ant = 0), reflectance r and transmittance t averaged
+//! over blue 450-490, green 520-560 and red 630-690 nm.
+//!
+//! From (r, t) per band, per interaction (nu gives the chance of one per step):
+//! - `sigma_s = r + t` (leaf albedo), `sigma_a = 1 - r - t`, so `sigma_t = 1`;
+//! - `g = (4/9) (t - r) / (t + r)`, the mean scattering cosine of bi-Lambertian leaves with
+//!   uniformly random orientation (the naive `(t - r)/(t + r)` is far too strong).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::lattice::omega::Medium;
+
+/// One wavelength band with the leaf optics the bake uses for it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Band {
+    pub name: String,
+    /// Band limits in nm.
+    pub nm: [f64; 2],
+    /// Leaf reflectance and transmittance in this band.
+    pub reflectance: f64,
+    pub transmittance: f64,
+}
+
+impl Band {
+    pub fn medium(&self) -> Result<Medium> {
+        let (r, t) = (self.reflectance, self.transmittance);
+        if !(0.0..=1.0).contains(&r) || !(0.0..=1.0).contains(&t) || r + t > 1.0 {
+            return Err(Error::invalid(
+                &format!("band {} optics", self.name),
+                format!("r = {r}, t = {t}"),
+                "need r, t >= 0 and r + t <= 1",
+            ));
+        }
+        let g = if r + t > 0.0 {
+            4.0 / 9.0 * (t - r) / (t + r)
+        } else {
+            0.0
+        };
+        Medium::new(r + t, 1.0 - r - t, g)
+    }
+}
+
+pub fn default_bands() -> Vec<Band> {
+    let band = |name: &str, nm: [f64; 2], r: f64, t: f64| Band {
+        name: name.into(),
+        nm,
+        reflectance: r,
+        transmittance: t,
+    };
+    vec![
+        band("red", [630.0, 690.0], 0.04419, 0.02146),
+        band("green", [520.0, 560.0], 0.14535, 0.14259),
+        band("blue", [450.0, 490.0], 0.04206, 0.00504),
+    ]
+}
+
+/// True if every band has the same optics: one solve then serves all of them.
+pub fn is_grey(bands: &[Band]) -> bool {
+    bands
+        .windows(2)
+        .all(|w| w[0].reflectance == w[1].reflectance && w[0].transmittance == w[1].transmittance)
+}

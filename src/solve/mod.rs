@@ -1,0 +1,15 @@
+//! Lattice solves: the problem, the stepping back-ends (OpenCL kernel and plain-Rust
+//! reference), steady state behind the [`steady::SteadySolver`] interface, the uncollided beam
+//! and the error-against-run-time report.
+
+pub mod opencl;
+pub mod problem;
+pub mod reference;
+pub mod report;
+pub mod steady;
+pub mod stepper;
+pub mod uncollided;
+
+pub use problem::Problem;
+pub use steady::{Backend, SteadySolver, SteadyState, TimeStepping};
+pub use stepper::Stepper;

@@ -1,0 +1,122 @@
+//! Plain-Rust (rayon) reference of the kernel's update: the same eq. (2), written as a pull
+//! over destination slices so threads never share a write. Tests compare the kernel to it.
+
+use rayon::prelude::*;
+
+use super::problem::{density_of, Problem};
+use super::stepper::Stepper;
+use crate::error::Result;
+use crate::lattice::d3q19::{C, Q};
+use crate::lattice::grid::{Boundary, Dims};
+
+pub struct ReferenceStepper {
+    dims: Dims,
+    nu: Vec<f32>,
+    m: [[f32; Q]; Q],
+    boundary: Boundary,
+    f: Vec<f32>,
+    g: Vec<f32>,
+    steps: usize,
+}
+
+impl ReferenceStepper {
+    pub fn new(problem: &Problem) -> Self {
+        let o = problem.omega.to_f32();
+        let mut m = [[0.0f32; Q]; Q];
+        for i in 0..Q {
+            m[i].copy_from_slice(&o[i * Q..(i + 1) * Q]);
+        }
+        ReferenceStepper {
+            dims: problem.dims,
+            nu: problem.nu.clone(),
+            m,
+            boundary: problem.boundary,
+            f: problem.initial.clone(),
+            g: vec![0.0; problem.initial.len()],
+            steps: 0,
+        }
+    }
+
+    fn step_once(&mut self) {
+        let d = self.dims;
+        let n = d.nodes();
+        let (f, nu, m, boundary) = (&self.f, &self.nu, &self.m, self.boundary);
+        // g is direction-major; split it into slices of one z-plane per direction is awkward,
+        // so compute per z-plane into a plane buffer and scatter afterwards.
+        let plane = d.nx * d.ny;
+        let planes: Vec<Vec<f32>> = (0..d.nz)
+            .into_par_iter()
+            .map(|z| {
+                let mut out = vec![0.0f32; Q * plane];
+                for y in 0..d.ny {
+                    for x in 0..d.nx {
+                        let k = x + d.nx * y;
+                        let held = boundary.values().filter(|_| d.is_boundary(x, y, z));
+                        for i in 0..Q {
+                            out[i * plane + k] = match held {
+                                Some(bc) => bc[i],
+                                None => {
+                                    let src = wrap(d, [x, y, z], C[i]);
+                                    collide_row(f, nu, m, n, src, i)
+                                }
+                            };
+                        }
+                    }
+                }
+                out
+            })
+            .collect();
+        for (z, p) in planes.into_iter().enumerate() {
+            for i in 0..Q {
+                self.g[i * n + z * plane..i * n + (z + 1) * plane]
+                    .copy_from_slice(&p[i * plane..(i + 1) * plane]);
+            }
+        }
+        std::mem::swap(&mut self.f, &mut self.g);
+        self.steps += 1;
+    }
+}
+
+/// The node `r - c` (periodic wrap; under a fixed boundary the source of a non-boundary node is
+/// always inside the lattice).
+fn wrap(d: Dims, r: [usize; 3], c: [i32; 3]) -> usize {
+    let w = |v: usize, c: i32, n: usize| ((v as i64 - c as i64).rem_euclid(n as i64)) as usize;
+    d.index(
+        w(r[0], c[0], d.nx),
+        w(r[1], c[1], d.ny),
+        w(r[2], c[2], d.nz),
+    )
+}
+
+/// Row `i` of `f + nu Omega f` at node `k`, with the diagonal applied apart as in the kernel.
+fn collide_row(f: &[f32], nu: &[f32], m: &[[f32; Q]; Q], n: usize, k: usize, i: usize) -> f32 {
+    let v = nu[k];
+    let mut acc = 0.0f32;
+    for j in 0..Q {
+        if j != i {
+            acc += m[i][j] * f[j * n + k];
+        }
+    }
+    f[i * n + k] * (1.0 + v * m[i][i]) + v * acc
+}
+
+impl Stepper for ReferenceStepper {
+    fn step(&mut self, steps: usize) -> Result<()> {
+        for _ in 0..steps {
+            self.step_once();
+        }
+        Ok(())
+    }
+
+    fn density(&mut self, first: usize) -> Result<Vec<f32>> {
+        Ok(density_of(&self.f, self.dims.nodes(), first))
+    }
+
+    fn state(&mut self) -> Result<Vec<f32>> {
+        Ok(self.f.clone())
+    }
+
+    fn steps_taken(&self) -> usize {
+        self.steps
+    }
+}

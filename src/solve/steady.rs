@@ -1,0 +1,178 @@
+//! Steady state by time stepping: a [`SteadySolver`] over any [`Stepper`] back-end.
+//!
+//! Convergence is judged on the sampled field rho (the density a bake stores): the residual is
+//! `max |rho(t) - rho(t - K)| / (K max |rho(t)|)`, the relative change per step over the last
+//! check interval K. The solve stops when it falls below the tolerance, or at the step cap,
+//! which is reported as not converged.
+
+use std::time::Instant;
+
+use indicatif::ProgressBar;
+
+use super::opencl::ClStepper;
+use super::problem::Problem;
+use super::reference::ReferenceStepper;
+use super::stepper::Stepper;
+use crate::config::SolverSettings;
+use crate::error::Result;
+
+/// Result of one steady solve.
+#[derive(Clone, Debug)]
+pub struct SteadyState {
+    /// Sampled density per node, compact layout.
+    pub density: Vec<f32>,
+    pub steps: usize,
+    pub residual: f64,
+    pub converged: bool,
+    /// Seconds spent stepping and checking.
+    pub seconds: f64,
+}
+
+/// One row of an error-against-run-time trace.
+#[derive(Clone, Copy, Debug)]
+pub struct TraceRow {
+    pub step: usize,
+    /// Seconds of stepping so far (read-backs for the trace itself excluded).
+    pub elapsed: f64,
+    pub residual: f64,
+    /// `max |rho - rho_ref| / max |rho_ref|` against a converged run, if one was given.
+    pub error: Option<f64>,
+}
+
+/// Anything that turns a problem into its steady state. Time stepping is one implementation;
+/// a transport-sweep solver is meant to be another.
+pub trait SteadySolver {
+    fn solve(
+        &mut self,
+        problem: &Problem,
+        settings: &SolverSettings,
+        progress: Option<&ProgressBar>,
+    ) -> Result<SteadyState>;
+}
+
+/// Which stepper runs the update.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    OpenCl,
+    Reference,
+}
+
+pub fn new_stepper(backend: Backend, problem: &Problem) -> Result<Box<dyn Stepper>> {
+    Ok(match backend {
+        Backend::OpenCl => Box::new(ClStepper::new(problem)?),
+        Backend::Reference => Box::new(ReferenceStepper::new(problem)),
+    })
+}
+
+/// Time stepping to steady state on a chosen back-end.
+pub struct TimeStepping {
+    pub backend: Backend,
+}
+
+impl SteadySolver for TimeStepping {
+    fn solve(
+        &mut self,
+        problem: &Problem,
+        settings: &SolverSettings,
+        progress: Option<&ProgressBar>,
+    ) -> Result<SteadyState> {
+        let mut stepper = new_stepper(self.backend, problem)?;
+        run_to_steady(stepper.as_mut(), problem, settings, progress, None).map(|(s, _)| s)
+    }
+}
+
+fn residual(new: &[f32], old: &[f32], interval: usize) -> f64 {
+    let scale = new.iter().fold(0.0f32, |m, v| m.max(v.abs())) as f64;
+    if scale == 0.0 {
+        return 0.0;
+    }
+    let diff = new
+        .iter()
+        .zip(old)
+        .fold(0.0f32, |m, (a, b)| m.max((a - b).abs())) as f64;
+    diff / (interval.max(1) as f64 * scale)
+}
+
+/// Relative max-norm error of `rho` against `reference`.
+pub fn relative_error(rho: &[f32], reference: &[f32]) -> f64 {
+    let scale = reference.iter().fold(0.0f32, |m, v| m.max(v.abs())) as f64;
+    let diff = rho
+        .iter()
+        .zip(reference)
+        .fold(0.0f32, |m, (a, b)| m.max((a - b).abs())) as f64;
+    if scale == 0.0 {
+        diff
+    } else {
+        diff / scale
+    }
+}
+
+/// Steps `stepper` until the residual criterion holds or the cap is hit. With `trace`, checks
+/// every step and records residual (and error against `trace`'s reference) per step.
+pub fn run_to_steady(
+    stepper: &mut dyn Stepper,
+    problem: &Problem,
+    settings: &SolverSettings,
+    progress: Option<&ProgressBar>,
+    trace: Option<&[f32]>,
+) -> Result<(SteadyState, Vec<TraceRow>)> {
+    let first = problem.first_sampled_direction();
+    let cap = settings.step_cap(problem.dims);
+    let interval = if trace.is_some() {
+        1
+    } else {
+        settings.check_every.max(1)
+    };
+    let mut rows = Vec::new();
+    let mut prev = stepper.density(first)?;
+    let mut res = f64::INFINITY;
+    let mut elapsed = 0.0;
+    let mut converged = false;
+    while stepper.steps_taken() < cap {
+        let k = interval.min(cap - stepper.steps_taken());
+        let t = Instant::now();
+        stepper.step(k)?;
+        stepper.finish()?;
+        let rho = if trace.is_some() {
+            elapsed += t.elapsed().as_secs_f64();
+            stepper.density(first)?
+        } else {
+            let r = stepper.density(first)?;
+            elapsed += t.elapsed().as_secs_f64();
+            r
+        };
+        res = residual(&rho, &prev, k);
+        if let Some(reference) = trace {
+            rows.push(TraceRow {
+                step: stepper.steps_taken(),
+                elapsed,
+                residual: res,
+                error: Some(relative_error(&rho, reference)),
+            });
+        }
+        if let Some(bar) = progress {
+            bar.set_position(stepper.steps_taken() as u64);
+            bar.set_message(format!("residual {res:.2e}"));
+        }
+        prev = rho;
+        if !res.is_finite() {
+            break;
+        }
+        if res < settings.tolerance {
+            converged = true;
+            break;
+        }
+    }
+    if stepper.steps_taken() == 0 {
+        // A zero cap: report the start state.
+        res = 0.0;
+    }
+    let state = SteadyState {
+        density: prev,
+        steps: stepper.steps_taken(),
+        residual: res,
+        converged,
+        seconds: elapsed,
+    };
+    Ok((state, rows))
+}

@@ -1,0 +1,68 @@
+//! The uncollided beam: photons that entered along `c_j` and never interacted, attenuated by
+//! `(1 - nu sigma_t)` per node crossed. It is the exact steady state of the lattice with
+//! scattering and re-emission switched off, found here in one march instead of a solve.
+//!
+//! Uses: the warm start of every base solution, and the part a bake subtracts so that the
+//! renderer's direct light (shadow rays toward the sun) is not counted twice (notes, defect 5).
+
+use crate::lattice::d3q19::{C, Q};
+use crate::lattice::grid::Dims;
+
+/// Uncollided density along direction `j` (1..18) with a boundary value of 1, for a medium of
+/// extinction `sigma_t`, per node (compact layout). Boundary nodes hold 1; `nu` there is ignored.
+pub fn uncollided(dims: Dims, nu: &[f32], sigma_t: f64, j: usize) -> Vec<f32> {
+    assert!((1..Q).contains(&j));
+    let c = C[j];
+    let mut u = vec![0.0f32; dims.nodes()];
+    // Visit nodes so that r - c_j comes before r: each axis runs along the sign of c_j.
+    let order = |n: usize, s: i32| -> Box<dyn Iterator<Item = usize>> {
+        if s < 0 {
+            Box::new((0..n).rev())
+        } else {
+            Box::new(0..n)
+        }
+    };
+    for z in order(dims.nz, c[2]) {
+        for y in order(dims.ny, c[1]) {
+            for x in order(dims.nx, c[0]) {
+                let k = dims.index(x, y, z);
+                if dims.is_boundary(x, y, z) {
+                    u[k] = 1.0;
+                    continue;
+                }
+                let (sx, sy, sz) = (x as i32 - c[0], y as i32 - c[1], z as i32 - c[2]);
+                let s = dims.index(sx as usize, sy as usize, sz as usize);
+                let nu_s = if dims.is_boundary(sx as usize, sy as usize, sz as usize) {
+                    0.0
+                } else {
+                    nu[s] as f64
+                };
+                u[k] = (u[s] as f64 * (1.0 - nu_s * sigma_t)).max(0.0) as f32;
+            }
+        }
+    }
+    u
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn beer_lambert_through_a_slab() {
+        let d = Dims::cube(12).unwrap();
+        let mut nu = vec![0.0f32; d.nodes()];
+        for z in 0..12 {
+            for y in 0..12 {
+                for x in 4..7 {
+                    nu[d.index(x, y, z)] = 0.5;
+                }
+            }
+        }
+        let u = uncollided(d, &nu, 0.4, 1); // +x through 3 nodes of nu sigma_t = 0.2
+        assert_eq!(u[d.index(4, 5, 5)], 1.0);
+        assert!((u[d.index(9, 5, 5)] - 0.8f32.powi(3)).abs() < 1e-6);
+        let back = uncollided(d, &nu, 0.4, 2); // -x: the region x < 4 is behind the slab
+        assert!((back[d.index(2, 5, 5)] - 0.8f32.powi(3)).abs() < 1e-6);
+    }
+}

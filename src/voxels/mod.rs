@@ -1,0 +1,3 @@
+//! Density fields on a model's lattice. So far: the built-in procedural crown.
+
+pub mod builtin;
