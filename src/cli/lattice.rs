@@ -43,6 +43,7 @@ enum Start {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 pub struct RunArgs {
     /// Nodes per edge.
     #[arg(long, default_value_t = 64)]
@@ -52,7 +53,7 @@ pub struct RunArgs {
     #[arg(long = "sigma-a")]
     sigma_a: f64,
     /// Henyey-Greenstein asymmetry in [-1, 1].
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0)]
     g: f64,
     /// Uniform density nu in [0, 1].
     #[arg(long, default_value_t = 1.0)]

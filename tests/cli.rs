@@ -1,0 +1,276 @@
+//! The command line as a user runs it: outputs, JSON, and clear errors with a non-zero exit
+//! that leave no partial output behind.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn forestcl(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_forestcl"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run forestcl")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn info_lists_the_pocl_device() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = forestcl(&["info"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("Portable Computing Language") || text(&o).contains("*"),
+        "{}",
+        text(&o)
+    );
+    let o = forestcl(&["info", "--json"], dir.path());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["devices"].as_array().unwrap().len() >= 1);
+    let o = forestcl(&["info", "--device", "no-such-device"], dir.path());
+    assert!(
+        !o.status.success() && text(&o).contains("no such device"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn no_opencl_platform_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_forestcl"))
+        .args(["info"])
+        .env("OCL_ICD_VENDORS", dir.path())
+        .env("OPENCL_VENDOR_PATH", dir.path())
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(!o.status.success());
+    assert!(
+        t.contains("no OpenCL platform") || t.contains("no usable OpenCL device"),
+        "{t}"
+    );
+    assert!(!t.contains("panicked"), "{t}");
+}
+
+#[test]
+fn basis_prints_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = forestcl(&["lattice", "basis", "--dir", "0.2,-0.3,-1"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let w: Vec<f64> = v["weights"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(v["indices"].as_array().unwrap().len(), 3);
+    assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    assert_eq!(
+        v["indices"][0], 6,
+        "mostly downward light picks -z (index 6)"
+    );
+    let o = forestcl(&["lattice", "basis", "--dir", "0,0,0"], dir.path());
+    assert!(!o.status.success());
+}
+
+#[test]
+fn lattice_run_writes_a_numpy_array_and_a_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = forestcl(
+        &[
+            "lattice",
+            "run",
+            "--size",
+            "12",
+            "--sigma-s",
+            "0.5",
+            "--sigma-a",
+            "0.3",
+            "--g",
+            "-0.4",
+            "--source",
+            "beam:6",
+            "--until-converged",
+            "--out",
+            "rho.npy",
+            "--report",
+            "conv.csv",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("converged"), "{}", text(&o));
+    let (shape, rho) = forestcl::io::npy::read_f32(&dir.path().join("rho.npy")).unwrap();
+    assert_eq!(shape, vec![12, 12, 12]);
+    // Light enters at the top (z = 11) travelling -z: the top layer holds the beam.
+    assert!(rho[5 + 12 * (5 + 12 * 11)] >= 1.0 && rho[5 + 12 * (5 + 12 * 3)] < 0.5);
+    let csv = std::fs::read_to_string(dir.path().join("conv.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows[0], "step,elapsed_s,residual,error");
+    assert!(rows.len() > 5);
+    let last_err: f64 = rows
+        .last()
+        .unwrap()
+        .split(',')
+        .nth(3)
+        .unwrap()
+        .parse()
+        .unwrap();
+    let first_err: f64 = rows[1].split(',').nth(3).unwrap().parse().unwrap();
+    assert!(
+        last_err < first_err && last_err < 1e-3,
+        "error did not fall: {first_err} -> {last_err}"
+    );
+    assert!(std::fs::read_to_string(dir.path().join("conv.svg"))
+        .unwrap()
+        .starts_with("<svg"));
+
+    let o = forestcl(
+        &[
+            "lattice",
+            "run",
+            "--size",
+            "9",
+            "--sigma-s",
+            "0.5",
+            "--sigma-a",
+            "0.5",
+            "--steps",
+            "5",
+            "--boundary",
+            "periodic",
+            "--transport",
+            "seed",
+            "--out",
+            "p.npy",
+        ],
+        dir.path(),
+    );
+    assert!(
+        o.status.success() && text(&o).contains("5 steps"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn bad_values_fail_clearly_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = ["lattice", "run", "--out", "bad.npy"];
+    let cases: &[(&[&str], &str)] = &[
+        (&["--sigma-s", "1.5", "--sigma-a", "0"], "sigma_s = 1.5"),
+        (&["--sigma-s", "0.5", "--sigma-a", "-0.1"], "sigma_a = -0.1"),
+        (
+            &["--sigma-s", "0.5", "--sigma-a", "0", "--g", "1.2"],
+            "g = 1.2",
+        ),
+        (&["--sigma-s", "1", "--sigma-a", "1"], "exceeds the limit 1"),
+        (
+            &["--sigma-s", "0.5", "--sigma-a", "0", "--nu", "2"],
+            "nu = 2",
+        ),
+        (
+            &["--sigma-s", "0.5", "--sigma-a", "0", "--source", "beam:19"],
+            "beam:19",
+        ),
+        (
+            &["--sigma-s", "0.5", "--sigma-a", "0", "--transport", "leaky"],
+            "leaky",
+        ),
+        (
+            &["--sigma-s", "0.5", "--sigma-a", "0", "--bogus"],
+            "--bogus",
+        ),
+        (
+            &["--sigma-s", "0.5", "--sigma-a", "0", "--size", "-3"],
+            "-3",
+        ),
+        (
+            &["--sigma-s", "0.5", "--sigma-a", "0", "--size", "2"],
+            "lattice size",
+        ),
+    ];
+    for (extra, want) in cases {
+        let size: &[&str] = if extra.contains(&"--size") {
+            &[]
+        } else {
+            &["--size", "8"]
+        };
+        let args: Vec<&str> = base
+            .iter()
+            .chain(size)
+            .chain(extra.iter())
+            .copied()
+            .collect();
+        let o = forestcl(&args, dir.path());
+        let t = text(&o);
+        assert!(!o.status.success(), "{extra:?} succeeded");
+        assert!(t.contains(want), "{extra:?}: message lacks {want:?}: {t}");
+        assert!(!t.contains("panicked"), "{extra:?}: {t}");
+        assert!(
+            !dir.path().join("bad.npy").exists(),
+            "{extra:?} wrote output"
+        );
+    }
+}
+
+#[test]
+fn bake_writes_file_preview_and_stats() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("cfg.toml"),
+        "[bake]\nambient_scale = 0.0\n[bake.solver]\ntolerance = 1e-4\n",
+    )
+    .unwrap();
+    let o = forestcl(
+        &[
+            "bake",
+            "--size",
+            "12",
+            "--config",
+            "cfg.toml",
+            "-o",
+            "b/crown.bake",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("18 solutions x 3 band(s)"),
+        "{}",
+        text(&o)
+    );
+    let bake = forestcl::bake::Bake::load(&dir.path().join("b/crown.bake")).unwrap();
+    assert_eq!(bake.header.solutions, (1..19).collect::<Vec<_>>());
+    assert!(
+        dir.path().join("b/crown.preview.png").exists()
+            && dir.path().join("b/crown.stats.csv").exists()
+    );
+
+    std::fs::write(
+        dir.path().join("typo.toml"),
+        "[bake]\nsize = 12\nambient = 0.0\n",
+    )
+    .unwrap();
+    let o = forestcl(
+        &["bake", "--config", "typo.toml", "-o", "t.bake"],
+        dir.path(),
+    );
+    let t = text(&o);
+    assert!(
+        !o.status.success()
+            && t.contains("typo.toml")
+            && t.contains("line 3")
+            && t.contains("ambient"),
+        "{t}"
+    );
+    assert!(!dir.path().join("t.bake").exists());
+}

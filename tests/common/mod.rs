@@ -1,0 +1,57 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use forestcl::lattice::d3q19::Q;
+use forestcl::lattice::grid::{Boundary, Dims};
+use forestcl::lattice::omega::{Medium, Omega, Transport};
+use forestcl::solve::Problem;
+
+/// Deterministic uniform numbers in [0, 1).
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    pub fn field(&mut self, len: usize, lo: f64, hi: f64) -> Vec<f32> {
+        (0..len)
+            .map(|_| (lo + (hi - lo) * self.next()) as f32)
+            .collect()
+    }
+}
+
+pub fn omega(s: f64, a: f64, g: f64, t: Transport) -> Omega {
+    Omega::new(Medium::new(s, a, g).unwrap(), t, 1.0).unwrap()
+}
+
+/// A heterogeneous problem: random density (some empty nodes) and random start state.
+pub fn random_problem(dims: Dims, omega: Omega, boundary: Boundary, seed: u64) -> Problem {
+    let mut rng = Rng(seed);
+    let nu: Vec<f32> = (0..dims.nodes())
+        .map(|_| {
+            if rng.next() < 0.2 {
+                0.0
+            } else {
+                rng.next() as f32
+            }
+        })
+        .collect();
+    let f = rng.field(Q * dims.nodes(), 0.0, 1.0);
+    Problem::new(dims, nu, omega, boundary, f)
+}
+
+/// Max |a - b| / max |b|.
+pub fn rel_max_diff(a: &[f32], b: &[f32]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let scale = b.iter().fold(0.0f64, |m, &v| m.max(v.abs() as f64));
+    let d = a
+        .iter()
+        .zip(b)
+        .fold(0.0f64, |m, (&x, &y)| m.max((x as f64 - y as f64).abs()));
+    d / scale.max(f64::MIN_POSITIVE)
+}

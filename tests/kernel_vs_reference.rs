@@ -1,0 +1,84 @@
+//! The OpenCL kernel against the plain-Rust reference on small random heterogeneous lattices:
+//! both transport variants, g != 0, all 19 boundary conditions and the periodic lattice.
+//! Tolerance: 1e-5 of the field's maximum after 12 steps (f32 rounding, with PoCL contracting
+//! a*b+c into FMAs where Rust does not).
+
+mod common;
+
+use common::{omega, random_problem, rel_max_diff};
+use forestcl::lattice::grid::{Boundary, Dims};
+use forestcl::lattice::omega::Transport;
+use forestcl::solve::opencl::ClStepper;
+use forestcl::solve::reference::ReferenceStepper;
+use forestcl::solve::{Problem, Stepper};
+
+const TOL: f64 = 1e-5;
+const STEPS: usize = 12;
+
+fn compare(problem: &Problem, what: &str) {
+    let mut cl = ClStepper::new(problem).unwrap();
+    let mut rf = ReferenceStepper::new(problem);
+    cl.step(STEPS).unwrap();
+    rf.step(STEPS).unwrap();
+    let (a, b) = (cl.state().unwrap(), rf.state().unwrap());
+    assert!(
+        a.iter().all(|v| v.is_finite() && *v >= 0.0),
+        "{what}: non-finite or negative value"
+    );
+    let d = rel_max_diff(&a, &b);
+    assert!(
+        d < TOL,
+        "{what}: kernel and reference differ by {d:.3e} (tolerance {TOL:.0e})"
+    );
+    let (ra, rb) = (cl.density(0).unwrap(), rf.density(0).unwrap());
+    assert!(rel_max_diff(&ra, &rb) < TOL, "{what}: densities differ");
+}
+
+#[test]
+fn all_boundary_conditions_both_variants_anisotropic() {
+    // Non-cubic, odd sizes catch index mix-ups between axes.
+    let dims = Dims::new(9, 7, 6).unwrap();
+    for transport in [Transport::Seed, Transport::Absorbing] {
+        let o = omega(0.55, 0.35, 0.6, transport);
+        for j in 0..19 {
+            let p = random_problem(dims, o.clone(), Boundary::base(j), 100 + j as u64);
+            compare(&p, &format!("{transport:?} B_{j}"));
+        }
+    }
+}
+
+#[test]
+fn periodic_lattice_both_variants() {
+    let dims = Dims::new(8, 5, 11).unwrap();
+    for (k, transport) in [Transport::Seed, Transport::Absorbing]
+        .into_iter()
+        .enumerate()
+    {
+        for g in [-0.7, 0.0, 0.9] {
+            let p = random_problem(
+                dims,
+                omega(0.6, 0.2, g, transport),
+                Boundary::Periodic,
+                7 + k as u64,
+            );
+            compare(&p, &format!("{transport:?} periodic g={g}"));
+        }
+    }
+}
+
+#[test]
+fn larger_lattice_with_vector_wide_rows() {
+    // 64 wide: the kernel runs full vector lanes; fixed values on an irregular boundary.
+    let dims = Dims::new(64, 10, 9).unwrap();
+    let mut bc = [0.0f32; 19];
+    for (i, v) in bc.iter_mut().enumerate() {
+        *v = 0.05 * i as f32;
+    }
+    let p = random_problem(
+        dims,
+        omega(0.3, 0.6, -0.4, Transport::Seed),
+        Boundary::Fixed(bc),
+        99,
+    );
+    compare(&p, "64-wide fixed");
+}
