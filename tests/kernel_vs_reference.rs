@@ -82,3 +82,30 @@ fn larger_lattice_with_vector_wide_rows() {
     );
     compare(&p, "64-wide fixed");
 }
+
+#[test]
+fn dense_baseline_kernel_matches_too() {
+    use forestcl::solve::opencl::Collision;
+    let dims = Dims::new(10, 8, 7).unwrap();
+    for j in [0, 3, 12] {
+        let p = random_problem(
+            dims,
+            omega(0.5, 0.4, -0.3, Transport::Seed),
+            Boundary::base(j),
+            40 + j as u64,
+        );
+        let mut cl = ClStepper::with_options(&p, None, Collision::Dense).unwrap();
+        let mut rf = ReferenceStepper::new(&p);
+        cl.step(STEPS).unwrap();
+        rf.step(STEPS).unwrap();
+        let d = rel_max_diff(&cl.state().unwrap(), &rf.state().unwrap());
+        assert!(d < TOL, "dense B_{j}: {d:.3e}");
+    }
+    let p = random_problem(
+        dims,
+        omega(0.5, 0.4, 0.0, Transport::Seed),
+        Boundary::Periodic,
+        1,
+    );
+    assert!(ClStepper::with_options(&p, None, Collision::Dense).is_err());
+}

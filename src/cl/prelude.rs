@@ -4,6 +4,7 @@
 use std::fmt::Write;
 
 use super::layout::layout_defines;
+use crate::lattice::collision::{collide_dense_source, collide_source, index_defines, POS_DEFINE};
 use crate::lattice::d3q19::{C, Q, W};
 use crate::lattice::grid::GHOST;
 
@@ -20,6 +21,10 @@ pub fn prelude() -> String {
     for (name, value) in layout_defines() {
         writeln!(s, "#define {name} {value}").unwrap();
     }
+    s.push_str(&index_defines());
+    s.push_str(POS_DEFINE);
+    s.push_str(&collide_source());
+    s.push_str(&collide_dense_source());
     s
 }
 

@@ -2,6 +2,7 @@
 //! the 32-face polyhedron, and lattice geometry.
 
 pub mod basis;
+pub mod collision;
 pub mod d3q19;
 pub mod grid;
 pub mod omega;

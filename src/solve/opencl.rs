@@ -10,6 +10,7 @@ use crate::cl::kernel::{checked_kernel, KernelSig};
 use crate::cl::layout::LbParams;
 use crate::cl::{cl_err, runtime, Runtime};
 use crate::error::Result;
+use crate::lattice::collision::Coefficients;
 use crate::lattice::d3q19::Q;
 use crate::lattice::grid::{Boundary, Dims};
 
@@ -17,7 +18,7 @@ const STEP_ARGS: &[(&str, &str)] = &[
     ("f", "float*"),
     ("g", "float*"),
     ("nu", "float*"),
-    ("omega", "float*"),
+    ("k", "float*"),
     ("p", "LbParams*"),
 ];
 const STEP_FIXED: KernelSig = KernelSig {
@@ -28,6 +29,19 @@ const STEP_PERIODIC: KernelSig = KernelSig {
     name: "lb_step_periodic",
     args: STEP_ARGS,
 };
+const STEP_DENSE_FIXED: KernelSig = KernelSig {
+    name: "lb_step_dense_fixed",
+    args: STEP_ARGS,
+};
+
+/// How the kernel applies Omega.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Collision {
+    /// Class sums and 14 coefficients from Omega's lattice symmetry (lattice/collision.rs).
+    Structured,
+    /// The dense 19 x 19 product; fixed boundaries only. The benchmark's baseline.
+    Dense,
+}
 const DENSITY: KernelSig = KernelSig {
     name: "lb_density",
     args: &[
@@ -46,7 +60,7 @@ pub struct ClStepper {
     dims: Dims,
     bufs: [DeviceBuffer<f32>; 2],
     nu: DeviceBuffer<f32>,
-    omega: DeviceBuffer<f32>,
+    coef: DeviceBuffer<f32>,
     params: DeviceBuffer<LbParams>,
     rho: DeviceBuffer<f32>,
     local: [usize; 3],
@@ -55,17 +69,29 @@ pub struct ClStepper {
 
 impl ClStepper {
     pub fn new(problem: &Problem) -> Result<Self> {
-        Self::with_local_size(problem, None)
+        Self::with_options(problem, None, Collision::Structured)
     }
 
-    /// `local_x` overrides the work-group width along x (it must divide nx).
-    pub fn with_local_size(problem: &Problem, local_x: Option<usize>) -> Result<Self> {
+    /// `local` overrides the work-group extent along x and y (each must divide nx, ny).
+    pub fn with_options(
+        problem: &Problem,
+        local: Option<[usize; 2]>,
+        collision: Collision,
+    ) -> Result<Self> {
         let rt = runtime()?;
         let queue = rt.queue()?;
         let d = problem.dims;
-        let sig = match problem.boundary {
-            Boundary::Periodic => &STEP_PERIODIC,
-            Boundary::Fixed(_) => &STEP_FIXED,
+        let sig = match (problem.boundary, collision) {
+            (Boundary::Periodic, Collision::Structured) => &STEP_PERIODIC,
+            (Boundary::Fixed(_), Collision::Structured) => &STEP_FIXED,
+            (Boundary::Fixed(_), Collision::Dense) => &STEP_DENSE_FIXED,
+            (Boundary::Periodic, Collision::Dense) => {
+                return Err(crate::error::Error::invalid(
+                    "collision",
+                    "dense",
+                    "the dense kernel supports fixed boundaries only",
+                ))
+            }
         };
         let step_kernel = checked_kernel(&rt.program, sig)?;
         let density_kernel = checked_kernel(&rt.program, &DENSITY)?;
@@ -77,13 +103,31 @@ impl ClStepper {
             DeviceBuffer::from_slice(&rt.context, &queue, &padded)?,
         ];
         let nu = DeviceBuffer::from_slice(&rt.context, &queue, &pad_state(d, &problem.nu, 1))?;
-        let omega = DeviceBuffer::from_slice(&rt.context, &queue, &problem.omega.to_f32())?;
+        let coef = match collision {
+            Collision::Structured => DeviceBuffer::from_slice(
+                &rt.context,
+                &queue,
+                &Coefficients::from_omega(&problem.omega)?.to_f32(),
+            )?,
+            Collision::Dense => {
+                DeviceBuffer::from_slice(&rt.context, &queue, &problem.omega.to_f32())?
+            }
+        };
         let params =
             DeviceBuffer::from_slice(&rt.context, &queue, &[lb_params(d, &problem.boundary)])?;
         let rho = DeviceBuffer::new(&rt.context, d.nodes())?;
         let max_wg = rt.info.max_work_group_size.max(1);
-        let lx = local_x.unwrap_or_else(|| default_local_x(d.nx, max_wg));
-        assert!(d.nx % lx == 0, "local size {lx} must divide nx = {}", d.nx);
+        let [lx, ly] = local.unwrap_or_else(|| default_local(d.nx, d.ny, max_wg));
+        if d.nx % lx != 0 || d.ny % ly != 0 || lx * ly > max_wg {
+            return Err(crate::error::Error::invalid(
+                "work-group size",
+                format!("{lx} x {ly}"),
+                &format!(
+                    "must divide the lattice ({} x {}) and hold at most {max_wg} work-items",
+                    d.nx, d.ny
+                ),
+            ));
+        }
         Ok(ClStepper {
             rt,
             queue,
@@ -92,10 +136,10 @@ impl ClStepper {
             dims: d,
             bufs,
             nu,
-            omega,
+            coef,
             params,
             rho,
-            local: [lx, 1, 1],
+            local: [lx, ly, 1],
             steps: 0,
         })
     }
@@ -104,15 +148,28 @@ impl ClStepper {
         &self.rt.info.name
     }
 
+    pub fn local_size(&self) -> [usize; 3] {
+        self.local
+    }
+
     fn global(&self) -> [usize; 3] {
         self.dims.as_array()
     }
 }
 
-/// Widest divisor of nx up to 512 (notes/platform.md: 128-512 fastest for this kernel).
-fn default_local_x(nx: usize, max_wg: usize) -> usize {
-    let cap = max_wg.min(512);
-    (1..=nx.min(cap)).rev().find(|l| nx % l == 0).unwrap_or(1)
+/// Work-group shape: a row of up to 256 nodes along x, then rows along y up to 512 work-items
+/// (notes/platform.md: 128-512 fastest; the benchmark measured 128 x 2 and 128 x 4 best at
+/// 128^3, docs/solver.md).
+fn default_local(nx: usize, ny: usize, max_wg: usize) -> [usize; 2] {
+    let cap = max_wg.clamp(1, 512);
+    let divisor = |n: usize, limit: usize| {
+        (1..=n.min(limit).max(1))
+            .rev()
+            .find(|l| n % l == 0)
+            .unwrap_or(1)
+    };
+    let lx = divisor(nx, cap.min(256));
+    [lx, divisor(ny, (cap / lx).min(4))]
 }
 
 pub fn lb_params(d: Dims, boundary: &Boundary) -> LbParams {
@@ -178,7 +235,7 @@ impl Stepper for ClStepper {
                     .set_arg(src.raw())
                     .set_arg(dst.raw())
                     .set_arg(self.nu.raw())
-                    .set_arg(self.omega.raw())
+                    .set_arg(self.coef.raw())
                     .set_arg(self.params.raw())
                     .set_global_work_sizes(&global)
                     .set_local_work_sizes(&local)
