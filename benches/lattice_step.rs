@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! Benchmark of the LB solver at 128^3 on this machine's OpenCL device (PoCL in CI), printed
 //! beside the machine's roofline measured in the same run.
 //!

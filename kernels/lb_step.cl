@@ -27,49 +27,76 @@ inline ulong lb_store(constant LbParams *p, long x, long y, long z) {
     return (ulong)(x + LB_GHOST) + (ulong)p->px * ((ulong)(y + LB_GHOST) + (ulong)p->py * (ulong)(z + LB_GHOST));
 }
 
-/* Pushes the collided value o of direction i from node (x, y, z) at storage index s to its
- * neighbour r + c_i (i is a compile-time constant after macro expansion). */
-inline __attribute__((always_inline)) void lb_emit(global float *restrict g, constant LbParams *p,
-                                                   const long x, const long y, const long z,
-                                                   const ulong s, const int i, float o,
-                                                   const int periodic) {
+/* Pushes the collided value o of direction i from node (x, y, z) to its periodic neighbour
+ * r + c_i (i is a compile-time constant after macro expansion). */
+inline __attribute__((always_inline)) void lb_emit_wrapped(global float *restrict g, constant LbParams *p,
+                                                           const long x, const long y, const long z,
+                                                           const int i, const float o) {
     const long nx = p->nx, ny = p->ny, nz = p->nz;
     long dx = x + LB_CX[i], dy = y + LB_CY[i], dz = z + LB_CZ[i];
-    ulong d;
-    if (periodic) {
-        dx = dx < 0 ? nx - 1 : (dx >= nx ? 0 : dx);
-        dy = dy < 0 ? ny - 1 : (dy >= ny ? 0 : dy);
-        dz = dz < 0 ? nz - 1 : (dz >= nz ? 0 : dz);
-        d = lb_store(p, dx, dy, dz);
-    } else {
-        /* Held boundary: a destination on the outer layer gets its fixed value back; pushes
-         * into the ghost shell land in memory nobody reads. */
-        const int held = dx == 0 || dx == nx - 1 || dy == 0 || dy == ny - 1 || dz == 0 || dz == nz - 1;
-        o = held ? p->bc[i] : o;
-        d = s + (ulong)(LB_CX[i] + (long)p->px * (LB_CY[i] + (long)p->py * LB_CZ[i]));
-    }
-    g[i * p->stride + d] = o;
+    dx = dx < 0 ? nx - 1 : (dx >= nx ? 0 : dx);
+    dy = dy < 0 ? ny - 1 : (dy >= ny ? 0 : dy);
+    dz = dz < 0 ? nz - 1 : (dz >= nz ? 0 : dz);
+    g[i * p->stride + lb_store(p, dx, dy, dz)] = o;
 }
 
-/* One kernel body per (boundary, collision) pair; the generated collision macros read each f_i
- * through LOAD and hand each result to EMIT, all as scalars. */
-#define LB_STEP_KERNEL(NAME, COLLIDE, PERIODIC)                                                  \
+/* Fixed boundary: one work-item updates LB_LANES consecutive nodes along x as float8, so the
+ * code is vector code whatever PoCL's work-item vectoriser decides (notes/platform.md). Rows are
+ * padded to whole groups of lanes; padding lanes hold nu = 0 and push only into the ghost
+ * shell or onto the boundary face x = nx - 1, which lb_hold_faces() rewrites. */
+#if LB_LANES != 8
+#error "the fixed-boundary kernels are written for float8 lanes"
+#endif
+#define LB_LOAD8(i) vload8(0, f + (i) * S + s)
+#define LB_EMIT8(i, v) vstore8((v), 0, g + (i) * S + s + (LB_CX[i] + px * (LB_CY[i] + py * LB_CZ[i])))
+#define LB_STEP_LANES(NAME, COLLIDE)                                                             \
     kernel void NAME(global const float *restrict f, global float *restrict g,                   \
                      global const float *restrict nu, constant float *restrict k,                \
                      constant LbParams *p) {                                                     \
-        const long x = get_global_id(0), y = get_global_id(1), z = get_global_id(2);            \
-        const ulong S = p->stride;                                                               \
-        const ulong s = lb_store(p, x, y, z);                                                    \
-        const float n = nu[s];                                                                   \
-        COLLIDE(LB_LOAD, n, k, LB_EMIT_##PERIODIC)                                               \
+        const long x = get_global_id(0) * LB_LANES, y = get_global_id(1), z = get_global_id(2);  \
+        const long S = p->stride, px = p->px, py = p->py;                                        \
+        const long s = lb_store(p, x, y, z);                                                     \
+        const float8 n = vload8(0, nu + s);                                                      \
+        COLLIDE(float8, LB_LOAD8, n, k, LB_EMIT8)                                                \
     }
-#define LB_LOAD(i) f[(i) * S + s]
-#define LB_EMIT_0(i, v) lb_emit(g, p, x, y, z, s, (i), (v), 0)
-#define LB_EMIT_1(i, v) lb_emit(g, p, x, y, z, s, (i), (v), 1)
+LB_STEP_LANES(lb_step_fixed, LB_COLLIDE)
+LB_STEP_LANES(lb_step_dense_fixed, LB_COLLIDE_DENSE)
 
-LB_STEP_KERNEL(lb_step_fixed, LB_COLLIDE, 0)
-LB_STEP_KERNEL(lb_step_periodic, LB_COLLIDE, 1)
-LB_STEP_KERNEL(lb_step_dense_fixed, LB_COLLIDE_DENSE, 0)
+/* Periodic lattice (experiments and tests): one node per work-item, wrapped destinations. */
+#define LB_LOAD(i) f[(i) * S + s]
+#define LB_EMIT_WRAP(i, v) lb_emit_wrapped(g, p, x, y, z, (i), (v))
+kernel void lb_step_periodic(global const float *restrict f, global float *restrict g,
+                             global const float *restrict nu, constant float *restrict k,
+                             constant LbParams *p) {
+    const long x = get_global_id(0), y = get_global_id(1), z = get_global_id(2);
+    const ulong S = p->stride;
+    const ulong s = lb_store(p, x, y, z);
+    const float n = nu[s];
+    LB_COLLIDE(float, LB_LOAD, n, k, LB_EMIT_WRAP)
+}
+
+/* Held boundary (the paper's fixed boundary nodes): after each fixed-boundary step, rewrite the
+ * two faces normal to `axis` with the boundary values. Cheaper than a test per push: the faces
+ * are 6 N^2 of N^3 nodes. Global size: the face's two extents, in axis order. */
+kernel void lb_hold_faces(global float *restrict g, constant LbParams *p, const uint axis) {
+    const long u = get_global_id(0), v = get_global_id(1);
+    const long hi[3] = {(long)p->nx - 1, (long)p->ny - 1, (long)p->nz - 1};
+    ulong lo_s, hi_s;
+    if (axis == 0) {
+        lo_s = lb_store(p, 0, u, v);
+        hi_s = lb_store(p, hi[0], u, v);
+    } else if (axis == 1) {
+        lo_s = lb_store(p, u, 0, v);
+        hi_s = lb_store(p, u, hi[1], v);
+    } else {
+        lo_s = lb_store(p, u, v, 0);
+        hi_s = lb_store(p, u, v, hi[2]);
+    }
+    for (int i = 0; i < LB_Q; i++) {
+        g[i * p->stride + lo_s] = p->bc[i];
+        g[i * p->stride + hi_s] = p->bc[i];
+    }
+}
 
 /* rho(r) = sum_{i = first..LB_Q-1} f_i(r) into a compact (ghost-free) field. */
 kernel void lb_density(global const float *restrict f, global float *restrict rho,

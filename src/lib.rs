@@ -1,3 +1,5 @@
+// Index loops read like the equations (Omega_ij, c_ia) in the lattice maths.
+#![allow(clippy::needless_range_loop)]
 //! forestcl: relighting forest scenes with lattice-Boltzmann global illumination, after
 //! J. E. Steele and R. Geist, "Relighting Forest Ecosystems", ISVC 2009.
 //!

@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! Basis selection: the O(1) closed form against a brute-force intersection with all 32 faces.
 
 mod common;

@@ -32,7 +32,7 @@ fn info_lists_the_pocl_device() {
     );
     let o = forestcl(&["info", "--json"], dir.path());
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert!(v["devices"].as_array().unwrap().len() >= 1);
+    assert!(!v["devices"].as_array().unwrap().is_empty());
     let o = forestcl(&["info", "--device", "no-such-device"], dir.path());
     assert!(
         !o.status.success() && text(&o).contains("no such device"),

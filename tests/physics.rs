@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! The solver against exact answers (notes/lb-lighting.md), on PoCL.
 
 mod common;

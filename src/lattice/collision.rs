@@ -188,8 +188,8 @@ fn sign_name(s: i32) -> &'static str {
     }
 }
 
-/// OpenCL C macro `LB_COLLIDE(LOAD, NU, K, EMIT)`: `o = max(0, f + nu Omega f)` from class
-/// sums, where `LOAD(i)` yields `f_i`, `K` is the coefficient array and `EMIT(i, o_i)` consumes
+/// OpenCL C macro `LB_COLLIDE(T, LOAD, NU, K, EMIT)`: `o = max(0, f + nu Omega f)` from class
+/// sums, on values of type `T` (`float`, or `float8` for explicit lanes), where `LOAD(i)` yields `f_i`, `K` is the coefficient array and `EMIT(i, o_i)` consumes
 /// each result. Inputs and outputs are scalars, not private arrays: LLVM's SLP pass packs
 /// consecutive private-array stores into short vectors, which stops PoCL from vectorising
 /// across work-items.
@@ -206,10 +206,10 @@ pub fn collide_source() -> String {
     // A select, not fmax(): PoCL leaves fmax as a call, which stops vectorisation.
     let mut s = String::new();
     for i in 0..Q {
-        let _ = writeln!(s, "    const float f{i} = LOAD({i});");
+        let _ = writeln!(s, "    const T f{i} = LOAD({i});");
     }
     let axials: Vec<String> = (1..7).map(|i| format!("f{i}")).collect();
-    let _ = writeln!(s, "    const float T_A = {};", axials.join(" + "));
+    let _ = writeln!(s, "    const T T_A = {};", axials.join(" + "));
     // Group sums over the 12 (plane, axis, sign) groups.
     let mut groups: Vec<(String, Vec<usize>)> = Vec::new();
     for &j in &edges {
@@ -223,7 +223,7 @@ pub fn collide_source() -> String {
         }
     }
     for (name, js) in &groups {
-        let _ = writeln!(s, "    const float {name} = f{} + f{};", js[0], js[1]);
+        let _ = writeln!(s, "    const T {name} = f{} + f{};", js[0], js[1]);
     }
     // E_<axis><sign> = sum of the two group sums of that axis and sign (two planes).
     for a in 0..3 {
@@ -234,19 +234,19 @@ pub fn collide_source() -> String {
                 .map(|(n, _)| n)
                 .collect();
             let name = format!("E_{}{}", ax[a], sign_name(sg));
-            let _ = writeln!(s, "    const float {name} = {} + {};", parts[0], parts[1]);
+            let _ = writeln!(s, "    const T {name} = {} + {};", parts[0], parts[1]);
         }
     }
     // All 12 edges: the 8 with an x component, and the 4 of the yz plane.
     let _ = writeln!(
         s,
-        "    const float T_E = E_xp + E_xm + {} + {};",
+        "    const T T_E = E_xp + E_xm + {} + {};",
         g_name(1, 2, 1, 1),
         g_name(1, 2, 1, -1)
     );
-    s.push_str("    const float base_a = K[LB_K_AA0] * T_A + K[LB_K_AE0] * T_E;\n");
-    s.push_str("    const float base_e = K[LB_K_EA0] * T_A + K[LB_K_EE0] * T_E;\n");
-    s.push_str("    const float keep = 1.0f - (NU) * K[LB_K_SIGMA_T];\n");
+    s.push_str("    const T base_a = K[LB_K_AA0] * T_A + K[LB_K_AE0] * T_E;\n");
+    s.push_str("    const T base_e = K[LB_K_EA0] * T_A + K[LB_K_EE0] * T_E;\n");
+    s.push_str("    const T keep = 1.0f - (NU) * K[LB_K_SIGMA_T];\n");
     s.push_str(
         "    EMIT(0, lb_pos(f0 * (1.0f - (NU)) + (NU) * (K[LB_K_SIGMA_A] * (T_A + T_E))));\n",
     );
@@ -295,15 +295,15 @@ pub fn collide_source() -> String {
             "    EMIT({i}, lb_pos(f{i} * keep + (NU) * ({acc} + K[LB_K_{rest}] * f0)));"
         );
     }
-    as_macro("LB_COLLIDE(LOAD, NU, K, EMIT)", &s)
+    as_macro("LB_COLLIDE(T, LOAD, NU, K, EMIT)", &s)
 }
 
-/// OpenCL C macro `LB_COLLIDE_DENSE(LOAD, NU, K, EMIT)`: the same update with `K` the dense
+/// OpenCL C macro `LB_COLLIDE_DENSE(T, LOAD, NU, K, EMIT)`: the same update with `K` the dense
 /// row-major Omega, for a general matrix and as the benchmark's baseline.
 pub fn collide_dense_source() -> String {
     let mut s = String::new();
     for i in 0..Q {
-        let _ = writeln!(s, "    const float f{i} = LOAD({i});");
+        let _ = writeln!(s, "    const T f{i} = LOAD({i});");
     }
     for i in 0..Q {
         let off: Vec<String> = (0..Q)
@@ -317,7 +317,7 @@ pub fn collide_dense_source() -> String {
             off.join(" + ")
         );
     }
-    as_macro("LB_COLLIDE_DENSE(LOAD, NU, K, EMIT)", &s)
+    as_macro("LB_COLLIDE_DENSE(T, LOAD, NU, K, EMIT)", &s)
 }
 
 /// Wraps statement lines into a multi-line `#define` with its own scope.
@@ -331,7 +331,7 @@ fn as_macro(head: &str, body: &str) -> String {
     m
 }
 
-/// Non-negative part, as a select: PoCL leaves fmax() as a call, which stops vectorisation.
+/// Non-negative part, as a component-wise select (fmax() stays a call in PoCL).
 pub const POS_DEFINE: &str = "#define lb_pos(v) ((v) > 0.0f ? (v) : 0.0f)\n";
 
 #[cfg(test)]

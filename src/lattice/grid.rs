@@ -13,6 +13,10 @@ use crate::error::{Error, Result};
 /// Ghost nodes on each side of the device storage.
 pub const GHOST: usize = 1;
 
+/// Nodes one work-item of the fixed-boundary kernel updates along x, as explicit vector lanes
+/// (`float8`). Storage rows are padded so the last group of lanes stays inside its row.
+pub const LANES: usize = 8;
+
 /// Largest supported lattice edge (keeps node counts well inside u32 per axis product).
 pub const MAX_EDGE: usize = 1024;
 

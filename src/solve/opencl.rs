@@ -12,7 +12,7 @@ use crate::cl::{cl_err, runtime, Runtime};
 use crate::error::Result;
 use crate::lattice::collision::Coefficients;
 use crate::lattice::d3q19::Q;
-use crate::lattice::grid::{Boundary, Dims};
+use crate::lattice::grid::{Boundary, Dims, LANES};
 
 const STEP_ARGS: &[(&str, &str)] = &[
     ("f", "float*"),
@@ -42,6 +42,10 @@ pub enum Collision {
     /// The dense 19 x 19 product; fixed boundaries only. The benchmark's baseline.
     Dense,
 }
+const HOLD: KernelSig = KernelSig {
+    name: "lb_hold_faces",
+    args: &[("g", "float*"), ("p", "LbParams*"), ("axis", "uint")],
+};
 const DENSITY: KernelSig = KernelSig {
     name: "lb_density",
     args: &[
@@ -57,6 +61,8 @@ pub struct ClStepper {
     queue: CommandQueue,
     step_kernel: Kernel,
     density_kernel: Kernel,
+    /// Restores the held boundary after each step; None for a periodic lattice.
+    hold_kernel: Option<Kernel>,
     dims: Dims,
     bufs: [DeviceBuffer<f32>; 2],
     nu: DeviceBuffer<f32>,
@@ -95,9 +101,13 @@ impl ClStepper {
         };
         let step_kernel = checked_kernel(&rt.program, sig)?;
         let density_kernel = checked_kernel(&rt.program, &DENSITY)?;
+        let hold_kernel = match problem.boundary {
+            Boundary::Fixed(_) => Some(checked_kernel(&rt.program, &HOLD)?),
+            Boundary::Periodic => None,
+        };
         let padded = pad_state(d, &problem.initial, Q);
-        // Both buffers start equal, so ghost-facing boundary directions (never written) hold
-        // their fixed values in either buffer.
+        // The start state already holds the boundary values; lb_hold_faces restores them after
+        // every step.
         let bufs = [
             DeviceBuffer::from_slice(&rt.context, &queue, &padded)?,
             DeviceBuffer::from_slice(&rt.context, &queue, &padded)?,
@@ -133,6 +143,7 @@ impl ClStepper {
             queue,
             step_kernel,
             density_kernel,
+            hold_kernel,
             dims: d,
             bufs,
             nu,
@@ -152,8 +163,23 @@ impl ClStepper {
         self.local
     }
 
+    /// Global size of the density and periodic kernels: one work-item per node.
     fn global(&self) -> [usize; 3] {
         self.dims.as_array()
+    }
+
+    /// Global and local size of the step kernel.
+    fn step_range(&self) -> ([usize; 3], [usize; 3]) {
+        match self.hold_kernel {
+            // Fixed boundary: LANES nodes per work-item along x.
+            Some(_) => {
+                let groups = self.dims.nx.div_ceil(LANES);
+                let lx = (self.local[0] / LANES).max(1);
+                let lx = (1..=lx).rev().find(|l| groups % l == 0).unwrap_or(1);
+                ([groups, self.dims.ny, self.dims.nz], [lx, self.local[1], 1])
+            }
+            None => (self.global(), self.local),
+        }
     }
 }
 
@@ -226,7 +252,7 @@ fn unpad_state(d: Dims, p: &[f32], fields: usize) -> Vec<f32> {
 
 impl Stepper for ClStepper {
     fn step(&mut self, steps: usize) -> Result<()> {
-        let (global, local) = (self.global(), self.local);
+        let (global, local) = self.step_range();
         for _ in 0..steps {
             let k = self.steps % 2;
             let (src, dst) = (&self.bufs[k], &self.bufs[1 - k]);
@@ -241,6 +267,24 @@ impl Stepper for ClStepper {
                     .set_local_work_sizes(&local)
                     .enqueue_nd_range(&self.queue)
                     .map_err(cl_err("enqueueing lb_step"))?;
+            }
+            if let Some(hold) = &self.hold_kernel {
+                let d = self.dims;
+                for (axis, face) in [[d.ny, d.nz], [d.nx, d.nz], [d.nx, d.ny]]
+                    .iter()
+                    .enumerate()
+                {
+                    let axis = axis as u32;
+                    unsafe {
+                        ExecuteKernel::new(hold)
+                            .set_arg(dst.raw())
+                            .set_arg(self.params.raw())
+                            .set_arg(&axis)
+                            .set_global_work_sizes(face)
+                            .enqueue_nd_range(&self.queue)
+                            .map_err(cl_err("enqueueing lb_hold_faces"))?;
+                    }
+                }
             }
             self.steps += 1;
         }

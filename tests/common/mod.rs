@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
