@@ -14,13 +14,13 @@
 
 use std::time::Instant;
 
+use forestcl::bake::warm_start;
 use forestcl::config::BakeSettings;
 use forestcl::lattice::d3q19::Q;
-use forestcl::lattice::grid::Boundary;
+use forestcl::lattice::grid::{Boundary, Dims};
 use forestcl::lattice::omega::Omega;
 use forestcl::solve::opencl::{ClStepper, Collision};
 use forestcl::solve::steady::run_to_steady;
-use forestcl::solve::uncollided::uncollided;
 use forestcl::solve::{Problem, Stepper};
 use forestcl::voxels::builtin::builtin_crown;
 use rayon::prelude::*;
@@ -56,18 +56,15 @@ fn stream_triad() -> f64 {
     3.0 * 4.0 * n as f64 / median(t) / 1e9
 }
 
-fn problem(j: usize, warm: bool, settings: &BakeSettings) -> Problem {
-    let (dims, nu) = builtin_crown(N);
+fn problem(j: usize, warm: bool, settings: &BakeSettings, crown: &(Dims, Vec<f32>)) -> Problem {
+    let (dims, nu) = (crown.0, crown.1.clone());
     let medium = settings.bands[1].medium().unwrap(); // green
     let omega = Omega::new(medium, settings.solver.transport, 1.0).unwrap();
-    let n = dims.nodes();
-    let mut f = vec![0.0f32; Q * n];
-    if warm {
-        let dirs: Vec<usize> = if j == 0 { (1..Q).collect() } else { vec![j] };
-        for i in dirs {
-            f[i * n..(i + 1) * n].copy_from_slice(&uncollided(dims, &nu, medium.sigma_t(), i));
-        }
-    }
+    let f = if warm {
+        warm_start(dims, &nu, medium.sigma_t(), j)
+    } else {
+        vec![0.0f32; Q * dims.nodes()]
+    };
     Problem::new(dims, nu, omega, Boundary::base(j), f)
 }
 
@@ -77,6 +74,7 @@ fn main() {
     let gbs = stream_triad();
     let floor_ms = BYTES_PER_NODE * (N * N * N) as f64 / (gbs * 1e9) * 1e3;
     let rt = forestcl::cl::runtime().expect("OpenCL device");
+    let crown = builtin_crown(N);
     println!(
         "device: {} ({} compute units)",
         rt.info.name, rt.info.compute_units
@@ -88,7 +86,7 @@ fn main() {
     let mut csv = String::from("what,config,value,unit\n");
     csv += &format!("triad,rayon,{gbs:.2},GB/s\nfloor,128^3,{floor_ms:.2},ms/step\n");
 
-    let p = problem(6, true, &settings);
+    let p = problem(6, true, &settings, &crown);
     println!(
         "\n{:>10} {:>12} {:>10} {:>10} {:>8} {:>10}",
         "collision", "work-group", "ms/step", "MLUPs/s", "GB/s", "x floor"
@@ -140,9 +138,10 @@ fn main() {
     let mut secs = Vec::new();
     let mut steps = Vec::new();
     for j in 0..Q {
-        let p = problem(j, true, &settings);
-        let mut st = ClStepper::with_options(&p, Some(best.1), Collision::Structured).unwrap();
+        // Timed from the warm start on, as a bake spends it (the density field is given).
         let s = Instant::now();
+        let p = problem(j, true, &settings, &crown);
+        let mut st = ClStepper::with_options(&p, Some(best.1), Collision::Structured).unwrap();
         let (state, _) = run_to_steady(&mut st, &p, &settings.solver, None, None).unwrap();
         let dt = s.elapsed().as_secs_f64();
         secs.push(dt);
@@ -156,9 +155,9 @@ fn main() {
         median(secs.clone()),
         median(steps.clone())
     );
-    let p = problem(6, false, &settings);
-    let mut st = ClStepper::with_options(&p, Some(best.1), Collision::Structured).unwrap();
     let s = Instant::now();
+    let p = problem(6, false, &settings, &crown);
+    let mut st = ClStepper::with_options(&p, Some(best.1), Collision::Structured).unwrap();
     let (cold, _) = run_to_steady(&mut st, &p, &settings.solver, None, None).unwrap();
     println!(
         "  cold start (B_6 from zero): {} steps, {:.2} s",

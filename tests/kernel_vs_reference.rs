@@ -109,3 +109,23 @@ fn dense_baseline_kernel_matches_too() {
     );
     assert!(ClStepper::with_options(&p, None, Collision::Dense).is_err());
 }
+
+#[test]
+fn fused_sampling_matches_the_separate_density_pass() {
+    let dims = Dims::new(19, 9, 8).unwrap(); // nx not a multiple of the 8 lanes
+    for (first, t) in [(0, Transport::Seed), (1, Transport::Absorbing)] {
+        let p = random_problem(dims, omega(0.6, 0.3, 0.2, t), Boundary::base(9), 77);
+        let mut cl = ClStepper::new(&p).unwrap();
+        let mut rf = ReferenceStepper::new(&p);
+        let a = cl.step_and_sample(6, first).unwrap();
+        let b = rf.step_and_sample(6, first).unwrap();
+        assert!(rel_max_diff(&a, &b) < TOL, "sampled density differs");
+        assert_eq!((cl.steps_taken(), rf.steps_taken()), (6, 6));
+        compare_states(&mut cl, &mut rf, "after sampling");
+    }
+}
+
+fn compare_states(cl: &mut ClStepper, rf: &mut ReferenceStepper, what: &str) {
+    let d = rel_max_diff(&cl.state().unwrap(), &rf.state().unwrap());
+    assert!(d < TOL, "{what}: {d:.3e}");
+}

@@ -130,14 +130,18 @@ impl Bake {
     }
 }
 
-/// Warm start for B_j: the uncollided beam(s) already in place (exact in empty space).
-fn warm_start(dims: Dims, nu: &[f32], sigma_t: f64, j: usize) -> Vec<f32> {
+/// Warm start for B_j: the uncollided beam(s) already in place (exact in empty space). The
+/// 18 marches of B_0 run in parallel.
+pub fn warm_start(dims: Dims, nu: &[f32], sigma_t: f64, j: usize) -> Vec<f32> {
+    use rayon::prelude::*;
     let n = dims.nodes();
     let mut f = vec![0.0f32; Q * n];
-    let dirs: Vec<usize> = if j == 0 { (1..Q).collect() } else { vec![j] };
-    for i in dirs {
-        f[i * n..(i + 1) * n].copy_from_slice(&uncollided(dims, nu, sigma_t, i));
-    }
+    f.par_chunks_mut(n)
+        .enumerate()
+        .filter(|(i, _)| *i > 0 && (j == 0 || *i == j))
+        .for_each(|(i, out)| {
+            out.copy_from_slice(&uncollided(dims, nu, sigma_t, i));
+        });
     f
 }
 
@@ -166,10 +170,10 @@ pub fn bake(
         for b in 0..plan.bands {
             let medium = settings.bands[b].medium()?;
             let omega = Omega::new(medium, settings.solver.transport, nu_max.max(1e-6))?;
+            let t = Instant::now();
             let init = warm_start(dims, &input.nu, medium.sigma_t(), j);
             let beam = (j > 0).then(|| init[j * n..(j + 1) * n].to_vec());
             let problem = Problem::new(dims, input.nu.clone(), omega, Boundary::base(j), init);
-            let t = Instant::now();
             let state = solver.solve(&problem, &settings.solver, None)?;
             let out = &mut payload[(s * plan.bands + b) * n..][..n];
             match beam {

@@ -21,9 +21,19 @@ const STEP_ARGS: &[(&str, &str)] = &[
     ("k", "float*"),
     ("p", "LbParams*"),
 ];
+/// The fixed-boundary kernels can also write the sampled density of the state they read.
+const STEP_SAMPLING_ARGS: &[(&str, &str)] = &[
+    ("f", "float*"),
+    ("g", "float*"),
+    ("nu", "float*"),
+    ("k", "float*"),
+    ("p", "LbParams*"),
+    ("rho", "float*"),
+    ("rho_first", "uint"),
+];
 const STEP_FIXED: KernelSig = KernelSig {
     name: "lb_step_fixed",
-    args: STEP_ARGS,
+    args: STEP_SAMPLING_ARGS,
 };
 const STEP_PERIODIC: KernelSig = KernelSig {
     name: "lb_step_periodic",
@@ -31,7 +41,7 @@ const STEP_PERIODIC: KernelSig = KernelSig {
 };
 const STEP_DENSE_FIXED: KernelSig = KernelSig {
     name: "lb_step_dense_fixed",
-    args: STEP_ARGS,
+    args: STEP_SAMPLING_ARGS,
 };
 
 /// How the kernel applies Omega.
@@ -69,6 +79,8 @@ pub struct ClStepper {
     coef: DeviceBuffer<f32>,
     params: DeviceBuffer<LbParams>,
     rho: DeviceBuffer<f32>,
+    /// Density written by sampling steps, storage layout (fixed boundary only).
+    rho_padded: DeviceBuffer<f32>,
     local: [usize; 3],
     steps: usize,
 }
@@ -126,6 +138,14 @@ impl ClStepper {
         let params =
             DeviceBuffer::from_slice(&rt.context, &queue, &[lb_params(d, &problem.boundary)])?;
         let rho = DeviceBuffer::new(&rt.context, d.nodes())?;
+        let rho_padded = DeviceBuffer::new(
+            &rt.context,
+            if hold_kernel.is_some() {
+                d.padded_nodes()
+            } else {
+                0
+            },
+        )?;
         let max_wg = rt.info.max_work_group_size.max(1);
         let [lx, ly] = local.unwrap_or_else(|| default_local(d.nx, d.ny, max_wg));
         if d.nx % lx != 0 || d.ny % ly != 0 || lx * ly > max_wg {
@@ -150,6 +170,7 @@ impl ClStepper {
             coef,
             params,
             rho,
+            rho_padded,
             local: [lx, ly, 1],
             steps: 0,
         })
@@ -250,47 +271,75 @@ fn unpad_state(d: Dims, p: &[f32], fields: usize) -> Vec<f32> {
     out
 }
 
-impl Stepper for ClStepper {
-    fn step(&mut self, steps: usize) -> Result<()> {
+impl ClStepper {
+    /// Enqueues one step; with `sample`, a fixed-boundary step also writes the density of the
+    /// state it reads, summed from direction `sample` on, into `rho_padded`.
+    fn launch_step(&mut self, sample: Option<usize>) -> Result<()> {
         let (global, local) = self.step_range();
-        for _ in 0..steps {
-            let k = self.steps % 2;
-            let (src, dst) = (&self.bufs[k], &self.bufs[1 - k]);
-            unsafe {
-                ExecuteKernel::new(&self.step_kernel)
-                    .set_arg(src.raw())
-                    .set_arg(dst.raw())
-                    .set_arg(self.nu.raw())
-                    .set_arg(self.coef.raw())
-                    .set_arg(self.params.raw())
-                    .set_global_work_sizes(&global)
-                    .set_local_work_sizes(&local)
-                    .enqueue_nd_range(&self.queue)
-                    .map_err(cl_err("enqueueing lb_step"))?;
+        let k = self.steps % 2;
+        let (src, dst) = (&self.bufs[k], &self.bufs[1 - k]);
+        let rho_first = sample.map(|f| f as u32).unwrap_or(u32::MAX);
+        unsafe {
+            let mut run = ExecuteKernel::new(&self.step_kernel);
+            run.set_arg(src.raw())
+                .set_arg(dst.raw())
+                .set_arg(self.nu.raw())
+                .set_arg(self.coef.raw())
+                .set_arg(self.params.raw());
+            if self.hold_kernel.is_some() {
+                run.set_arg(self.rho_padded.raw()).set_arg(&rho_first);
             }
-            if let Some(hold) = &self.hold_kernel {
-                let d = self.dims;
-                for (axis, face) in [[d.ny, d.nz], [d.nx, d.nz], [d.nx, d.ny]]
-                    .iter()
-                    .enumerate()
-                {
-                    let axis = axis as u32;
-                    unsafe {
-                        ExecuteKernel::new(hold)
-                            .set_arg(dst.raw())
-                            .set_arg(self.params.raw())
-                            .set_arg(&axis)
-                            .set_global_work_sizes(face)
-                            .enqueue_nd_range(&self.queue)
-                            .map_err(cl_err("enqueueing lb_hold_faces"))?;
-                    }
+            run.set_global_work_sizes(&global)
+                .set_local_work_sizes(&local)
+                .enqueue_nd_range(&self.queue)
+                .map_err(cl_err("enqueueing lb_step"))?;
+        }
+        if let Some(hold) = &self.hold_kernel {
+            let d = self.dims;
+            for (axis, face) in [[d.ny, d.nz], [d.nx, d.nz], [d.nx, d.ny]]
+                .iter()
+                .enumerate()
+            {
+                let axis = axis as u32;
+                unsafe {
+                    ExecuteKernel::new(hold)
+                        .set_arg(dst.raw())
+                        .set_arg(self.params.raw())
+                        .set_arg(&axis)
+                        .set_global_work_sizes(face)
+                        .enqueue_nd_range(&self.queue)
+                        .map_err(cl_err("enqueueing lb_hold_faces"))?;
                 }
             }
-            self.steps += 1;
+        }
+        self.steps += 1;
+        Ok(())
+    }
+}
+
+impl Stepper for ClStepper {
+    fn step(&mut self, steps: usize) -> Result<()> {
+        for _ in 0..steps {
+            self.launch_step(None)?;
         }
         // Flush so work starts while the host goes on; a blocking read follows for results.
         self.queue.flush().map_err(cl_err("flushing lb_step"))?;
         Ok(())
+    }
+
+    fn step_and_sample(&mut self, steps: usize, first: usize) -> Result<Vec<f32>> {
+        assert!(steps >= 1);
+        if self.hold_kernel.is_none() {
+            self.step(steps - 1)?;
+            let rho = self.density(first)?;
+            self.step(1)?;
+            return Ok(rho);
+        }
+        for k in 0..steps {
+            self.launch_step((k + 1 == steps).then_some(first))?;
+        }
+        let padded = self.rho_padded.read(&self.queue)?;
+        Ok(unpad_state(self.dims, &padded, 1))
     }
 
     fn density(&mut self, first: usize) -> Result<Vec<f32>> {

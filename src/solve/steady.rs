@@ -82,24 +82,31 @@ impl SteadySolver for TimeStepping {
 }
 
 fn residual(new: &[f32], old: &[f32], interval: usize) -> f64 {
-    let scale = new.iter().fold(0.0f32, |m, v| m.max(v.abs())) as f64;
+    let (diff, scale) = max_diff_and_scale(new, old);
     if scale == 0.0 {
         return 0.0;
     }
-    let diff = new
-        .iter()
-        .zip(old)
-        .fold(0.0f32, |m, (a, b)| m.max((a - b).abs())) as f64;
     diff / (interval.max(1) as f64 * scale)
+}
+
+/// `(max |a - b|, max |b|)`, in parallel: this runs on every convergence check.
+fn max_diff_and_scale(a: &[f32], b: &[f32]) -> (f64, f64) {
+    use rayon::prelude::*;
+    let (d, s) = a
+        .par_chunks(1 << 16)
+        .zip(b.par_chunks(1 << 16))
+        .map(|(a, b)| {
+            a.iter().zip(b).fold((0.0f32, 0.0f32), |(d, s), (x, y)| {
+                (d.max((x - y).abs()), s.max(y.abs()))
+            })
+        })
+        .reduce(|| (0.0, 0.0), |p, q| (p.0.max(q.0), p.1.max(q.1)));
+    (d as f64, s as f64)
 }
 
 /// Relative max-norm error of `rho` against `reference`.
 pub fn relative_error(rho: &[f32], reference: &[f32]) -> f64 {
-    let scale = reference.iter().fold(0.0f32, |m, v| m.max(v.abs())) as f64;
-    let diff = rho
-        .iter()
-        .zip(reference)
-        .fold(0.0f32, |m, (a, b)| m.max((a - b).abs())) as f64;
+    let (diff, scale) = max_diff_and_scale(rho, reference);
     if scale == 0.0 {
         diff
     } else {
@@ -124,37 +131,39 @@ pub fn run_to_steady(
         settings.check_every.max(1)
     };
     let mut rows = Vec::new();
-    let mut prev = stepper.density(first)?;
+    // (step whose state was sampled, its density)
+    let mut prev = (0, stepper.density(first)?);
     let mut res = f64::INFINITY;
     let mut elapsed = 0.0;
     let mut converged = false;
     while stepper.steps_taken() < cap {
         let k = interval.min(cap - stepper.steps_taken());
         let t = Instant::now();
-        stepper.step(k)?;
-        stepper.finish()?;
-        let rho = if trace.is_some() {
+        let sample = if trace.is_some() {
+            stepper.step(k)?;
+            stepper.finish()?;
             elapsed += t.elapsed().as_secs_f64();
-            stepper.density(first)?
+            (stepper.steps_taken(), stepper.density(first)?)
         } else {
-            let r = stepper.density(first)?;
+            // Sampled in the last step's pass, one step behind: no extra pass per check.
+            let rho = stepper.step_and_sample(k, first)?;
             elapsed += t.elapsed().as_secs_f64();
-            r
+            (stepper.steps_taken() - 1, rho)
         };
-        res = residual(&rho, &prev, k);
+        res = residual(&sample.1, &prev.1, sample.0 - prev.0);
         if let Some(reference) = trace {
             rows.push(TraceRow {
                 step: stepper.steps_taken(),
                 elapsed,
                 residual: res,
-                error: Some(relative_error(&rho, reference)),
+                error: Some(relative_error(&sample.1, reference)),
             });
         }
         if let Some(bar) = progress {
             bar.set_position(stepper.steps_taken() as u64);
             bar.set_message(format!("residual {res:.2e}"));
         }
-        prev = rho;
+        prev = sample;
         if !res.is_finite() {
             break;
         }
@@ -167,8 +176,16 @@ pub fn run_to_steady(
         // A zero cap: report the start state.
         res = 0.0;
     }
+    // The exact density of the final state.
+    let t = Instant::now();
+    let density = if prev.0 == stepper.steps_taken() {
+        prev.1
+    } else {
+        stepper.density(first)?
+    };
+    elapsed += t.elapsed().as_secs_f64();
     let state = SteadyState {
-        density: prev,
+        density,
         steps: stepper.steps_taken(),
         residual: res,
         converged,

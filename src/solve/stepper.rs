@@ -7,6 +7,16 @@ pub trait Stepper {
     fn step(&mut self, steps: usize) -> Result<()>;
     /// Sampled density `sum_{i = first..18} f_i` per node, compact layout.
     fn density(&mut self, first: usize) -> Result<Vec<f32>>;
+    /// Steps `steps` (>= 1) times and returns the sampled density of the state the *last* step
+    /// started from: one step behind, which convergence checks accept in exchange for a
+    /// back-end fusing the sum into the update.
+    fn step_and_sample(&mut self, steps: usize, first: usize) -> Result<Vec<f32>> {
+        assert!(steps >= 1);
+        self.step(steps - 1)?;
+        let rho = self.density(first)?;
+        self.step(1)?;
+        Ok(rho)
+    }
     /// The full state, compact SoA.
     fn state(&mut self) -> Result<Vec<f32>>;
     /// Steps taken since the start state.
