@@ -1,27 +1,32 @@
-#![allow(clippy::needless_range_loop)]
-//! Benchmark of the LB solver at 128^3 on this machine's OpenCL device (PoCL in CI), printed
+//! Benchmark of the LB solver at 128^3 on this machine's OpenCL device (PoCL here), printed
 //! beside the machine's roofline measured in the same run.
 //!
-//! - ms per step and MLUPs/s for several work-group shapes (median of repeated 20-step runs);
+//! - ms per step and MLUPs/s of the dense and the structured collision kernel and several
+//!   work-group shapes (median of 7 runs of 20 steps; each configuration measured twice,
+//!   interleaved, since the machine is shared and noisy);
 //! - seconds per base solution per band to convergence, over all 19 base solutions of the
-//!   built-in crown in the green band (the slowest to converge: highest leaf albedo), with the
-//!   bake's warm start, and one cold start for comparison;
-//! - the roofline: a STREAM-like triad with rayon over 3 x 128 MB, and the floor it implies
-//!   for one step (156 bytes per node: 19 loads, 19 stores, nu).
+//!   built-in crown in the green band (the slowest band to converge: highest leaf albedo),
+//!   with the bake's warm start and stepper reuse, and one cold start for comparison;
+//! - error against run time: for B_0 and B_6, steps, seconds and the error each tolerance leaves
+//!   against a run 1000 x tighter;
+//! - the roofline: a STREAM-like triad with rayon over 3 x 128 MB, and the floor it implies for
+//!   one step (156 bytes per node: 19 loads, 19 stores, nu).
 //!
-//! Run: `cargo bench --bench lattice_step` (add `-- --quick` for steps only). Writes
-//! target/bench/lattice_step.csv.
+//! Run: `cargo bench --bench lattice_step` (add `-- --quick` for the step timings only).
+//! Writes target/bench/lattice_step.csv.
+
+#![allow(clippy::needless_range_loop)]
 
 use std::time::Instant;
 
 use forestcl::bake::warm_start;
-use forestcl::config::BakeSettings;
+use forestcl::config::{BakeSettings, SolverSettings};
 use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{Boundary, Dims};
 use forestcl::lattice::omega::Omega;
 use forestcl::solve::opencl::{ClStepper, Collision};
-use forestcl::solve::steady::run_to_steady;
-use forestcl::solve::{Problem, Stepper};
+use forestcl::solve::steady::{relative_error, relative_error_in};
+use forestcl::solve::{Backend, Problem, SteadySolver, Stepper, TimeStepping};
 use forestcl::voxels::builtin::builtin_crown;
 use rayon::prelude::*;
 
@@ -72,7 +77,8 @@ fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let settings = BakeSettings::default();
     let gbs = stream_triad();
-    let floor_ms = BYTES_PER_NODE * (N * N * N) as f64 / (gbs * 1e9) * 1e3;
+    let nodes = (N * N * N) as f64;
+    let floor_ms = BYTES_PER_NODE * nodes / (gbs * 1e9) * 1e3;
     let rt = forestcl::cl::runtime().expect("OpenCL device");
     let crown = builtin_crown(N);
     println!(
@@ -81,7 +87,7 @@ fn main() {
     );
     println!(
         "roofline: triad {gbs:.1} GB/s -> floor {floor_ms:.1} ms per 128^3 step ({:.0} MLUPs/s)",
-        (N * N * N) as f64 / floor_ms / 1e3
+        nodes / floor_ms / 1e3
     );
     let mut csv = String::from("what,config,value,unit\n");
     csv += &format!("triad,rayon,{gbs:.2},GB/s\nfloor,128^3,{floor_ms:.2},ms/step\n");
@@ -91,58 +97,62 @@ fn main() {
         "\n{:>10} {:>12} {:>10} {:>10} {:>8} {:>10}",
         "collision", "work-group", "ms/step", "MLUPs/s", "GB/s", "x floor"
     );
-    let mut best = (f64::INFINITY, [0, 0]);
     let configs = [
         (Collision::Dense, [128, 1]),
         (Collision::Structured, [128, 1]),
         (Collision::Structured, [128, 2]),
         (Collision::Structured, [128, 4]),
-        (Collision::Dense, [128, 1]),
-        (Collision::Structured, [128, 1]),
-        (Collision::Structured, [64, 2]),
+        (Collision::Structured, [64, 4]),
     ];
-    for (collision, local) in configs {
-        let mut st = ClStepper::with_options(&p, Some(local), collision).unwrap();
-        st.step(4).unwrap();
-        st.finish().unwrap();
-        let mut t = Vec::new();
-        for _ in 0..7 {
-            let s = Instant::now();
-            st.step(20).unwrap();
+    let mut runs: Vec<Vec<f64>> = vec![Vec::new(); configs.len()];
+    for _round in 0..2 {
+        for (k, (collision, local)) in configs.iter().enumerate() {
+            let mut st = ClStepper::with_options(&p, Some(*local), *collision).unwrap();
+            st.step(4).unwrap();
             st.finish().unwrap();
-            t.push(s.elapsed().as_secs_f64() / 20.0);
-        }
-        let ms = median(t) * 1e3;
-        let mlups = (N * N * N) as f64 / ms / 1e3;
-        let bw = BYTES_PER_NODE * (N * N * N) as f64 / (ms * 1e-3) / 1e9;
-        let name = format!("{collision:?}").to_lowercase();
-        println!(
-            "{name:>10} {:>12} {ms:>10.2} {mlups:>10.1} {bw:>8.1} {:>10.2}",
-            format!("{}x{}", local[0], local[1]),
-            ms / floor_ms
-        );
-        csv += &format!("step,{name} {}x{},{ms:.3},ms/step\n", local[0], local[1]);
-        if collision == Collision::Structured && ms < best.0 {
-            best = (ms, local);
+            for _ in 0..7 {
+                let s = Instant::now();
+                st.step(20).unwrap();
+                st.finish().unwrap();
+                runs[k].push(s.elapsed().as_secs_f64() / 20.0);
+            }
         }
     }
+    let mut best = (f64::INFINITY, 0);
+    for (k, (collision, local)) in configs.iter().enumerate() {
+        let ms = median(runs[k].clone()) * 1e3;
+        let name = format!("{collision:?}").to_lowercase();
+        let wg = format!("{}x{}", local[0], local[1]);
+        println!(
+            "{name:>10} {wg:>12} {ms:>10.2} {:>10.1} {:>8.1} {:>10.2}",
+            nodes / ms / 1e3,
+            BYTES_PER_NODE * nodes / (ms * 1e-3) / 1e9,
+            ms / floor_ms
+        );
+        csv += &format!("step,{name} {wg},{ms:.3},ms/step\n");
+        if *collision == Collision::Structured && ms < best.0 {
+            best = (ms, k);
+        }
+    }
+    let dense = median(runs[0].clone()) * 1e3;
+    println!("structured / dense step time: {:.2}", best.0 / dense);
     if quick {
         write_csv(&csv);
         return;
     }
 
     println!(
-        "\nsolves to convergence (green band, tolerance {:.0e}, best work-group {}x{}):",
-        settings.solver.tolerance, best.1[0], best.1[1]
+        "\nsolves to convergence (green band, tolerance {:.0e}, default work-group, one stepper reused as in a bake):",
+        settings.solver.tolerance
     );
+    let mut solver = TimeStepping::new(Backend::OpenCl);
     let mut secs = Vec::new();
     let mut steps = Vec::new();
     for j in 0..Q {
         // Timed from the warm start on, as a bake spends it (the density field is given).
         let s = Instant::now();
         let p = problem(j, true, &settings, &crown);
-        let mut st = ClStepper::with_options(&p, Some(best.1), Collision::Structured).unwrap();
-        let (state, _) = run_to_steady(&mut st, &p, &settings.solver, None, None).unwrap();
+        let state = solver.solve(&p, &settings.solver, None).unwrap();
         let dt = s.elapsed().as_secs_f64();
         secs.push(dt);
         steps.push(state.steps as f64);
@@ -150,25 +160,58 @@ fn main() {
         assert!(state.converged, "B_{j} did not converge");
     }
     let mean = secs.iter().sum::<f64>() / secs.len() as f64;
+    let med = median(secs.clone());
     println!(
-        "  warm start: median {:.2} s, mean {mean:.2} s per base solution; median {} steps; target 2.9 s (paper, GTX 280)",
-        median(secs.clone()),
-        median(steps.clone())
+        "  warm start: median {med:.2} s, mean {mean:.2} s per base solution; median {} steps; target <= 2.9 s (paper, GTX 280)",
+        median(steps)
     );
     let s = Instant::now();
     let p = problem(6, false, &settings, &crown);
-    let mut st = ClStepper::with_options(&p, Some(best.1), Collision::Structured).unwrap();
-    let (cold, _) = run_to_steady(&mut st, &p, &settings.solver, None, None).unwrap();
+    let cold = solver.solve(&p, &settings.solver, None).unwrap();
+    let cold_s = s.elapsed().as_secs_f64();
     println!(
-        "  cold start (B_6 from zero): {} steps, {:.2} s",
-        cold.steps,
-        s.elapsed().as_secs_f64()
+        "  cold start (B_6 from zero): {} steps, {cold_s:.2} s",
+        cold.steps
     );
     csv += &format!(
-        "solve_median,warm,{:.3},s\nsolve_mean,warm,{mean:.3},s\nsolve_cold,B_6,{:.3},s\n",
-        median(secs),
-        s.elapsed().as_secs_f64()
+        "solve_median,warm,{med:.3},s\nsolve_mean,warm,{mean:.3},s\nsolve_cold,B_6,{cold_s:.3},s\n"
     );
+
+    println!("\nerror against run time (max-norm error relative to the field's maximum, vs a run 1000 x tighter):");
+    println!(
+        "{:>6} {:>10} {:>7} {:>9} {:>14} {:>14}",
+        "B_j", "tolerance", "steps", "seconds", "error sampled", "error all"
+    );
+    for j in [0, 6] {
+        let p = problem(j, true, &settings, &crown);
+        let tight = SolverSettings {
+            tolerance: settings.solver.tolerance * 1e-3,
+            max_steps: 4096,
+            ..settings.solver.clone()
+        };
+        let reference = solver.solve(&p, &tight, None).unwrap();
+        let region = p.sampled_region();
+        for tol in [1e-4, 3e-5, 1e-5, 3e-6] {
+            let st = SolverSettings {
+                tolerance: tol,
+                ..settings.solver.clone()
+            };
+            let s = Instant::now();
+            let r = solver.solve(&p, &st, None).unwrap();
+            let dt = s.elapsed().as_secs_f64();
+            let err = relative_error_in(&r.density, &reference.density, region.as_deref());
+            let all = relative_error(&r.density, &reference.density);
+            println!(
+                "{:>6} {tol:>10.0e} {:>7} {dt:>9.2} {err:>14.2e} {all:>14.2e}",
+                format!("B_{j}"),
+                r.steps
+            );
+            csv += &format!(
+                "error,B_{j} tol {tol:.0e} steps {} s {dt:.2} all {all:.3e},{err:.3e},relative\n",
+                r.steps
+            );
+        }
+    }
     write_csv(&csv);
 }
 

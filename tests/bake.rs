@@ -53,18 +53,14 @@ fn opencl_bake_matches_reference_bake_and_round_trips() {
     let cl = bake(
         &input,
         &settings,
-        &mut TimeStepping {
-            backend: Backend::OpenCl,
-        },
+        &mut TimeStepping::new(Backend::OpenCl),
         |_| {},
     )
     .unwrap();
     let rf = bake(
         &input,
         &settings,
-        &mut TimeStepping {
-            backend: Backend::Reference,
-        },
+        &mut TimeStepping::new(Backend::Reference),
         |_| {},
     )
     .unwrap();

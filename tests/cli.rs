@@ -114,7 +114,7 @@ fn lattice_run_writes_a_numpy_array_and_a_report() {
     assert!(rho[5 + 12 * (5 + 12 * 11)] >= 1.0 && rho[5 + 12 * (5 + 12 * 3)] < 0.5);
     let csv = std::fs::read_to_string(dir.path().join("conv.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().collect();
-    assert_eq!(rows[0], "step,elapsed_s,residual,error");
+    assert_eq!(rows[0], "step,elapsed_s,residual,error,error_all");
     assert!(rows.len() > 5);
     let last_err: f64 = rows
         .last()

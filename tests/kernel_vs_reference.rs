@@ -129,3 +129,38 @@ fn compare_states(cl: &mut ClStepper, rf: &mut ReferenceStepper, what: &str) {
     let d = rel_max_diff(&cl.state().unwrap(), &rf.state().unwrap());
     assert!(d < TOL, "{what}: {d:.3e}");
 }
+
+#[test]
+fn a_reset_stepper_equals_a_fresh_one() {
+    use forestcl::solve::Stepper;
+    let dims = Dims::new(16, 9, 7).unwrap();
+    let a = random_problem(
+        dims,
+        omega(0.6, 0.3, 0.5, Transport::Absorbing),
+        Boundary::base(3),
+        5,
+    );
+    let b = random_problem(
+        dims,
+        omega(0.2, 0.7, -0.5, Transport::Seed),
+        Boundary::base(16),
+        6,
+    );
+    let mut reused = ClStepper::new(&a).unwrap();
+    reused.step(7).unwrap();
+    assert!(reused.reset(&b).unwrap());
+    let mut fresh = ClStepper::new(&b).unwrap();
+    reused.step(5).unwrap();
+    fresh.step(5).unwrap();
+    assert_eq!(reused.state().unwrap(), fresh.state().unwrap());
+    let p = random_problem(
+        dims,
+        omega(0.2, 0.7, 0.0, Transport::Seed),
+        Boundary::Periodic,
+        6,
+    );
+    assert!(
+        !reused.reset(&p).unwrap(),
+        "a periodic problem needs another kernel"
+    );
+}

@@ -68,6 +68,101 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
         Ok(())
     }
 
+    /// Copies `fields` stacked blocks of `extent` (x fastest) between compact host memory and
+    /// blocks of `pitch` on the device, at `origin` inside each device block: the lattice's
+    /// ghost padding is added or dropped by the copy itself.
+    pub fn write_blocks(
+        &mut self,
+        queue: &CommandQueue,
+        data: &[T],
+        fields: usize,
+        extent: [usize; 3],
+        pitch: [usize; 3],
+        origin: [usize; 3],
+    ) -> Result<()> {
+        let sz = std::mem::size_of::<T>();
+        let host_block: usize = extent.iter().product();
+        let dev_block: usize = pitch.iter().product();
+        assert_eq!(data.len(), fields * host_block);
+        assert!(self.len >= fields * dev_block);
+        for k in 0..fields {
+            let dev_origin = [origin[0] * sz, origin[1], origin[2] + k * pitch[2]];
+            let host_origin = [0, 0, k * extent[2]];
+            let region = [extent[0] * sz, extent[1], extent[2]];
+            unsafe {
+                queue.enqueue_write_buffer_rect(
+                    &mut self.buf,
+                    CL_BLOCKING,
+                    dev_origin.as_ptr(),
+                    host_origin.as_ptr(),
+                    region.as_ptr(),
+                    pitch[0] * sz,
+                    pitch[0] * pitch[1] * sz,
+                    extent[0] * sz,
+                    extent[0] * extent[1] * sz,
+                    data.as_ptr() as *mut std::ffi::c_void,
+                    &[],
+                )
+            }
+            .map_err(cl_err("writing a lattice block"))?;
+        }
+        Ok(())
+    }
+
+    /// The inverse of [`write_blocks`](Self::write_blocks).
+    pub fn read_blocks(
+        &self,
+        queue: &CommandQueue,
+        fields: usize,
+        extent: [usize; 3],
+        pitch: [usize; 3],
+        origin: [usize; 3],
+    ) -> Result<Vec<T>> {
+        let sz = std::mem::size_of::<T>();
+        let host_block: usize = extent.iter().product();
+        let mut out = vec![T::zeroed(); fields * host_block];
+        for k in 0..fields {
+            let dev_origin = [origin[0] * sz, origin[1], origin[2] + k * pitch[2]];
+            let host_origin = [0, 0, k * extent[2]];
+            let region = [extent[0] * sz, extent[1], extent[2]];
+            unsafe {
+                queue.enqueue_read_buffer_rect(
+                    &self.buf,
+                    CL_BLOCKING,
+                    dev_origin.as_ptr(),
+                    host_origin.as_ptr(),
+                    region.as_ptr(),
+                    pitch[0] * sz,
+                    pitch[0] * pitch[1] * sz,
+                    extent[0] * sz,
+                    extent[0] * extent[1] * sz,
+                    out.as_mut_ptr() as *mut std::ffi::c_void,
+                    &[],
+                )
+            }
+            .map_err(cl_err("reading a lattice block"))?;
+        }
+        Ok(out)
+    }
+
+    /// Fills the whole buffer with `value`.
+    pub fn fill(&mut self, queue: &CommandQueue, value: T) -> Result<()> {
+        if self.len == 0 {
+            return Ok(());
+        }
+        unsafe {
+            queue.enqueue_fill_buffer(
+                &mut self.buf,
+                &[value],
+                0,
+                self.len * std::mem::size_of::<T>(),
+                &[],
+            )
+        }
+        .map_err(cl_err("filling a device buffer"))?;
+        Ok(())
+    }
+
     pub fn raw(&self) -> &Buffer<T> {
         &self.buf
     }

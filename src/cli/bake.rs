@@ -63,7 +63,7 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     );
     let bar = forestcl::progress::bar(units as u64, "bake");
     let t = Instant::now();
-    let mut solver = TimeStepping { backend };
+    let mut solver = TimeStepping::new(backend);
     let names: Vec<String> = settings.bands.iter().map(|b| b.name.clone()).collect();
     let result = bake(&input, &settings, &mut solver, |s| {
         bar.inc(1);

@@ -150,22 +150,29 @@ pub fn uniform(dims: Dims, value: &[f32; Q]) -> Vec<f32> {
     f
 }
 
+/// Calls `visit(node index)` for every node of the outer layer.
+fn for_each_boundary_node(dims: Dims, mut visit: impl FnMut(usize)) {
+    for z in 0..dims.nz {
+        for y in 0..dims.ny {
+            if z == 0 || y == 0 || z + 1 == dims.nz || y + 1 == dims.ny {
+                (0..dims.nx).for_each(|x| visit(dims.index(x, y, z)));
+            } else {
+                visit(dims.index(0, y, z));
+                visit(dims.index(dims.nx - 1, y, z));
+            }
+        }
+    }
+}
+
 /// Overwrites boundary nodes of `f` with the fixed values (no-op for periodic).
 pub fn impose_boundary(dims: Dims, boundary: &Boundary, f: &mut [f32]) {
     let Some(bc) = boundary.values() else { return };
     let n = dims.nodes();
-    for z in 0..dims.nz {
-        for y in 0..dims.ny {
-            for x in 0..dims.nx {
-                if dims.is_boundary(x, y, z) {
-                    let k = dims.index(x, y, z);
-                    for i in 0..Q {
-                        f[i * n + k] = bc[i];
-                    }
-                }
-            }
+    for_each_boundary_node(dims, |k| {
+        for i in 0..Q {
+            f[i * n + k] = bc[i];
         }
-    }
+    });
 }
 
 /// Density field with boundary nodes cleared: under a fixed boundary they are sources, not
@@ -173,12 +180,7 @@ pub fn impose_boundary(dims: Dims, boundary: &Boundary, f: &mut [f32]) {
 pub fn effective_density(dims: Dims, boundary: &Boundary, nu: &[f32]) -> Vec<f32> {
     let mut out = nu.to_vec();
     if boundary.values().is_some() {
-        for (k, v) in out.iter_mut().enumerate() {
-            let [x, y, z] = dims.coords(k);
-            if dims.is_boundary(x, y, z) {
-                *v = 0.0;
-            }
-        }
+        for_each_boundary_node(dims, |k| out[k] = 0.0);
     }
     out
 }

@@ -12,7 +12,7 @@ use crate::cl::{cl_err, runtime, Runtime};
 use crate::error::Result;
 use crate::lattice::collision::Coefficients;
 use crate::lattice::d3q19::Q;
-use crate::lattice::grid::{Boundary, Dims, LANES};
+use crate::lattice::grid::{Boundary, Dims, GHOST, LANES};
 
 const STEP_ARGS: &[(&str, &str)] = &[
     ("f", "float*"),
@@ -83,6 +83,7 @@ pub struct ClStepper {
     rho_padded: DeviceBuffer<f32>,
     local: [usize; 3],
     steps: usize,
+    collision: Collision,
 }
 
 impl ClStepper {
@@ -117,35 +118,26 @@ impl ClStepper {
             Boundary::Fixed(_) => Some(checked_kernel(&rt.program, &HOLD)?),
             Boundary::Periodic => None,
         };
-        let padded = pad_state(d, &problem.initial, Q);
-        // The start state already holds the boundary values; lb_hold_faces restores them after
-        // every step.
-        let bufs = [
-            DeviceBuffer::from_slice(&rt.context, &queue, &padded)?,
-            DeviceBuffer::from_slice(&rt.context, &queue, &padded)?,
+        let ctx = &rt.context;
+        let stride = d.padded_nodes();
+        // Zeroed once: padding and ghost nodes must hold finite values; reset() then writes
+        // only real nodes.
+        let mut bufs = [
+            DeviceBuffer::new(ctx, Q * stride)?,
+            DeviceBuffer::new(ctx, Q * stride)?,
         ];
-        let nu = DeviceBuffer::from_slice(&rt.context, &queue, &pad_state(d, &problem.nu, 1))?;
-        let coef = match collision {
-            Collision::Structured => DeviceBuffer::from_slice(
-                &rt.context,
-                &queue,
-                &Coefficients::from_omega(&problem.omega)?.to_f32(),
-            )?,
-            Collision::Dense => {
-                DeviceBuffer::from_slice(&rt.context, &queue, &problem.omega.to_f32())?
-            }
+        let mut nu = DeviceBuffer::new(ctx, stride)?;
+        for b in bufs.iter_mut().chain([&mut nu]) {
+            b.fill(&queue, 0.0)?;
+        }
+        let coef_len = match collision {
+            Collision::Structured => crate::lattice::collision::COUNT,
+            Collision::Dense => Q * Q,
         };
-        let params =
-            DeviceBuffer::from_slice(&rt.context, &queue, &[lb_params(d, &problem.boundary)])?;
-        let rho = DeviceBuffer::new(&rt.context, d.nodes())?;
-        let rho_padded = DeviceBuffer::new(
-            &rt.context,
-            if hold_kernel.is_some() {
-                d.padded_nodes()
-            } else {
-                0
-            },
-        )?;
+        let coef = DeviceBuffer::new(ctx, coef_len)?;
+        let params = DeviceBuffer::new(ctx, 1)?;
+        let rho = DeviceBuffer::new(ctx, d.nodes())?;
+        let rho_padded = DeviceBuffer::new(ctx, if hold_kernel.is_some() { stride } else { 0 })?;
         let max_wg = rt.info.max_work_group_size.max(1);
         let [lx, ly] = local.unwrap_or_else(|| default_local(d.nx, d.ny, max_wg));
         if d.nx % lx != 0 || d.ny % ly != 0 || lx * ly > max_wg {
@@ -158,7 +150,7 @@ impl ClStepper {
                 ),
             ));
         }
-        Ok(ClStepper {
+        let mut stepper = ClStepper {
             rt,
             queue,
             step_kernel,
@@ -173,7 +165,32 @@ impl ClStepper {
             rho_padded,
             local: [lx, ly, 1],
             steps: 0,
-        })
+            collision,
+        };
+        stepper.load(problem)?;
+        Ok(stepper)
+    }
+
+    /// Writes the problem's density, coefficients, boundary and start state (the start state
+    /// into one buffer: every step overwrites all real nodes of the other).
+    fn load(&mut self, problem: &Problem) -> Result<()> {
+        let d = self.dims;
+        let (extent, pitch) = (d.as_array(), d.padded());
+        let origin = [GHOST; 3];
+        self.nu
+            .write_blocks(&self.queue, &problem.nu, 1, extent, pitch, origin)?;
+        match self.collision {
+            Collision::Structured => self.coef.write(
+                &self.queue,
+                &Coefficients::from_omega(&problem.omega)?.to_f32(),
+            )?,
+            Collision::Dense => self.coef.write(&self.queue, &problem.omega.to_f32())?,
+        }
+        self.params
+            .write(&self.queue, &[lb_params(d, &problem.boundary)])?;
+        self.bufs[0].write_blocks(&self.queue, &problem.initial, Q, extent, pitch, origin)?;
+        self.steps = 0;
+        Ok(())
     }
 
     pub fn device_name(&self) -> &str {
@@ -238,37 +255,6 @@ pub fn lb_params(d: Dims, boundary: &Boundary) -> LbParams {
         _pad2: 0,
         bc,
     }
-}
-
-/// Compact SoA (`fields` of them) to ghost-padded SoA.
-fn pad_state(d: Dims, f: &[f32], fields: usize) -> Vec<f32> {
-    let (n, s) = (d.nodes(), d.padded_nodes());
-    let mut out = vec![0.0f32; fields * s];
-    for i in 0..fields {
-        for z in 0..d.nz {
-            for y in 0..d.ny {
-                let src = i * n + d.index(0, y, z);
-                let dst = i * s + d.padded_index(0, y, z);
-                out[dst..dst + d.nx].copy_from_slice(&f[src..src + d.nx]);
-            }
-        }
-    }
-    out
-}
-
-fn unpad_state(d: Dims, p: &[f32], fields: usize) -> Vec<f32> {
-    let (n, s) = (d.nodes(), d.padded_nodes());
-    let mut out = vec![0.0f32; fields * n];
-    for i in 0..fields {
-        for z in 0..d.nz {
-            for y in 0..d.ny {
-                let dst = i * n + d.index(0, y, z);
-                let src = i * s + d.padded_index(0, y, z);
-                out[dst..dst + d.nx].copy_from_slice(&p[src..src + d.nx]);
-            }
-        }
-    }
-    out
 }
 
 impl ClStepper {
@@ -338,8 +324,9 @@ impl Stepper for ClStepper {
         for k in 0..steps {
             self.launch_step((k + 1 == steps).then_some(first))?;
         }
-        let padded = self.rho_padded.read(&self.queue)?;
-        Ok(unpad_state(self.dims, &padded, 1))
+        let d = self.dims;
+        self.rho_padded
+            .read_blocks(&self.queue, 1, d.as_array(), d.padded(), [GHOST; 3])
     }
 
     fn density(&mut self, first: usize) -> Result<Vec<f32>> {
@@ -360,12 +347,24 @@ impl Stepper for ClStepper {
     }
 
     fn state(&mut self) -> Result<Vec<f32>> {
-        let p = self.bufs[self.steps % 2].read(&self.queue)?;
-        Ok(unpad_state(self.dims, &p, Q))
+        let d = self.dims;
+        self.bufs[self.steps % 2].read_blocks(&self.queue, Q, d.as_array(), d.padded(), [GHOST; 3])
     }
 
     fn steps_taken(&self) -> usize {
         self.steps
+    }
+
+    fn reset(&mut self, problem: &Problem) -> Result<bool> {
+        let same_kind = matches!(
+            (problem.boundary, self.hold_kernel.is_some()),
+            (Boundary::Fixed(_), true) | (Boundary::Periodic, false)
+        );
+        if problem.dims != self.dims || !same_kind {
+            return Ok(false);
+        }
+        self.load(problem)?;
+        Ok(true)
     }
 
     fn finish(&mut self) -> Result<()> {

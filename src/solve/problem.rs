@@ -51,6 +51,35 @@ impl Problem {
     pub fn first_sampled_direction(&self) -> usize {
         first_sampled(self.omega.transport)
     }
+
+    /// Nodes a fragment can sample: those holding matter, grown by one node on every side (the
+    /// trilinear footprint). The convergence check looks only there: far from the plant the
+    /// field is never sampled, yet light fronts crossing empty space keep it changing for
+    /// about one lattice crossing. `None` when that is the whole lattice or nothing holds matter.
+    pub fn sampled_region(&self) -> Option<Vec<bool>> {
+        let d = self.dims;
+        let mut mask: Vec<bool> = self.nu.iter().map(|&v| v > 0.0).collect();
+        if !mask.iter().any(|&m| m) {
+            return None;
+        }
+        // Separable dilation: along x, then y, then z.
+        let strides = [1, d.nx, d.nx * d.ny];
+        let extents = [d.nx, d.ny, d.nz];
+        for axis in 0..3 {
+            let src = mask.clone();
+            for k in 0..d.nodes() {
+                let c = d.coords(k)[axis];
+                let lo = c > 0 && src[k - strides[axis]];
+                let hi = c + 1 < extents[axis] && src[k + strides[axis]];
+                mask[k] = src[k] || lo || hi;
+            }
+        }
+        if mask.iter().all(|&m| m) {
+            None
+        } else {
+            Some(mask)
+        }
+    }
 }
 
 pub fn first_sampled(t: Transport) -> usize {
@@ -69,4 +98,41 @@ pub fn density_of(f: &[f32], nodes: usize, first: usize) -> Vec<f32> {
         }
     }
     rho
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::omega::Medium;
+
+    #[test]
+    fn sampled_region_is_matter_grown_by_one_node() {
+        let d = Dims::cube(7).unwrap();
+        let mut nu = vec![0.0f32; d.nodes()];
+        nu[d.index(3, 2, 4)] = 0.5;
+        let omega = Omega::new(
+            Medium::new(0.5, 0.5, 0.0).unwrap(),
+            Transport::Absorbing,
+            1.0,
+        )
+        .unwrap();
+        let p = Problem::new(
+            d,
+            nu,
+            omega.clone(),
+            Boundary::vacuum(),
+            vec![0.0; Q * d.nodes()],
+        );
+        let m = p.sampled_region().unwrap();
+        assert_eq!(m.iter().filter(|&&v| v).count(), 27);
+        assert!(m[d.index(2, 1, 3)] && m[d.index(4, 3, 5)] && !m[d.index(5, 2, 4)]);
+        let empty = Problem::new(
+            d,
+            vec![0.0; d.nodes()],
+            omega,
+            Boundary::vacuum(),
+            vec![0.0; Q * d.nodes()],
+        );
+        assert!(empty.sampled_region().is_none());
+    }
 }

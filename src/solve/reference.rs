@@ -119,4 +119,9 @@ impl Stepper for ReferenceStepper {
     fn steps_taken(&self) -> usize {
         self.steps
     }
+
+    fn reset(&mut self, problem: &Problem) -> Result<bool> {
+        *self = ReferenceStepper::new(problem);
+        Ok(true)
+    }
 }

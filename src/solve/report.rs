@@ -50,25 +50,31 @@ pub fn trace(
 
 /// Writes `rows` to `csv` and a plot to the same name with `.svg`.
 pub fn write(csv: &Path, rows: &[TraceRow], title: &str) -> Result<()> {
-    let mut s = String::from("step,elapsed_s,residual,error\n");
+    let mut s = String::from("step,elapsed_s,residual,error,error_all\n");
     for r in rows {
+        let (e, a) = (r.error.unwrap_or(f64::NAN), r.error_all.unwrap_or(f64::NAN));
         let _ = writeln!(
             s,
-            "{},{:.6},{:.6e},{:.6e}",
-            r.step,
-            r.elapsed,
-            r.residual,
-            r.error.unwrap_or(f64::NAN)
+            "{},{:.6},{:.6e},{e:.6e},{a:.6e}",
+            r.step, r.elapsed, r.residual
         );
     }
     write_atomic(csv, s.as_bytes())?;
     let series = [
         Series {
-            label: "error vs converged",
+            label: "error (sampled region)",
             colour: "#c0392b",
             points: rows
                 .iter()
                 .map(|r| (r.elapsed, r.error.unwrap_or(0.0)))
+                .collect(),
+        },
+        Series {
+            label: "error (whole lattice)",
+            colour: "#e59866",
+            points: rows
+                .iter()
+                .map(|r| (r.elapsed, r.error_all.unwrap_or(0.0)))
                 .collect(),
         },
         Series {

@@ -1,6 +1,7 @@
 //! Steady state by time stepping: a [`SteadySolver`] over any [`Stepper`] back-end.
 //!
-//! Convergence is judged on the sampled field rho (the density a bake stores): the residual is
+//! Convergence is judged on the sampled field rho (the density a bake stores), over the nodes a
+//! fragment can sample ([`Problem::sampled_region`]): the residual is
 //! `max |rho(t) - rho(t - K)| / (K max |rho(t)|)`, the relative change per step over the last
 //! check interval K. The solve stops when it falls below the tolerance, or at the step cap,
 //! which is reported as not converged.
@@ -35,8 +36,11 @@ pub struct TraceRow {
     /// Seconds of stepping so far (read-backs for the trace itself excluded).
     pub elapsed: f64,
     pub residual: f64,
-    /// `max |rho - rho_ref| / max |rho_ref|` against a converged run, if one was given.
+    /// `max |rho - rho_ref| / max |rho_ref|` against a converged run, if one was given, over
+    /// the sampled region (where the residual is judged).
     pub error: Option<f64>,
+    /// The same over the whole lattice.
+    pub error_all: Option<f64>,
 }
 
 /// Anything that turns a problem into its steady state. Time stepping is one implementation;
@@ -64,9 +68,20 @@ pub fn new_stepper(backend: Backend, problem: &Problem) -> Result<Box<dyn Steppe
     })
 }
 
-/// Time stepping to steady state on a chosen back-end.
+/// Time stepping to steady state on a chosen back-end. Keeps its stepper between solves of
+/// the same lattice, so a bake allocates device memory once.
 pub struct TimeStepping {
-    pub backend: Backend,
+    backend: Backend,
+    stepper: Option<Box<dyn Stepper>>,
+}
+
+impl TimeStepping {
+    pub fn new(backend: Backend) -> Self {
+        TimeStepping {
+            backend,
+            stepper: None,
+        }
+    }
 }
 
 impl SteadySolver for TimeStepping {
@@ -76,29 +91,45 @@ impl SteadySolver for TimeStepping {
         settings: &SolverSettings,
         progress: Option<&ProgressBar>,
     ) -> Result<SteadyState> {
-        let mut stepper = new_stepper(self.backend, problem)?;
+        let reused = match self.stepper.as_mut() {
+            Some(st) => st.reset(problem)?,
+            None => false,
+        };
+        if !reused {
+            self.stepper = None; // free the old device memory first
+            self.stepper = Some(new_stepper(self.backend, problem)?);
+        }
+        let stepper = self.stepper.as_mut().expect("stepper");
         run_to_steady(stepper.as_mut(), problem, settings, progress, None).map(|(s, _)| s)
     }
 }
 
-fn residual(new: &[f32], old: &[f32], interval: usize) -> f64 {
-    let (diff, scale) = max_diff_and_scale(new, old);
+fn residual(new: &[f32], old: &[f32], interval: usize, region: Option<&[bool]>) -> f64 {
+    let (diff, scale) = max_diff_and_scale(new, old, region);
     if scale == 0.0 {
         return 0.0;
     }
     diff / (interval.max(1) as f64 * scale)
 }
 
-/// `(max |a - b|, max |b|)`, in parallel: this runs on every convergence check.
-fn max_diff_and_scale(a: &[f32], b: &[f32]) -> (f64, f64) {
+/// `(max |a - b|, max |b|)` over the nodes of `region` (all if None), in parallel: this runs
+/// on every convergence check.
+fn max_diff_and_scale(a: &[f32], b: &[f32], region: Option<&[bool]>) -> (f64, f64) {
     use rayon::prelude::*;
+    const CHUNK: usize = 1 << 16;
     let (d, s) = a
-        .par_chunks(1 << 16)
-        .zip(b.par_chunks(1 << 16))
-        .map(|(a, b)| {
-            a.iter().zip(b).fold((0.0f32, 0.0f32), |(d, s), (x, y)| {
-                (d.max((x - y).abs()), s.max(y.abs()))
-            })
+        .par_chunks(CHUNK)
+        .zip(b.par_chunks(CHUNK))
+        .enumerate()
+        .map(|(c, (a, b))| {
+            let inside = |k: usize| region.map(|m| m[c * CHUNK + k]).unwrap_or(true);
+            a.iter()
+                .zip(b)
+                .enumerate()
+                .filter(|(k, _)| inside(*k))
+                .fold((0.0f32, 0.0f32), |(d, s), (_, (x, y))| {
+                    (d.max((x - y).abs()), s.max(y.abs()))
+                })
         })
         .reduce(|| (0.0, 0.0), |p, q| (p.0.max(q.0), p.1.max(q.1)));
     (d as f64, s as f64)
@@ -106,7 +137,12 @@ fn max_diff_and_scale(a: &[f32], b: &[f32]) -> (f64, f64) {
 
 /// Relative max-norm error of `rho` against `reference`.
 pub fn relative_error(rho: &[f32], reference: &[f32]) -> f64 {
-    let (diff, scale) = max_diff_and_scale(rho, reference);
+    relative_error_in(rho, reference, None)
+}
+
+/// Relative max-norm error over the nodes of `region` (all if None).
+pub fn relative_error_in(rho: &[f32], reference: &[f32], region: Option<&[bool]>) -> f64 {
+    let (diff, scale) = max_diff_and_scale(rho, reference, region);
     if scale == 0.0 {
         diff
     } else {
@@ -131,6 +167,7 @@ pub fn run_to_steady(
         settings.check_every.max(1)
     };
     let mut rows = Vec::new();
+    let region = problem.sampled_region();
     // (step whose state was sampled, its density)
     let mut prev = (0, stepper.density(first)?);
     let mut res = f64::INFINITY;
@@ -150,13 +187,14 @@ pub fn run_to_steady(
             elapsed += t.elapsed().as_secs_f64();
             (stepper.steps_taken() - 1, rho)
         };
-        res = residual(&sample.1, &prev.1, sample.0 - prev.0);
+        res = residual(&sample.1, &prev.1, sample.0 - prev.0, region.as_deref());
         if let Some(reference) = trace {
             rows.push(TraceRow {
                 step: stepper.steps_taken(),
                 elapsed,
                 residual: res,
-                error: Some(relative_error(&sample.1, reference)),
+                error: Some(relative_error_in(&sample.1, reference, region.as_deref())),
+                error_all: Some(relative_error(&sample.1, reference)),
             });
         }
         if let Some(bar) = progress {

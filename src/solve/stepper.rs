@@ -1,5 +1,6 @@
 //! The time-stepping interface both back-ends (OpenCL kernel, plain-Rust reference) implement.
 
+use super::problem::Problem;
 use crate::error::Result;
 
 pub trait Stepper {
@@ -21,6 +22,11 @@ pub trait Stepper {
     fn state(&mut self) -> Result<Vec<f32>>;
     /// Steps taken since the start state.
     fn steps_taken(&self) -> usize;
+    /// Starts over on a new problem of the same lattice and boundary kind, reusing device
+    /// memory; `false` if this stepper cannot take it (the caller makes a new one).
+    fn reset(&mut self, _problem: &Problem) -> Result<bool> {
+        Ok(false)
+    }
     /// Blocks until queued work is done (for timing).
     fn finish(&mut self) -> Result<()> {
         Ok(())
