@@ -14,9 +14,10 @@ use crate::scene::optics::Band;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSettings {
-    /// Stop when the sampled field changes by less than this, relative to its maximum, per
-    /// step (averaged over a check interval). Default 1e-5, which left the field within about
-    /// 1e-3 of a converged run on the built-in plant (docs/solver.md).
+    /// Stop when the sampled field (where fragments sample it) changes by less than this,
+    /// relative to its maximum, per step (averaged over a check interval). Default 3e-5: on the
+    /// built-in crown at 128^3 it left an error of about 1e-4 of the field's maximum against a
+    /// run 1000 x tighter (docs/solver.md).
     pub tolerance: f64,
     /// Step cap; 0 means 8 x the longest lattice edge (the paper needed about 2 x). Reaching
     /// the cap is reported as not converged.
@@ -30,7 +31,7 @@ pub struct SolverSettings {
 impl Default for SolverSettings {
     fn default() -> Self {
         SolverSettings {
-            tolerance: 1e-5,
+            tolerance: 3e-5,
             max_steps: 0,
             check_every: 8,
             transport: Transport::Absorbing,

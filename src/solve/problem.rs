@@ -80,6 +80,26 @@ impl Problem {
             Some(mask)
         }
     }
+
+    /// Steps before light from a fixed boundary has reached every node of `region` (all nodes
+    /// if None): the largest distance, in steps, from such a node to the boundary layer. Until
+    /// then an unchanged field only means no light has arrived, so no solve may stop earlier.
+    pub fn arrival_steps(&self, region: Option<&[bool]>) -> usize {
+        if self.boundary.values().is_none() {
+            return 0;
+        }
+        let d = self.dims;
+        (0..d.nodes())
+            .filter(|&k| region.map(|m| m[k]).unwrap_or(true))
+            .map(|k| {
+                let [x, y, z] = d.coords(k);
+                x.min(d.nx - 1 - x)
+                    .min(y.min(d.ny - 1 - y))
+                    .min(z.min(d.nz - 1 - z))
+            })
+            .max()
+            .unwrap_or(0)
+    }
 }
 
 pub fn first_sampled(t: Transport) -> usize {

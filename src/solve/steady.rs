@@ -168,6 +168,7 @@ pub fn run_to_steady(
     };
     let mut rows = Vec::new();
     let region = problem.sampled_region();
+    let arrival = problem.arrival_steps(region.as_deref());
     // (step whose state was sampled, its density)
     let mut prev = (0, stepper.density(first)?);
     let mut res = f64::INFINITY;
@@ -205,7 +206,7 @@ pub fn run_to_steady(
         if !res.is_finite() {
             break;
         }
-        if res < settings.tolerance {
+        if res < settings.tolerance && stepper.steps_taken() >= arrival {
             converged = true;
             break;
         }
