@@ -1,8 +1,9 @@
 //! Platforms, devices and the process-wide OpenCL runtime.
 //!
 //! The device is chosen once per process: `--device` (which sets `FORESTCL_DEVICE`) or the
-//! environment variable, else the first usable device. The selector is a global index from
-//! `forestcl info` ("1"), a platform:device pair ("0:1"), or part of the device name.
+//! environment variable, else the first device that builds the kernels. The selector is a
+//! global index from `forestcl info` ("1"), a platform:device pair ("0:1"), or part of the
+//! device name.
 
 use std::sync::OnceLock;
 
@@ -133,8 +134,26 @@ pub fn runtime() -> Result<&'static Runtime> {
 }
 
 impl Runtime {
+    /// The selected device, or without a selector the first device that builds the program.
     fn create(selector: Option<&str>) -> Result<Runtime> {
-        let info = choose(&list_devices()?, selector)?;
+        let devices = list_devices()?;
+        if selector.is_some_and(|s| !s.trim().is_empty()) {
+            return Self::on(choose(&devices, selector)?);
+        }
+        let mut failures = Vec::new();
+        for info in devices {
+            let name = info.name.clone();
+            match Self::on(info) {
+                Ok(rt) => return Ok(rt),
+                Err(e) => failures.push(format!("{name}: {e}")),
+            }
+        }
+        Err(Error::NoDevice {
+            detail: failures.join("; "),
+        })
+    }
+
+    fn on(info: DeviceInfo) -> Result<Runtime> {
         let device = Device::new(info.id as _);
         let context = Context::from_device(&device)
             .map_err(cl_err(format!("creating a context on {}", info.name)))?;
