@@ -5,6 +5,34 @@
 //!
 //! Pipeline, one module each: scene -> voxels -> lattice (model) -> solve -> bake, with OpenCL
 //! plumbing in `cl` and file formats in `io`.
+//!
+//! Relighting blends three base solutions per sun direction. Which three, and with what
+//! weights, for sunlight travelling down and a little towards +x (the direction photons
+//! travel, in the model's lattice frame):
+//!
+//! ```
+//! use forestcl::lattice::basis::select;
+//!
+//! let b = select([0.2, 0.0, -1.0]).unwrap();
+//! assert_eq!(b.indices[0], 6); // -z, the axial direction nearest the sun's travel
+//! assert!((b.weights.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+//! ```
+//!
+//! A solve, on the first OpenCL device (PoCL on a CPU is enough):
+//!
+//! ```no_run
+//! use forestcl::config::SolverSettings;
+//! use forestcl::lattice::{d3q19::Q, grid::{Boundary, Dims}, omega::{Medium, Omega, Transport}};
+//! use forestcl::solve::{Backend, Problem, SteadySolver, TimeStepping};
+//!
+//! let dims = Dims::cube(32)?;
+//! let omega = Omega::new(Medium::new(0.3, 0.7, 0.1)?, Transport::Absorbing, 0.2)?;
+//! let sky_from_above = Boundary::base(6);
+//! let p = Problem::new(dims, vec![0.2; dims.nodes()], omega, sky_from_above, vec![0.0; Q * dims.nodes()]);
+//! let state = TimeStepping::new(Backend::OpenCl).solve(&p, &SolverSettings::default(), None)?;
+//! println!("{} steps, converged: {}", state.steps, state.converged);
+//! # Ok::<(), forestcl::Error>(())
+//! ```
 
 pub mod bake;
 pub mod cl;

@@ -68,38 +68,22 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
         Ok(())
     }
 
-    /// Copies `fields` stacked blocks of `extent` (x fastest) between compact host memory and
-    /// blocks of `pitch` on the device, at `origin` inside each device block: the lattice's
-    /// ghost padding is added or dropped by the copy itself.
-    pub fn write_blocks(
-        &mut self,
-        queue: &CommandQueue,
-        data: &[T],
-        fields: usize,
-        extent: [usize; 3],
-        pitch: [usize; 3],
-        origin: [usize; 3],
-    ) -> Result<()> {
-        let sz = std::mem::size_of::<T>();
-        let host_block: usize = extent.iter().product();
-        let dev_block: usize = pitch.iter().product();
-        assert_eq!(data.len(), fields * host_block);
-        assert!(self.len >= fields * dev_block);
-        for k in 0..fields {
-            let dev_origin = [origin[0] * sz, origin[1], origin[2] + k * pitch[2]];
-            let host_origin = [0, 0, k * extent[2]];
-            let region = [extent[0] * sz, extent[1], extent[2]];
+    /// Writes compact host blocks into the device layout `b` describes.
+    pub fn write_blocks(&mut self, queue: &CommandQueue, data: &[T], b: &Blocks) -> Result<()> {
+        assert_eq!(data.len(), b.host_len());
+        assert!(self.len >= b.device_len());
+        for r in b.rects::<T>() {
             unsafe {
                 queue.enqueue_write_buffer_rect(
                     &mut self.buf,
                     CL_BLOCKING,
-                    dev_origin.as_ptr(),
-                    host_origin.as_ptr(),
-                    region.as_ptr(),
-                    pitch[0] * sz,
-                    pitch[0] * pitch[1] * sz,
-                    extent[0] * sz,
-                    extent[0] * extent[1] * sz,
+                    r.device_origin.as_ptr(),
+                    r.host_origin.as_ptr(),
+                    r.region.as_ptr(),
+                    r.device_pitch[0],
+                    r.device_pitch[1],
+                    r.host_pitch[0],
+                    r.host_pitch[1],
                     data.as_ptr() as *mut std::ffi::c_void,
                     &[],
                 )
@@ -109,33 +93,22 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
         Ok(())
     }
 
-    /// The inverse of [`write_blocks`](Self::write_blocks).
-    pub fn read_blocks(
-        &self,
-        queue: &CommandQueue,
-        fields: usize,
-        extent: [usize; 3],
-        pitch: [usize; 3],
-        origin: [usize; 3],
-    ) -> Result<Vec<T>> {
-        let sz = std::mem::size_of::<T>();
-        let host_block: usize = extent.iter().product();
-        let mut out = vec![T::zeroed(); fields * host_block];
-        for k in 0..fields {
-            let dev_origin = [origin[0] * sz, origin[1], origin[2] + k * pitch[2]];
-            let host_origin = [0, 0, k * extent[2]];
-            let region = [extent[0] * sz, extent[1], extent[2]];
+    /// Reads the device layout `b` describes back into compact host blocks.
+    pub fn read_blocks(&self, queue: &CommandQueue, b: &Blocks) -> Result<Vec<T>> {
+        assert!(self.len >= b.device_len());
+        let mut out = vec![T::zeroed(); b.host_len()];
+        for r in b.rects::<T>() {
             unsafe {
                 queue.enqueue_read_buffer_rect(
                     &self.buf,
                     CL_BLOCKING,
-                    dev_origin.as_ptr(),
-                    host_origin.as_ptr(),
-                    region.as_ptr(),
-                    pitch[0] * sz,
-                    pitch[0] * pitch[1] * sz,
-                    extent[0] * sz,
-                    extent[0] * extent[1] * sz,
+                    r.device_origin.as_ptr(),
+                    r.host_origin.as_ptr(),
+                    r.region.as_ptr(),
+                    r.device_pitch[0],
+                    r.device_pitch[1],
+                    r.host_pitch[0],
+                    r.host_pitch[1],
                     out.as_mut_ptr() as *mut std::ffi::c_void,
                     &[],
                 )
@@ -165,5 +138,46 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
 
     pub fn raw(&self) -> &Buffer<T> {
         &self.buf
+    }
+}
+
+/// `fields` stacked 3D blocks of `extent` (x fastest), compact on the host, and on the device
+/// blocks of `pitch` with the data at `origin` inside each: the lattice's ghost padding is added
+/// or dropped by the copy itself.
+pub struct Blocks {
+    pub fields: usize,
+    pub extent: [usize; 3],
+    pub pitch: [usize; 3],
+    pub origin: [usize; 3],
+}
+
+/// One rectangular copy, in bytes along x and in rows and slices otherwise (clEnqueue*Rect).
+struct Rect {
+    device_origin: [usize; 3],
+    host_origin: [usize; 3],
+    region: [usize; 3],
+    device_pitch: [usize; 2],
+    host_pitch: [usize; 2],
+}
+
+impl Blocks {
+    fn host_len(&self) -> usize {
+        self.fields * self.extent.iter().product::<usize>()
+    }
+
+    fn device_len(&self) -> usize {
+        self.fields * self.pitch.iter().product::<usize>()
+    }
+
+    fn rects<T>(&self) -> impl Iterator<Item = Rect> + '_ {
+        let sz = std::mem::size_of::<T>();
+        let (e, p, o) = (self.extent, self.pitch, self.origin);
+        (0..self.fields).map(move |k| Rect {
+            device_origin: [o[0] * sz, o[1], o[2] + k * p[2]],
+            host_origin: [0, 0, k * e[2]],
+            region: [e[0] * sz, e[1], e[2]],
+            device_pitch: [p[0] * sz, p[0] * p[1] * sz],
+            host_pitch: [e[0] * sz, e[0] * e[1] * sz],
+        })
     }
 }

@@ -5,7 +5,7 @@ use opencl3::kernel::{ExecuteKernel, Kernel};
 
 use super::problem::Problem;
 use super::stepper::Stepper;
-use crate::cl::buffer::DeviceBuffer;
+use crate::cl::buffer::{Blocks, DeviceBuffer};
 use crate::cl::kernel::{checked_kernel, KernelSig};
 use crate::cl::layout::LbParams;
 use crate::cl::{cl_err, runtime, Runtime};
@@ -175,10 +175,8 @@ impl ClStepper {
     /// into one buffer: every step overwrites all real nodes of the other).
     fn load(&mut self, problem: &Problem) -> Result<()> {
         let d = self.dims;
-        let (extent, pitch) = (d.as_array(), d.padded());
-        let origin = [GHOST; 3];
         self.nu
-            .write_blocks(&self.queue, &problem.nu, 1, extent, pitch, origin)?;
+            .write_blocks(&self.queue, &problem.nu, &lattice_blocks(d, 1))?;
         match self.collision {
             Collision::Structured => self.coef.write(
                 &self.queue,
@@ -188,7 +186,7 @@ impl ClStepper {
         }
         self.params
             .write(&self.queue, &[lb_params(d, &problem.boundary)])?;
-        self.bufs[0].write_blocks(&self.queue, &problem.initial, Q, extent, pitch, origin)?;
+        self.bufs[0].write_blocks(&self.queue, &problem.initial, &lattice_blocks(d, Q))?;
         self.steps = 0;
         Ok(())
     }
@@ -234,6 +232,16 @@ fn default_local(nx: usize, ny: usize, max_wg: usize) -> [usize; 2] {
     };
     let lx = divisor(nx, cap.min(256));
     [lx, divisor(ny, (cap / lx).min(4))]
+}
+
+/// `fields` compact lattice fields against their ghost-padded device storage.
+fn lattice_blocks(d: Dims, fields: usize) -> Blocks {
+    Blocks {
+        fields,
+        extent: d.as_array(),
+        pitch: d.padded(),
+        origin: [GHOST; 3],
+    }
 }
 
 pub fn lb_params(d: Dims, boundary: &Boundary) -> LbParams {
@@ -326,7 +334,7 @@ impl Stepper for ClStepper {
         }
         let d = self.dims;
         self.rho_padded
-            .read_blocks(&self.queue, 1, d.as_array(), d.padded(), [GHOST; 3])
+            .read_blocks(&self.queue, &lattice_blocks(d, 1))
     }
 
     fn density(&mut self, first: usize) -> Result<Vec<f32>> {
@@ -348,7 +356,7 @@ impl Stepper for ClStepper {
 
     fn state(&mut self) -> Result<Vec<f32>> {
         let d = self.dims;
-        self.bufs[self.steps % 2].read_blocks(&self.queue, Q, d.as_array(), d.padded(), [GHOST; 3])
+        self.bufs[self.steps % 2].read_blocks(&self.queue, &lattice_blocks(d, Q))
     }
 
     fn steps_taken(&self) -> usize {
