@@ -164,3 +164,44 @@ fn a_reset_stepper_equals_a_fresh_one() {
         "a periodic problem needs another kernel"
     );
 }
+
+#[test]
+fn in_place_update_matches_the_reference_at_odd_and_even_steps() {
+    use forestcl::solve::inplace::InPlaceStepper;
+    let dims = Dims::new(13, 8, 7).unwrap(); // nx not a multiple of the 8 lanes
+    for transport in [Transport::Seed, Transport::Absorbing] {
+        let o = omega(0.55, 0.35, 0.6, transport);
+        for j in 0..19 {
+            let p = random_problem(dims, o.clone(), Boundary::base(j), 300 + j as u64);
+            let mut ip = InPlaceStepper::new(&p).unwrap();
+            let mut rf = ReferenceStepper::new(&p);
+            for steps in [1, 2, 5] {
+                ip.step(steps).unwrap();
+                rf.step(steps).unwrap();
+                let what = format!("{transport:?} B_{j} after {} steps", rf.steps_taken());
+                let d = rel_max_diff(&ip.state().unwrap(), &rf.state().unwrap());
+                assert!(d < TOL, "{what}: state differs by {d:.3e}");
+                for first in [0, 1] {
+                    let d = rel_max_diff(&ip.density(first).unwrap(), &rf.density(first).unwrap());
+                    assert!(d < TOL, "{what}: density differs by {d:.3e}");
+                }
+            }
+            for steps in [3, 4] {
+                let a = ip.step_and_sample(steps, 1).unwrap();
+                let b = rf.step_and_sample(steps, 1).unwrap();
+                assert!(
+                    rel_max_diff(&a, &b) < TOL,
+                    "{transport:?} B_{j}: sampled density differs"
+                );
+            }
+            assert!(ip.reset(&p).unwrap());
+            ip.step(3).unwrap();
+            let mut fresh = ReferenceStepper::new(&p);
+            fresh.step(3).unwrap();
+            assert!(
+                rel_max_diff(&ip.state().unwrap(), &fresh.state().unwrap()) < TOL,
+                "after reset"
+            );
+        }
+    }
+}

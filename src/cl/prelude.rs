@@ -5,7 +5,7 @@ use std::fmt::Write;
 
 use super::layout::layout_defines;
 use crate::lattice::collision::{collide_dense_source, collide_source, index_defines, POS_DEFINE};
-use crate::lattice::d3q19::{C, Q, W};
+use crate::lattice::d3q19::{C, OPP, Q, W};
 use crate::lattice::grid::{GHOST, LANES};
 
 pub fn prelude() -> String {
@@ -17,6 +17,8 @@ pub fn prelude() -> String {
         let v: Vec<String> = C.iter().map(|c| c[axis].to_string()).collect();
         writeln!(s, "__constant int {name}[LB_Q] = {{{}}};", v.join(", ")).unwrap();
     }
+    let opp: Vec<String> = OPP.iter().map(|o| o.to_string()).collect();
+    writeln!(s, "__constant int LB_OPP[LB_Q] = {{{}}};", opp.join(", ")).unwrap();
     let w: Vec<String> = W.iter().map(|w| format!("{:.9e}f", w)).collect();
     writeln!(s, "__constant float LB_W[LB_Q] = {{{}}};", w.join(", ")).unwrap();
     for (name, value) in layout_defines() {

@@ -13,7 +13,10 @@ use super::runtime::Runtime;
 use crate::error::{Error, Result};
 
 /// Kernel sources in build order, by file name.
-pub const SOURCES: &[(&str, &str)] = &[("lb_step.cl", include_str!("../../kernels/lb_step.cl"))];
+pub const SOURCES: &[(&str, &str)] = &[
+    ("lb_step.cl", include_str!("../../kernels/lb_step.cl")),
+    ("lb_step_aa.cl", include_str!("../../kernels/lb_step_aa.cl")),
+];
 
 /// Options: argument info for the signature checks; `a*b+c` contraction (notes/platform.md).
 pub const BUILD_OPTIONS: &str = "-cl-std=CL1.2 -cl-kernel-arg-info -cl-mad-enable";

@@ -69,10 +69,11 @@ impl Dims {
         x == 0 || y == 0 || z == 0 || x + 1 == self.nx || y + 1 == self.ny || z + 1 == self.nz
     }
 
-    /// Storage extents with the ghost shell.
+    /// Storage extents: the ghost shell, with rows rounded up to whole groups of lanes so the
+    /// last group of a row never reaches into the next one.
     pub fn padded(&self) -> [usize; 3] {
         [
-            self.nx + 2 * GHOST,
+            self.nx.div_ceil(LANES) * LANES + 2 * GHOST,
             self.ny + 2 * GHOST,
             self.nz + 2 * GHOST,
         ]

@@ -2,6 +2,7 @@
 //! reference), steady state behind the [`steady::SteadySolver`] interface, the uncollided beam
 //! and the error-against-run-time report.
 
+pub mod inplace;
 pub mod opencl;
 pub mod problem;
 pub mod reference;

@@ -52,11 +52,11 @@ pub enum Collision {
     /// The dense 19 x 19 product; fixed boundaries only. The benchmark's baseline.
     Dense,
 }
-const HOLD: KernelSig = KernelSig {
+pub(crate) const HOLD: KernelSig = KernelSig {
     name: "lb_hold_faces",
     args: &[("g", "float*"), ("p", "LbParams*"), ("axis", "uint")],
 };
-const DENSITY: KernelSig = KernelSig {
+pub(crate) const DENSITY: KernelSig = KernelSig {
     name: "lb_density",
     args: &[
         ("f", "float*"),
@@ -208,21 +208,24 @@ impl ClStepper {
     fn step_range(&self) -> ([usize; 3], [usize; 3]) {
         match self.hold_kernel {
             // Fixed boundary: LANES nodes per work-item along x.
-            Some(_) => {
-                let groups = self.dims.nx.div_ceil(LANES);
-                let lx = (self.local[0] / LANES).max(1);
-                let lx = (1..=lx).rev().find(|l| groups % l == 0).unwrap_or(1);
-                ([groups, self.dims.ny, self.dims.nz], [lx, self.local[1], 1])
-            }
+            Some(_) => lane_range(self.dims, self.local),
             None => (self.global(), self.local),
         }
     }
 }
 
+/// Global and local size of a float8-lane kernel for a node work-group shape `local`.
+pub(crate) fn lane_range(d: Dims, local: [usize; 3]) -> ([usize; 3], [usize; 3]) {
+    let groups = d.nx.div_ceil(LANES);
+    let lx = (local[0] / LANES).max(1);
+    let lx = (1..=lx).rev().find(|l| groups % l == 0).unwrap_or(1);
+    ([groups, d.ny, d.nz], [lx, local[1], 1])
+}
+
 /// Work-group shape: a row of up to 256 nodes along x, then rows along y up to 512 work-items
 /// (notes/platform.md: 128-512 fastest; the benchmark measured 128 x 2 and 128 x 4 best at
 /// 128^3, docs/solver.md).
-fn default_local(nx: usize, ny: usize, max_wg: usize) -> [usize; 2] {
+pub(crate) fn default_local(nx: usize, ny: usize, max_wg: usize) -> [usize; 2] {
     let cap = max_wg.clamp(1, 512);
     let divisor = |n: usize, limit: usize| {
         (1..=n.min(limit).max(1))
@@ -235,7 +238,7 @@ fn default_local(nx: usize, ny: usize, max_wg: usize) -> [usize; 2] {
 }
 
 /// `fields` compact lattice fields against their ghost-padded device storage.
-fn lattice_blocks(d: Dims, fields: usize) -> Blocks {
+pub(crate) fn lattice_blocks(d: Dims, fields: usize) -> Blocks {
     Blocks {
         fields,
         extent: d.as_array(),

@@ -1,0 +1,74 @@
+/* In-place ("AA pattern") update of eq. (2) on one buffer, fixed boundary. Two kinds of step
+ * alternate, and each node reads and then writes the same 19 locations, so a store always hits
+ * the cache line its load brought in: no write-allocate traffic, and half the memory of two
+ * buffers.
+ *   even step: read own f_i at (i, r), collide, write the result for direction i to (opp i, r);
+ *   odd step:  read f_i at (opp i, r - c_i) (the neighbour's swapped post-collision value),
+ *              collide, write the result for direction i to (i, r + c_i).
+ * After an odd step lb_aa_hold() restores the held boundary: each boundary node's own slots
+ * and what it streams into its neighbours. After an even step nothing is needed: boundary nodes
+ * hold no matter, so their collision returns their held values exactly.
+ * Same float8 lanes and padding as the push kernels (lb_step.cl). */
+
+#define LB_OFF(i) (LB_CX[i] + px * (LB_CY[i] + py * LB_CZ[i]))
+#define LB_AA_LOAD_EVEN(i) vload8(0, a + (i) * S + s)
+#define LB_AA_EMIT_EVEN(i, v) vstore8((v), 0, a + LB_OPP[i] * S + s)
+#define LB_AA_LOAD_ODD(i) vload8(0, a + LB_OPP[i] * S + s - LB_OFF(i))
+#define LB_AA_EMIT_ODD(i, v) vstore8((v), 0, a + (i) * S + s + LB_OFF(i))
+
+/* With rho_first < LB_Q the step also writes rho = sum_{i >= rho_first} f_i of the state it
+ * reads (storage layout). After an odd step's read, boundary nodes' sums are meaningless (they
+ * gathered from the ghost shell); the host replaces them with the held values. */
+#define LB_AA_KERNEL(NAME, LOAD, EMIT)                                                           \
+    kernel void NAME(global float *a, global const float *restrict nu,                           \
+                     constant float *restrict k, constant LbParams *p,                           \
+                     global float *restrict rho, const uint rho_first) {                         \
+        const long x = get_global_id(0) * LB_LANES, y = get_global_id(1), z = get_global_id(2);  \
+        const long S = p->stride, px = p->px, py = p->py;                                        \
+        const long s = lb_store(p, x, y, z);                                                     \
+        if (rho_first < LB_Q) {                                                                  \
+            float8 r = (float8)(0.0f);                                                           \
+            for (uint i = rho_first; i < LB_Q; i++) r += LOAD(i);                                \
+            vstore8(r, 0, rho + s);                                                              \
+        }                                                                                        \
+        const float8 n = vload8(0, nu + s);                                                      \
+        LB_COLLIDE(float8, LOAD, n, k, EMIT)                                                     \
+    }
+LB_AA_KERNEL(lb_aa_even, LB_AA_LOAD_EVEN, LB_AA_EMIT_EVEN)
+LB_AA_KERNEL(lb_aa_odd, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD)
+
+/* After an odd step: on the two faces normal to `axis`, set each boundary node's own slots and
+ * the slots it streams into (i, b + c_i) to the held values. */
+kernel void lb_aa_hold(global float *restrict a, constant LbParams *p, const uint axis) {
+    const long u = get_global_id(0), v = get_global_id(1);
+    const long S = p->stride, px = p->px, py = p->py;
+    long b[2];
+    if (axis == 0) {
+        b[0] = lb_store(p, 0, u, v);
+        b[1] = lb_store(p, (long)p->nx - 1, u, v);
+    } else if (axis == 1) {
+        b[0] = lb_store(p, u, 0, v);
+        b[1] = lb_store(p, u, (long)p->ny - 1, v);
+    } else {
+        b[0] = lb_store(p, u, v, 0);
+        b[1] = lb_store(p, u, v, (long)p->nz - 1);
+    }
+    for (int side = 0; side < 2; side++)
+        for (int i = 0; i < LB_Q; i++) {
+            a[i * S + b[side]] = p->bc[i];
+            a[i * S + b[side] + LB_OFF(i)] = p->bc[i];
+        }
+}
+
+/* rho of the state after an even number of in-place steps is a plain sum (lb_density); after
+ * an odd number the values sit swapped at the upstream neighbour. Boundary nodes: held values. */
+kernel void lb_aa_density_odd(global const float *restrict a, global float *restrict rho,
+                              constant LbParams *p, const uint first) {
+    const long x = get_global_id(0), y = get_global_id(1), z = get_global_id(2);
+    const long S = p->stride, px = p->px, py = p->py;
+    const long s = lb_store(p, x, y, z);
+    const int held = x == 0 || y == 0 || z == 0 || x == (long)p->nx - 1 || y == (long)p->ny - 1 || z == (long)p->nz - 1;
+    float sum = 0.0f;
+    for (uint i = first; i < LB_Q; i++) sum += held ? p->bc[i] : a[LB_OPP[i] * S + s - LB_OFF(i)];
+    rho[x + (long)p->nx * (y + (long)p->ny * z)] = sum;
+}

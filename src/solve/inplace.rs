@@ -1,0 +1,275 @@
+//! The in-place OpenCL back-end for fixed boundaries (kernels/lb_step_aa.cl): one buffer, even
+//! and odd steps alternating, so stores hit the lines their loads fetched. Same collision code,
+//! lanes and ghost padding as the push back-end ([`super::opencl::ClStepper`]).
+
+use opencl3::command_queue::CommandQueue;
+use opencl3::kernel::{ExecuteKernel, Kernel};
+
+use super::opencl::{default_local, lane_range, lattice_blocks, lb_params, DENSITY};
+use super::problem::Problem;
+use super::stepper::Stepper;
+use crate::cl::buffer::DeviceBuffer;
+use crate::cl::kernel::{checked_kernel, KernelSig};
+use crate::cl::layout::LbParams;
+use crate::cl::{cl_err, runtime};
+use crate::error::{Error, Result};
+use crate::lattice::collision::{Coefficients, COUNT};
+use crate::lattice::d3q19::{C, OPP, Q};
+use crate::lattice::grid::{Boundary, Dims};
+
+const STEP_ARGS: &[(&str, &str)] = &[
+    ("a", "float*"),
+    ("nu", "float*"),
+    ("k", "float*"),
+    ("p", "LbParams*"),
+    ("rho", "float*"),
+    ("rho_first", "uint"),
+];
+const EVEN: KernelSig = KernelSig {
+    name: "lb_aa_even",
+    args: STEP_ARGS,
+};
+const ODD: KernelSig = KernelSig {
+    name: "lb_aa_odd",
+    args: STEP_ARGS,
+};
+const HOLD: KernelSig = KernelSig {
+    name: "lb_aa_hold",
+    args: &[("a", "float*"), ("p", "LbParams*"), ("axis", "uint")],
+};
+const DENSITY_ODD: KernelSig = KernelSig {
+    name: "lb_aa_density_odd",
+    args: &[
+        ("a", "float*"),
+        ("rho", "float*"),
+        ("p", "LbParams*"),
+        ("first", "uint"),
+    ],
+};
+
+pub struct InPlaceStepper {
+    queue: CommandQueue,
+    even: Kernel,
+    odd: Kernel,
+    hold: Kernel,
+    density_even: Kernel,
+    density_odd: Kernel,
+    dims: Dims,
+    bc: [f32; Q],
+    a: DeviceBuffer<f32>,
+    nu: DeviceBuffer<f32>,
+    coef: DeviceBuffer<f32>,
+    params: DeviceBuffer<LbParams>,
+    rho: DeviceBuffer<f32>,
+    rho_padded: DeviceBuffer<f32>,
+    local: [usize; 3],
+    steps: usize,
+}
+
+impl InPlaceStepper {
+    pub fn new(problem: &Problem) -> Result<Self> {
+        Self::with_local_size(problem, None)
+    }
+
+    /// `local`: work-group extent in nodes along x and y.
+    pub fn with_local_size(problem: &Problem, local: Option<[usize; 2]>) -> Result<Self> {
+        let Boundary::Fixed(bc) = problem.boundary else {
+            return Err(Error::invalid(
+                "boundary",
+                "periodic",
+                "the in-place update is for fixed boundaries",
+            ));
+        };
+        let rt = runtime()?;
+        let queue = rt.queue()?;
+        let d = problem.dims;
+        let ctx = &rt.context;
+        let stride = d.padded_nodes();
+        let mut a = DeviceBuffer::new(ctx, Q * stride)?;
+        let mut nu = DeviceBuffer::new(ctx, stride)?;
+        // Zeroed once: ghost and padding nodes must hold finite values.
+        a.fill(&queue, 0.0)?;
+        nu.fill(&queue, 0.0)?;
+        let [lx, ly] =
+            local.unwrap_or_else(|| default_local(d.nx, d.ny, rt.info.max_work_group_size.max(1)));
+        let mut st = InPlaceStepper {
+            even: checked_kernel(&rt.program, &EVEN)?,
+            odd: checked_kernel(&rt.program, &ODD)?,
+            hold: checked_kernel(&rt.program, &HOLD)?,
+            density_even: checked_kernel(&rt.program, &DENSITY)?,
+            density_odd: checked_kernel(&rt.program, &DENSITY_ODD)?,
+            dims: d,
+            bc,
+            a,
+            nu,
+            coef: DeviceBuffer::new(ctx, COUNT)?,
+            params: DeviceBuffer::new(ctx, 1)?,
+            rho: DeviceBuffer::new(ctx, d.nodes())?,
+            rho_padded: DeviceBuffer::new(ctx, stride)?,
+            local: [lx, ly, 1],
+            steps: 0,
+            queue,
+        };
+        st.load(problem)?;
+        Ok(st)
+    }
+
+    fn load(&mut self, problem: &Problem) -> Result<()> {
+        let d = self.dims;
+        self.nu
+            .write_blocks(&self.queue, &problem.nu, &lattice_blocks(d, 1))?;
+        self.coef.write(
+            &self.queue,
+            &Coefficients::from_omega(&problem.omega)?.to_f32(),
+        )?;
+        self.params
+            .write(&self.queue, &[lb_params(d, &problem.boundary)])?;
+        self.a
+            .write_blocks(&self.queue, &problem.initial, &lattice_blocks(d, Q))?;
+        self.steps = 0;
+        Ok(())
+    }
+
+    fn launch(&mut self, sample: Option<usize>) -> Result<()> {
+        let (global, local) = lane_range(self.dims, self.local);
+        let odd = self.steps % 2 == 1;
+        let rho_first = sample.map(|f| f as u32).unwrap_or(u32::MAX);
+        unsafe {
+            ExecuteKernel::new(if odd { &self.odd } else { &self.even })
+                .set_arg(self.a.raw())
+                .set_arg(self.nu.raw())
+                .set_arg(self.coef.raw())
+                .set_arg(self.params.raw())
+                .set_arg(self.rho_padded.raw())
+                .set_arg(&rho_first)
+                .set_global_work_sizes(&global)
+                .set_local_work_sizes(&local)
+                .enqueue_nd_range(&self.queue)
+                .map_err(cl_err("enqueueing lb_aa step"))?;
+        }
+        if odd {
+            let d = self.dims;
+            for (axis, face) in [[d.ny, d.nz], [d.nx, d.nz], [d.nx, d.ny]]
+                .iter()
+                .enumerate()
+            {
+                let axis = axis as u32;
+                unsafe {
+                    ExecuteKernel::new(&self.hold)
+                        .set_arg(self.a.raw())
+                        .set_arg(self.params.raw())
+                        .set_arg(&axis)
+                        .set_global_work_sizes(face)
+                        .enqueue_nd_range(&self.queue)
+                        .map_err(cl_err("enqueueing lb_aa_hold"))?;
+                }
+            }
+        }
+        self.steps += 1;
+        Ok(())
+    }
+
+    /// Sets boundary nodes of a compact density to their held sum.
+    fn hold_density(&self, rho: &mut [f32], first: usize) {
+        let d = self.dims;
+        let held: f32 = self.bc[first..].iter().sum();
+        for (k, v) in rho.iter_mut().enumerate() {
+            let [x, y, z] = d.coords(k);
+            if d.is_boundary(x, y, z) {
+                *v = held;
+            }
+        }
+    }
+}
+
+impl Stepper for InPlaceStepper {
+    fn step(&mut self, steps: usize) -> Result<()> {
+        for _ in 0..steps {
+            self.launch(None)?;
+        }
+        self.queue.flush().map_err(cl_err("flushing lb_aa steps"))
+    }
+
+    fn step_and_sample(&mut self, steps: usize, first: usize) -> Result<Vec<f32>> {
+        assert!(steps >= 1);
+        for k in 0..steps {
+            self.launch((k + 1 == steps).then_some(first))?;
+        }
+        let mut rho = self
+            .rho_padded
+            .read_blocks(&self.queue, &lattice_blocks(self.dims, 1))?;
+        // The sampling step was odd if the count is even now: boundary sums are meaningless.
+        if self.steps % 2 == 0 {
+            self.hold_density(&mut rho, first);
+        }
+        Ok(rho)
+    }
+
+    fn density(&mut self, first: usize) -> Result<Vec<f32>> {
+        let d = self.dims;
+        let kernel = if self.steps % 2 == 1 {
+            &self.density_odd
+        } else {
+            &self.density_even
+        };
+        let first = first as u32;
+        unsafe {
+            ExecuteKernel::new(kernel)
+                .set_arg(self.a.raw())
+                .set_arg(self.rho.raw())
+                .set_arg(self.params.raw())
+                .set_arg(&first)
+                .set_global_work_sizes(&d.as_array())
+                .enqueue_nd_range(&self.queue)
+                .map_err(cl_err("enqueueing the density kernel"))?;
+        }
+        self.rho.read(&self.queue)
+    }
+
+    fn state(&mut self) -> Result<Vec<f32>> {
+        let d = self.dims;
+        if self.steps % 2 == 0 {
+            return self.a.read_blocks(&self.queue, &lattice_blocks(d, Q));
+        }
+        // After an odd count, f_i(r) sits at (opp i, r - c_i): gather on the host (tests only).
+        let raw = self.a.read(&self.queue)?;
+        let (n, s) = (d.nodes(), d.padded_nodes());
+        let mut f = vec![0.0f32; Q * n];
+        for k in 0..n {
+            let [x, y, z] = d.coords(k);
+            for i in 0..Q {
+                f[i * n + k] = if d.is_boundary(x, y, z) {
+                    self.bc[i]
+                } else {
+                    let c = C[i];
+                    let src = d.padded_index(
+                        (x as i64 - c[0] as i64) as usize,
+                        (y as i64 - c[1] as i64) as usize,
+                        (z as i64 - c[2] as i64) as usize,
+                    );
+                    raw[OPP[i] * s + src]
+                };
+            }
+        }
+        Ok(f)
+    }
+
+    fn steps_taken(&self) -> usize {
+        self.steps
+    }
+
+    fn reset(&mut self, problem: &Problem) -> Result<bool> {
+        match problem.boundary {
+            Boundary::Fixed(bc) if problem.dims == self.dims => {
+                self.bc = bc;
+                self.load(problem)?;
+                Ok(true)
+            }
+            _ => Ok(false),
+        }
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        self.queue.finish().map_err(cl_err("waiting for the queue"))
+    }
+}
