@@ -24,6 +24,7 @@ use forestcl::config::{BakeSettings, SolverSettings};
 use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{Boundary, Dims};
 use forestcl::lattice::omega::Omega;
+use forestcl::solve::inplace::InPlaceStepper;
 use forestcl::solve::opencl::{ClStepper, Collision};
 use forestcl::solve::steady::{relative_error, relative_error_in};
 use forestcl::solve::{Backend, Problem, SteadySolver, Stepper, TimeStepping};
@@ -97,17 +98,23 @@ fn main() {
         "\n{:>10} {:>12} {:>10} {:>10} {:>8} {:>10}",
         "collision", "work-group", "ms/step", "MLUPs/s", "GB/s", "x floor"
     );
+    // (name, collision, work-group in nodes, in place?)
     let configs = [
-        (Collision::Dense, [128, 1]),
-        (Collision::Structured, [128, 1]),
-        (Collision::Structured, [128, 2]),
-        (Collision::Structured, [128, 4]),
-        (Collision::Structured, [64, 4]),
+        ("push dense", Collision::Dense, [128, 1], false),
+        ("push structured", Collision::Structured, [128, 1], false),
+        ("push structured", Collision::Structured, [128, 4], false),
+        ("in-place structured", Collision::Structured, [128, 1], true),
+        ("in-place structured", Collision::Structured, [128, 2], true),
+        ("in-place structured", Collision::Structured, [128, 4], true),
     ];
     let mut runs: Vec<Vec<f64>> = vec![Vec::new(); configs.len()];
     for _round in 0..2 {
-        for (k, (collision, local)) in configs.iter().enumerate() {
-            let mut st = ClStepper::with_options(&p, Some(*local), *collision).unwrap();
+        for (k, &(_, collision, local, in_place)) in configs.iter().enumerate() {
+            let mut st: Box<dyn Stepper> = if in_place {
+                Box::new(InPlaceStepper::with_local_size(&p, Some(local)).unwrap())
+            } else {
+                Box::new(ClStepper::with_options(&p, Some(local), collision).unwrap())
+            };
             st.step(4).unwrap();
             st.finish().unwrap();
             for _ in 0..7 {
@@ -118,10 +125,9 @@ fn main() {
             }
         }
     }
-    let mut best = (f64::INFINITY, 0);
-    for (k, (collision, local)) in configs.iter().enumerate() {
+    let mut best = [f64::INFINITY; 2];
+    for (k, &(name, _, local, in_place)) in configs.iter().enumerate() {
         let ms = median(runs[k].clone()) * 1e3;
-        let name = format!("{collision:?}").to_lowercase();
         let wg = format!("{}x{}", local[0], local[1]);
         println!(
             "{name:>10} {wg:>12} {ms:>10.2} {:>10.1} {:>8.1} {:>10.2}",
@@ -130,12 +136,20 @@ fn main() {
             ms / floor_ms
         );
         csv += &format!("step,{name} {wg},{ms:.3},ms/step\n");
-        if *collision == Collision::Structured && ms < best.0 {
-            best = (ms, k);
+        if name != "push dense" {
+            let b = &mut best[in_place as usize];
+            *b = b.min(ms);
         }
     }
     let dense = median(runs[0].clone()) * 1e3;
-    println!("structured / dense step time: {:.2}", best.0 / dense);
+    println!(
+        "best push structured / push dense step time: {:.2}",
+        best[0] / dense
+    );
+    println!(
+        "best in-place / best push structured step time: {:.2}",
+        best[1] / best[0]
+    );
     if quick {
         write_csv(&csv);
         return;

@@ -10,12 +10,14 @@ use std::time::Instant;
 
 use indicatif::ProgressBar;
 
+use super::inplace::InPlaceStepper;
 use super::opencl::ClStepper;
 use super::problem::Problem;
 use super::reference::ReferenceStepper;
 use super::stepper::Stepper;
 use crate::config::SolverSettings;
 use crate::error::Result;
+use crate::lattice::grid::Boundary;
 
 /// Result of one steady solve.
 #[derive(Clone, Debug)]
@@ -61,10 +63,13 @@ pub enum Backend {
     Reference,
 }
 
+/// The OpenCL back-end updates fixed-boundary lattices in place (one buffer, no write-allocate
+/// traffic) and periodic ones by push into a second buffer.
 pub fn new_stepper(backend: Backend, problem: &Problem) -> Result<Box<dyn Stepper>> {
-    Ok(match backend {
-        Backend::OpenCl => Box::new(ClStepper::new(problem)?),
-        Backend::Reference => Box::new(ReferenceStepper::new(problem)),
+    Ok(match (backend, problem.boundary) {
+        (Backend::OpenCl, Boundary::Fixed(_)) => Box::new(InPlaceStepper::new(problem)?),
+        (Backend::OpenCl, Boundary::Periodic) => Box::new(ClStepper::new(problem)?),
+        (Backend::Reference, _) => Box::new(ReferenceStepper::new(problem)),
     })
 }
 
