@@ -1,8 +1,8 @@
 //! Benchmark of the LB solver at 128^3 on this machine's OpenCL device (PoCL here), printed
 //! beside the machine's roofline measured in the same run.
 //!
-//! - ms per step and MLUPs/s of the dense and the structured collision kernel and several
-//!   work-group shapes (median of 7 runs of 20 steps; each configuration measured twice,
+//! - ms per step and MLUPs/s of the push kernels (dense and structured collision) and the
+//!   in-place kernel, for several work-group shapes (median of 7 runs of 20 steps; each configuration measured twice,
 //!   interleaved, since the machine is shared and noisy);
 //! - seconds per base solution per band to convergence, over all 19 base solutions of the
 //!   built-in crown in the green band (the slowest band to converge: highest leaf albedo),
@@ -10,7 +10,8 @@
 //! - error against run time: for B_0 and B_6, steps, seconds and the error each tolerance leaves
 //!   against a run 1000 x tighter;
 //! - the roofline: a STREAM-like triad with rayon over 3 x 128 MB, and the floor it implies for
-//!   one step (156 bytes per node: 19 loads, 19 stores, nu).
+//!   one step (156 bytes per node: 19 loads, 19 stores, nu), also with write-allocate reads
+//!   counted, which the push kernel pays (232 bytes per node) and the in-place kernel does not.
 //!
 //! Run: `cargo bench --bench lattice_step` (add `-- --quick` for the step timings only).
 //! Writes target/bench/lattice_step.csv.
@@ -90,13 +91,21 @@ fn main() {
         "roofline: triad {gbs:.1} GB/s -> floor {floor_ms:.1} ms per 128^3 step ({:.0} MLUPs/s)",
         nodes / floor_ms / 1e3
     );
+    // The triad's store also reads its line first (write-allocate): it moves 16 bytes per 12
+    // counted. The in-place kernel has no such reads; the push kernel adds 76 bytes of them.
+    let real = gbs * 16.0 / 12.0;
+    println!(
+        "  with write-allocate counted: {real:.1} GB/s; floor {:.1} ms in place (156 B/node), {:.1} ms push (232 B/node)",
+        BYTES_PER_NODE * nodes / (real * 1e9) * 1e3,
+        232.0 * nodes / (real * 1e9) * 1e3
+    );
     let mut csv = String::from("what,config,value,unit\n");
     csv += &format!("triad,rayon,{gbs:.2},GB/s\nfloor,128^3,{floor_ms:.2},ms/step\n");
 
     let p = problem(6, true, &settings, &crown);
     println!(
-        "\n{:>10} {:>12} {:>10} {:>10} {:>8} {:>10}",
-        "collision", "work-group", "ms/step", "MLUPs/s", "GB/s", "x floor"
+        "\n{:>20} {:>12} {:>10} {:>10} {:>8} {:>10}",
+        "kernel", "work-group", "ms/step", "MLUPs/s", "GB/s", "x floor"
     );
     // (name, collision, work-group in nodes, in place?)
     let configs = [
@@ -130,7 +139,7 @@ fn main() {
         let ms = median(runs[k].clone()) * 1e3;
         let wg = format!("{}x{}", local[0], local[1]);
         println!(
-            "{name:>10} {wg:>12} {ms:>10.2} {:>10.1} {:>8.1} {:>10.2}",
+            "{name:>20} {wg:>12} {ms:>10.2} {:>10.1} {:>8.1} {:>10.2}",
             nodes / ms / 1e3,
             BYTES_PER_NODE * nodes / (ms * 1e-3) / 1e9,
             ms / floor_ms
