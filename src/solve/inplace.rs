@@ -5,7 +5,7 @@
 use opencl3::command_queue::CommandQueue;
 use opencl3::kernel::{ExecuteKernel, Kernel};
 
-use super::opencl::{default_local, lane_range, lattice_blocks, lb_params, DENSITY};
+use super::opencl::{default_local, enqueue_faces, lane_range, lattice_blocks, lb_params, DENSITY};
 use super::problem::Problem;
 use super::stepper::Stepper;
 use crate::cl::buffer::DeviceBuffer;
@@ -148,22 +148,7 @@ impl InPlaceStepper {
                 .map_err(cl_err("enqueueing lb_aa step"))?;
         }
         if odd {
-            let d = self.dims;
-            for (axis, face) in [[d.ny, d.nz], [d.nx, d.nz], [d.nx, d.ny]]
-                .iter()
-                .enumerate()
-            {
-                let axis = axis as u32;
-                unsafe {
-                    ExecuteKernel::new(&self.hold)
-                        .set_arg(self.a.raw())
-                        .set_arg(self.params.raw())
-                        .set_arg(&axis)
-                        .set_global_work_sizes(face)
-                        .enqueue_nd_range(&self.queue)
-                        .map_err(cl_err("enqueueing lb_aa_hold"))?;
-                }
-            }
+            enqueue_faces(&self.queue, &self.hold, &self.a, &self.params, self.dims)?;
         }
         self.steps += 1;
         Ok(())

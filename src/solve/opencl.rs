@@ -214,6 +214,32 @@ impl ClStepper {
     }
 }
 
+/// Runs a boundary kernel `(buffer, params, axis)` over the three pairs of lattice faces.
+pub(crate) fn enqueue_faces(
+    queue: &CommandQueue,
+    kernel: &Kernel,
+    buf: &DeviceBuffer<f32>,
+    params: &DeviceBuffer<LbParams>,
+    d: Dims,
+) -> Result<()> {
+    for (axis, face) in [[d.ny, d.nz], [d.nx, d.nz], [d.nx, d.ny]]
+        .iter()
+        .enumerate()
+    {
+        let axis = axis as u32;
+        unsafe {
+            ExecuteKernel::new(kernel)
+                .set_arg(buf.raw())
+                .set_arg(params.raw())
+                .set_arg(&axis)
+                .set_global_work_sizes(face)
+                .enqueue_nd_range(queue)
+                .map_err(cl_err("enqueueing a boundary-face kernel"))?;
+        }
+    }
+    Ok(())
+}
+
 /// Global and local size of a float8-lane kernel for a node work-group shape `local`.
 pub(crate) fn lane_range(d: Dims, local: [usize; 3]) -> ([usize; 3], [usize; 3]) {
     let groups = d.nx.div_ceil(LANES);
@@ -292,22 +318,7 @@ impl ClStepper {
                 .map_err(cl_err("enqueueing lb_step"))?;
         }
         if let Some(hold) = &self.hold_kernel {
-            let d = self.dims;
-            for (axis, face) in [[d.ny, d.nz], [d.nx, d.nz], [d.nx, d.ny]]
-                .iter()
-                .enumerate()
-            {
-                let axis = axis as u32;
-                unsafe {
-                    ExecuteKernel::new(hold)
-                        .set_arg(dst.raw())
-                        .set_arg(self.params.raw())
-                        .set_arg(&axis)
-                        .set_global_work_sizes(face)
-                        .enqueue_nd_range(&self.queue)
-                        .map_err(cl_err("enqueueing lb_hold_faces"))?;
-                }
-            }
+            enqueue_faces(&self.queue, hold, dst, &self.params, self.dims)?;
         }
         self.steps += 1;
         Ok(())
