@@ -1,3 +1,5 @@
-//! Density fields on a model's lattice. So far: the built-in procedural crown.
+//! Density fields on a model's lattice: the built-in procedural crown, and exact clipping of
+//! leaf triangles to cells (the start of voxelising real models).
 
 pub mod builtin;
+pub mod clip;
