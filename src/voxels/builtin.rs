@@ -1,18 +1,16 @@
 //! A built-in plant density: a 10 m broadleaf crown of leaf clumps inside an ellipsoid, z up,
 //! deterministic. It is what `forestcl bake` solves when no model is given.
 //!
-//! Density per node follows the notes' rule for one-sided leaf area A in a cell of edge lambda:
-//! `nu = 1 - exp(-G A / lambda^2)` with G = 0.5 (randomly oriented leaves), and
-//! `A / lambda^2 = LAD lambda` for a leaf area density LAD (m^2 per m^3).
+//! Density per node follows [`leaf_density`] for the leaf area a cell of a clump holds,
+//! `A = LAD lambda^3` for a leaf area density LAD (m^2 per m^3).
 
+use super::voxelize::leaf_density;
 use crate::lattice::grid::Dims;
 
 /// Height of the built-in crown's lattice cube, in metres.
 pub const HEIGHT_M: f64 = 10.0;
 /// Leaf area density inside a clump, m^2/m^3 (dense broadleaf foliage is 1-5).
 pub const CLUMP_LAD: f64 = 3.0;
-/// Leaf projection factor for random orientation.
-pub const G_FACTOR: f64 = 0.5;
 
 /// splitmix64: a tiny deterministic generator, so the crown is the same everywhere.
 fn next(state: &mut u64) -> f64 {
@@ -50,7 +48,8 @@ fn clumps() -> Vec<([f64; 3], f64)> {
 pub fn builtin_crown(n: usize) -> (Dims, Vec<f32>) {
     let dims = Dims::cube(n).expect("built-in crown lattice size");
     let lambda = HEIGHT_M / n as f64;
-    let nu_clump = 1.0 - (-G_FACTOR * CLUMP_LAD * lambda).exp();
+    // A clump cell holds LAD lambda^3 of leaf area.
+    let nu_clump = leaf_density(CLUMP_LAD * lambda.powi(3), lambda);
     let clumps = clumps();
     let mut nu = vec![0.0f32; dims.nodes()];
     for z in 1..n - 1 {

@@ -3,3 +3,5 @@
 
 pub mod builtin;
 pub mod clip;
+pub mod mesh;
+pub mod voxelize;
