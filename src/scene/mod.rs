@@ -1,3 +1,4 @@
-//! Scene description: so far, materials' optics.
+//! Scene description: plant models (OBJ) and materials' optics.
 
+pub mod obj;
 pub mod optics;

@@ -1,0 +1,222 @@
+//! Wavefront OBJ plant models (through tobj): objects and groups, MTL materials, leaf or wood by
+//! material name, and the opaque fraction of alpha-cut leaf cards (map_d, or the alpha of a PNG
+//! map_Kd; palette PNGs with transparency included).
+//!
+//! Opaque fraction: each textured leaf triangle samples its texture at 136 points of a regular
+//! triangular pattern (16 per edge) in UV space, alpha >= 0.5 counting as leaf. The fraction is
+//! exact for cards whose alpha edge avoids the sample points, and otherwise off by at most the
+//! share of points within one sample spacing of the edge. The opaque area is spread evenly over
+//! the triangle when voxelised.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
+
+use crate::error::{Error, Result};
+use crate::voxels::mesh::Mesh;
+
+/// Which model axis points up; lattices and scenes are z-up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum UpAxis {
+    Y,
+    Z,
+}
+
+#[derive(Clone, Debug)]
+pub struct ObjOptions {
+    pub up: UpAxis,
+    /// Model units to metres.
+    pub scale: f64,
+    /// Material name -> leaf (true) or wood, overriding the name rule.
+    pub leaf_override: HashMap<String, bool>,
+}
+
+impl Default for ObjOptions {
+    fn default() -> Self {
+        ObjOptions {
+            up: UpAxis::Y,
+            scale: 1.0,
+            leaf_override: HashMap::new(),
+        }
+    }
+}
+
+/// Per material: what it was taken for, and how much of the model it is.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct MaterialInfo {
+    pub name: String,
+    pub leaf: bool,
+    pub triangles: usize,
+    pub alpha_texture: Option<PathBuf>,
+}
+
+pub struct ObjModel {
+    pub mesh: Mesh,
+    pub materials: Vec<MaterialInfo>,
+}
+
+/// Leaf by material name: leaf, leaves, needle, foliage, frond, petal (case-insensitive).
+pub fn is_leaf_name(name: &str) -> bool {
+    let n = name.to_lowercase();
+    ["leaf", "leaves", "needle", "foliage", "frond", "petal"]
+        .iter()
+        .any(|w| n.contains(w))
+}
+
+/// Alpha in [0, 1] sampled with wrap-around texture coordinates (OBJ v = 0 at the bottom).
+struct Alpha {
+    img: image::RgbaImage,
+    from_alpha: bool,
+}
+
+impl Alpha {
+    fn load(path: &Path) -> Result<Self> {
+        let img = image::open(path)
+            .map_err(|e| Error::bad_file(path, format!("cannot read texture: {e}")))?;
+        let from_alpha = img.color().has_alpha();
+        Ok(Alpha {
+            img: img.to_rgba8(),
+            from_alpha,
+        })
+    }
+
+    fn at(&self, u: f64, v: f64) -> f64 {
+        let (w, h) = self.img.dimensions();
+        let x = ((u.rem_euclid(1.0) * w as f64) as u32).min(w - 1);
+        let y = (((1.0 - v.rem_euclid(1.0)) * h as f64) as u32).min(h - 1);
+        let p = self.img.get_pixel(x, y).0;
+        if self.from_alpha {
+            p[3] as f64 / 255.0
+        } else {
+            (p[0] as f64 + p[1] as f64 + p[2] as f64) / (3.0 * 255.0)
+        }
+    }
+
+    /// Opaque fraction of the UV triangle `t`.
+    fn coverage(&self, t: [[f64; 2]; 3]) -> f64 {
+        const N: usize = 16;
+        let (mut hit, mut all) = (0usize, 0usize);
+        for i in 0..N {
+            for j in 0..N - i {
+                // Centroids of the sub-triangle pattern: barycentric (i + 1/3, j + 1/3) / N.
+                let (a, b) = (
+                    (i as f64 + 1.0 / 3.0) / N as f64,
+                    (j as f64 + 1.0 / 3.0) / N as f64,
+                );
+                let c = 1.0 - a - b;
+                let u = a * t[0][0] + b * t[1][0] + c * t[2][0];
+                let v = a * t[0][1] + b * t[1][1] + c * t[2][1];
+                all += 1;
+                if self.at(u, v) >= 0.5 {
+                    hit += 1;
+                }
+            }
+        }
+        hit as f64 / all as f64
+    }
+}
+
+pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ObjModel> {
+    let load = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ..Default::default()
+    };
+    let (models, materials) = tobj::load_obj(path, &load)
+        .map_err(|e| Error::bad_file(path, format!("cannot read OBJ: {e}")))?;
+    let materials =
+        materials.map_err(|e| Error::bad_file(path, format!("cannot read its MTL: {e}")))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut alphas: Vec<Option<Alpha>> = Vec::new();
+    let mut infos: Vec<MaterialInfo> = Vec::new();
+    for m in &materials {
+        let leaf = opts
+            .leaf_override
+            .get(&m.name)
+            .copied()
+            .unwrap_or_else(|| is_leaf_name(&m.name));
+        let tex = m
+            .dissolve_texture
+            .as_ref()
+            .or(m.diffuse_texture.as_ref())
+            .filter(|_| leaf)
+            .map(|t| dir.join(t));
+        let alpha = match &tex {
+            Some(t) => {
+                let a = Alpha::load(t)?;
+                // A map_Kd without alpha is a colour texture, not a cut-out.
+                (a.from_alpha || m.dissolve_texture.is_some()).then_some(a)
+            }
+            None => None,
+        };
+        infos.push(MaterialInfo {
+            name: m.name.clone(),
+            leaf,
+            triangles: 0,
+            alpha_texture: alpha.as_ref().and(tex),
+        });
+        alphas.push(alpha);
+    }
+    // Triangles without a material are wood.
+    let default_slot = infos.len();
+    infos.push(MaterialInfo {
+        name: "(none)".into(),
+        leaf: false,
+        triangles: 0,
+        alpha_texture: None,
+    });
+    alphas.push(None);
+
+    let to_z_up = |p: DVec3| match opts.up {
+        UpAxis::Z => p,
+        UpAxis::Y => DVec3::new(p.x, -p.z, p.y),
+    };
+    let mut mesh = Mesh::default();
+    for model in &models {
+        let m = &model.mesh;
+        let base = mesh.positions.len() as u32;
+        for p in m.positions.chunks_exact(3) {
+            mesh.positions
+                .push(to_z_up(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)) * opts.scale);
+        }
+        let slot = m
+            .material_id
+            .filter(|&i| i < materials.len())
+            .unwrap_or(default_slot);
+        for tri in m.indices.chunks_exact(3) {
+            let idx = [tri[0], tri[1], tri[2]];
+            if idx.iter().any(|&i| i as usize * 3 + 2 >= m.positions.len()) {
+                return Err(Error::bad_file(
+                    path,
+                    format!("object {}: face index out of range", model.name),
+                ));
+            }
+            let opacity = match (
+                &alphas[slot],
+                m.texcoords.len() >= 2 * m.positions.len() / 3,
+            ) {
+                (Some(a), true) => a.coverage(idx.map(|i| {
+                    [
+                        m.texcoords[2 * i as usize] as f64,
+                        m.texcoords[2 * i as usize + 1] as f64,
+                    ]
+                })),
+                _ => 1.0,
+            };
+            mesh.triangles.push(idx.map(|i| base + i));
+            mesh.leaf.push(infos[slot].leaf);
+            mesh.opacity.push(opacity);
+            infos[slot].triangles += 1;
+        }
+    }
+    if mesh.triangles.is_empty() {
+        return Err(Error::bad_file(path, "no triangles"));
+    }
+    infos.retain(|i| i.triangles > 0);
+    Ok(ObjModel {
+        mesh,
+        materials: infos,
+    })
+}
