@@ -133,3 +133,47 @@ fn alpha_cut_cards_in_shared_models_are_partly_opaque() {
         );
     }
 }
+
+#[test]
+fn voxelize_command_writes_density_and_optics() {
+    let Some(dir) = shared_plants() else { return };
+    let out = tempfile::tempdir().unwrap();
+    let run = |model: &Path, dest: &Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
+            .args([
+                "voxelize",
+                model.to_str().unwrap(),
+                "--size",
+                "40",
+                "--up",
+                "z",
+                "--out",
+                dest.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap()
+    };
+    let o = run(
+        &dir.join("sapling_aspen/sapling_quaking_aspen.obj"),
+        &out.path().join("v"),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (shape, nu) = forestcl::io::npy::read_f32(&out.path().join("v/nu.npy")).unwrap();
+    assert_eq!(shape.iter().max(), Some(&40));
+    assert!(nu.iter().all(|v| (0.0..=1.0).contains(v)) && nu.iter().any(|&v| v > 0.0));
+    for band in ["red", "green", "blue"] {
+        for f in ["sigma_s", "sigma_a", "g"] {
+            assert!(out.path().join(format!("v/{f}_{band}.npy")).exists());
+        }
+    }
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("v/voxels.json")).unwrap()).unwrap();
+    let (a, b) = (
+        json["leaf_area_m2"].as_f64().unwrap(),
+        json["clipped_leaf_area_m2"].as_f64().unwrap(),
+    );
+    assert!((a - b).abs() <= 1e-6 * a);
+    let o = run(&out.path().join("nope.obj"), &out.path().join("w"));
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("nope.obj"));
+    assert!(!out.path().join("w").exists(), "a failed run wrote output");
+}

@@ -3,6 +3,7 @@
 mod bake;
 mod info;
 mod lattice;
+mod voxelize;
 
 use clap::{Parser, Subcommand};
 
@@ -29,6 +30,8 @@ enum Command {
     Lattice(lattice::LatticeCommand),
     /// Bake the base solutions B_0..B_18 of a plant (default: the built-in crown).
     Bake(bake::BakeArgs),
+    /// Voxelise an OBJ plant model: density and per-band optics as .npy files.
+    Voxelize(voxelize::VoxelizeArgs),
 }
 
 pub fn run() -> anyhow::Result<()> {
@@ -41,5 +44,6 @@ pub fn run() -> anyhow::Result<()> {
         Command::Info(a) => info::run(a),
         Command::Lattice(c) => lattice::run(c),
         Command::Bake(a) => bake::run(a),
+        Command::Voxelize(a) => voxelize::run(a),
     }
 }

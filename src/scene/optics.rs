@@ -65,3 +65,27 @@ pub fn is_grey(bands: &[Band]) -> bool {
         .windows(2)
         .all(|w| w[0].reflectance == w[1].reflectance && w[0].transmittance == w[1].transmittance)
 }
+
+/// Bark albedo (grey): visible bark reflectance is typically 0.1-0.3; nothing measured in the
+/// project's data, so a middle value. Wood is opaque: it reflects, never transmits.
+pub const BARK_ALBEDO: f64 = 0.2;
+
+/// Per-interaction optics of a cell holding `leaf` and `wood` area, in `band`: the chance an
+/// interaction meets leaf or wood is proportional to its area, so albedo and mean cosine are
+/// area-weighted. Wood, reflecting only, has g = (4/9)(0 - r)/r = -4/9. Returns
+/// (sigma_s, sigma_a, g); an empty cell gives zeros.
+pub fn mix(band: &Band, leaf: f64, wood: f64) -> Result<(f64, f64, f64)> {
+    let total = leaf + wood;
+    if total <= 0.0 {
+        return Ok((0.0, 0.0, 0.0));
+    }
+    let l = band.medium()?;
+    let (wl, ww) = (leaf / total, wood / total);
+    let s = wl * l.sigma_s + ww * BARK_ALBEDO;
+    let g = if s > 0.0 {
+        (wl * l.sigma_s * l.g + ww * BARK_ALBEDO * (-4.0 / 9.0)) / s
+    } else {
+        0.0
+    };
+    Ok((s, 1.0 - s, g))
+}

@@ -1,0 +1,110 @@
+//! `forestcl voxelize MODEL --size N --out DIR`: a model's density and per-band optics on its
+//! lattice, as .npy files for inspection, with a JSON summary.
+
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use forestcl::io::{atomic::write_atomic, npy::write_f32};
+use forestcl::scene::obj::{load_obj, ObjOptions, UpAxis};
+use forestcl::scene::optics::{default_bands, mix};
+use forestcl::voxels::voxelize::{cell_areas, leaf_density, LatticeFrame};
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Up {
+    Y,
+    Z,
+}
+
+#[derive(Args)]
+pub struct VoxelizeArgs {
+    /// Wavefront OBJ file (with its MTL and textures beside it).
+    model: PathBuf,
+    /// Nodes on the model's longest edge, one empty node of padding included on each side.
+    #[arg(long, default_value_t = 128)]
+    size: usize,
+    /// The model's up axis.
+    #[arg(long, value_enum, default_value = "y")]
+    up: Up,
+    /// Model units to metres.
+    #[arg(long, default_value_t = 1.0)]
+    scale: f64,
+    /// Output folder: nu.npy, sigma_s_<band>.npy, sigma_a_<band>.npy, g_<band>.npy, voxels.json.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
+    if !(a.scale > 0.0 && a.scale.is_finite()) {
+        anyhow::bail!("invalid --scale {}: must be a positive number", a.scale);
+    }
+    let up = match a.up {
+        Up::Y => UpAxis::Y,
+        Up::Z => UpAxis::Z,
+    };
+    let model = load_obj(
+        &a.model,
+        &ObjOptions {
+            up,
+            scale: a.scale,
+            ..Default::default()
+        },
+    )?;
+    let bounds = model.mesh.bounds().expect("a loaded model has triangles");
+    let frame = LatticeFrame::fit(bounds, a.size, 1)?;
+    let t = std::time::Instant::now();
+    let cells = cell_areas(&model.mesh, &frame);
+    let clip_s = t.elapsed().as_secs_f64();
+    let d = frame.dims;
+    let shape = d.as_array();
+    let nu: Vec<f32> = (0..d.nodes())
+        .map(|k| leaf_density(cells.leaf[k] + cells.wood[k], frame.lambda) as f32)
+        .collect();
+    write_f32(&a.out.join("nu.npy"), &shape, &nu)?;
+    for band in default_bands() {
+        let mut fields = [
+            vec![0.0f32; d.nodes()],
+            vec![0.0f32; d.nodes()],
+            vec![0.0f32; d.nodes()],
+        ];
+        for k in 0..d.nodes() {
+            let (s, ab, g) = mix(&band, cells.leaf[k], cells.wood[k])?;
+            fields[0][k] = s as f32;
+            fields[1][k] = ab as f32;
+            fields[2][k] = g as f32;
+        }
+        for (name, f) in ["sigma_s", "sigma_a", "g"].iter().zip(&fields) {
+            write_f32(&a.out.join(format!("{name}_{}.npy", band.name)), &shape, f)?;
+        }
+    }
+    let leaf_area: f64 = cells.leaf.iter().sum();
+    let summary = serde_json::json!({
+        "model": a.model.display().to_string(),
+        "dims": shape,
+        "lambda_m": frame.lambda,
+        "model_to_lattice": frame.model_to_lattice().to_cols_array(),
+        "triangles": model.mesh.triangles.len(),
+        "materials": model.materials,
+        "leaf_area_m2": model.mesh.leaf_area(),
+        "clipped_leaf_area_m2": leaf_area,
+        "wood_area_m2": cells.wood.iter().sum::<f64>(),
+        "clip_seconds": clip_s,
+    });
+    write_atomic(
+        &a.out.join("voxels.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    println!(
+        "{}: {} triangles on {}x{}x{} nodes of {:.4} m; leaf area {:.3} m^2 (clipped {:.3}), {:.3} s; wrote {}",
+        a.model.display(),
+        model.mesh.triangles.len(),
+        d.nx,
+        d.ny,
+        d.nz,
+        frame.lambda,
+        model.mesh.leaf_area(),
+        leaf_area,
+        clip_s,
+        a.out.display()
+    );
+    Ok(())
+}
