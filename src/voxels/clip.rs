@@ -3,7 +3,7 @@
 //! A triangle is cut by the cell planes of one axis into slabs, each slab by the next axis, and
 //! so on; every piece is a convex polygon whose area goes to the cell holding it. The areas sum
 //! to the triangle's area up to rounding, with no sampling error. Work is proportional to the
-//! number of cells a triangle touches. All in f64.
+//! number of cells a triangle touches, with no allocation. All in f64.
 
 use glam::DVec3;
 
@@ -33,14 +33,39 @@ pub fn polygon_area(p: &[DVec3]) -> f64 {
     0.5 * n.length()
 }
 
+/// A convex polygon of at most 9 vertices: a triangle gains at most one vertex per cutting
+/// plane, and a piece is cut by at most two planes per axis. Fixed size: no allocation per
+/// piece.
+#[derive(Clone, Copy)]
+struct Poly {
+    n: usize,
+    v: [DVec3; 12],
+}
+
+impl Poly {
+    fn new() -> Self {
+        Poly {
+            n: 0,
+            v: [DVec3::ZERO; 12],
+        }
+    }
+
+    fn push(&mut self, p: DVec3) {
+        self.v[self.n] = p;
+        self.n += 1;
+    }
+
+    fn points(&self) -> &[DVec3] {
+        &self.v[..self.n]
+    }
+}
+
 /// Splits a convex polygon by the plane `v[axis] = c` into the parts below and above it.
-fn split(poly: &[DVec3], axis: usize, c: f64) -> (Vec<DVec3>, Vec<DVec3>) {
-    let (mut lo, mut hi) = (
-        Vec::with_capacity(poly.len() + 1),
-        Vec::with_capacity(poly.len() + 1),
-    );
-    for i in 0..poly.len() {
-        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+fn split(poly: &Poly, axis: usize, c: f64) -> (Poly, Poly) {
+    let (mut lo, mut hi) = (Poly::new(), Poly::new());
+    let p = poly.points();
+    for i in 0..p.len() {
+        let (a, b) = (p[i], p[(i + 1) % p.len()]);
         let (da, db) = (a[axis] - c, b[axis] - c);
         if da < 0.0 {
             lo.push(a);
@@ -60,15 +85,16 @@ fn split(poly: &[DVec3], axis: usize, c: f64) -> (Vec<DVec3>, Vec<DVec3>) {
 
 /// Cuts `poly` (in cell units) along `axis` and recurses into the next axis; calls
 /// `leaf(cell, area)` for every piece, with `cell` possibly outside the grid.
-fn cut(poly: Vec<DVec3>, axis: usize, cell: [i64; 3], leaf: &mut dyn FnMut([i64; 3], f64)) {
-    if poly.len() < 3 {
+fn cut(poly: Poly, axis: usize, cell: [i64; 3], leaf: &mut dyn FnMut([i64; 3], f64)) {
+    if poly.n < 3 {
         return;
     }
     if axis == 3 {
-        leaf(cell, polygon_area(&poly));
+        leaf(cell, polygon_area(poly.points()));
         return;
     }
     let (lo, hi) = poly
+        .points()
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
             (l.min(v[axis]), h.max(v[axis]))
@@ -94,7 +120,10 @@ fn cut(poly: Vec<DVec3>, axis: usize, cell: [i64; 3], leaf: &mut dyn FnMut([i64;
 /// triangle's own units squared) and returns the area that fell outside the grid.
 pub fn clip_triangle(grid: &CellGrid, tri: [DVec3; 3], mut add: impl FnMut(usize, f64)) -> f64 {
     let to_cells = |p: DVec3| (p - grid.origin) / grid.lambda;
-    let poly = vec![to_cells(tri[0]), to_cells(tri[1]), to_cells(tri[2])];
+    let mut poly = Poly::new();
+    for p in tri {
+        poly.push(to_cells(p));
+    }
     let scale = grid.lambda * grid.lambda;
     let mut outside = 0.0;
     let d = grid.dims;

@@ -87,25 +87,33 @@ pub struct CellAreas {
     pub outside: f64,
 }
 
-/// Clips every triangle of `mesh` to the cells of `frame`, in parallel over triangles.
+/// Clips every triangle of `mesh` to the cells of `frame`, in parallel over triangles. Each
+/// thread accumulates into its own lattice-sized arrays, so the triangles are split into only a
+/// few chunks per thread (every accumulator costs a full lattice to zero and to add).
 pub fn cell_areas(mesh: &Mesh, frame: &LatticeFrame) -> CellAreas {
     let grid = frame.cells();
     let n = frame.dims.nodes();
+    let tris = mesh.triangles.len();
+    let chunk = tris.div_ceil(2 * rayon::current_num_threads()).max(1);
     let empty = || CellAreas {
         leaf: vec![0.0; n],
         wood: vec![0.0; n],
         outside: 0.0,
     };
-    (0..mesh.triangles.len())
+    (0..tris.div_ceil(chunk))
         .into_par_iter()
-        .fold(empty, |mut acc, t| {
-            let w = mesh.opacity[t];
-            let target = if mesh.leaf[t] {
-                &mut acc.leaf
-            } else {
-                &mut acc.wood
-            };
-            acc.outside += w * clip_triangle(&grid, mesh.triangle(t), |k, a| target[k] += w * a);
+        .map(|c| {
+            let mut acc = empty();
+            for t in c * chunk..((c + 1) * chunk).min(tris) {
+                let w = mesh.opacity[t];
+                let target = if mesh.leaf[t] {
+                    &mut acc.leaf
+                } else {
+                    &mut acc.wood
+                };
+                acc.outside +=
+                    w * clip_triangle(&grid, mesh.triangle(t), |k, a| target[k] += w * a);
+            }
             acc
         })
         .reduce(empty, |mut a, b| {
