@@ -24,20 +24,6 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
         Ok(DeviceBuffer { buf, len })
     }
 
-    pub fn from_slice(context: &Context, queue: &CommandQueue, data: &[T]) -> Result<Self> {
-        let mut b = Self::new(context, data.len())?;
-        b.write(queue, data)?;
-        Ok(b)
-    }
-
-    pub fn len(&self) -> usize {
-        self.len
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
     pub fn write(&mut self, queue: &CommandQueue, data: &[T]) -> Result<()> {
         assert_eq!(
             data.len(),
@@ -54,18 +40,11 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
 
     pub fn read(&self, queue: &CommandQueue) -> Result<Vec<T>> {
         let mut out = vec![T::zeroed(); self.len];
-        self.read_into(queue, &mut out)?;
-        Ok(out)
-    }
-
-    pub fn read_into(&self, queue: &CommandQueue, out: &mut [T]) -> Result<()> {
-        assert_eq!(out.len(), self.len);
-        if out.is_empty() {
-            return Ok(());
+        if !out.is_empty() {
+            unsafe { queue.enqueue_read_buffer(&self.buf, CL_BLOCKING, 0, &mut out, &[]) }
+                .map_err(cl_err("reading a device buffer"))?;
         }
-        unsafe { queue.enqueue_read_buffer(&self.buf, CL_BLOCKING, 0, out, &[]) }
-            .map_err(cl_err("reading a device buffer"))?;
-        Ok(())
+        Ok(out)
     }
 
     /// Writes compact host blocks into the device layout `b` describes.

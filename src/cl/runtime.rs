@@ -114,8 +114,6 @@ pub struct Runtime {
     pub device: Device,
     pub context: Context,
     pub program: Program,
-    /// Seconds the program build took (cold builds are 0.6-1 s on PoCL).
-    pub build_seconds: f64,
 }
 
 static RUNTIME: OnceLock<std::result::Result<Runtime, String>> = OnceLock::new();
@@ -157,14 +155,12 @@ impl Runtime {
         let device = Device::new(info.id as _);
         let context = Context::from_device(&device)
             .map_err(cl_err(format!("creating a context on {}", info.name)))?;
-        let t = std::time::Instant::now();
         let program = build_program(&context, &device)?;
         let rt = Runtime {
             info,
             device,
             context,
             program,
-            build_seconds: t.elapsed().as_secs_f64(),
         };
         super::program::check_layouts(&rt)?;
         Ok(rt)

@@ -19,15 +19,6 @@ pub enum Transport {
     Absorbing,
 }
 
-impl Transport {
-    pub fn name(self) -> &'static str {
-        match self {
-            Transport::Seed => "seed",
-            Transport::Absorbing => "absorbing",
-        }
-    }
-}
-
 impl std::str::FromStr for Transport {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {

@@ -8,7 +8,7 @@ use super::stepper::Stepper;
 use crate::cl::buffer::{Blocks, DeviceBuffer};
 use crate::cl::kernel::{checked_kernel, KernelSig};
 use crate::cl::layout::LbParams;
-use crate::cl::{cl_err, runtime, Runtime};
+use crate::cl::{cl_err, runtime};
 use crate::error::Result;
 use crate::lattice::collision::Coefficients;
 use crate::lattice::d3q19::Q;
@@ -67,7 +67,6 @@ pub(crate) const DENSITY: KernelSig = KernelSig {
 };
 
 pub struct ClStepper {
-    rt: &'static Runtime,
     queue: CommandQueue,
     step_kernel: Kernel,
     density_kernel: Kernel,
@@ -151,7 +150,6 @@ impl ClStepper {
             ));
         }
         let mut stepper = ClStepper {
-            rt,
             queue,
             step_kernel,
             density_kernel,
@@ -189,14 +187,6 @@ impl ClStepper {
         self.bufs[0].write_blocks(&self.queue, &problem.initial, &lattice_blocks(d, Q))?;
         self.steps = 0;
         Ok(())
-    }
-
-    pub fn device_name(&self) -> &str {
-        &self.rt.info.name
-    }
-
-    pub fn local_size(&self) -> [usize; 3] {
-        self.local
     }
 
     /// Global size of the density and periodic kernels: one work-item per node.
