@@ -41,6 +41,7 @@ pub mod error;
 pub mod io;
 pub mod lattice;
 pub mod progress;
+pub mod random;
 pub mod scene;
 pub mod solve;
 pub mod voxels;

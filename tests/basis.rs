@@ -47,9 +47,9 @@ fn closed_form_matches_brute_force_on_random_directions() {
     let mut rng = Rng(2024);
     for _ in 0..20_000 {
         let d = [
-            rng.next() * 2.0 - 1.0,
-            rng.next() * 2.0 - 1.0,
-            rng.next() * 2.0 - 1.0,
+            rng.uniform() * 2.0 - 1.0,
+            rng.uniform() * 2.0 - 1.0,
+            rng.uniform() * 2.0 - 1.0,
         ];
         if d.iter().map(|x| x * x).sum::<f64>() > 1e-6 {
             check(d);

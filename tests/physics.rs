@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{omega, random_problem, Rng};
+use common::{field, omega, random_problem, Rng};
 use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{point_source, uniform, Boundary, Dims};
 use forestcl::lattice::omega::Transport;
@@ -106,7 +106,7 @@ fn absorbing_variant_decays_at_the_predicted_rate() {
     let d = Dims::cube(16).unwrap();
     let (nu, s, a) = (0.7f32, 0.4, 0.3);
     let mut rng = Rng(11);
-    let f = rng.field(Q * d.nodes(), 0.0, 1.0);
+    let f = field(&mut rng, Q * d.nodes(), 0.0, 1.0);
     let p = Problem::new(
         d,
         vec![nu; d.nodes()],
@@ -213,7 +213,7 @@ fn beer_lambert_through_a_slab_matches_the_march() {
 fn blended_base_solutions_equal_the_blended_boundary() {
     let d = Dims::new(14, 12, 10).unwrap();
     let mut rng = Rng(5);
-    let nu = rng.field(d.nodes(), 0.0, 1.0);
+    let nu = field(&mut rng, d.nodes(), 0.0, 1.0);
     let o = omega(0.5, 0.4, 0.5, Transport::Absorbing);
     let (idx, w) = ([5usize, 11, 15], [0.2f32, 0.5, 0.3]);
     let solve = |bc: Boundary| {

@@ -6,36 +6,28 @@
 
 use super::voxelize::leaf_density;
 use crate::lattice::grid::Dims;
+use crate::random::SplitMix64;
 
 /// Height of the built-in crown's lattice cube, in metres.
 pub const HEIGHT_M: f64 = 10.0;
 /// Leaf area density inside a clump, m^2/m^3 (dense broadleaf foliage is 1-5).
 pub const CLUMP_LAD: f64 = 3.0;
 
-/// splitmix64: a tiny deterministic generator, so the crown is the same everywhere.
-fn next(state: &mut u64) -> f64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-}
-
 /// `(centre, radius)` of the leaf clumps, in unit-cube coordinates.
 fn clumps() -> Vec<([f64; 3], f64)> {
-    let mut s = 0x5EED_F0E5_7C1Du64;
+    let mut s = SplitMix64(0x5EED_F0E5_7C1D);
     let (c, r) = ([0.5, 0.5, 0.6], [0.34, 0.34, 0.26]);
     let mut out = Vec::new();
     while out.len() < 90 {
         let p = [
-            2.0 * next(&mut s) - 1.0,
-            2.0 * next(&mut s) - 1.0,
-            2.0 * next(&mut s) - 1.0,
+            2.0 * s.uniform() - 1.0,
+            2.0 * s.uniform() - 1.0,
+            2.0 * s.uniform() - 1.0,
         ];
         if p.iter().map(|v| v * v).sum::<f64>() > 1.0 {
             continue;
         }
-        let radius = 0.04 + 0.06 * next(&mut s);
+        let radius = 0.04 + 0.06 * s.uniform();
         out.push((
             [c[0] + r[0] * p[0], c[1] + r[1] * p[1], c[2] + r[2] * p[2]],
             radius,

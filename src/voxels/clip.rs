@@ -162,13 +162,8 @@ mod tests {
     #[test]
     fn clipped_areas_sum_to_the_triangle_area() {
         let g = grid(16, 0.37);
-        let mut s = 0x1234_5678u64;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut s = crate::random::SplitMix64(0x1234_5678);
+        let mut rnd = || s.uniform();
         for _ in 0..500 {
             let mut v = || DVec3::new(rnd() * 7.0 - 0.5, rnd() * 7.0 - 0.5, rnd() * 7.0 - 0.5);
             let tri = [v(), v(), v()];

@@ -140,13 +140,8 @@ mod tests {
     /// A little "plant": random leaf quads in a box, and a wood column.
     fn plant() -> Mesh {
         let mut m = Mesh::default();
-        let mut s = 99u64;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut s = crate::random::SplitMix64(99);
+        let mut rnd = || s.uniform();
         for _ in 0..300 {
             let c = DVec3::new(rnd() * 4.0 - 2.0, rnd() * 4.0 - 2.0, 2.0 + rnd() * 3.0);
             let (u, v) = (

@@ -7,23 +7,13 @@ use forestcl::lattice::grid::{Boundary, Dims};
 use forestcl::lattice::omega::{Medium, Omega, Transport};
 use forestcl::solve::Problem;
 
-/// Deterministic uniform numbers in [0, 1).
-pub struct Rng(pub u64);
+pub use forestcl::random::SplitMix64 as Rng;
 
-impl Rng {
-    pub fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    pub fn field(&mut self, len: usize, lo: f64, hi: f64) -> Vec<f32> {
-        (0..len)
-            .map(|_| (lo + (hi - lo) * self.next()) as f32)
-            .collect()
-    }
+/// `len` values uniform in [lo, hi).
+pub fn field(rng: &mut Rng, len: usize, lo: f64, hi: f64) -> Vec<f32> {
+    (0..len)
+        .map(|_| (lo + (hi - lo) * rng.uniform()) as f32)
+        .collect()
 }
 
 pub fn omega(s: f64, a: f64, g: f64, t: Transport) -> Omega {
@@ -35,14 +25,14 @@ pub fn random_problem(dims: Dims, omega: Omega, boundary: Boundary, seed: u64) -
     let mut rng = Rng(seed);
     let nu: Vec<f32> = (0..dims.nodes())
         .map(|_| {
-            if rng.next() < 0.2 {
+            if rng.uniform() < 0.2 {
                 0.0
             } else {
-                rng.next() as f32
+                rng.uniform() as f32
             }
         })
         .collect();
-    let f = rng.field(Q * dims.nodes(), 0.0, 1.0);
+    let f = field(&mut rng, Q * dims.nodes(), 0.0, 1.0);
     Problem::new(dims, nu, omega, boundary, f)
 }
 
