@@ -20,7 +20,6 @@
 
 use std::time::Instant;
 
-use forestcl::bake::warm_start;
 use forestcl::config::{BakeSettings, SolverSettings};
 use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{Boundary, Dims};
@@ -28,6 +27,7 @@ use forestcl::lattice::omega::Omega;
 use forestcl::solve::inplace::InPlaceStepper;
 use forestcl::solve::opencl::{ClStepper, Collision};
 use forestcl::solve::steady::{relative_error, relative_error_in};
+use forestcl::solve::uncollided::uncollided_start;
 use forestcl::solve::{Backend, Problem, SteadySolver, Stepper, TimeStepping};
 use forestcl::voxels::builtin::builtin_crown;
 use rayon::prelude::*;
@@ -68,7 +68,12 @@ fn problem(j: usize, warm: bool, settings: &BakeSettings, crown: &(Dims, Vec<f32
     let medium = settings.bands[1].medium().unwrap(); // green
     let omega = Omega::new(medium, settings.solver.transport, 1.0).unwrap();
     let f = if warm {
-        warm_start(dims, &nu, medium.sigma_t(), j)
+        uncollided_start(
+            dims,
+            &nu,
+            medium.sigma_t(),
+            Boundary::base(j).values().unwrap(),
+        )
     } else {
         vec![0.0f32; Q * dims.nodes()]
     };

@@ -85,24 +85,27 @@ kernel void lb_step_periodic(global const float *restrict f, global float *restr
 /* Held boundary (the paper's fixed boundary nodes): after each fixed-boundary step, rewrite the
  * two faces normal to `axis` with the boundary values. Cheaper than a test per push: the faces
  * are 6 N^2 of N^3 nodes. Global size: the face's two extents, in axis order. */
-kernel void lb_hold_faces(global float *restrict g, constant LbParams *p, const uint axis) {
+/* Storage indices of the two boundary nodes at face coordinates (u, v) on the faces normal to
+ * `axis` (the work-item's global id, in axis order). Shared by the hold kernels. */
+inline void lb_face_pair(constant LbParams *p, const uint axis, long out[2]) {
     const long u = get_global_id(0), v = get_global_id(1);
-    const long hi[3] = {(long)p->nx - 1, (long)p->ny - 1, (long)p->nz - 1};
-    ulong lo_s, hi_s;
     if (axis == 0) {
-        lo_s = lb_store(p, 0, u, v);
-        hi_s = lb_store(p, hi[0], u, v);
+        out[0] = lb_store(p, 0, u, v);
+        out[1] = lb_store(p, (long)p->nx - 1, u, v);
     } else if (axis == 1) {
-        lo_s = lb_store(p, u, 0, v);
-        hi_s = lb_store(p, u, hi[1], v);
+        out[0] = lb_store(p, u, 0, v);
+        out[1] = lb_store(p, u, (long)p->ny - 1, v);
     } else {
-        lo_s = lb_store(p, u, v, 0);
-        hi_s = lb_store(p, u, v, hi[2]);
+        out[0] = lb_store(p, u, v, 0);
+        out[1] = lb_store(p, u, v, (long)p->nz - 1);
     }
-    for (int i = 0; i < LB_Q; i++) {
-        g[i * p->stride + lo_s] = p->bc[i];
-        g[i * p->stride + hi_s] = p->bc[i];
-    }
+}
+
+kernel void lb_hold_faces(global float *restrict g, constant LbParams *p, const uint axis) {
+    long b[2];
+    lb_face_pair(p, axis, b);
+    for (int side = 0; side < 2; side++)
+        for (int i = 0; i < LB_Q; i++) g[i * p->stride + b[side]] = p->bc[i];
 }
 
 /* rho(r) = sum_{i = first..LB_Q-1} f_i(r) into a compact (ghost-free) field. */

@@ -40,19 +40,9 @@ LB_AA_KERNEL(lb_aa_odd, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD)
 /* After an odd step: on the two faces normal to `axis`, set each boundary node's own slots and
  * the slots it streams into (i, b + c_i) to the held values. */
 kernel void lb_aa_hold(global float *restrict a, constant LbParams *p, const uint axis) {
-    const long u = get_global_id(0), v = get_global_id(1);
     const long S = p->stride, px = p->px, py = p->py;
     long b[2];
-    if (axis == 0) {
-        b[0] = lb_store(p, 0, u, v);
-        b[1] = lb_store(p, (long)p->nx - 1, u, v);
-    } else if (axis == 1) {
-        b[0] = lb_store(p, u, 0, v);
-        b[1] = lb_store(p, u, (long)p->ny - 1, v);
-    } else {
-        b[0] = lb_store(p, u, v, 0);
-        b[1] = lb_store(p, u, v, (long)p->nz - 1);
-    }
+    lb_face_pair(p, axis, b);
     for (int side = 0; side < 2; side++)
         for (int i = 0; i < LB_Q; i++) {
             a[i * S + b[side]] = p->bc[i];

@@ -29,7 +29,7 @@ use crate::lattice::omega::Omega;
 use crate::scene::optics::is_grey;
 use crate::solve::problem::Problem;
 use crate::solve::steady::SteadySolver;
-use crate::solve::uncollided::uncollided;
+use crate::solve::uncollided::uncollided_start;
 
 /// What a bake needs of a model: its lattice density and where the lattice sits.
 pub struct BakeInput {
@@ -130,21 +130,6 @@ impl Bake {
     }
 }
 
-/// Warm start for B_j: the uncollided beam(s) already in place (exact in empty space). The
-/// 18 marches of B_0 run in parallel.
-pub fn warm_start(dims: Dims, nu: &[f32], sigma_t: f64, j: usize) -> Vec<f32> {
-    use rayon::prelude::*;
-    let n = dims.nodes();
-    let mut f = vec![0.0f32; Q * n];
-    f.par_chunks_mut(n)
-        .enumerate()
-        .filter(|(i, _)| *i > 0 && (j == 0 || *i == j))
-        .for_each(|(i, out)| {
-            out.copy_from_slice(&uncollided(dims, nu, sigma_t, i));
-        });
-    f
-}
-
 /// Runs every solve of the plan. `on_unit` is told after each (solution, band).
 pub fn bake(
     input: &BakeInput,
@@ -171,9 +156,15 @@ pub fn bake(
             let medium = settings.bands[b].medium()?;
             let omega = Omega::new(medium, settings.solver.transport, nu_max.max(1e-6))?;
             let t = Instant::now();
-            let init = warm_start(dims, &input.nu, medium.sigma_t(), j);
+            let boundary = Boundary::base(j);
+            let init = uncollided_start(
+                dims,
+                &input.nu,
+                medium.sigma_t(),
+                boundary.values().expect("fixed"),
+            );
             let beam = (j > 0).then(|| init[j * n..(j + 1) * n].to_vec());
-            let problem = Problem::new(dims, input.nu.clone(), omega, Boundary::base(j), init);
+            let problem = Problem::new(dims, input.nu.clone(), omega, boundary, init);
             let state = solver.solve(&problem, &settings.solver, None)?;
             let out = &mut payload[(s * plan.bands + b) * n..][..n];
             match beam {

@@ -12,7 +12,7 @@ use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{point_source, uniform, Boundary, Dims};
 use forestcl::lattice::omega::{Medium, Omega, Transport};
 use forestcl::solve::steady::{new_stepper, run_to_steady, Backend};
-use forestcl::solve::{report, uncollided::uncollided, Problem};
+use forestcl::solve::{report, uncollided::uncollided_start, Problem};
 
 #[derive(Subcommand)]
 pub enum LatticeCommand {
@@ -169,14 +169,7 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
         }
     };
     if let (Start::Uncollided, Some(bc)) = (a.start, boundary.values()) {
-        let nu = vec![a.nu as f32; dims.nodes()];
-        let n = dims.nodes();
-        for i in (1..Q).filter(|&i| bc[i] != 0.0) {
-            let u = uncollided(dims, &nu, medium.sigma_t(), i);
-            for (f, u) in initial[i * n..(i + 1) * n].iter_mut().zip(u) {
-                *f = bc[i] * u;
-            }
-        }
+        initial = uncollided_start(dims, &vec![a.nu as f32; dims.nodes()], medium.sigma_t(), bc);
     }
     let backend = match a.backend {
         BackendKind::Opencl => Backend::OpenCl,

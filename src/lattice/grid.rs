@@ -152,7 +152,7 @@ pub fn uniform(dims: Dims, value: &[f32; Q]) -> Vec<f32> {
 }
 
 /// Calls `visit(node index)` for every node of the outer layer.
-fn for_each_boundary_node(dims: Dims, mut visit: impl FnMut(usize)) {
+pub fn for_each_boundary_node(dims: Dims, mut visit: impl FnMut(usize)) {
     for z in 0..dims.nz {
         for y in 0..dims.ny {
             if z == 0 || y == 0 || z + 1 == dims.nz || y + 1 == dims.ny {
@@ -178,8 +178,8 @@ pub fn impose_boundary(dims: Dims, boundary: &Boundary, f: &mut [f32]) {
 
 /// Density field with boundary nodes cleared: under a fixed boundary they are sources, not
 /// matter, in the kernel and the reference alike.
-pub fn effective_density(dims: Dims, boundary: &Boundary, nu: &[f32]) -> Vec<f32> {
-    let mut out = nu.to_vec();
+pub fn effective_density(dims: Dims, boundary: &Boundary, nu: Vec<f32>) -> Vec<f32> {
+    let mut out = nu;
     if boundary.values().is_some() {
         for_each_boundary_node(dims, |k| out[k] = 0.0);
     }

@@ -15,7 +15,7 @@ use crate::cl::{cl_err, runtime};
 use crate::error::{Error, Result};
 use crate::lattice::collision::{Coefficients, COUNT};
 use crate::lattice::d3q19::{C, OPP, Q};
-use crate::lattice::grid::{Boundary, Dims};
+use crate::lattice::grid::{for_each_boundary_node, Boundary, Dims};
 
 const STEP_ARGS: &[(&str, &str)] = &[
     ("a", "float*"),
@@ -156,14 +156,8 @@ impl InPlaceStepper {
 
     /// Sets boundary nodes of a compact density to their held sum.
     fn hold_density(&self, rho: &mut [f32], first: usize) {
-        let d = self.dims;
         let held: f32 = self.bc[first..].iter().sum();
-        for (k, v) in rho.iter_mut().enumerate() {
-            let [x, y, z] = d.coords(k);
-            if d.is_boundary(x, y, z) {
-                *v = held;
-            }
-        }
+        for_each_boundary_node(self.dims, |k| rho[k] = held);
     }
 }
 

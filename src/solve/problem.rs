@@ -36,7 +36,7 @@ impl Problem {
             "start state does not match the lattice"
         );
         impose_boundary(dims, &boundary, &mut initial);
-        let nu = effective_density(dims, &boundary, &nu);
+        let nu = effective_density(dims, &boundary, nu);
         Problem {
             dims,
             nu,

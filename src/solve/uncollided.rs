@@ -44,6 +44,25 @@ pub fn uncollided(dims: Dims, nu: &[f32], sigma_t: f64, j: usize) -> Vec<f32> {
     u
 }
 
+/// A start state with the uncollided beams of a fixed boundary already in place:
+/// `f_i = bc_i U_i` for every moving direction with a non-zero boundary value, 0 elsewhere
+/// (compact SoA). Exact in empty space, so a solve only has to add the scattered light. The
+/// marches run in parallel.
+pub fn uncollided_start(dims: Dims, nu: &[f32], sigma_t: f64, bc: &[f32; Q]) -> Vec<f32> {
+    use rayon::prelude::*;
+    let n = dims.nodes();
+    let mut f = vec![0.0f32; Q * n];
+    f.par_chunks_mut(n)
+        .enumerate()
+        .filter(|&(i, _)| i > 0 && bc[i] != 0.0)
+        .for_each(|(i, out)| {
+            for (o, u) in out.iter_mut().zip(uncollided(dims, nu, sigma_t, i)) {
+                *o = bc[i] * u;
+            }
+        });
+    f
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
