@@ -49,20 +49,13 @@ inline __attribute__((always_inline)) void lb_emit_wrapped(global float *restric
 #endif
 #define LB_LOAD8(i) vload8(0, f + (i) * S + s)
 #define LB_EMIT8(i, v) vstore8((v), 0, g + (i) * S + s + (LB_CX[i] + px * (LB_CY[i] + py * LB_CZ[i])))
-/* With rho_first < LB_Q the step also writes rho = sum_{i >= rho_first} f_i of the state it
- * reads (storage layout): the convergence check then costs no extra pass over the lattice. */
 #define LB_STEP_LANES(NAME, COLLIDE)                                                             \
     kernel void NAME(global const float *restrict f, global float *restrict g,                   \
                      global const float *restrict nu, constant float *restrict k,                \
-                     constant LbParams *p, global float *restrict rho, const uint rho_first) {   \
+                     constant LbParams *p) {                                                     \
         const long x = get_global_id(0) * LB_LANES, y = get_global_id(1), z = get_global_id(2);  \
         const long S = p->stride, px = p->px, py = p->py;                                        \
         const long s = lb_store(p, x, y, z);                                                     \
-        if (rho_first < LB_Q) {                                                                  \
-            float8 r = (float8)(0.0f);                                                           \
-            for (uint i = rho_first; i < LB_Q; i++) r += vload8(0, f + i * S + s);               \
-            vstore8(r, 0, rho + s);                                                              \
-        }                                                                                        \
         const float8 n = vload8(0, nu + s);                                                      \
         COLLIDE(float8, LB_LOAD8, n, k, LB_EMIT8)                                                \
     }

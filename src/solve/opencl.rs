@@ -1,4 +1,6 @@
-//! The OpenCL back-end: fused collide-and-push on flat SoA buffers (kernels/lb_step.cl).
+//! The push OpenCL back-end: fused collide-and-push from one SoA buffer into another
+//! (kernels/lb_step.cl). It runs periodic lattices, and on fixed boundaries it is the baseline
+//! the in-place back-end (solve/inplace.rs), which every bake uses, is benchmarked against.
 
 use opencl3::command_queue::CommandQueue;
 use opencl3::kernel::{ExecuteKernel, Kernel};
@@ -21,19 +23,9 @@ const STEP_ARGS: &[(&str, &str)] = &[
     ("k", "float*"),
     ("p", "LbParams*"),
 ];
-/// The fixed-boundary kernels can also write the sampled density of the state they read.
-const STEP_SAMPLING_ARGS: &[(&str, &str)] = &[
-    ("f", "float*"),
-    ("g", "float*"),
-    ("nu", "float*"),
-    ("k", "float*"),
-    ("p", "LbParams*"),
-    ("rho", "float*"),
-    ("rho_first", "uint"),
-];
 const STEP_FIXED: KernelSig = KernelSig {
     name: "lb_step_fixed",
-    args: STEP_SAMPLING_ARGS,
+    args: STEP_ARGS,
 };
 const STEP_PERIODIC: KernelSig = KernelSig {
     name: "lb_step_periodic",
@@ -41,7 +33,7 @@ const STEP_PERIODIC: KernelSig = KernelSig {
 };
 const STEP_DENSE_FIXED: KernelSig = KernelSig {
     name: "lb_step_dense_fixed",
-    args: STEP_SAMPLING_ARGS,
+    args: STEP_ARGS,
 };
 
 /// How the kernel applies Omega.
@@ -78,8 +70,6 @@ pub struct ClStepper {
     coef: DeviceBuffer<f32>,
     params: DeviceBuffer<LbParams>,
     rho: DeviceBuffer<f32>,
-    /// Density written by sampling steps, storage layout (fixed boundary only).
-    rho_padded: DeviceBuffer<f32>,
     local: [usize; 3],
     steps: usize,
     collision: Collision,
@@ -136,7 +126,6 @@ impl ClStepper {
         let coef = DeviceBuffer::new(ctx, coef_len)?;
         let params = DeviceBuffer::new(ctx, 1)?;
         let rho = DeviceBuffer::new(ctx, d.nodes())?;
-        let rho_padded = DeviceBuffer::new(ctx, if hold_kernel.is_some() { stride } else { 0 })?;
         let max_wg = rt.info.max_work_group_size.max(1);
         let [lx, ly] = local.unwrap_or_else(|| default_local(d.nx, d.ny, max_wg));
         if d.nx % lx != 0 || d.ny % ly != 0 || lx * ly > max_wg {
@@ -160,7 +149,6 @@ impl ClStepper {
             coef,
             params,
             rho,
-            rho_padded,
             local: [lx, ly, 1],
             steps: 0,
             collision,
@@ -285,24 +273,19 @@ pub fn lb_params(d: Dims, boundary: &Boundary) -> LbParams {
 }
 
 impl ClStepper {
-    /// Enqueues one step; with `sample`, a fixed-boundary step also writes the density of the
-    /// state it reads, summed from direction `sample` on, into `rho_padded`.
-    fn launch_step(&mut self, sample: Option<usize>) -> Result<()> {
+    /// Enqueues one step, and the face hold after it for a fixed boundary.
+    fn launch_step(&mut self) -> Result<()> {
         let (global, local) = self.step_range();
         let k = self.steps % 2;
         let (src, dst) = (&self.bufs[k], &self.bufs[1 - k]);
-        let rho_first = sample.map(|f| f as u32).unwrap_or(u32::MAX);
         unsafe {
-            let mut run = ExecuteKernel::new(&self.step_kernel);
-            run.set_arg(src.raw())
+            ExecuteKernel::new(&self.step_kernel)
+                .set_arg(src.raw())
                 .set_arg(dst.raw())
                 .set_arg(self.nu.raw())
                 .set_arg(self.coef.raw())
-                .set_arg(self.params.raw());
-            if self.hold_kernel.is_some() {
-                run.set_arg(self.rho_padded.raw()).set_arg(&rho_first);
-            }
-            run.set_global_work_sizes(&global)
+                .set_arg(self.params.raw())
+                .set_global_work_sizes(&global)
                 .set_local_work_sizes(&local)
                 .enqueue_nd_range(&self.queue)
                 .map_err(cl_err("enqueueing lb_step"))?;
@@ -318,27 +301,11 @@ impl ClStepper {
 impl Stepper for ClStepper {
     fn step(&mut self, steps: usize) -> Result<()> {
         for _ in 0..steps {
-            self.launch_step(None)?;
+            self.launch_step()?;
         }
         // Flush so work starts while the host goes on; a blocking read follows for results.
         self.queue.flush().map_err(cl_err("flushing lb_step"))?;
         Ok(())
-    }
-
-    fn step_and_sample(&mut self, steps: usize, first: usize) -> Result<Vec<f32>> {
-        assert!(steps >= 1);
-        if self.hold_kernel.is_none() {
-            self.step(steps - 1)?;
-            let rho = self.density(first)?;
-            self.step(1)?;
-            return Ok(rho);
-        }
-        for k in 0..steps {
-            self.launch_step((k + 1 == steps).then_some(first))?;
-        }
-        let d = self.dims;
-        self.rho_padded
-            .read_blocks(&self.queue, &lattice_blocks(d, 1))
     }
 
     fn density(&mut self, first: usize) -> Result<Vec<f32>> {
