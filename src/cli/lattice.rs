@@ -168,20 +168,15 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
             }
         }
     };
+    let nu = vec![a.nu as f32; dims.nodes()];
     if let (Start::Uncollided, Some(bc)) = (a.start, boundary.values()) {
-        initial = uncollided_start(dims, &vec![a.nu as f32; dims.nodes()], medium.sigma_t(), bc);
+        initial = uncollided_start(dims, &nu, medium.sigma_t(), bc);
     }
     let backend = match a.backend {
         BackendKind::Opencl => Backend::OpenCl,
         BackendKind::Reference => Backend::Reference,
     };
-    let problem = Problem::new(
-        dims,
-        vec![a.nu as f32; dims.nodes()],
-        omega,
-        boundary,
-        initial,
-    );
+    let problem = Problem::new(dims, nu, omega, boundary, initial);
 
     if let Some(csv) = &a.report {
         let (reference, run, rows) = report::trace(&problem, &settings, backend)?;

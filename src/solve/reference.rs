@@ -41,8 +41,8 @@ impl ReferenceStepper {
         let d = self.dims;
         let n = d.nodes();
         let (f, nu, m, boundary) = (&self.f, &self.nu, &self.m, self.boundary);
-        // g is direction-major; split it into slices of one z-plane per direction is awkward,
-        // so compute per z-plane into a plane buffer and scatter afterwards.
+        // g is direction-major, so a z-plane is 19 separate slices: each thread fills its own
+        // plane buffer and the planes are copied into g afterwards.
         let plane = d.nx * d.ny;
         let planes: Vec<Vec<f32>> = (0..d.nz)
             .into_par_iter()
