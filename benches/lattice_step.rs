@@ -23,7 +23,8 @@ use std::time::Instant;
 use forestcl::config::{BakeSettings, SolverSettings};
 use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{Boundary, Dims};
-use forestcl::lattice::omega::Omega;
+use forestcl::lattice::omega::{Medium, Omega};
+use forestcl::scene::optics::BARK_ALBEDO;
 use forestcl::solve::inplace::InPlaceStepper;
 use forestcl::solve::opencl::{ClStepper, Collision};
 use forestcl::solve::steady::{relative_error, relative_error_in};
@@ -108,12 +109,22 @@ fn main() {
     csv += &format!("triad,rayon,{gbs:.2},GB/s\nfloor,128^3,{floor_ms:.2},ms/step\n");
 
     let p = problem(6, true, &settings, &crown);
+    // Leaf and wood on every node (a quarter of interactions with bark): the _mixed kernels.
+    let bark = Medium::new(BARK_ALBEDO, 1.0 - BARK_ALBEDO, -4.0 / 9.0).unwrap();
+    let mixed = p
+        .clone()
+        .with_mixture(
+            vec![0.25; p.dims.nodes()],
+            Omega::new(bark, settings.solver.transport, 1.0).unwrap(),
+        )
+        .unwrap();
     println!(
         "\n{:>20} {:>12} {:>10} {:>10} {:>8} {:>10}",
         "kernel", "work-group", "ms/step", "MLUPs/s", "GB/s", "x floor"
     );
     // (name, collision, work-group in nodes, in place?)
     let configs = [
+        ("in-place leaf+wood", Collision::Structured, [128, 4], true),
         ("push dense", Collision::Dense, [128, 1], false),
         ("push structured", Collision::Structured, [128, 1], false),
         ("push structured", Collision::Structured, [128, 4], false),
@@ -123,9 +134,10 @@ fn main() {
     ];
     let mut runs: Vec<Vec<f64>> = vec![Vec::new(); configs.len()];
     for _round in 0..2 {
-        for (k, &(_, collision, local, in_place)) in configs.iter().enumerate() {
+        for (k, &(name, collision, local, in_place)) in configs.iter().enumerate() {
+            let q = if name.contains("wood") { &mixed } else { &p };
             let mut st: Box<dyn Stepper> = if in_place {
-                Box::new(InPlaceStepper::with_local_size(&p, Some(local)).unwrap())
+                Box::new(InPlaceStepper::with_local_size(q, Some(local)).unwrap())
             } else {
                 Box::new(ClStepper::with_options(&p, Some(local), collision).unwrap())
             };
@@ -150,12 +162,16 @@ fn main() {
             ms / floor_ms
         );
         csv += &format!("step,{name} {wg},{ms:.3},ms/step\n");
-        if name != "push dense" {
+        if name.contains("structured") {
             let b = &mut best[in_place as usize];
             *b = b.min(ms);
         }
     }
-    let dense = median(runs[0].clone()) * 1e3;
+    let dense = median(runs[1].clone()) * 1e3;
+    println!(
+        "leaf+wood / one material in-place step time (128x4): {:.2}",
+        median(runs[0].clone()) / median(runs[configs.len() - 1].clone())
+    );
     println!(
         "best push structured / push dense step time: {:.2}",
         best[0] / dense

@@ -18,9 +18,13 @@
 
 /* With rho_first < LB_Q the step also writes rho = sum_{i >= rho_first} f_i of the state it
  * reads (storage layout). After an odd step's read, boundary nodes' sums are meaningless (they
- * gathered from the ghost shell); the host replaces them with the held values. */
-#define LB_AA_KERNEL(NAME, LOAD, EMIT)                                                           \
-    kernel void NAME(global float *a, global const float *restrict nu,                           \
+ * gathered from the ghost shell); the host replaces them with the held values.
+ * WOOD_ARG/WOOD_LOAD/KF: empty/empty/LB_K_UNIFORM for one material; for leaf and wood, the
+ * node's wood share of interactions and LB_K_MIXED (k holds 2 x LB_NCOEF coefficients). */
+#define LB_WOOD_ARG , global const float *restrict wood_share
+#define LB_WOOD_LOAD const float8 wood = vload8(0, wood_share + s);
+#define LB_AA_KERNEL(NAME, LOAD, EMIT, WOOD_ARG, WOOD_LOAD, KF)                                   \
+    kernel void NAME(global float *a, global const float *restrict nu WOOD_ARG,                  \
                      constant float *restrict k, constant LbParams *p,                           \
                      global float *restrict rho, const uint rho_first) {                         \
         const long x = get_global_id(0) * LB_LANES, y = get_global_id(1), z = get_global_id(2);  \
@@ -32,10 +36,13 @@
             vstore8(r, 0, rho + s);                                                              \
         }                                                                                        \
         const float8 n = vload8(0, nu + s);                                                      \
-        LB_COLLIDE(float8, LOAD, n, k, EMIT)                                                     \
+        WOOD_LOAD                                                                                \
+        LB_COLLIDE(float8, LOAD, n, KF, EMIT)                                                    \
     }
-LB_AA_KERNEL(lb_aa_even, LB_AA_LOAD_EVEN, LB_AA_EMIT_EVEN)
-LB_AA_KERNEL(lb_aa_odd, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD)
+LB_AA_KERNEL(lb_aa_even, LB_AA_LOAD_EVEN, LB_AA_EMIT_EVEN, , , LB_K_UNIFORM)
+LB_AA_KERNEL(lb_aa_odd, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD, , , LB_K_UNIFORM)
+LB_AA_KERNEL(lb_aa_even_mixed, LB_AA_LOAD_EVEN, LB_AA_EMIT_EVEN, LB_WOOD_ARG, LB_WOOD_LOAD, LB_K_MIXED)
+LB_AA_KERNEL(lb_aa_odd_mixed, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD, LB_WOOD_ARG, LB_WOOD_LOAD, LB_K_MIXED)
 
 /* After an odd step: on the two faces normal to `axis`, set each boundary node's own slots and
  * the slots it streams into (i, b + c_i) to the held values. */

@@ -205,3 +205,66 @@ fn in_place_update_matches_the_reference_at_odd_and_even_steps() {
         }
     }
 }
+
+#[test]
+fn two_material_nodes_match_the_reference_and_their_limits() {
+    use forestcl::solve::inplace::InPlaceStepper;
+    let dims = Dims::new(13, 8, 7).unwrap();
+    let mut rng = common::Rng(41);
+    for transport in [Transport::Seed, Transport::Absorbing] {
+        let (leaf, wood) = (
+            omega(0.29, 0.71, 0.05, transport),
+            omega(0.2, 0.8, -4.0 / 9.0, transport),
+        );
+        for j in [0, 5, 14] {
+            let base = random_problem(dims, leaf.clone(), Boundary::base(j), 500 + j as u64);
+            let share = common::field(&mut rng, dims.nodes(), 0.0, 1.0);
+            let p = base.clone().with_mixture(share, wood.clone()).unwrap();
+            let mut ip = InPlaceStepper::new(&p).unwrap();
+            let mut rf = ReferenceStepper::new(&p);
+            for steps in [1, 4] {
+                ip.step(steps).unwrap();
+                rf.step(steps).unwrap();
+                let d = rel_max_diff(&ip.state().unwrap(), &rf.state().unwrap());
+                assert!(
+                    d < TOL,
+                    "{transport:?} B_{j} mixed: state differs by {d:.3e}"
+                );
+            }
+            // Share 1 everywhere is the second material alone; share 0 the first alone.
+            for (s, alone) in [(1.0f32, &wood), (0.0, &leaf)] {
+                let all = base
+                    .clone()
+                    .with_mixture(vec![s; dims.nodes()], wood.clone())
+                    .unwrap();
+                let mut single = base.clone();
+                single.omega = alone.clone();
+                let mut a = InPlaceStepper::new(&all).unwrap();
+                let mut b = ReferenceStepper::new(&single);
+                a.step(6).unwrap();
+                b.step(6).unwrap();
+                let d = rel_max_diff(&a.state().unwrap(), &b.state().unwrap());
+                assert!(d < TOL, "share {s}: differs from one material by {d:.3e}");
+            }
+        }
+    }
+    let p = random_problem(
+        dims,
+        omega(0.5, 0.5, 0.0, Transport::Seed),
+        Boundary::base(1),
+        3,
+    );
+    assert!(p
+        .clone()
+        .with_mixture(
+            vec![1.5; dims.nodes()],
+            omega(0.2, 0.8, 0.0, Transport::Seed)
+        )
+        .is_err());
+    assert!(p
+        .with_mixture(
+            vec![0.5; dims.nodes()],
+            omega(0.2, 0.8, 0.0, Transport::Absorbing)
+        )
+        .is_err());
+}

@@ -4,7 +4,9 @@
 use std::fmt::Write;
 
 use super::layout::layout_defines;
-use crate::lattice::collision::{collide_dense_source, collide_source, index_defines, POS_DEFINE};
+use crate::lattice::collision::{
+    collide_dense_source, collide_source, index_defines, K_MIXED, K_UNIFORM, POS_DEFINE,
+};
 use crate::lattice::d3q19::{C, OPP, Q, W};
 use crate::lattice::grid::{GHOST, LANES};
 
@@ -26,6 +28,8 @@ pub fn prelude() -> String {
     }
     s.push_str(&index_defines());
     s.push_str(POS_DEFINE);
+    s.push_str(K_UNIFORM);
+    s.push_str(K_MIXED);
     s.push_str(&collide_source());
     s.push_str(&collide_dense_source());
     s

@@ -161,6 +161,14 @@ impl Coefficients {
     pub fn to_f32(&self) -> [f32; COUNT] {
         self.0.map(|v| v as f32)
     }
+
+    /// The kernel's two-material array ([`K_MIXED`]): `self` then `second - self`, differenced
+    /// in f64.
+    pub fn mixture(&self, second: &Coefficients) -> Vec<f32> {
+        let mut v: Vec<f32> = self.to_f32().to_vec();
+        v.extend(second.0.iter().zip(&self.0).map(|(b, a)| (b - a) as f32));
+        v
+    }
 }
 
 /// `#define LB_K_<NAME> <index>` lines.
@@ -189,8 +197,9 @@ fn sign_name(s: i32) -> &'static str {
 }
 
 /// OpenCL C macro `LB_COLLIDE(T, LOAD, NU, K, EMIT)`: `o = max(0, f + nu Omega f)` from class
-/// sums, on values of type `T` (`float`, or `float8` for explicit lanes), where `LOAD(i)` yields `f_i`, `K` is the coefficient array and `EMIT(i, o_i)` consumes
-/// each result. Inputs and outputs are scalars, not private arrays: LLVM's SLP pass packs
+/// sums, on values of type `T` (`float`, or `float8` for explicit lanes), where `LOAD(i)`
+/// yields `f_i`, `K(c)` coefficient `c` ([`K_UNIFORM`] or [`K_MIXED`]) and `EMIT(i, o_i)`
+/// consumes each result. Inputs and outputs are scalars, not private arrays: LLVM's SLP pass packs
 /// consecutive private-array stores into short vectors, which stops PoCL from vectorising
 /// across work-items.
 ///
@@ -244,13 +253,17 @@ pub fn collide_source() -> String {
         g_name(1, 2, 1, 1),
         g_name(1, 2, 1, -1)
     );
-    s.push_str("    const T base_a = K[LB_K_AA0] * T_A + K[LB_K_AE0] * T_E;\n");
-    s.push_str("    const T base_e = K[LB_K_EA0] * T_A + K[LB_K_EE0] * T_E;\n");
-    s.push_str("    const T keep = 1.0f - (NU) * K[LB_K_SIGMA_T];\n");
+    // Each coefficient read once into a local: with K_MIXED every read is a multiply-add.
+    for n in NAMES {
+        let _ = writeln!(s, "    const T k_{n} = K(LB_K_{n});");
+    }
+    s.push_str("    const T base_a = k_AA0 * T_A + k_AE0 * T_E;\n");
+    s.push_str("    const T base_e = k_EA0 * T_A + k_EE0 * T_E;\n");
+    s.push_str("    const T keep = 1.0f - (NU) * k_SIGMA_T;\n");
     s.push_str(
-        "    EMIT(0, lb_pos(f0 * (1.0f - (NU)) + (NU) * (K[LB_K_SIGMA_A] * (T_A + T_E))));\n",
+        "    EMIT(0, lb_pos(f0 * (1.0f - (NU)) + (NU) * (k_SIGMA_A * (T_A + T_E))));\n",
     );
-    let d = |a: &str| format!("K[LB_K_{a}]");
+    let d = |a: &str| format!("k_{a}");
     for i in 1..Q {
         let c = comps(i);
         let opp = OPP[i];
@@ -292,14 +305,14 @@ pub fn collide_source() -> String {
         let rest = if is_axial(i) { "A_REST" } else { "E_REST" };
         let _ = writeln!(
             s,
-            "    EMIT({i}, lb_pos(f{i} * keep + (NU) * ({acc} + K[LB_K_{rest}] * f0)));"
+            "    EMIT({i}, lb_pos(f{i} * keep + (NU) * ({acc} + k_{rest} * f0)));"
         );
     }
     as_macro("LB_COLLIDE(T, LOAD, NU, K, EMIT)", &s)
 }
 
-/// OpenCL C macro `LB_COLLIDE_DENSE(T, LOAD, NU, K, EMIT)`: the same update with `K` the dense
-/// row-major Omega, for a general matrix and as the benchmark's baseline.
+/// OpenCL C macro `LB_COLLIDE_DENSE(T, LOAD, NU, K, EMIT)`: the same update with `K(c)` entry
+/// `c` of the dense row-major Omega, for a general matrix and as the benchmark's baseline.
 pub fn collide_dense_source() -> String {
     let mut s = String::new();
     for i in 0..Q {
@@ -308,11 +321,11 @@ pub fn collide_dense_source() -> String {
     for i in 0..Q {
         let off: Vec<String> = (0..Q)
             .filter(|&j| j != i)
-            .map(|j| format!("K[{}] * f{j}", i * Q + j))
+            .map(|j| format!("K({}) * f{j}", i * Q + j))
             .collect();
         let _ = writeln!(
             s,
-            "    EMIT({i}, lb_pos(f{i} * (1.0f + (NU) * K[{}]) + (NU) * ({})));",
+            "    EMIT({i}, lb_pos(f{i} * (1.0f + (NU) * K({})) + (NU) * ({})));",
             i * Q + i,
             off.join(" + ")
         );
@@ -330,6 +343,16 @@ fn as_macro(head: &str, body: &str) -> String {
     m.push_str("}\n");
     m
 }
+
+/// Coefficient access for one material: `k` is the kernel's coefficient argument.
+pub const K_UNIFORM: &str = "#define LB_K_UNIFORM(c) k[c]\n";
+
+/// Coefficient access for a two-material node: `k` holds the first material's coefficients
+/// then the second's minus the first's ([`Coefficients::mixture`]); `wood` is the node's share
+/// of interactions with the second. Omega is linear in its coefficients, so this is the
+/// collision of `(1 - wood) Omega_1 + wood Omega_2`: interactions meet either material in
+/// proportion, each scattering with its own phase function.
+pub const K_MIXED: &str = "#define LB_K_MIXED(c) (k[c] + wood * k[LB_NCOEF + (c)])\n";
 
 /// Non-negative part, as a component-wise select (fmax() stays a call in PoCL).
 pub const POS_DEFINE: &str = "#define lb_pos(v) ((v) > 0.0f ? (v) : 0.0f)\n";

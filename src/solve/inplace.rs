@@ -25,6 +25,15 @@ const STEP_ARGS: &[(&str, &str)] = &[
     ("rho", "float*"),
     ("rho_first", "uint"),
 ];
+const MIXED_ARGS: &[(&str, &str)] = &[
+    ("a", "float*"),
+    ("nu", "float*"),
+    ("wood_share", "float*"),
+    ("k", "float*"),
+    ("p", "LbParams*"),
+    ("rho", "float*"),
+    ("rho_first", "uint"),
+];
 const EVEN: KernelSig = KernelSig {
     name: "lb_aa_even",
     args: STEP_ARGS,
@@ -32,6 +41,14 @@ const EVEN: KernelSig = KernelSig {
 const ODD: KernelSig = KernelSig {
     name: "lb_aa_odd",
     args: STEP_ARGS,
+};
+const EVEN_MIXED: KernelSig = KernelSig {
+    name: "lb_aa_even_mixed",
+    args: MIXED_ARGS,
+};
+const ODD_MIXED: KernelSig = KernelSig {
+    name: "lb_aa_odd_mixed",
+    args: MIXED_ARGS,
 };
 const HOLD: KernelSig = KernelSig {
     name: "lb_aa_hold",
@@ -58,6 +75,8 @@ pub struct InPlaceStepper {
     bc: [f32; Q],
     a: DeviceBuffer<f32>,
     nu: DeviceBuffer<f32>,
+    /// Second material's share per node, when the problem has one (the `_mixed` kernels).
+    share: Option<DeviceBuffer<f32>>,
     coef: DeviceBuffer<f32>,
     params: DeviceBuffer<LbParams>,
     rho: DeviceBuffer<f32>,
@@ -92,9 +111,23 @@ impl InPlaceStepper {
         nu.fill(&queue, 0.0)?;
         let [lx, ly] =
             local.unwrap_or_else(|| default_local(d.nx, d.ny, rt.info.max_work_group_size.max(1)));
+        let mixed = problem.mixture.is_some();
+        let share = match mixed {
+            true => {
+                let mut b = DeviceBuffer::new(ctx, stride)?;
+                b.fill(&queue, 0.0)?;
+                Some(b)
+            }
+            false => None,
+        };
+        let (even, odd) = if mixed {
+            (EVEN_MIXED, ODD_MIXED)
+        } else {
+            (EVEN, ODD)
+        };
         let mut st = InPlaceStepper {
-            even: checked_kernel(&rt.program, &EVEN)?,
-            odd: checked_kernel(&rt.program, &ODD)?,
+            even: checked_kernel(&rt.program, &even)?,
+            odd: checked_kernel(&rt.program, &odd)?,
             hold: checked_kernel(&rt.program, &HOLD)?,
             density_even: checked_kernel(&rt.program, &DENSITY)?,
             density_odd: checked_kernel(&rt.program, &DENSITY_ODD)?,
@@ -102,7 +135,8 @@ impl InPlaceStepper {
             bc,
             a,
             nu,
-            coef: DeviceBuffer::new(ctx, COUNT)?,
+            share,
+            coef: DeviceBuffer::new(ctx, if mixed { 2 * COUNT } else { COUNT })?,
             params: DeviceBuffer::new(ctx, 1)?,
             rho: DeviceBuffer::new(ctx, d.nodes())?,
             rho_padded: DeviceBuffer::new(ctx, stride)?,
@@ -118,10 +152,16 @@ impl InPlaceStepper {
         let d = self.dims;
         self.nu
             .write_blocks(&self.queue, &problem.nu, &lattice_blocks(d, 1))?;
-        self.coef.write(
-            &self.queue,
-            &Coefficients::from_omega(&problem.omega)?.to_f32(),
-        )?;
+        let first = Coefficients::from_omega(&problem.omega)?;
+        match (&problem.mixture, &mut self.share) {
+            (Some(m), Some(buf)) => {
+                buf.write_blocks(&self.queue, &m.share, &lattice_blocks(d, 1))?;
+                let second = Coefficients::from_omega(&m.omega)?;
+                self.coef.write(&self.queue, &first.mixture(&second))?;
+            }
+            (None, None) => self.coef.write(&self.queue, &first.to_f32())?,
+            _ => unreachable!("reset() rebuilds a stepper whose material count changed"),
+        }
         self.params
             .write(&self.queue, &[lb_params(d, &problem.boundary)])?;
         self.a
@@ -135,10 +175,12 @@ impl InPlaceStepper {
         let odd = self.steps % 2 == 1;
         let rho_first = sample.map(|f| f as u32).unwrap_or(u32::MAX);
         unsafe {
-            ExecuteKernel::new(if odd { &self.odd } else { &self.even })
-                .set_arg(self.a.raw())
-                .set_arg(self.nu.raw())
-                .set_arg(self.coef.raw())
+            let mut run = ExecuteKernel::new(if odd { &self.odd } else { &self.even });
+            run.set_arg(self.a.raw()).set_arg(self.nu.raw());
+            if let Some(share) = &self.share {
+                run.set_arg(share.raw());
+            }
+            run.set_arg(self.coef.raw())
                 .set_arg(self.params.raw())
                 .set_arg(self.rho_padded.raw())
                 .set_arg(&rho_first)
@@ -239,7 +281,10 @@ impl Stepper for InPlaceStepper {
 
     fn reset(&mut self, problem: &Problem) -> Result<bool> {
         match problem.boundary {
-            Boundary::Fixed(bc) if problem.dims == self.dims => {
+            Boundary::Fixed(bc)
+                if problem.dims == self.dims
+                    && problem.mixture.is_some() == self.share.is_some() =>
+            {
                 self.bc = bc;
                 self.load(problem)?;
                 Ok(true)

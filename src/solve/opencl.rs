@@ -86,6 +86,14 @@ impl ClStepper {
         local: Option<[usize; 2]>,
         collision: Collision,
     ) -> Result<Self> {
+        if problem.mixture.is_some() {
+            // Two-material nodes are only needed by bakes, which run in place.
+            return Err(crate::error::Error::invalid(
+                "materials",
+                "leaf and wood",
+                "the push kernels take one material; fixed boundaries run two on the in-place kernels",
+            ));
+        }
         let rt = runtime()?;
         let queue = rt.queue()?;
         let d = problem.dims;
@@ -339,7 +347,7 @@ impl Stepper for ClStepper {
             (problem.boundary, self.hold_kernel.is_some()),
             (Boundary::Fixed(_), true) | (Boundary::Periodic, false)
         );
-        if problem.dims != self.dims || !same_kind {
+        if problem.dims != self.dims || !same_kind || problem.mixture.is_some() {
             return Ok(false);
         }
         self.load(problem)?;

@@ -1,5 +1,6 @@
 //! What a lattice solve is asked to do: geometry, matter, optics, boundary and start state.
 
+use crate::error::{Error, Result};
 use crate::lattice::d3q19::Q;
 use crate::lattice::grid::{effective_density, impose_boundary, Boundary, Dims};
 use crate::lattice::omega::{Omega, Transport};
@@ -11,6 +12,8 @@ pub struct Problem {
     /// Density nu in [0, 1] per node, compact layout.
     pub nu: Vec<f32>,
     pub omega: Omega,
+    /// A second material (wood beside leaves); None when every node holds one material.
+    pub mixture: Option<Mixture>,
     pub boundary: Boundary,
     /// Start state, compact SoA `f[i * nodes + n]`; boundary nodes are overwritten with the
     /// fixed values.
@@ -41,9 +44,37 @@ impl Problem {
             dims,
             nu,
             omega,
+            mixture: None,
             boundary,
             initial,
         }
+    }
+
+    /// Adds a second material: node k's interactions meet it with chance `share[k]`, so its
+    /// collision is `(1 - share) Omega + share second` (lattice/collision.rs, `K_MIXED`).
+    pub fn with_mixture(mut self, share: Vec<f32>, second: Omega) -> Result<Self> {
+        if share.len() != self.dims.nodes() {
+            return Err(Error::invalid(
+                "material share",
+                share.len(),
+                "needs one value per lattice node",
+            ));
+        }
+        if let Some(v) = share.iter().find(|v| !(0.0..=1.0).contains(*v)) {
+            return Err(Error::invalid("material share", v, "must lie in [0, 1]"));
+        }
+        if second.transport != self.omega.transport {
+            return Err(Error::invalid(
+                "second material",
+                format!("{:?}", second.transport),
+                "both materials need the same transport",
+            ));
+        }
+        self.mixture = Some(Mixture {
+            share,
+            omega: second,
+        });
+        Ok(self)
     }
 
     /// Which directions the sampled density sums: all 19 for `seed` (f_0 holds photons that
@@ -100,6 +131,14 @@ impl Problem {
             .max()
             .unwrap_or(0)
     }
+}
+
+/// A second material on the lattice and where it is.
+#[derive(Clone, Debug)]
+pub struct Mixture {
+    /// Per node (compact layout), the share of interactions with this material, in [0, 1].
+    pub share: Vec<f32>,
+    pub omega: Omega,
 }
 
 pub fn first_sampled(t: Transport) -> usize {

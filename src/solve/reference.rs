@@ -13,6 +13,8 @@ pub struct ReferenceStepper {
     dims: Dims,
     nu: Vec<f32>,
     m: [[f32; Q]; Q],
+    /// Second material: per-node share and `Omega_2 - Omega_1`, as the kernel differences it.
+    mix: Option<(Vec<f32>, [[f32; Q]; Q])>,
     boundary: Boundary,
     f: Vec<f32>,
     g: Vec<f32>,
@@ -21,15 +23,21 @@ pub struct ReferenceStepper {
 
 impl ReferenceStepper {
     pub fn new(problem: &Problem) -> Self {
-        let o = problem.omega.to_f32();
-        let mut m = [[0.0f32; Q]; Q];
-        for i in 0..Q {
-            m[i].copy_from_slice(&o[i * Q..(i + 1) * Q]);
-        }
+        let m = matrix(&problem.omega.m);
+        let mix = problem.mixture.as_ref().map(|x| {
+            let mut d = [[0.0; Q]; Q];
+            for i in 0..Q {
+                for j in 0..Q {
+                    d[i][j] = x.omega.m[i][j] - problem.omega.m[i][j];
+                }
+            }
+            (x.share.clone(), matrix(&d))
+        });
         ReferenceStepper {
             dims: problem.dims,
             nu: problem.nu.clone(),
             m,
+            mix,
             boundary: problem.boundary,
             f: problem.initial.clone(),
             g: vec![0.0; problem.initial.len()],
@@ -40,7 +48,8 @@ impl ReferenceStepper {
     fn step_once(&mut self) {
         let d = self.dims;
         let n = d.nodes();
-        let (f, nu, m, boundary) = (&self.f, &self.nu, &self.m, self.boundary);
+        let (f, nu, boundary) = (&self.f, &self.nu, self.boundary);
+        let (m, mix) = (&self.m, self.mix.as_ref());
         // g is direction-major, so a z-plane is 19 separate slices: each thread fills its own
         // plane buffer and the planes are copied into g afterwards.
         let plane = d.nx * d.ny;
@@ -57,7 +66,14 @@ impl ReferenceStepper {
                                 Some(bc) => bc[i],
                                 None => {
                                     let src = wrap(d, [x, y, z], C[i]);
-                                    collide_row(f, nu, m, n, src, i)
+                                    let row = match mix {
+                                        Some((share, dm)) => {
+                                            let w = share[src];
+                                            std::array::from_fn(|j| m[i][j] + w * dm[i][j])
+                                        }
+                                        None => m[i],
+                                    };
+                                    collide_row(f, nu, &row, n, src, i)
                                 }
                             };
                         }
@@ -88,16 +104,21 @@ fn wrap(d: Dims, r: [usize; 3], c: [i32; 3]) -> usize {
     )
 }
 
-/// Row `i` of `f + nu Omega f` at node `k`, with the diagonal applied apart as in the kernel.
-fn collide_row(f: &[f32], nu: &[f32], m: &[[f32; Q]; Q], n: usize, k: usize, i: usize) -> f32 {
+fn matrix(m: &[[f64; Q]; Q]) -> [[f32; Q]; Q] {
+    m.map(|row| row.map(|v| v as f32))
+}
+
+/// Row `i` (given as `row`) of `f + nu Omega f` at node `k`, with the diagonal applied apart as
+/// in the kernel.
+fn collide_row(f: &[f32], nu: &[f32], row: &[f32; Q], n: usize, k: usize, i: usize) -> f32 {
     let v = nu[k];
     let mut acc = 0.0f32;
     for j in 0..Q {
         if j != i {
-            acc += m[i][j] * f[j * n + k];
+            acc += row[j] * f[j * n + k];
         }
     }
-    f[i * n + k] * (1.0 + v * m[i][i]) + v * acc
+    f[i * n + k] * (1.0 + v * row[i]) + v * acc
 }
 
 impl Stepper for ReferenceStepper {
