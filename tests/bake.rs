@@ -15,6 +15,7 @@ fn small(size: usize) -> (BakeInput, BakeSettings) {
         model: "builtin:crown".into(),
         dims,
         nu,
+        wood_share: None,
         model_to_lattice: glam::Mat4::IDENTITY,
     };
     let settings = BakeSettings {
@@ -164,4 +165,44 @@ fn refuse_damaged(path: &Path) {
             "{name}: {e}"
         );
     }
+}
+
+#[test]
+fn wood_darkens_the_green_band_and_changes_the_key() {
+    // Wood (albedo 0.2) in place of leaves (green albedo 0.29) scatters less light.
+    let (input, mut settings) = small(12);
+    settings.bands.truncate(2); // red, green
+    settings.ambient_scale = 0.0;
+    let wood = BakeInput {
+        wood_share: Some(vec![1.0; input.nu.len()]),
+        ..small(12).0
+    };
+    assert_ne!(
+        forestcl::bake::key(&input, &settings),
+        forestcl::bake::key(&wood, &settings)
+    );
+    let run = |i: &BakeInput| {
+        bake(
+            i,
+            &settings,
+            &mut TimeStepping::new(Backend::OpenCl),
+            |_| {},
+        )
+        .unwrap()
+    };
+    let (leaf, bark) = (run(&input), run(&wood));
+    let sum = |b: &Bake| {
+        b.field(9, 1)
+            .unwrap()
+            .iter()
+            .map(|&v| v as f64)
+            .sum::<f64>()
+    };
+    assert!(bark.header.stats.iter().all(|s| s.converged));
+    assert!(
+        sum(&bark) < 0.9 * sum(&leaf) && sum(&bark) > 0.0,
+        "bark {} vs leaf {}",
+        sum(&bark),
+        sum(&leaf)
+    );
 }

@@ -7,6 +7,9 @@
 //! twice (notes, defect 5). For B_0 (ambient) the whole density is kept: no other term carries
 //! skylight. Tiny negative differences from f32 rounding are clamped to 0.
 //!
+//! Cells holding leaves and wood: each interaction meets wood with the node's wood share and
+//! scatters by bark's phase function, otherwise by the leaf's (solve::problem::Mixture).
+//!
 //! Left out when not needed: B_0 when the ambient scale is 0; all but one band when the optics
 //! are grey.
 
@@ -26,7 +29,7 @@ use crate::error::{Error, Result};
 use crate::lattice::d3q19::Q;
 use crate::lattice::grid::{Boundary, Dims};
 use crate::lattice::omega::Omega;
-use crate::scene::optics::is_grey;
+use crate::scene::optics::{bark_medium, is_grey};
 use crate::solve::problem::Problem;
 use crate::solve::steady::SteadySolver;
 use crate::solve::uncollided::uncollided_start;
@@ -36,6 +39,8 @@ pub struct BakeInput {
     pub model: String,
     pub dims: Dims,
     pub nu: Vec<f32>,
+    /// Per node, the share of interactions with wood (bark optics); None: leaves only.
+    pub wood_share: Option<Vec<f32>>,
     pub model_to_lattice: Mat4,
 }
 
@@ -46,6 +51,10 @@ impl BakeInput {
             h.update(&(v as u64).to_le_bytes());
         }
         h.update(bytemuck::cast_slice(&self.nu));
+        if let Some(w) = &self.wood_share {
+            h.update(b"wood");
+            h.update(bytemuck::cast_slice(w));
+        }
         h.update(bytemuck::cast_slice(&self.model_to_lattice.to_cols_array()));
         h.digest()
     }
@@ -164,7 +173,11 @@ pub fn bake(
                 boundary.values().expect("fixed"),
             );
             let beam = (j > 0).then(|| init[j * n..(j + 1) * n].to_vec());
-            let problem = Problem::new(dims, input.nu.clone(), omega, boundary, init);
+            let mut problem = Problem::new(dims, input.nu.clone(), omega, boundary, init);
+            if let Some(share) = &input.wood_share {
+                let bark = Omega::new(bark_medium(), settings.solver.transport, nu_max.max(1e-6))?;
+                problem = problem.with_mixture(share.clone(), bark)?;
+            }
             let state = solver.solve(&problem, &settings.solver, None)?;
             let out = &mut payload[(s * plan.bands + b) * n..][..n];
             match beam {

@@ -41,6 +41,7 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
         model: "builtin:crown".into(),
         dims,
         nu,
+        wood_share: None,
         model_to_lattice: glam::Mat4::IDENTITY,
     };
     let p = plan(&settings);

@@ -1,5 +1,5 @@
 //! `forestcl voxelize MODEL --size N --out DIR`: a model's density and per-band optics on its
-//! lattice, as .npy files for inspection, with a JSON summary.
+//! lattice, as .npy files for inspection, with a JSON summary. Empty nodes hold zeros.
 
 use std::path::PathBuf;
 
@@ -7,7 +7,7 @@ use clap::{Args, ValueEnum};
 use forestcl::io::{atomic::write_atomic, npy::write_f32};
 use forestcl::scene::obj::{load_obj, ObjOptions, UpAxis};
 use forestcl::scene::optics::{default_bands, mix};
-use forestcl::voxels::voxelize::{cell_areas, leaf_density, LatticeFrame};
+use forestcl::voxels::voxelize::voxelize;
 
 #[derive(Clone, Copy, ValueEnum)]
 enum Up {
@@ -28,7 +28,8 @@ pub struct VoxelizeArgs {
     /// Model units to metres.
     #[arg(long, default_value_t = 1.0)]
     scale: f64,
-    /// Output folder: nu.npy, sigma_s_<band>.npy, sigma_a_<band>.npy, g_<band>.npy, voxels.json.
+    /// Output folder: nu.npy, wood_share.npy, sigma_s_<band>.npy, sigma_a_<band>.npy, g_<band>.npy,
+    /// voxels.json.
     #[arg(long)]
     out: PathBuf,
 }
@@ -49,25 +50,24 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
             ..Default::default()
         },
     )?;
-    let bounds = model.mesh.bounds().expect("a loaded model has triangles");
-    let frame = LatticeFrame::fit(bounds, a.size, 1)?;
-    let t = std::time::Instant::now();
-    let cells = cell_areas(&model.mesh, &frame);
-    let clip_s = t.elapsed().as_secs_f64();
+    let vox = voxelize(&model.mesh, a.size)?;
+    let frame = vox.frame;
     let d = frame.dims;
     let shape = d.as_array();
-    let nu: Vec<f32> = (0..d.nodes())
-        .map(|k| leaf_density(cells.leaf[k] + cells.wood[k], frame.lambda) as f32)
-        .collect();
-    write_f32(&a.out.join("nu.npy"), &shape, &nu)?;
+    write_f32(&a.out.join("nu.npy"), &shape, &vox.nu)?;
+    let share = vox
+        .wood_share
+        .clone()
+        .unwrap_or_else(|| vec![0.0; d.nodes()]);
+    write_f32(&a.out.join("wood_share.npy"), &shape, &share)?;
     for band in default_bands() {
         let mut fields = [
             vec![0.0f32; d.nodes()],
             vec![0.0f32; d.nodes()],
             vec![0.0f32; d.nodes()],
         ];
-        for k in 0..d.nodes() {
-            let (s, ab, g) = mix(&band, cells.leaf[k], cells.wood[k])?;
+        for k in (0..d.nodes()).filter(|&k| vox.nu[k] > 0.0) {
+            let (s, ab, g) = mix(&band, share[k] as f64)?;
             fields[0][k] = s as f32;
             fields[1][k] = ab as f32;
             fields[2][k] = g as f32;
@@ -76,7 +76,7 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
             write_f32(&a.out.join(format!("{name}_{}.npy", band.name)), &shape, f)?;
         }
     }
-    let leaf_area: f64 = cells.leaf.iter().sum();
+    let (leaf_area, clip_s) = (vox.leaf_area, vox.clip_seconds);
     let summary = serde_json::json!({
         "model": a.model.display().to_string(),
         "dims": shape,
@@ -86,7 +86,7 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
         "materials": model.materials,
         "leaf_area_m2": model.mesh.leaf_area(),
         "clipped_leaf_area_m2": leaf_area,
-        "wood_area_m2": cells.wood.iter().sum::<f64>(),
+        "wood_area_m2": vox.wood_area,
         "clip_seconds": clip_s,
     });
     write_atomic(

@@ -260,9 +260,7 @@ pub fn collide_source() -> String {
     s.push_str("    const T base_a = k_AA0 * T_A + k_AE0 * T_E;\n");
     s.push_str("    const T base_e = k_EA0 * T_A + k_EE0 * T_E;\n");
     s.push_str("    const T keep = 1.0f - (NU) * k_SIGMA_T;\n");
-    s.push_str(
-        "    EMIT(0, lb_pos(f0 * (1.0f - (NU)) + (NU) * (k_SIGMA_A * (T_A + T_E))));\n",
-    );
+    s.push_str("    EMIT(0, lb_pos(f0 * (1.0f - (NU)) + (NU) * (k_SIGMA_A * (T_A + T_E))));\n");
     let d = |a: &str| format!("k_{a}");
     for i in 1..Q {
         let c = comps(i);

@@ -70,22 +70,24 @@ pub fn is_grey(bands: &[Band]) -> bool {
 /// project's data, so a middle value. Wood is opaque: it reflects, never transmits.
 pub const BARK_ALBEDO: f64 = 0.2;
 
-/// Per-interaction optics of a cell holding `leaf` and `wood` area, in `band`: the chance an
-/// interaction meets leaf or wood is proportional to its area, so albedo and mean cosine are
-/// area-weighted. Wood, reflecting only, has g = (4/9)(0 - r)/r = -4/9. Returns
-/// (sigma_s, sigma_a, g); an empty cell gives zeros.
-pub fn mix(band: &Band, leaf: f64, wood: f64) -> Result<(f64, f64, f64)> {
-    let total = leaf + wood;
-    if total <= 0.0 {
-        return Ok((0.0, 0.0, 0.0));
-    }
-    let l = band.medium()?;
-    let (wl, ww) = (leaf / total, wood / total);
-    let s = wl * l.sigma_s + ww * BARK_ALBEDO;
+/// Bark as a lattice medium (the same in every band): albedo [`BARK_ALBEDO`], and the mean
+/// cosine of an opaque Lambertian reflector in random orientation, (4/9)(0 - r)/r = -4/9.
+pub fn bark_medium() -> Medium {
+    Medium::new(BARK_ALBEDO, 1.0 - BARK_ALBEDO, -4.0 / 9.0).expect("valid bark optics")
+}
+
+/// Effective per-interaction optics of a cell whose interactions meet wood with chance
+/// `wood_share` (voxels::voxelize): albedo and mean cosine are the interaction-weighted means.
+/// The bake does not use an effective g; it mixes the two phase functions exactly (the
+/// `_mixed` kernels). Returns (sigma_s, sigma_a, g), the values `forestcl voxelize` writes.
+pub fn mix(band: &Band, wood_share: f64) -> Result<(f64, f64, f64)> {
+    let (l, w) = (band.medium()?, bark_medium());
+    let (wl, ww) = (1.0 - wood_share, wood_share);
+    let s = wl * l.sigma_s + ww * w.sigma_s;
     let g = if s > 0.0 {
-        (wl * l.sigma_s * l.g + ww * BARK_ALBEDO * (-4.0 / 9.0)) / s
+        (wl * l.sigma_s * l.g + ww * w.sigma_s * w.g) / s
     } else {
         0.0
     };
-    Ok((s, 1.0 - s, g))
+    Ok((s, wl * l.sigma_a + ww * w.sigma_a, g))
 }

@@ -124,13 +124,66 @@ pub fn cell_areas(mesh: &Mesh, frame: &LatticeFrame) -> CellAreas {
         })
 }
 
-/// Leaf projection factor for randomly oriented leaves.
+/// Leaf projection factor for randomly oriented leaves: a flat leaf of one-sided area A
+/// shadows A/2 on average.
 pub const G_FACTOR: f64 = 0.5;
 
 /// Density of a cell holding one-sided leaf area `area` (model units squared) at spacing
 /// `lambda`: the chance that a step through the cell meets a leaf, `1 - exp(-G A / lambda^2)`.
 pub fn leaf_density(area: f64, lambda: f64) -> f64 {
     1.0 - (-G_FACTOR * area / (lambda * lambda)).exp()
+}
+
+/// Leaf-equivalent area of wood surface `s`: a convex opaque body (a branch) of surface S
+/// shadows S/4 on average (Cauchy's formula), as much as a leaf of one-sided area S/2.
+pub fn wood_as_leaf_area(s: f64) -> f64 {
+    0.5 * s
+}
+
+/// A model on its lattice: what a bake needs and what `forestcl voxelize` writes.
+#[derive(Clone, Debug)]
+pub struct Voxels {
+    pub frame: LatticeFrame,
+    /// Density per node (compact layout): [`leaf_density`] of the leaf area plus the wood's
+    /// leaf-equivalent area.
+    pub nu: Vec<f32>,
+    /// Per node, the share of interactions that meet wood (its part of the leaf-equivalent
+    /// area); None when the model has no wood inside the lattice.
+    pub wood_share: Option<Vec<f32>>,
+    pub leaf_area: f64,
+    pub wood_area: f64,
+    /// Seconds spent clipping.
+    pub clip_seconds: f64,
+}
+
+/// Voxelises `mesh` with `n` nodes on its longest edge and one empty node of padding.
+pub fn voxelize(mesh: &Mesh, n: usize) -> Result<Voxels> {
+    let bounds = mesh
+        .bounds()
+        .ok_or_else(|| Error::invalid("model", "no triangles", "nothing to voxelise"))?;
+    let frame = LatticeFrame::fit(bounds, n, 1)?;
+    let t = std::time::Instant::now();
+    let cells = cell_areas(mesh, &frame);
+    let clip_seconds = t.elapsed().as_secs_f64();
+    let (nu, share): (Vec<f32>, Vec<f32>) = cells
+        .leaf
+        .par_iter()
+        .zip(&cells.wood)
+        .map(|(&l, &w)| {
+            let w = wood_as_leaf_area(w);
+            let share = if l + w > 0.0 { w / (l + w) } else { 0.0 };
+            (leaf_density(l + w, frame.lambda) as f32, share as f32)
+        })
+        .unzip();
+    let wood_area: f64 = cells.wood.iter().sum();
+    Ok(Voxels {
+        frame,
+        nu,
+        wood_share: (wood_area > 0.0).then_some(share),
+        leaf_area: cells.leaf.iter().sum(),
+        wood_area,
+        clip_seconds,
+    })
 }
 
 #[cfg(test)]
