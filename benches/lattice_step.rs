@@ -18,7 +18,11 @@
 
 #![allow(clippy::needless_range_loop)]
 
+mod common;
+
 use std::time::Instant;
+
+use common::{median, stream_triad};
 
 use forestcl::config::{BakeSettings, SolverSettings};
 use forestcl::lattice::d3q19::Q;
@@ -31,38 +35,9 @@ use forestcl::solve::steady::{relative_error, relative_error_in};
 use forestcl::solve::uncollided::uncollided_start;
 use forestcl::solve::{Backend, Problem, SteadySolver, Stepper, TimeStepping};
 use forestcl::voxels::builtin::builtin_crown;
-use rayon::prelude::*;
 
 const N: usize = 128;
 const BYTES_PER_NODE: f64 = 156.0;
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    v[v.len() / 2]
-}
-
-/// Triad a = b + s c over arrays far larger than the caches: GB/s counting 3 streams.
-fn stream_triad() -> f64 {
-    let n = 32 << 20;
-    let b = vec![1.0f32; n];
-    let c = vec![2.0f32; n];
-    let mut a = vec![0.0f32; n];
-    let mut t = Vec::new();
-    for _ in 0..7 {
-        let s = Instant::now();
-        a.par_chunks_mut(1 << 16)
-            .zip(b.par_chunks(1 << 16))
-            .zip(c.par_chunks(1 << 16))
-            .for_each(|((a, b), c)| {
-                for i in 0..a.len() {
-                    a[i] = b[i] + 3.0 * c[i];
-                }
-            });
-        t.push(s.elapsed().as_secs_f64());
-        std::hint::black_box(&a);
-    }
-    3.0 * 4.0 * n as f64 / median(t) / 1e9
-}
 
 fn problem(j: usize, warm: bool, settings: &BakeSettings, crown: &(Dims, Vec<f32>)) -> Problem {
     let (dims, nu) = (crown.0, crown.1.clone());

@@ -4,8 +4,8 @@
 use std::path::Path;
 
 use super::Bake;
-use crate::error::{Error, Result};
-use crate::io::atomic::write_atomic;
+use crate::error::Result;
+use crate::io::png::write_png;
 
 /// sRGB encoding of a linear value in [0, 1].
 pub fn srgb(v: f32) -> u8 {
@@ -41,11 +41,5 @@ pub fn write_preview(bake: &Bake, path: &Path) -> Result<()> {
             }
         }
     }
-    let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )
-    .map_err(|e| Error::bad_file(path, format!("PNG encoding failed: {e}")))?;
-    write_atomic(path, &bytes)
+    write_png(path, &img)
 }

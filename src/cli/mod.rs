@@ -3,6 +3,7 @@
 mod bake;
 mod info;
 mod lattice;
+mod plant;
 mod voxelize;
 
 use clap::{Parser, Subcommand};
@@ -30,6 +31,8 @@ enum Command {
     Lattice(lattice::LatticeCommand),
     /// Bake the base solutions B_0..B_18 of a plant (default: the built-in crown).
     Bake(bake::BakeArgs),
+    /// Generate a procedural plant (catalpa, conifer, shrub, sapling, small) as OBJ + MTL.
+    Plant(plant::PlantArgs),
     /// Voxelise an OBJ plant model: density and per-band optics as .npy files.
     Voxelize(voxelize::VoxelizeArgs),
 }
@@ -44,6 +47,7 @@ pub fn run() -> anyhow::Result<()> {
         Command::Info(a) => info::run(a),
         Command::Lattice(c) => lattice::run(c),
         Command::Bake(a) => bake::run(a),
+        Command::Plant(a) => plant::run(a),
         Command::Voxelize(a) => voxelize::run(a),
     }
 }
