@@ -30,7 +30,7 @@ fn plan_leaves_out_ambient_and_grey_bands() {
     let (_, mut s) = small(12);
     assert_eq!(plan(&s).solutions, (0..19).collect::<Vec<_>>());
     assert_eq!(plan(&s).bands, 3);
-    s.ambient_scale = 0.0;
+    s.ambient = false;
     assert_eq!(plan(&s).solutions, (1..19).collect::<Vec<_>>());
     let grey = Band {
         name: "grey".into(),
@@ -95,7 +95,7 @@ fn opencl_bake_matches_reference_bake_and_round_trips() {
 
     refuse_damaged(&path);
     let other = BakeSettings {
-        ambient_scale: 0.5,
+        ambient: false,
         ..settings.clone()
     };
     let e = Bake::load_expecting(&path, &input, &other)
@@ -172,7 +172,7 @@ fn wood_darkens_the_green_band_and_changes_the_key() {
     // Wood (albedo 0.2) in place of leaves (green albedo 0.29) scatters less light.
     let (input, mut settings) = small(12);
     settings.bands.truncate(2); // red, green
-    settings.ambient_scale = 0.0;
+    settings.ambient = false;
     let wood = BakeInput {
         wood_share: Some(vec![1.0; input.nu.len()]),
         ..small(12).0

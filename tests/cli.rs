@@ -227,7 +227,7 @@ fn bake_writes_file_preview_and_stats() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(
         dir.path().join("cfg.toml"),
-        "[bake]\nambient_scale = 0.0\n[bake.solver]\ntolerance = 1e-4\n",
+        "[bake]\nambient = false\n[bake.solver]\ntolerance = 1e-4\n",
     )
     .unwrap();
     let o = forestcl(
@@ -257,7 +257,7 @@ fn bake_writes_file_preview_and_stats() {
 
     std::fs::write(
         dir.path().join("typo.toml"),
-        "[bake]\nsize = 12\nambient = 0.0\n",
+        "[bake]\nsize = 12\nambient_scal = 0.0\n",
     )
     .unwrap();
     let o = forestcl(

@@ -10,7 +10,7 @@
 //! Cells holding leaves and wood: each interaction meets wood with the node's wood share and
 //! scatters by bark's phase function, otherwise by the leaf's (solve::problem::Mixture).
 //!
-//! Left out when not needed: B_0 when the ambient scale is 0; all but one band when the optics
+//! Left out when not needed: B_0 when `[bake] ambient = false`; all but one band when the optics
 //! are grey.
 
 pub mod file;
@@ -68,7 +68,7 @@ pub struct Plan {
 }
 
 pub fn plan(settings: &BakeSettings) -> Plan {
-    let first = if settings.ambient_scale > 0.0 { 0 } else { 1 };
+    let first = if settings.ambient { 0 } else { 1 };
     let bands = if is_grey(&settings.bands) {
         1
     } else {

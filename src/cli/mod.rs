@@ -4,6 +4,7 @@ mod bake;
 mod info;
 mod lattice;
 mod plant;
+mod scene;
 mod voxelize;
 
 use clap::{Parser, Subcommand};
@@ -33,6 +34,9 @@ enum Command {
     Bake(bake::BakeArgs),
     /// Generate a procedural plant (catalpa, conifer, shrub, sapling, small) as OBJ + MTL.
     Plant(plant::PlantArgs),
+    /// Scene files: check and summarise.
+    #[command(subcommand)]
+    Scene(scene::SceneCommand),
     /// Voxelise an OBJ plant model: density and per-band optics as .npy files.
     Voxelize(voxelize::VoxelizeArgs),
 }
@@ -48,6 +52,7 @@ pub fn run() -> anyhow::Result<()> {
         Command::Lattice(c) => lattice::run(c),
         Command::Bake(a) => bake::run(a),
         Command::Plant(a) => plant::run(a),
+        Command::Scene(c) => scene::run(c),
         Command::Voxelize(a) => voxelize::run(a),
     }
 }

@@ -1,11 +1,13 @@
-//! `forestcl voxelize MODEL --size N --out DIR`: a model's density and per-band optics on its
+//! `forestcl voxelize MODEL|--preset NAME --size N --out DIR`: a model's density and per-band optics on its
 //! lattice, as .npy files for inspection, with a JSON summary. Empty nodes hold zeros.
 
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
+use forestcl::config::ModelDef;
 use forestcl::io::{atomic::write_atomic, npy::write_f32};
-use forestcl::scene::obj::{load_obj, ObjOptions, UpAxis};
+use forestcl::scene::model::load_model;
+use forestcl::scene::obj::UpAxis;
 use forestcl::scene::optics::{default_bands, mix};
 use forestcl::voxels::voxelize::voxelize;
 
@@ -18,7 +20,14 @@ enum Up {
 #[derive(Args)]
 pub struct VoxelizeArgs {
     /// Wavefront OBJ file (with its MTL and textures beside it).
-    model: PathBuf,
+    #[arg(required_unless_present = "preset", conflicts_with = "preset")]
+    model: Option<PathBuf>,
+    /// A procedural plant instead of an OBJ (catalpa, conifer, shrub, sapling, small).
+    #[arg(long)]
+    preset: Option<String>,
+    /// Seed of the procedural plant.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
     /// Nodes on the model's longest edge, one empty node of padding included on each side.
     #[arg(long, default_value_t = 128)]
     size: usize,
@@ -42,14 +51,22 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
         Up::Y => UpAxis::Y,
         Up::Z => UpAxis::Z,
     };
-    let model = load_obj(
-        &a.model,
-        &ObjOptions {
-            up,
-            scale: a.scale,
-            ..Default::default()
-        },
-    )?;
+    let def = ModelDef {
+        name: "model".into(),
+        obj: a.model.clone(),
+        preset: a.preset.clone(),
+        seed: a.seed,
+        up,
+        scale: a.scale,
+        materials: Default::default(),
+        lattice: None,
+    };
+    let model = load_model(&def, std::path::Path::new("."))?;
+    let label = match (&a.model, &a.preset) {
+        (Some(p), _) => p.display().to_string(),
+        (_, Some(p)) => format!("preset {p} (seed {})", a.seed),
+        _ => unreachable!("clap requires one"),
+    };
     let vox = voxelize(&model.mesh, a.size)?;
     let frame = vox.frame;
     let d = frame.dims;
@@ -78,7 +95,7 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
     }
     let (leaf_area, clip_s) = (vox.leaf_area, vox.clip_seconds);
     let summary = serde_json::json!({
-        "model": a.model.display().to_string(),
+        "model": label,
         "dims": shape,
         "lambda_m": frame.lambda,
         "model_to_lattice": frame.model_to_lattice().to_cols_array(),
@@ -95,7 +112,7 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
     )?;
     println!(
         "{}: {} triangles on {}x{}x{} nodes of {:.4} m; leaf area {:.3} m^2 (clipped {:.3}), {:.3} s; wrote {}",
-        a.model.display(),
+        label,
         model.mesh.triangles.len(),
         d.nx,
         d.ny,

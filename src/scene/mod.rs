@@ -1,5 +1,332 @@
-//! Scene description: plant models (OBJ) and materials' optics.
+//! Scenes: plant models (OBJ or procedural) and their optics, placed as instances and forests,
+//! with ground, camera, sun and sky. A scene file is TOML (config::Config); [`Scene`] is the
+//! checked, resolved form the commands use.
 
+pub mod check;
+pub mod forest;
+pub mod model;
 pub mod obj;
 pub mod optics;
 pub mod plant;
+pub mod poisson;
+pub mod stem_map;
+
+use std::path::{Path, PathBuf};
+
+use glam::{DMat4, DQuat, DVec3};
+
+use crate::config::{AxisAngle, Config};
+use crate::error::{Error, Result};
+use model::{load_model, ModelGeometry};
+
+/// The built-in default scene (scenes/default.toml, compiled in): the main job runs it when
+/// no scene is given.
+pub const BUILTIN: &str = include_str!("../../scenes/default.toml");
+
+/// Extra EXR layers a scene may ask for.
+pub const LAYERS: [&str; 4] = ["direct", "indirect", "depth", "normal"];
+
+/// One placed copy of a model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Placement {
+    /// Index into [`Scene::models`].
+    pub model: usize,
+    pub position: DVec3,
+    /// Degrees about +z.
+    pub yaw: f64,
+    pub rotation: Option<AxisAngle>,
+    pub scale: f64,
+    /// Where it came from, for messages ("instance[2]", "forest[0], stems.csv line 14").
+    pub origin: String,
+}
+
+impl Placement {
+    /// Model space to world space: translate * yaw * rotation * uniform scale.
+    pub fn to_world(&self) -> DMat4 {
+        let rot = self
+            .rotation
+            .as_ref()
+            .map(|r| DQuat::from_axis_angle(DVec3::from(r.axis).normalize(), r.angle.to_radians()))
+            .unwrap_or(DQuat::IDENTITY);
+        let q = DQuat::from_rotation_z(self.yaw.to_radians()) * rot;
+        DMat4::from_scale_rotation_translation(DVec3::splat(self.scale), q, self.position)
+    }
+}
+
+pub struct SceneModel {
+    pub name: String,
+    pub geometry: ModelGeometry,
+    /// Model-space bounds.
+    pub bounds: (DVec3, DVec3),
+    /// Lattice nodes on the longest edge.
+    pub lattice: usize,
+}
+
+pub struct Scene {
+    /// The scene file, or "built-in default".
+    pub source: String,
+    /// Folder that relative paths in the file start from.
+    pub dir: PathBuf,
+    pub config: Config,
+    pub models: Vec<SceneModel>,
+    pub instances: Vec<Placement>,
+}
+
+impl Scene {
+    pub fn load(path: &Path) -> Result<Self> {
+        let config = Config::load(path)?;
+        let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        Self::from_config(config, &path.display().to_string(), &dir).map_err(|e| in_file(path, e))
+    }
+
+    /// The built-in default scene; relative paths (its output) start from the current folder.
+    pub fn builtin() -> Result<Self> {
+        let path = Path::new("<built-in default scene>");
+        let config = Config::parse(BUILTIN, path)?;
+        Self::from_config(config, "built-in default", Path::new(".")).map_err(|e| in_file(path, e))
+    }
+
+    pub fn from_config(config: Config, source: &str, dir: &Path) -> Result<Self> {
+        validate(&config)?;
+        let mut models = Vec::new();
+        for def in &config.models {
+            let geometry = load_model(def, dir)?;
+            let bounds = geometry
+                .mesh
+                .bounds()
+                .expect("loaded models have triangles");
+            models.push(SceneModel {
+                name: def.name.clone(),
+                geometry,
+                bounds,
+                lattice: def.lattice.unwrap_or(config.bake.size),
+            });
+        }
+        let index = |n: &str| config.models.iter().position(|m| m.name == n);
+        let mut instances = Vec::new();
+        for (k, i) in config.instances.iter().enumerate() {
+            instances.push(Placement {
+                model: index(&i.model).expect("validated"),
+                position: DVec3::from(i.position),
+                yaw: i.yaw,
+                rotation: i.rotation.clone(),
+                scale: i.scale,
+                origin: format!("instance[{k}]"),
+            });
+        }
+        let height = |m: usize| {
+            let (lo, hi) = models[m].bounds;
+            (hi.z - lo.z).max(1e-9)
+        };
+        for (k, f) in config.forests.iter().enumerate() {
+            instances.extend(forest::forest_placements(f, k, dir, &index, &height)?);
+        }
+        if instances.is_empty() {
+            return Err(Error::invalid(
+                "scene",
+                "no instances",
+                "place models with [[instance]] or [[forest]]",
+            ));
+        }
+        Ok(Scene {
+            source: source.into(),
+            dir: dir.to_path_buf(),
+            config,
+            models,
+            instances,
+        })
+    }
+
+    /// Unit vector toward the sun (compass azimuth, elevation above the horizon).
+    pub fn sun_direction(&self) -> DVec3 {
+        let (az, el) = (
+            self.config.sun.azimuth.to_radians(),
+            self.config.sun.elevation.to_radians(),
+        );
+        DVec3::new(az.sin() * el.cos(), az.cos() * el.cos(), el.sin())
+    }
+
+    /// World-space bounds of instance `i`.
+    pub fn instance_bounds(&self, i: &Placement) -> (DVec3, DVec3) {
+        let (lo, hi) = self.models[i.model].bounds;
+        let m = i.to_world();
+        (0..8).fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(a, b), c| {
+            let p = DVec3::new(
+                if c & 1 == 0 { lo.x } else { hi.x },
+                if c & 2 == 0 { lo.y } else { hi.y },
+                if c & 4 == 0 { lo.z } else { hi.z },
+            );
+            let w = m.transform_point3(p);
+            (a.min(w), b.max(w))
+        })
+    }
+
+    /// World-space bounds of every instance.
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        self.instances
+            .iter()
+            .map(|i| self.instance_bounds(i))
+            .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(a, b), (l, h)| {
+                (a.min(l), b.max(h))
+            })
+    }
+
+    /// Path of an output named in the scene, relative to the scene's folder.
+    pub fn resolve(&self, p: &Path) -> PathBuf {
+        self.dir.join(p)
+    }
+}
+
+fn in_file(path: &Path, e: Error) -> Error {
+    match e {
+        Error::Invalid { .. } => Error::Config {
+            path: path.into(),
+            detail: e.to_string(),
+        },
+        other => other,
+    }
+}
+
+/// Checks what serde cannot: references between tables and value ranges.
+fn validate(c: &Config) -> Result<()> {
+    let names: Vec<&str> = c.models.iter().map(|m| m.name.as_str()).collect();
+    for (k, m) in c.models.iter().enumerate() {
+        if m.name.is_empty() || names[..k].contains(&m.name.as_str()) {
+            return Err(Error::invalid(
+                &format!("model[{k}].name"),
+                format!("{:?}", m.name),
+                "model names must be non-empty and unique",
+            ));
+        }
+        positive(&format!("model {:?} scale", m.name), m.scale)?;
+        if let Some(n) = m.lattice {
+            crate::lattice::grid::Dims::cube(n)?;
+        }
+    }
+    let known = |what: String, n: &str| {
+        if names.contains(&n) {
+            Ok(())
+        } else {
+            Err(Error::invalid(
+                &what,
+                format!("{n:?}"),
+                &format!("no model of that name (models: {})", names.join(", ")),
+            ))
+        }
+    };
+    for (k, i) in c.instances.iter().enumerate() {
+        known(format!("instance[{k}].model"), &i.model)?;
+        finite(&format!("instance[{k}].position"), &i.position)?;
+        finite(&format!("instance[{k}].yaw"), &[i.yaw])?;
+        positive(&format!("instance[{k}].scale"), i.scale)?;
+        if let Some(r) = &i.rotation {
+            finite(
+                &format!("instance[{k}].rotation"),
+                &[r.axis[0], r.axis[1], r.axis[2], r.angle],
+            )?;
+            if DVec3::from(r.axis).length() == 0.0 {
+                return Err(Error::invalid(
+                    &format!("instance[{k}].rotation.axis"),
+                    "[0, 0, 0]",
+                    "needs a direction",
+                ));
+            }
+        }
+    }
+    for (k, f) in c.forests.iter().enumerate() {
+        for m in &f.models {
+            known(format!("forest[{k}].models"), m)?;
+        }
+    }
+    unit_range("ground.albedo", &c.ground.albedo)?;
+    let s = &c.sun;
+    finite("sun.azimuth", &[s.azimuth])?;
+    if !(-90.0..=90.0).contains(&s.elevation) {
+        return Err(Error::invalid(
+            "sun.elevation",
+            s.elevation,
+            "must lie in [-90, 90] degrees",
+        ));
+    }
+    non_negative("sun.colour", &s.colour)?;
+    non_negative("sun.intensity", &[s.intensity])?;
+    non_negative("sky.colour", &c.sky.colour)?;
+    non_negative("lighting.ambient", &[c.lighting.ambient])?;
+    non_negative("lighting.indirect", &[c.lighting.indirect])?;
+    if c.lighting.ambient > 0.0 && !c.bake.ambient {
+        return Err(Error::invalid(
+            "lighting.ambient",
+            c.lighting.ambient,
+            "needs the ambient solution: set [bake] ambient = true, or lighting.ambient = 0",
+        ));
+    }
+    if let Some(cam) = &c.camera {
+        finite("camera.position", &cam.position)?;
+        finite("camera.look_at", &cam.look_at)?;
+        let view = DVec3::from(cam.look_at) - DVec3::from(cam.position);
+        if view.length() == 0.0 || view.cross(DVec3::from(cam.up)).length() < 1e-9 * view.length() {
+            return Err(Error::invalid(
+                "camera",
+                format!("{:?} -> {:?}, up {:?}", cam.position, cam.look_at, cam.up),
+                "look_at must differ from position and the view must not be parallel to up",
+            ));
+        }
+        if !(cam.fov > 0.0 && cam.fov < 180.0) {
+            return Err(Error::invalid(
+                "camera.fov",
+                cam.fov,
+                "must lie in (0, 180) degrees",
+            ));
+        }
+    }
+    let o = &c.output;
+    if o.size.iter().any(|&v| v == 0 || v > 16384) {
+        return Err(Error::invalid(
+            "output.size",
+            format!("{:?}", o.size),
+            "each side must be 1..16384 pixels",
+        ));
+    }
+    if !matches!(o.spp, 1 | 4) {
+        return Err(Error::invalid("output.spp", o.spp, "must be 1 or 4"));
+    }
+    for l in &o.layers {
+        if !LAYERS.contains(&l.as_str()) {
+            return Err(Error::invalid(
+                "output.layers",
+                format!("{l:?}"),
+                &format!("known layers: {}", LAYERS.join(", ")),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn finite(name: &str, v: &[f64]) -> Result<()> {
+    match v.iter().find(|x| !x.is_finite()) {
+        Some(x) => Err(Error::invalid(name, x, "must be a finite number")),
+        None => Ok(()),
+    }
+}
+
+fn positive(name: &str, v: f64) -> Result<()> {
+    if v > 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, v, "must be a positive number"))
+    }
+}
+
+fn non_negative(name: &str, v: &[f64]) -> Result<()> {
+    match v.iter().find(|x| !(**x >= 0.0 && x.is_finite())) {
+        Some(x) => Err(Error::invalid(name, x, "must be >= 0")),
+        None => Ok(()),
+    }
+}
+
+fn unit_range(name: &str, v: &[f64]) -> Result<()> {
+    match v.iter().find(|x| !(0.0..=1.0).contains(*x)) {
+        Some(x) => Err(Error::invalid(name, x, "must lie in [0, 1]")),
+        None => Ok(()),
+    }
+}

@@ -9,10 +9,11 @@
 //! the triangle when voxelised.
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::DVec3;
 
+use super::model::{MaterialInfo, ModelGeometry};
 use crate::error::{Error, Result};
 use crate::voxels::mesh::Mesh;
 
@@ -41,20 +42,6 @@ impl Default for ObjOptions {
             leaf_override: HashMap::new(),
         }
     }
-}
-
-/// Per material: what it was taken for, and how much of the model it is.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct MaterialInfo {
-    pub name: String,
-    pub leaf: bool,
-    pub triangles: usize,
-    pub alpha_texture: Option<PathBuf>,
-}
-
-pub struct ObjModel {
-    pub mesh: Mesh,
-    pub materials: Vec<MaterialInfo>,
 }
 
 /// Leaf by material name: leaf, leaves, needle, foliage, frond, petal (case-insensitive).
@@ -118,7 +105,7 @@ impl Alpha {
     }
 }
 
-pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ObjModel> {
+pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
     let load = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
@@ -215,7 +202,7 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ObjModel> {
         return Err(Error::bad_file(path, "no triangles"));
     }
     infos.retain(|i| i.triangles > 0);
-    Ok(ObjModel {
+    Ok(ModelGeometry {
         mesh,
         materials: infos,
     })

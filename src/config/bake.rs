@@ -1,7 +1,4 @@
-//! Typed configuration with documented defaults, in one place. Every struct rejects unknown
-//! keys, so a typo in a file is an error naming the file, line and column.
-
-use std::path::Path;
+//! What a bake computes and how its steady states are found: `[bake]` and `[bake.solver]`.
 
 use serde::{Deserialize, Serialize};
 
@@ -66,8 +63,10 @@ impl SolverSettings {
 pub struct BakeSettings {
     /// Lattice nodes on the model's longest edge (the paper: 128).
     pub size: usize,
-    /// Scale of the ambient (sky) term in shading; 0 leaves the ambient solve B_0 out.
-    pub ambient_scale: f64,
+    /// Bake the ambient (sky) solution B_0. Off, it is left out and scenes cannot use
+    /// ambient light ([lighting] ambient = 0). The shading scale lives in [lighting], so
+    /// changing it never invalidates a bake.
+    pub ambient: bool,
     /// Leaf optics per band; default: PROSPECT-D blue, green, red (scene::optics). Bands with
     /// equal optics are grey: one solve serves them all.
     pub bands: Vec<Band>,
@@ -78,7 +77,7 @@ impl Default for BakeSettings {
     fn default() -> Self {
         BakeSettings {
             size: 128,
-            ambient_scale: 1.0,
+            ambient: true,
             bands: crate::scene::optics::default_bands(),
             solver: SolverSettings::default(),
         }
@@ -88,13 +87,6 @@ impl Default for BakeSettings {
 impl BakeSettings {
     pub fn validate(&self) -> Result<()> {
         Dims::cube(self.size)?;
-        if !(self.ambient_scale >= 0.0 && self.ambient_scale.is_finite()) {
-            return Err(Error::invalid(
-                "ambient_scale",
-                self.ambient_scale,
-                "must be >= 0",
-            ));
-        }
         if self.bands.is_empty() {
             return Err(Error::invalid("bands", "[]", "need at least one band"));
         }
@@ -102,71 +94,5 @@ impl BakeSettings {
             b.medium()?;
         }
         self.solver.validate()
-    }
-}
-
-/// A configuration file: `[bake]` and `[bake.solver]` tables, every key optional.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Config {
-    pub bake: BakeSettings,
-}
-
-impl Config {
-    pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        Self::parse(&text, path)
-    }
-
-    pub fn parse(text: &str, path: &Path) -> Result<Self> {
-        let cfg: Config = toml::from_str(text).map_err(|e| {
-            let at = e
-                .span()
-                .map(|s| line_col(text, s.start))
-                .map(|(l, c)| format!("line {l}, column {c}: "));
-            Error::Config {
-                path: path.into(),
-                detail: format!("{}{}", at.unwrap_or_default(), e.message()),
-            }
-        })?;
-        cfg.bake.validate().map_err(|e| Error::Config {
-            path: path.into(),
-            detail: e.to_string(),
-        })?;
-        Ok(cfg)
-    }
-}
-
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let col = before.len() - before.rfind('\n').map(|p| p + 1).unwrap_or(0) + 1;
-    (line, col)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn unknown_keys_are_errors_with_line_and_column() {
-        let e = Config::parse(
-            "[bake]\nsize = 32\nsolver = { tolerence = 1e-4 }\n",
-            Path::new("x.toml"),
-        )
-        .unwrap_err();
-        let m = e.to_string();
-        assert!(
-            m.contains("x.toml") && m.contains("line 3") && m.contains("tolerence"),
-            "{m}"
-        );
-    }
-
-    #[test]
-    fn defaults_round_trip_and_validate() {
-        let c = Config::default();
-        let text = toml::to_string(&c).unwrap();
-        assert_eq!(Config::parse(&text, Path::new("d.toml")).unwrap(), c);
-        assert!(Config::parse("[bake]\nsize = 2\n", Path::new("s.toml")).is_err());
     }
 }

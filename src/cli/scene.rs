@@ -1,0 +1,107 @@
+//! `forestcl scene check [FILE]`: loads a scene (the built-in default without a file) and
+//! prints its models, instances, lattice memory and warnings.
+
+use std::path::PathBuf;
+
+use clap::{Args, Subcommand};
+use forestcl::scene::check::summarize;
+use forestcl::scene::Scene;
+
+#[derive(Subcommand)]
+pub enum SceneCommand {
+    /// Check a scene file and summarise it.
+    Check(CheckArgs),
+}
+
+#[derive(Args)]
+pub struct CheckArgs {
+    /// Scene TOML; default: the built-in default scene.
+    file: Option<PathBuf>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(c: SceneCommand) -> anyhow::Result<()> {
+    let SceneCommand::Check(a) = c;
+    let t = std::time::Instant::now();
+    let scene = match &a.file {
+        Some(p) => Scene::load(p)?,
+        None => Scene::builtin()?,
+    };
+    let load_s = t.elapsed().as_secs_f64();
+    let s = summarize(&scene)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+        return Ok(());
+    }
+    let mb = |b: u64| b as f64 / 1e6;
+    println!("scene: {} (loaded in {load_s:.2} s)", s.source);
+    println!("models ({}):", s.models.len());
+    println!(
+        "  {:<14} {:<22} {:>10} {:>10} {:>8} {:>13} {:>8} {:>6} {:>10} {:>10}",
+        "name",
+        "source",
+        "triangles",
+        "leaf",
+        "height",
+        "lattice",
+        "cell",
+        "uses",
+        "bake MB",
+        "solve MB"
+    );
+    for m in &s.models {
+        println!(
+            "  {:<14} {:<22} {:>10} {:>10} {:>6.1} m {:>13} {:>6.3} m {:>6} {:>10.1} {:>10.1}",
+            m.name,
+            m.source,
+            m.triangles,
+            m.leaf_triangles,
+            m.height_m,
+            format!("{}x{}x{}", m.lattice[0], m.lattice[1], m.lattice[2]),
+            m.cell_m,
+            m.instances,
+            mb(m.bake_bytes),
+            mb(m.solve_bytes)
+        );
+    }
+    let bake: u64 = s.models.iter().map(|m| m.bake_bytes).sum();
+    let solve = s.models.iter().map(|m| m.solve_bytes).max().unwrap_or(0);
+    println!("instances: {}", s.instances);
+    println!(
+        "instanced triangles: {} ({:.2} M)",
+        s.instanced_triangles,
+        s.instanced_triangles as f64 / 1e6
+    );
+    println!(
+        "lattice memory: {:.1} MB of bakes in all (uncompressed); one solve at a time needs at most {:.1} MB on the device",
+        mb(bake),
+        mb(solve)
+    );
+    let (lo, hi) = (s.bounds_min, s.bounds_max);
+    println!(
+        "world bounds: [{:.1}, {:.1}, {:.1}] .. [{:.1}, {:.1}, {:.1}] m",
+        lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
+    );
+    let sun = &scene.config.sun;
+    println!(
+        "sun: azimuth {:.1}, elevation {:.1} degrees ({})",
+        sun.azimuth,
+        sun.elevation,
+        if s.sun_above_horizon {
+            "above the horizon"
+        } else {
+            "below the horizon"
+        }
+    );
+    if s.warnings.is_empty() {
+        println!("no warnings");
+    } else {
+        println!("warnings ({}):", s.warnings.len());
+        for w in &s.warnings {
+            println!("  - {w}");
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,99 @@
+//! Typed configuration with documented defaults, in one place: the scene file (every table
+//! optional) and the bake settings in it. Every struct rejects unknown keys, so a typo in a
+//! file is an error naming the file, line and column.
+
+mod bake;
+mod scene;
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+pub use bake::{BakeSettings, SolverSettings};
+pub use scene::*;
+
+use crate::error::{Error, Result};
+
+/// A scene file. `forestcl bake --config` reads the same format and uses only `[bake]`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub bake: BakeSettings,
+    #[serde(rename = "model", skip_serializing_if = "Vec::is_empty")]
+    pub models: Vec<ModelDef>,
+    #[serde(rename = "instance", skip_serializing_if = "Vec::is_empty")]
+    pub instances: Vec<InstanceDef>,
+    #[serde(rename = "forest", skip_serializing_if = "Vec::is_empty")]
+    pub forests: Vec<ForestDef>,
+    pub ground: GroundDef,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub camera: Option<CameraDef>,
+    pub sun: SunDef,
+    pub sky: SkyDef,
+    pub lighting: LightingDef,
+    pub output: OutputDef,
+}
+
+impl Config {
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::parse(&text, path)
+    }
+
+    pub fn parse(text: &str, path: &Path) -> Result<Self> {
+        let cfg: Config = parse_toml(text, path)?;
+        cfg.bake.validate().map_err(|e| Error::Config {
+            path: path.into(),
+            detail: e.to_string(),
+        })?;
+        Ok(cfg)
+    }
+}
+
+/// Parses TOML into `T`, with errors naming the file, line and column.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
+    toml::from_str(text).map_err(|e| {
+        let at = e
+            .span()
+            .map(|s| line_col(text, s.start))
+            .map(|(l, c)| format!("line {l}, column {c}: "));
+        Error::Config {
+            path: path.into(),
+            detail: format!("{}{}", at.unwrap_or_default(), e.message()),
+        }
+    })
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.len() - before.rfind('\n').map(|p| p + 1).unwrap_or(0) + 1;
+    (line, col)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_keys_are_errors_with_line_and_column() {
+        let e = Config::parse(
+            "[bake]\nsize = 32\nsolver = { tolerence = 1e-4 }\n",
+            Path::new("x.toml"),
+        )
+        .unwrap_err();
+        let m = e.to_string();
+        assert!(
+            m.contains("x.toml") && m.contains("line 3") && m.contains("tolerence"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn defaults_round_trip_and_validate() {
+        let c = Config::default();
+        let text = toml::to_string(&c).unwrap();
+        assert_eq!(Config::parse(&text, Path::new("d.toml")).unwrap(), c);
+        assert!(Config::parse("[bake]\nsize = 2\n", Path::new("s.toml")).is_err());
+    }
+}

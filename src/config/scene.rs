@@ -1,0 +1,292 @@
+//! The scene file's tables, with their defaults. World space is metres, z up; azimuths are
+//! compass bearings (0 = +y "north", 90 = +x "east").
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use crate::scene::obj::UpAxis;
+
+/// `[[model]]`: a plant model from an OBJ file or a procedural preset.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelDef {
+    /// Name instances and forests refer to.
+    pub name: String,
+    /// Wavefront OBJ, relative to the scene file (MTL and textures beside it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub obj: Option<PathBuf>,
+    /// Procedural preset: catalpa, conifer, shrub, sapling or small.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<String>,
+    /// Seed of a preset. Default 1.
+    #[serde(default = "one_u64")]
+    pub seed: u64,
+    /// Up axis of an OBJ (presets are z-up). Default y, the common OBJ convention.
+    #[serde(default = "default_up")]
+    pub up: UpAxis,
+    /// Model units to metres. Default 1.
+    #[serde(default = "one")]
+    pub scale: f64,
+    /// Material name -> leaf or wood, overriding the name rule (leaf, leaves, needle,
+    /// foliage, frond, petal are leaves).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub materials: BTreeMap<String, MaterialKind>,
+    /// Lattice nodes on the model's longest edge. Default: `[bake] size`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lattice: Option<usize>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MaterialKind {
+    Leaf,
+    Wood,
+}
+
+/// A rotation about an axis through the model's origin.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisAngle {
+    pub axis: [f64; 3],
+    /// Degrees, counter-clockwise looking down the axis.
+    pub angle: f64,
+}
+
+/// `[[instance]]`: one placed copy of a model. World = translate(position) * yaw * rotation *
+/// scale * model. Scale is uniform: the bake's lattice directions must stay a D3Q19 set.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InstanceDef {
+    pub model: String,
+    /// Where the model's origin (a plant's base) goes. Default the world origin.
+    #[serde(default)]
+    pub position: [f64; 3],
+    /// Degrees about +z, counter-clockwise seen from above. Default 0.
+    #[serde(default)]
+    pub yaw: f64,
+    /// Any further rotation, applied before the yaw.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation: Option<AxisAngle>,
+    /// Default 1.
+    #[serde(default = "one")]
+    pub scale: f64,
+}
+
+/// `[[forest]]`: many instances, from a stem map or a Poisson-disk layout. Every instance gets
+/// a random yaw from the forest's seed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForestDef {
+    /// Models to draw from (each stem picks one at random), unless a species column maps it.
+    pub models: Vec<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stem_map: Option<StemMapDef>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub poisson: Option<PoissonDef>,
+    /// Seed for model choice, yaw and the Poisson layout. Default 1.
+    #[serde(default = "one_u64")]
+    pub seed: u64,
+    /// Added to every stem position (metres). Default [0, 0].
+    #[serde(default)]
+    pub offset: [f64; 2],
+}
+
+/// How a stem map sets each instance's scale.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScaleBy {
+    /// The height column over the model's height.
+    Height,
+    /// The dbh column over `reference_dbh_cm`.
+    Dbh,
+    /// Scale 1.
+    None,
+}
+
+/// A stem-map CSV with a header row. Columns not named here are found by common names:
+/// x, x_m; y, y_m; species, sp, spp; dbh, dbh_cm, diameter_cm; height, height_m, h.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StemMapDef {
+    /// CSV path, relative to the scene file.
+    pub file: PathBuf,
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub columns: BTreeMap<StemColumn, String>,
+    /// Species value -> model name; stems of unmapped species draw from `models`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub species: BTreeMap<String, String>,
+    /// Default: height if the map has a height column, else dbh if it has one, else none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale_by: Option<ScaleBy>,
+    /// The dbh (cm) at which a model has scale 1. Default 30.
+    #[serde(default = "default_dbh")]
+    pub reference_dbh_cm: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StemColumn {
+    X,
+    Y,
+    Species,
+    Dbh,
+    Height,
+}
+
+/// A seeded Poisson-disk layout (Bridson's algorithm): no two stems closer than
+/// `min_distance`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoissonDef {
+    /// Corners [[x0, y0], [x1, y1]] of the area, metres.
+    pub area: [[f64; 2]; 2],
+    pub min_distance: f64,
+    /// Uniform random scale range. Default [0.8, 1.2].
+    #[serde(default = "default_scale_range")]
+    pub scale: [f64; 2],
+    /// At most this many stems. Default: as many as fit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_count: Option<usize>,
+}
+
+/// `[ground]`: the plane z = 0.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GroundDef {
+    pub enabled: bool,
+    /// Linear RGB albedo. Default [0.12, 0.10, 0.07], leaf litter and soil.
+    pub albedo: [f64; 3],
+}
+
+impl Default for GroundDef {
+    fn default() -> Self {
+        GroundDef {
+            enabled: true,
+            albedo: [0.12, 0.10, 0.07],
+        }
+    }
+}
+
+/// `[camera]`: a pinhole. Without the table the renderer frames the whole scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDef {
+    pub position: [f64; 3],
+    pub look_at: [f64; 3],
+    /// Default [0, 0, 1].
+    #[serde(default = "z_up")]
+    pub up: [f64; 3],
+    /// Vertical field of view, degrees. Default 40.
+    #[serde(default = "default_fov")]
+    pub fov: f64,
+}
+
+/// `[sun]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SunDef {
+    /// Compass bearing toward the sun, degrees. Default 135 (south-east).
+    pub azimuth: f64,
+    /// Degrees above the horizon; at or below 0 there is no direct light. Default 45.
+    pub elevation: f64,
+    /// Linear RGB. Default [1.0, 0.96, 0.90].
+    pub colour: [f64; 3],
+    /// Irradiance scale: a white Lambertian plane facing the sun shades to `colour *
+    /// intensity`. Default 1.
+    pub intensity: f64,
+}
+
+impl Default for SunDef {
+    fn default() -> Self {
+        SunDef {
+            azimuth: 135.0,
+            elevation: 45.0,
+            colour: [1.0, 0.96, 0.90],
+            intensity: 1.0,
+        }
+    }
+}
+
+/// `[sky]`: what escaped rays see, and the colour of ambient (sky) light.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SkyDef {
+    /// Linear RGB. Default [0.45, 0.62, 0.90].
+    pub colour: [f64; 3],
+}
+
+impl Default for SkyDef {
+    fn default() -> Self {
+        SkyDef {
+            colour: [0.45, 0.62, 0.90],
+        }
+    }
+}
+
+/// `[lighting]`: scales of the baked terms in shading. A zero scale leaves its term out.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LightingDef {
+    /// Ambient (sky) light from B_0, times the sky colour. Default 0.3.
+    pub ambient: f64,
+    /// Indirect sunlight from the three blended base solutions, times the sun. Default 1.
+    pub indirect: f64,
+}
+
+impl Default for LightingDef {
+    fn default() -> Self {
+        LightingDef {
+            ambient: 0.3,
+            indirect: 1.0,
+        }
+    }
+}
+
+/// `[output]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputDef {
+    /// Width and height in pixels. Default [960, 540].
+    pub size: [u32; 2],
+    /// Samples per pixel, stratified: 1 or 4. Default 1.
+    pub spp: u32,
+    /// EXR path, relative to the scene file. Default "forestcl.exr".
+    pub path: PathBuf,
+    /// Extra EXR layers: direct, indirect, depth, normal. Default none.
+    pub layers: Vec<String>,
+}
+
+impl Default for OutputDef {
+    fn default() -> Self {
+        OutputDef {
+            size: [960, 540],
+            spp: 1,
+            path: PathBuf::from("forestcl.exr"),
+            layers: Vec::new(),
+        }
+    }
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn one_u64() -> u64 {
+    1
+}
+fn default_up() -> UpAxis {
+    UpAxis::Y
+}
+fn default_dbh() -> f64 {
+    30.0
+}
+fn default_scale_range() -> [f64; 2] {
+    [0.8, 1.2]
+}
+fn z_up() -> [f64; 3] {
+    [0.0, 0.0, 1.0]
+}
+fn default_fov() -> f64 {
+    40.0
+}

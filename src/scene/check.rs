@@ -1,0 +1,185 @@
+//! What `forestcl scene check` reports: models and their sizes, instances, lattice memory, and
+//! warnings about things a user probably did not mean.
+
+use serde::Serialize;
+
+use super::Scene;
+use crate::bake::plan;
+use crate::lattice::d3q19::Q;
+use crate::voxels::voxelize::LatticeFrame;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ModelSummary {
+    pub name: String,
+    pub source: String,
+    pub triangles: usize,
+    pub leaf_triangles: usize,
+    pub height_m: f64,
+    pub lattice: [usize; 3],
+    pub cell_m: f64,
+    pub instances: usize,
+    /// Size of its bake (all planned base solutions and bands, f32).
+    pub bake_bytes: u64,
+    /// Device memory of one solve (19 directions, density, wood share, sampled density).
+    pub solve_bytes: u64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub source: String,
+    pub models: Vec<ModelSummary>,
+    pub instances: usize,
+    pub instanced_triangles: u64,
+    pub bounds_min: [f64; 3],
+    pub bounds_max: [f64; 3],
+    pub sun_above_horizon: bool,
+    pub warnings: Vec<String>,
+}
+
+/// Stems closer than this are flagged as likely duplicates: nearer than the radii of any two
+/// real trunks (dense sapling plots have neighbours 0.2 m apart).
+const CLOSE_M: f64 = 0.05;
+
+pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
+    let cfg = &scene.config;
+    let p = plan(&cfg.bake);
+    let mut warnings = Vec::new();
+    let mut models = Vec::new();
+    for (k, m) in scene.models.iter().enumerate() {
+        let def = &cfg.models[k];
+        let frame = LatticeFrame::fit(m.bounds, m.lattice, 1)?;
+        let d = frame.dims;
+        let count = scene.instances.iter().filter(|i| i.model == k).count();
+        let leaf: usize = m
+            .geometry
+            .materials
+            .iter()
+            .filter(|i| i.leaf)
+            .map(|i| i.triangles)
+            .sum();
+        if count == 0 {
+            warnings.push(format!(
+                "model {:?} is not used by any instance or forest",
+                m.name
+            ));
+        }
+        if leaf == 0 {
+            let names: Vec<&str> = m
+                .geometry
+                .materials
+                .iter()
+                .map(|i| i.name.as_str())
+                .collect();
+            warnings.push(format!(
+                "model {:?} has no leaf material (materials: {}); mark leaves with [model.materials]",
+                m.name,
+                names.join(", ")
+            ));
+        }
+        let bake_bytes = (p.solutions.len() * p.bands * d.nodes() * 4) as u64;
+        if bake_bytes > 2 << 30 {
+            warnings.push(format!(
+                "model {:?}: its bake needs {:.1} GB; a smaller lattice (model.lattice) or compression would help",
+                m.name,
+                bake_bytes as f64 / 1e9
+            ));
+        }
+        models.push(ModelSummary {
+            name: m.name.clone(),
+            source: match (&def.obj, &def.preset) {
+                (Some(o), _) => o.display().to_string(),
+                (_, Some(pr)) => format!("preset {pr}, seed {}", def.seed),
+                _ => String::new(),
+            },
+            triangles: m.geometry.mesh.triangles.len(),
+            leaf_triangles: leaf,
+            height_m: m.bounds.1.z - m.bounds.0.z,
+            lattice: d.as_array(),
+            cell_m: frame.lambda,
+            instances: count,
+            bake_bytes,
+            solve_bytes: ((Q + 3) * d.padded_nodes() * 4 + d.nodes() * 4) as u64,
+        });
+    }
+    let instanced_triangles = scene
+        .instances
+        .iter()
+        .map(|i| scene.models[i.model].geometry.mesh.triangles.len() as u64)
+        .sum();
+    for i in &scene.instances {
+        let (lo, _) = scene.instance_bounds(i);
+        if lo.z < -0.5 {
+            warnings.push(format!(
+                "{} reaches {:.2} m below the ground",
+                i.origin, -lo.z
+            ));
+        }
+    }
+    let close = close_pairs(scene);
+    if let Some((a, b, dist)) = close.first() {
+        warnings.push(format!(
+            "{} pair(s) of stems closer than {CLOSE_M} m, e.g. {} and {} ({dist:.2} m apart): duplicates?",
+            close.len(),
+            scene.instances[*a].origin,
+            scene.instances[*b].origin
+        ));
+    }
+    let sun_up = cfg.sun.elevation > 0.0;
+    if !sun_up {
+        warnings
+            .push("the sun is at or below the horizon: no direct light, so no shadow rays".into());
+    }
+    if cfg.lighting.ambient == 0.0 && cfg.lighting.indirect == 0.0 {
+        warnings.push("lighting.ambient and lighting.indirect are 0: no bakes are needed".into());
+    }
+    let (lo, hi) = scene.bounds();
+    if let Some(cam) = &cfg.camera {
+        let c = glam::DVec3::from(cam.position);
+        if let Some(i) = scene.instances.iter().find(|i| {
+            let (l, h) = scene.instance_bounds(i);
+            c.cmpge(l).all() && c.cmple(h).all()
+        }) {
+            warnings.push(format!("the camera is inside the bounds of {}", i.origin));
+        }
+    }
+    Ok(Summary {
+        source: scene.source.clone(),
+        models,
+        instances: scene.instances.len(),
+        instanced_triangles,
+        bounds_min: lo.to_array(),
+        bounds_max: hi.to_array(),
+        sun_above_horizon: sun_up,
+        warnings,
+    })
+}
+
+/// Pairs of instances whose bases are closer than [`CLOSE_M`] horizontally, by a grid hash.
+fn close_pairs(scene: &Scene) -> Vec<(usize, usize, f64)> {
+    use std::collections::HashMap;
+    let key = |x: f64| (x / CLOSE_M).floor() as i64;
+    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+    for (k, i) in scene.instances.iter().enumerate() {
+        grid.entry((key(i.position.x), key(i.position.y)))
+            .or_default()
+            .push(k);
+    }
+    let mut out = Vec::new();
+    for (k, i) in scene.instances.iter().enumerate() {
+        let (gx, gy) = (key(i.position.x), key(i.position.y));
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for &j in grid.get(&(gx + dx, gy + dy)).into_iter().flatten() {
+                    let d = (i.position - scene.instances[j].position)
+                        .truncate()
+                        .length();
+                    if j > k && d < CLOSE_M {
+                        out.push((k, j, d));
+                    }
+                }
+            }
+        }
+    }
+    out.sort_by_key(|&(a, b, _)| (a, b));
+    out
+}

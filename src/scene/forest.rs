@@ -1,0 +1,158 @@
+//! Forests: instances from a stem map or a Poisson-disk layout, each with a random yaw, a model
+//! (mapped from its species, or drawn from the forest's models) and a scale.
+
+use std::path::Path;
+
+use glam::DVec3;
+
+use super::poisson::poisson_disk;
+use super::stem_map::read_stem_map;
+use super::Placement;
+use crate::config::{ForestDef, ScaleBy, StemColumn};
+use crate::error::{Error, Result};
+use crate::random::SplitMix64;
+
+/// Where a forest's stems go. `model_index` maps a model name to its index and `model_height`
+/// gives a model's height in metres (for scale by height).
+pub fn forest_placements(
+    def: &ForestDef,
+    which: usize,
+    dir: &Path,
+    model_index: &dyn Fn(&str) -> Option<usize>,
+    model_height: &dyn Fn(usize) -> f64,
+) -> Result<Vec<Placement>> {
+    let name = format!("forest[{which}]");
+    let invalid = |what: &str, value: String, why: &str| {
+        Error::invalid(&format!("{name}.{what}"), value, why)
+    };
+    if def.models.is_empty() && !def.stem_map.as_ref().is_some_and(|s| !s.species.is_empty()) {
+        return Err(invalid("models", "[]".into(), "name at least one model"));
+    }
+    let pool: Vec<usize> = def
+        .models
+        .iter()
+        .map(|m| {
+            model_index(m)
+                .ok_or_else(|| invalid("models", format!("{m:?}"), "no model of that name"))
+        })
+        .collect::<Result<_>>()?;
+    let mut rng = SplitMix64(def.seed ^ 0xF0_2E57 ^ ((which as u64) << 32));
+    let draw = |rng: &mut SplitMix64| -> Result<usize> {
+        pool.get((rng.uniform() * pool.len() as f64) as usize % pool.len().max(1))
+            .copied()
+            .ok_or_else(|| {
+                invalid(
+                    "models",
+                    "[]".into(),
+                    "stems of unmapped species need models to draw from",
+                )
+            })
+    };
+    let mut out = Vec::new();
+    match (&def.stem_map, &def.poisson) {
+        (Some(sm), None) => {
+            let path = dir.join(&sm.file);
+            let map = read_stem_map(&path, &sm.columns)?;
+            let scale_by = sm
+                .scale_by
+                .unwrap_or(if map.has.contains_key(&StemColumn::Height) {
+                    ScaleBy::Height
+                } else if map.has.contains_key(&StemColumn::Dbh) {
+                    ScaleBy::Dbh
+                } else {
+                    ScaleBy::None
+                });
+            if !(sm.reference_dbh_cm.is_finite() && sm.reference_dbh_cm > 0.0) {
+                return Err(invalid(
+                    "stem_map.reference_dbh_cm",
+                    sm.reference_dbh_cm.to_string(),
+                    "must be positive",
+                ));
+            }
+            for (species, m) in &sm.species {
+                if model_index(m).is_none() {
+                    return Err(invalid(
+                        &format!("stem_map.species.{species}"),
+                        format!("{m:?}"),
+                        "no model of that name",
+                    ));
+                }
+            }
+            for stem in &map.stems {
+                let model = match stem.species.as_ref().and_then(|s| sm.species.get(s)) {
+                    Some(m) => model_index(m).expect("checked above"),
+                    None => draw(&mut rng)?,
+                };
+                let at = |what: &str| Error::bad_file(&path, format!("line {}: {what}", stem.line));
+                let scale = match scale_by {
+                    ScaleBy::Height => {
+                        stem.height_m.ok_or_else(|| at("no height to scale by"))?
+                            / model_height(model)
+                    }
+                    ScaleBy::Dbh => {
+                        stem.dbh_cm.ok_or_else(|| at("no dbh to scale by"))? / sm.reference_dbh_cm
+                    }
+                    ScaleBy::None => 1.0,
+                };
+                if !(scale > 0.0 && scale.is_finite()) {
+                    return Err(at(&format!("scale {scale} from this stem is not positive")));
+                }
+                out.push(Placement {
+                    model,
+                    position: DVec3::new(stem.x + def.offset[0], stem.y + def.offset[1], 0.0),
+                    yaw: rng.uniform() * 360.0,
+                    rotation: None,
+                    scale,
+                    origin: format!("{name}, {} line {}", sm.file.display(), stem.line),
+                });
+            }
+        }
+        (None, Some(p)) => {
+            let [lo, hi] = p.area;
+            let ok = p.min_distance.is_finite()
+                && p.min_distance > 0.0
+                && hi[0] > lo[0]
+                && hi[1] > lo[1];
+            if !ok {
+                return Err(invalid(
+                    "poisson",
+                    format!("area {:?}, min_distance {}", p.area, p.min_distance),
+                    "needs an area with x1 > x0, y1 > y0 and min_distance > 0",
+                ));
+            }
+            if !(p.scale[0] > 0.0 && p.scale[1] >= p.scale[0]) {
+                return Err(invalid(
+                    "poisson.scale",
+                    format!("{:?}", p.scale),
+                    "needs 0 < min <= max",
+                ));
+            }
+            let pts = poisson_disk(
+                lo,
+                hi,
+                p.min_distance,
+                &mut rng,
+                p.max_count.unwrap_or(usize::MAX),
+            );
+            for (k, q) in pts.iter().enumerate() {
+                let model = draw(&mut rng)?;
+                out.push(Placement {
+                    model,
+                    position: DVec3::new(q[0] + def.offset[0], q[1] + def.offset[1], 0.0),
+                    yaw: rng.uniform() * 360.0,
+                    rotation: None,
+                    scale: p.scale[0] + (p.scale[1] - p.scale[0]) * rng.uniform(),
+                    origin: format!("{name}, poisson stem {k}"),
+                });
+            }
+        }
+        _ => {
+            return Err(invalid(
+                "stem_map/poisson",
+                "both or neither".into(),
+                "give exactly one of [forest.stem_map] or [forest.poisson]",
+            ))
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,241 @@
+//! Scene files: parsing with positioned errors, references and ranges, instance transforms,
+//! stem-map and Poisson forests, the built-in default, and `forestcl scene check`.
+
+use std::path::Path;
+
+use forestcl::config::Config;
+use forestcl::scene::check::summarize;
+use forestcl::scene::Scene;
+use glam::DVec3;
+
+fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const SMALL: &str = "[[model]]\nname = \"tree\"\npreset = \"small\"\n";
+
+#[test]
+fn unknown_keys_and_bad_references_name_file_line_and_value() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "typo.toml",
+        &format!("{SMALL}[[instance]]\nmodel = \"tree\"\npostion = [1, 2, 0]\n"),
+    );
+    let e = Scene::load(&p).err().unwrap().to_string();
+    assert!(
+        e.contains("typo.toml") && e.contains("line 6") && e.contains("postion"),
+        "{e}"
+    );
+    let p = write(
+        dir.path(),
+        "ref.toml",
+        &format!("{SMALL}[[instance]]\nmodel = \"oak\"\n"),
+    );
+    let e = Scene::load(&p).err().unwrap().to_string();
+    assert!(
+        e.contains("ref.toml")
+            && e.contains("instance[0].model")
+            && e.contains("\"oak\"")
+            && e.contains("tree"),
+        "{e}"
+    );
+    for (bad, what) in [
+        ("[sun]\nelevation = 95.0\n", "sun.elevation"),
+        ("[output]\nspp = 3\n", "output.spp"),
+        ("[ground]\nalbedo = [0.1, 1.5, 0.1]\n", "ground.albedo"),
+        (
+            "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 1]\n",
+            "camera",
+        ),
+        ("[bake]\nambient = false\n", "lighting.ambient"),
+    ] {
+        let p = write(
+            dir.path(),
+            "range.toml",
+            &format!("{SMALL}[[instance]]\nmodel = \"tree\"\n{bad}"),
+        );
+        let e = Scene::load(&p).err().unwrap().to_string();
+        assert!(e.contains("range.toml") && e.contains(what), "{what}: {e}");
+    }
+    let p = write(dir.path(), "empty.toml", SMALL);
+    assert!(Scene::load(&p)
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("no instances"));
+    let p = write(dir.path(), "both.toml", "[[model]]\nname = \"t\"\npreset = \"small\"\nobj = \"t.obj\"\n[[instance]]\nmodel = \"t\"\n");
+    assert!(Scene::load(&p)
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("exactly one"));
+}
+
+#[test]
+fn instance_transforms_rotate_translate_and_scale() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "t.toml",
+        &format!("{SMALL}[[instance]]\nmodel = \"tree\"\nposition = [10, -2, 0]\nyaw = 90\nscale = 2\n[[instance]]\nmodel = \"tree\"\nrotation = {{ axis = [1, 0, 0], angle = 90 }}\n"),
+    );
+    let s = Scene::load(&p).unwrap();
+    let m = s.instances[0].to_world();
+    // Yaw 90 takes +x to +y; scale 2; then the translation.
+    let w = m.transform_point3(DVec3::new(1.0, 0.0, 1.0));
+    assert!((w - DVec3::new(10.0, 0.0, 2.0)).length() < 1e-12, "{w}");
+    let r = s.instances[1].to_world().transform_vector3(DVec3::Z);
+    assert!((r - DVec3::new(0.0, -1.0, 0.0)).length() < 1e-12, "{r}");
+    let (lo, hi) = s.instance_bounds(&s.instances[0]);
+    let (mlo, mhi) = s.models[0].bounds;
+    assert!(((hi.z - lo.z) - 2.0 * (mhi.z - mlo.z)).abs() < 1e-9);
+}
+
+#[test]
+fn stem_map_forest_maps_species_and_scales_by_height() {
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "stems.csv",
+        "x,y,species,height\n0,0,PINE,6\n5,1,BIRCH,3\n9,9,OTHER,2\n",
+    );
+    let p = write(
+        dir.path(),
+        "f.toml",
+        "[[model]]\nname = \"a\"\npreset = \"small\"\n[[model]]\nname = \"b\"\npreset = \"sapling\"\n\
+         [[forest]]\nmodels = [\"a\"]\noffset = [100, 0]\nstem_map = { file = \"stems.csv\", species = { PINE = \"b\", BIRCH = \"a\" } }\n",
+    );
+    let s = Scene::load(&p).unwrap();
+    assert_eq!(s.instances.len(), 3);
+    assert_eq!(
+        s.instances.iter().map(|i| i.model).collect::<Vec<_>>(),
+        vec![1, 0, 0]
+    );
+    assert_eq!(s.instances[1].position, DVec3::new(105.0, 1.0, 0.0));
+    for (i, h) in s.instances.iter().zip([6.0, 3.0, 2.0]) {
+        let (lo, hi) = s.instance_bounds(i);
+        // Yaw changes the x-y extent only.
+        assert!(
+            ((hi.z - lo.z) - h).abs() < 1e-9,
+            "{}: height {}",
+            i.origin,
+            hi.z - lo.z
+        );
+    }
+    assert!(s.instances[2].origin.contains("stems.csv line 4"));
+    // A missing height column entry is an error naming the line.
+    write(dir.path(), "stems.csv", "x,y,height\n0,0,6\n1,1,\n");
+    let e = Scene::load(&p).err().unwrap().to_string();
+    assert!(e.contains("stems.csv") && e.contains("line 3"), "{e}");
+}
+
+#[test]
+fn poisson_forests_are_seeded_and_spaced() {
+    let text = |seed: u64| {
+        format!("{SMALL}[[forest]]\nmodels = [\"tree\"]\nseed = {seed}\npoisson = {{ area = [[0, 0], [30, 30]], min_distance = 4 }}\n")
+    };
+    let load = |seed| {
+        Scene::from_config(
+            Config::parse(&text(seed), Path::new("p.toml")).unwrap(),
+            "p",
+            Path::new("."),
+        )
+        .unwrap()
+    };
+    let (a, b, c) = (load(3), load(3), load(4));
+    assert_eq!(a.instances, b.instances);
+    assert_ne!(a.instances, c.instances);
+    assert!(a.instances.len() > 20, "{} stems", a.instances.len());
+    for (k, i) in a.instances.iter().enumerate() {
+        assert!((0.8..=1.2).contains(&i.scale));
+        for j in &a.instances[k + 1..] {
+            assert!((i.position - j.position).length() >= 4.0);
+        }
+    }
+}
+
+#[test]
+fn builtin_and_example_scenes_load_and_summarise() {
+    let s = Scene::builtin().unwrap();
+    let sum = summarize(&s).unwrap();
+    assert!(
+        sum.instances > 10 && sum.models.len() == 4,
+        "{} instances",
+        sum.instances
+    );
+    assert!(sum.warnings.is_empty(), "{:?}", sum.warnings);
+    let expect: u64 = s
+        .instances
+        .iter()
+        .map(|i| s.models[i.model].geometry.mesh.triangles.len() as u64)
+        .sum();
+    assert_eq!(sum.instanced_triangles, expect);
+    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    for name in ["canopy.toml", "single.toml", "default.toml"] {
+        let s = Scene::load(&scenes.join(name)).unwrap();
+        assert!(summarize(&s).unwrap().warnings.is_empty(), "{name}");
+    }
+    // The catalpa's bake: 19 solutions x 3 bands x nodes x 4 bytes.
+    let m = &sum.models[0];
+    let nodes = (m.lattice[0] * m.lattice[1] * m.lattice[2]) as u64;
+    assert_eq!(m.bake_bytes, 19 * 3 * nodes * 4);
+}
+
+#[test]
+fn stem_map_example_from_shared_data() {
+    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    if !scenes
+        .join("../../shared/data/layouts/finpines.csv")
+        .exists()
+    {
+        eprintln!("skipping: ../shared/data/layouts is absent");
+        return;
+    }
+    let s = Scene::load(&scenes.join("finpines.toml")).unwrap();
+    assert_eq!(s.instances.len(), 126);
+    let (lo, hi) = s.bounds();
+    assert!(
+        hi.z > 5.0 && hi.z < 6.0 && lo.z >= -1e-9,
+        "tallest stem 5.4 m: {hi}"
+    );
+}
+
+#[test]
+fn scene_check_command_reports_and_fails_cleanly() {
+    let bin = env!("CARGO_BIN_EXE_forestcl");
+    let out = std::process::Command::new(bin)
+        .args(["scene", "check"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("catalpa")
+            && text.contains("instanced triangles")
+            && text.contains("bake MB"),
+        "{text}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "bad.toml",
+        "[[model]]\nname = \"t\"\npreset = \"oak\"\n[[instance]]\nmodel = \"t\"\n",
+    );
+    let out = std::process::Command::new(bin)
+        .args(["scene", "check"])
+        .arg(&p)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("oak") && err.contains("catalpa"), "{err}");
+    let out = std::process::Command::new(bin)
+        .args(["scene", "check", "--json"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["instances"].as_u64().unwrap() > 10);
+}
