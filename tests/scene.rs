@@ -239,3 +239,54 @@ fn scene_check_command_reports_and_fails_cleanly() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["instances"].as_u64().unwrap() > 10);
 }
+
+#[test]
+fn leaf_optics_per_model_and_per_material() {
+    let dir = tempfile::tempdir().unwrap();
+    // Two leaf materials of equal opaque area (two unit squares) and one bark triangle.
+    std::fs::write(
+        dir.path().join("two.mtl"),
+        "newmtl leafA\nKd 0.1 0.5 0.1\nnewmtl leafB\nKd 0.1 0.5 0.1\nnewmtl bark\nKd 0.2 0.2 0.2\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("two.obj"),
+        "mtllib two.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
+         usemtl leafA\nf 1 2 3\nf 1 3 4\nusemtl leafB\nf 5 6 7\nf 5 7 8\nusemtl bark\nf 1 2 6\n",
+    )
+    .unwrap();
+    let scene = |extra: &str| {
+        write(dir.path(), "o.toml", &format!("[[model]]\nname = \"m\"\nobj = \"two.obj\"\nup = \"z\"\n{extra}\n[[instance]]\nmodel = \"m\"\n"));
+        Scene::load(&dir.path().join("o.toml"))
+    };
+    let green = |s: &Scene| {
+        s.models[0]
+            .bake
+            .bands
+            .iter()
+            .find(|b| b.name == "green")
+            .map(|b| (b.reflectance, b.transmittance))
+            .unwrap()
+    };
+    assert_eq!(green(&scene("").unwrap()), (0.14535, 0.14259));
+    assert_eq!(
+        green(&scene("optics = \"birch\"").unwrap()),
+        (0.12946, 0.1199)
+    );
+    // leafB as goldenrod, leafA as birch: equal areas, so the mean.
+    let (r, t) =
+        green(&scene("optics = \"birch\"\nmaterial_optics = { leafB = \"goldenrod\" }").unwrap());
+    assert!(
+        (r - (0.12946 + 0.193545) / 2.0).abs() < 1e-12
+            && (t - (0.1199 + 0.22338) / 2.0).abs() < 1e-12
+    );
+    let e = scene("optics = \"maple\"").err().unwrap().to_string();
+    assert!(e.contains("maple") && e.contains("birch"), "{e}");
+    let e = scene("material_optics = { bark = \"birch\" }")
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("bark") && e.contains("leafA"), "{e}");
+    let s = scene("lattice = 40").unwrap();
+    assert_eq!(s.models[0].bake.size, 40);
+}

@@ -53,12 +53,13 @@ pub fn run(c: SceneCommand) -> anyhow::Result<()> {
     );
     for m in &s.models {
         println!(
-            "  {:<14} {:<22} {:>10} {:>10} {:>6.1} m {:>13} {:>6.3} m {:>6} {:>10.1} {:>10.1}",
+            "  {:<14} {:<22} {:>10} {:>10} {:>6.1} m {:<14} {:>13} {:>6.3} m {:>6} {:>10.1} {:>10.1}",
             m.name,
             m.source,
             m.triangles,
             m.leaf_triangles,
             m.height_m,
+            m.optics,
             format!("{}x{}x{}", m.lattice[0], m.lattice[1], m.lattice[2]),
             m.cell_m,
             m.instances,

@@ -59,6 +59,8 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
         up,
         scale: a.scale,
         materials: Default::default(),
+        optics: None,
+        material_optics: Default::default(),
         lattice: None,
     };
     let model = load_model(&def, std::path::Path::new("."))?;

@@ -33,6 +33,14 @@ pub struct ModelDef {
     /// foliage, frond, petal are leaves).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub materials: BTreeMap<String, MaterialKind>,
+    /// Leaf optics of the model's leaf materials, a built-in set: prospect-d, prospect-5,
+    /// birch, birch-senesced, goldenrod (scene::optics::LEAF_OPTICS). Default: `[bake] bands`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub optics: Option<String>,
+    /// Leaf optics per leaf material, overriding `optics`. A model's leaf materials share one
+    /// medium on the lattice: their optics are averaged, weighted by opaque leaf area.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub material_optics: BTreeMap<String, String>,
     /// Lattice nodes on the model's longest edge. Default: `[bake] size`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lattice: Option<usize>,

@@ -15,6 +15,8 @@ pub struct ModelSummary {
     pub triangles: usize,
     pub leaf_triangles: usize,
     pub height_m: f64,
+    /// Leaf optics: a built-in set's name, "scene bands", or "area-weighted" for several.
+    pub optics: String,
     pub lattice: [usize; 3],
     pub cell_m: f64,
     pub instances: usize,
@@ -47,7 +49,7 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
     let mut models = Vec::new();
     for (k, m) in scene.models.iter().enumerate() {
         let def = &cfg.models[k];
-        let frame = LatticeFrame::fit(m.bounds, m.lattice, 1)?;
+        let frame = LatticeFrame::fit(m.bounds, m.bake.size, 1)?;
         let d = frame.dims;
         let count = scene.instances.iter().filter(|i| i.model == k).count();
         let leaf: usize = m
@@ -94,6 +96,11 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
             triangles: m.geometry.mesh.triangles.len(),
             leaf_triangles: leaf,
             height_m: m.bounds.1.z - m.bounds.0.z,
+            optics: match (&def.optics, def.material_optics.is_empty()) {
+                (_, false) => "area-weighted".into(),
+                (Some(o), true) => o.clone(),
+                (None, true) => "scene bands".into(),
+            },
             lattice: d.as_array(),
             cell_m: frame.lambda,
             instances: count,

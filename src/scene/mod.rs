@@ -15,9 +15,10 @@ use std::path::{Path, PathBuf};
 
 use glam::{DMat4, DQuat, DVec3};
 
-use crate::config::{AxisAngle, Config};
+use crate::config::{AxisAngle, BakeSettings, Config, ModelDef};
 use crate::error::{Error, Result};
 use model::{load_model, ModelGeometry};
+use optics::{area_weighted, with_leaf_optics};
 
 /// The built-in default scene (scenes/default.toml, compiled in): the main job runs it when
 /// no scene is given.
@@ -55,11 +56,11 @@ impl Placement {
 
 pub struct SceneModel {
     pub name: String,
+    /// What its bake computes: the scene's `[bake]` with this model's leaf optics.
+    pub bake: BakeSettings,
     pub geometry: ModelGeometry,
     /// Model-space bounds.
     pub bounds: (DVec3, DVec3),
-    /// Lattice nodes on the longest edge.
-    pub lattice: usize,
 }
 
 pub struct Scene {
@@ -95,11 +96,12 @@ impl Scene {
                 .mesh
                 .bounds()
                 .expect("loaded models have triangles");
+            let bake = model_bake_settings(&config.bake, def, &geometry)?;
             models.push(SceneModel {
                 name: def.name.clone(),
+                bake,
                 geometry,
                 bounds,
-                lattice: def.lattice.unwrap_or(config.bake.size),
             });
         }
         let index = |n: &str| config.models.iter().position(|m| m.name == n);
@@ -175,6 +177,58 @@ impl Scene {
     pub fn resolve(&self, p: &Path) -> PathBuf {
         self.dir.join(p)
     }
+}
+
+/// The scene's bake settings with a model's leaf optics: each leaf material's optics (its own,
+/// the model's, or the scene's bands), averaged by opaque leaf area.
+fn model_bake_settings(
+    base: &BakeSettings,
+    def: &ModelDef,
+    g: &ModelGeometry,
+) -> Result<BakeSettings> {
+    for m in def.material_optics.keys() {
+        if !g.materials.iter().any(|i| i.leaf && &i.name == m) {
+            let leaves: Vec<&str> = g
+                .materials
+                .iter()
+                .filter(|i| i.leaf)
+                .map(|i| i.name.as_str())
+                .collect();
+            return Err(Error::invalid(
+                &format!("model {:?} material_optics", def.name),
+                format!("{m:?}"),
+                &format!(
+                    "not a leaf material of the model (leaf materials: {})",
+                    leaves.join(", ")
+                ),
+            ));
+        }
+    }
+    let size = def.lattice.unwrap_or(base.size);
+    if def.optics.is_none() && def.material_optics.is_empty() {
+        return Ok(BakeSettings {
+            size,
+            ..base.clone()
+        });
+    }
+    let mut sets = Vec::new();
+    for m in g.materials.iter().filter(|m| m.leaf) {
+        let bands = match def.material_optics.get(&m.name).or(def.optics.as_ref()) {
+            Some(name) => with_leaf_optics(&base.bands, name)?,
+            None => base.bands.clone(),
+        };
+        sets.push((m.area, bands));
+    }
+    let bands = match area_weighted(&sets) {
+        Some(b) => b,
+        // No leaves: the optics are unused, but a named set must still exist.
+        None => with_leaf_optics(&base.bands, def.optics.as_deref().unwrap_or("prospect-d"))?,
+    };
+    Ok(BakeSettings {
+        size,
+        bands,
+        ..base.clone()
+    })
 }
 
 fn in_file(path: &Path, e: Error) -> Error {

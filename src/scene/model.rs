@@ -16,6 +16,8 @@ pub struct MaterialInfo {
     pub name: String,
     pub leaf: bool,
     pub triangles: usize,
+    /// One-sided area in m^2 (opaque part only for alpha-cut leaves).
+    pub area: f64,
     pub alpha_texture: Option<PathBuf>,
 }
 
@@ -28,19 +30,20 @@ impl ModelGeometry {
     /// Leaf and wood triangles of a procedural plant, as materials.
     fn from_plant(p: &Params, seed: u64) -> Self {
         let plant = generate(p, seed);
-        let leaves = plant.leaf_triangles();
-        let info = |name: &str, leaf: bool, triangles: usize| MaterialInfo {
+        let mesh = plant.to_mesh();
+        let info = |name: &str, leaf: bool| MaterialInfo {
             name: name.into(),
             leaf,
-            triangles,
+            triangles: mesh.leaf.iter().filter(|&&l| l == leaf).count(),
+            area: (0..mesh.triangles.len())
+                .filter(|&t| mesh.leaf[t] == leaf)
+                .map(|t| crate::voxels::clip::polygon_area(&mesh.triangle(t)))
+                .sum(),
             alpha_texture: None,
         };
         ModelGeometry {
-            materials: vec![
-                info("bark", false, plant.triangles.len() - leaves),
-                info(p.leaf_material(), true, leaves),
-            ],
-            mesh: plant.to_mesh(),
+            materials: vec![info("bark", false), info(p.leaf_material(), true)],
+            mesh,
         }
     }
 }
@@ -65,6 +68,9 @@ pub fn load_model(def: &ModelDef, dir: &Path) -> Result<ModelGeometry> {
             let mut g = ModelGeometry::from_plant(&presets::preset(name)?, def.seed);
             if def.scale != 1.0 {
                 g.mesh = g.mesh.transformed(|p| p * def.scale);
+                g.materials
+                    .iter_mut()
+                    .for_each(|m| m.area *= def.scale * def.scale);
             }
             Ok(g)
         }

@@ -142,6 +142,7 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
             name: m.name.clone(),
             leaf,
             triangles: 0,
+            area: 0.0,
             alpha_texture: alpha.as_ref().and(tex),
         });
         alphas.push(alpha);
@@ -152,6 +153,7 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
         name: "(none)".into(),
         leaf: false,
         triangles: 0,
+        area: 0.0,
         alpha_texture: None,
     });
     alphas.push(None);
@@ -196,6 +198,8 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
             mesh.leaf.push(infos[slot].leaf);
             mesh.opacity.push(opacity);
             infos[slot].triangles += 1;
+            let t = mesh.triangles.len() - 1;
+            infos[slot].area += crate::voxels::clip::polygon_area(&mesh.triangle(t)) * opacity;
         }
     }
     if mesh.triangles.is_empty() {

@@ -59,6 +59,103 @@ pub fn default_bands() -> Vec<Band> {
     ]
 }
 
+/// Built-in leaf optics, by name: (name, what it is, (r, t) for red, green, blue).
+///
+/// - `prospect-d` (the default) and `prospect-5`: modelled leaves, as [`default_bands`].
+/// - `birch`, `birch-senesced`: Betula ermanii, summer flush and senesced leaves;
+///   `goldenrod`: Solidago altissima, upper leaves. Measured spectra (JaLTER Noda ERDP-2013-02,
+///   via the R package photobiologyPlants), band averages over the same nm ranges, and the mean
+///   of the adaxial and abaxial faces: leaves in random orientation are lit from both sides.
+pub const LEAF_OPTICS: [(&str, &str, [(f64, f64); 3]); 5] = [
+    (
+        "prospect-d",
+        "PROSPECT-D model leaf (default)",
+        [(0.04419, 0.02146), (0.14535, 0.14259), (0.04206, 0.00504)],
+    ),
+    (
+        "prospect-5",
+        "PROSPECT-5 model leaf",
+        [(0.04452, 0.02367), (0.1085, 0.11818), (0.04484, 0.00363)],
+    ),
+    (
+        "birch",
+        "Betula ermanii, summer flush (measured)",
+        [(0.076075, 0.046075), (0.12946, 0.1199), (0.06474, 0.024085)],
+    ),
+    (
+        "birch-senesced",
+        "Betula ermanii, senesced (measured)",
+        [(0.35226, 0.36787), (0.27441, 0.26671), (0.085335, 0.041665)],
+    ),
+    (
+        "goldenrod",
+        "Solidago altissima, upper leaves (measured)",
+        [
+            (0.10073, 0.113755),
+            (0.193545, 0.22338),
+            (0.081035, 0.06787),
+        ],
+    ),
+];
+
+/// The bands of `bands` with their leaf optics replaced by the built-in set `name`; bands are
+/// matched by name (red, green, blue).
+pub fn with_leaf_optics(bands: &[Band], name: &str) -> Result<Vec<Band>> {
+    let names: Vec<&str> = LEAF_OPTICS.iter().map(|o| o.0).collect();
+    let (_, _, rt) = LEAF_OPTICS.iter().find(|o| o.0 == name).ok_or_else(|| {
+        Error::invalid(
+            "leaf optics",
+            name,
+            &format!("known optics: {}", names.join(", ")),
+        )
+    })?;
+    bands
+        .iter()
+        .map(|b| {
+            let k = ["red", "green", "blue"]
+                .iter()
+                .position(|n| *n == b.name)
+                .ok_or_else(|| {
+                    Error::invalid(
+                        &format!("leaf optics {name}"),
+                        &b.name,
+                        "built-in optics cover the bands red, green and blue only",
+                    )
+                })?;
+            Ok(Band {
+                reflectance: rt[k].0,
+                transmittance: rt[k].1,
+                ..b.clone()
+            })
+        })
+        .collect()
+}
+
+/// Area-weighted mean of several leaf materials' bands (each a full set, same band names):
+/// one leaf medium per model, exact when a model has one leaf material.
+pub fn area_weighted(sets: &[(f64, Vec<Band>)]) -> Option<Vec<Band>> {
+    let total: f64 = sets.iter().map(|s| s.0).sum();
+    let first = &sets.first()?.1;
+    if total <= 0.0 {
+        return Some(first.clone());
+    }
+    Some(
+        first
+            .iter()
+            .enumerate()
+            .map(|(k, b)| Band {
+                reflectance: sets.iter().map(|(a, s)| a * s[k].reflectance).sum::<f64>() / total,
+                transmittance: sets
+                    .iter()
+                    .map(|(a, s)| a * s[k].transmittance)
+                    .sum::<f64>()
+                    / total,
+                ..b.clone()
+            })
+            .collect(),
+    )
+}
+
 /// True if every band has the same optics: one solve then serves all of them.
 pub fn is_grey(bands: &[Band]) -> bool {
     bands
