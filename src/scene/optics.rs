@@ -59,6 +59,9 @@ pub fn default_bands() -> Vec<Band> {
     ]
 }
 
+/// A named leaf: (name, what it is, (reflectance, transmittance) for red, green, blue).
+pub type LeafOptics = (&'static str, &'static str, [(f64, f64); 3]);
+
 /// Built-in leaf optics, by name: (name, what it is, (r, t) for red, green, blue).
 ///
 /// - `prospect-d` (the default) and `prospect-5`: modelled leaves, as [`default_bands`].
@@ -66,7 +69,7 @@ pub fn default_bands() -> Vec<Band> {
 ///   `goldenrod`: Solidago altissima, upper leaves. Measured spectra (JaLTER Noda ERDP-2013-02,
 ///   via the R package photobiologyPlants), band averages over the same nm ranges, and the mean
 ///   of the adaxial and abaxial faces: leaves in random orientation are lit from both sides.
-pub const LEAF_OPTICS: [(&str, &str, [(f64, f64); 3]); 5] = [
+pub const LEAF_OPTICS: [LeafOptics; 5] = [
     (
         "prospect-d",
         "PROSPECT-D model leaf (default)",
