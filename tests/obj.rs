@@ -177,3 +177,47 @@ fn voxelize_command_writes_density_and_optics() {
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("nope.obj"));
     assert!(!out.path().join("w").exists(), "a failed run wrote output");
 }
+
+#[test]
+fn palette_png_with_transparency_cuts_the_card() {
+    // An indexed PNG: entry 0 transparent (tRNS), entry 1 opaque; the left quarter is index 0.
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (64u32, 64u32);
+    let file = std::fs::File::create(dir.path().join("pal.png")).unwrap();
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+    enc.set_color(png::ColorType::Indexed);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_palette(vec![0u8, 0, 0, 40, 140, 30]);
+    enc.set_trns(vec![0u8, 255]);
+    let mut wr = enc.write_header().unwrap();
+    let data: Vec<u8> = (0..w * h).map(|i| u8::from(i % w >= w / 4)).collect();
+    wr.write_image_data(&data).unwrap();
+    wr.finish().unwrap();
+    std::fs::write(
+        dir.path().join("pal.mtl"),
+        "newmtl leaf\nKd 1 1 1\nmap_Kd pal.png\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("pal.obj"),
+        "mtllib pal.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl leaf\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n",
+    )
+    .unwrap();
+    let m = load_obj(
+        &dir.path().join("pal.obj"),
+        &ObjOptions {
+            up: UpAxis::Z,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        m.materials[0].alpha_texture.is_some(),
+        "palette alpha not seen"
+    );
+    assert!(
+        (m.mesh.leaf_area() - 0.75).abs() < 0.03,
+        "opaque area {}",
+        m.mesh.leaf_area()
+    );
+}
