@@ -111,11 +111,3 @@ kernel void lb_density(global const float *restrict f, global float *restrict rh
     rho[x + (long)p->nx * (y + (long)p->ny * z)] = sum;
 }
 
-/* Reports the layout this compiler gave the shared structs, for the host's start-up check. */
-kernel void layout_probe(global uint *out) {
-    out[0] = sizeof(LbParams);
-    out[1] = __builtin_offsetof(LbParams, nx);
-    out[2] = __builtin_offsetof(LbParams, px);
-    out[3] = __builtin_offsetof(LbParams, stride);
-    out[4] = __builtin_offsetof(LbParams, bc);
-}

@@ -34,6 +34,7 @@
 //! # Ok::<(), forestcl::Error>(())
 //! ```
 
+pub mod accel;
 pub mod bake;
 pub mod cl;
 pub mod config;
@@ -42,6 +43,7 @@ pub mod io;
 pub mod lattice;
 pub mod progress;
 pub mod random;
+pub mod render;
 pub mod scene;
 pub mod solve;
 pub mod voxels;

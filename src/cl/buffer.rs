@@ -24,6 +24,21 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
         Ok(DeviceBuffer { buf, len })
     }
 
+    /// A buffer holding a copy of `data`.
+    pub fn from_slice(context: &Context, queue: &CommandQueue, data: &[T]) -> Result<Self> {
+        let mut b = Self::new(context, data.len())?;
+        b.write(queue, data)?;
+        Ok(b)
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
     pub fn write(&mut self, queue: &CommandQueue, data: &[T]) -> Result<()> {
         assert_eq!(
             data.len(),

@@ -50,10 +50,13 @@ pub fn layout_defines() -> Vec<(&'static str, usize)> {
     ]
 }
 
-/// What the probe kernel `layout_probe` must report, in its output order.
+/// What the probe kernel `layout_probe` (kernels/layout_probe.cl) must report, in its output
+/// order: LbParams, then the ray-tracing structs (sizes and offsets, not the flag values).
 pub fn expected_probe() -> Vec<u32> {
     layout_defines()
         .into_iter()
+        .chain(crate::accel::layout::layout_defines())
+        .filter(|(name, _)| name.contains("SIZE") || name.contains("OFFSET"))
         .map(|(_, v)| v as u32)
         .collect()
 }

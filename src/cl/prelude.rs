@@ -23,7 +23,10 @@ pub fn prelude() -> String {
     writeln!(s, "__constant int LB_OPP[LB_Q] = {{{}}};", opp.join(", ")).unwrap();
     let w: Vec<String> = W.iter().map(|w| format!("{:.9e}f", w)).collect();
     writeln!(s, "__constant float LB_W[LB_Q] = {{{}}};", w.join(", ")).unwrap();
-    for (name, value) in layout_defines() {
+    for (name, value) in layout_defines()
+        .into_iter()
+        .chain(crate::accel::layout::layout_defines())
+    {
         writeln!(s, "#define {name} {value}").unwrap();
     }
     s.push_str(&index_defines());

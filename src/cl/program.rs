@@ -16,6 +16,9 @@ use crate::error::{Error, Result};
 pub const SOURCES: &[(&str, &str)] = &[
     ("lb_step.cl", include_str!("../../kernels/lb_step.cl")),
     ("lb_step_aa.cl", include_str!("../../kernels/lb_step_aa.cl")),
+    ("rt_types.cl", include_str!("../../kernels/rt_types.cl")),
+    ("trace.cl", include_str!("../../kernels/trace.cl")),
+    ("layout_probe.cl", include_str!("../../kernels/layout_probe.cl")),
 ];
 
 /// Options: argument info for the signature checks; `a*b+c` contraction (notes/platform.md).
@@ -84,7 +87,7 @@ pub fn check_layouts(rt: &Runtime) -> Result<()> {
         return Err(Error::KernelMismatch {
             kernel: "layout_probe".into(),
             detail: format!(
-                "LbParams layout (size, offsets) on the device is {got:?}, host expects {want:?}"
+                "struct layouts (sizes, offsets) on the device are {got:?}, host expects {want:?}"
             ),
         });
     }

@@ -19,11 +19,21 @@ pub struct MaterialInfo {
     /// One-sided area in m^2 (opaque part only for alpha-cut leaves).
     pub area: f64,
     pub alpha_texture: Option<PathBuf>,
+    /// Colour texture (map_Kd), for shading.
+    pub diffuse_texture: Option<PathBuf>,
+    /// Diffuse and specular colours and the Phong exponent (MTL Kd, Ks, Ns).
+    pub kd: [f32; 3],
+    pub ks: [f32; 3],
+    pub shininess: f32,
 }
 
 pub struct ModelGeometry {
     pub mesh: Mesh,
     pub materials: Vec<MaterialInfo>,
+    /// Per triangle: index into `materials`.
+    pub material: Vec<u32>,
+    /// Per position: texture coordinates ([0, 0] where the model has none).
+    pub uvs: Vec<[f32; 2]>,
 }
 
 impl ModelGeometry {
@@ -31,9 +41,16 @@ impl ModelGeometry {
     fn from_plant(p: &Params, seed: u64) -> Self {
         let plant = generate(p, seed);
         let mesh = plant.to_mesh();
+        let bands = crate::scene::optics::default_bands();
+        let r = |n: &str| bands.iter().find(|b| b.name == n).map(|b| b.reflectance as f32).unwrap_or(0.1);
+        let bark = crate::scene::optics::BARK_ALBEDO as f32;
         let info = |name: &str, leaf: bool| MaterialInfo {
             name: name.into(),
             leaf,
+            diffuse_texture: None,
+            kd: if leaf { [r("red"), r("green"), r("blue")] } else { [bark; 3] },
+            ks: if leaf { [0.02; 3] } else { [0.0; 3] },
+            shininess: 20.0,
             triangles: mesh.leaf.iter().filter(|&&l| l == leaf).count(),
             area: (0..mesh.triangles.len())
                 .filter(|&t| mesh.leaf[t] == leaf)
@@ -43,6 +60,8 @@ impl ModelGeometry {
         };
         ModelGeometry {
             materials: vec![info("bark", false), info(p.leaf_material(), true)],
+            material: mesh.leaf.iter().map(|&l| l as u32).collect(),
+            uvs: plant.uvs.iter().map(|t| [t[0] as f32, t[1] as f32]).collect(),
             mesh,
         }
     }

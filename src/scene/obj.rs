@@ -138,12 +138,17 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
             }
             None => None,
         };
+        let colour = |c: Option<[f32; 3]>, d: [f32; 3]| c.unwrap_or(d).map(|v| v.clamp(0.0, 1.0));
         infos.push(MaterialInfo {
             name: m.name.clone(),
             leaf,
             triangles: 0,
             area: 0.0,
             alpha_texture: alpha.as_ref().and(tex),
+            diffuse_texture: m.diffuse_texture.as_ref().map(|t| dir.join(t)),
+            kd: colour(m.diffuse, [0.5; 3]),
+            ks: colour(m.specular, [0.0; 3]),
+            shininess: m.shininess.unwrap_or(10.0).max(1.0),
         });
         alphas.push(alpha);
     }
@@ -155,6 +160,10 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
         triangles: 0,
         area: 0.0,
         alpha_texture: None,
+        diffuse_texture: None,
+        kd: [crate::scene::optics::BARK_ALBEDO as f32; 3],
+        ks: [0.0; 3],
+        shininess: 10.0,
     });
     alphas.push(None);
 
@@ -163,12 +172,18 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
         UpAxis::Y => DVec3::new(p.x, -p.z, p.y),
     };
     let mut mesh = Mesh::default();
+    let mut uvs: Vec<[f32; 2]> = Vec::new();
+    let mut material: Vec<u32> = Vec::new();
     for model in &models {
         let m = &model.mesh;
         let base = mesh.positions.len() as u32;
         for p in m.positions.chunks_exact(3) {
             mesh.positions
                 .push(to_z_up(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)) * opts.scale);
+        }
+        let has_uv = m.texcoords.len() >= 2 * m.positions.len() / 3;
+        for k in 0..m.positions.len() / 3 {
+            uvs.push(if has_uv { [m.texcoords[2 * k], m.texcoords[2 * k + 1]] } else { [0.0; 2] });
         }
         let slot = m
             .material_id
@@ -197,6 +212,7 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
             mesh.triangles.push(idx.map(|i| base + i));
             mesh.leaf.push(infos[slot].leaf);
             mesh.opacity.push(opacity);
+            material.push(slot as u32);
             infos[slot].triangles += 1;
             let t = mesh.triangles.len() - 1;
             infos[slot].area += crate::voxels::clip::polygon_area(&mesh.triangle(t)) * opacity;
@@ -205,9 +221,20 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
     if mesh.triangles.is_empty() {
         return Err(Error::bad_file(path, "no triangles"));
     }
-    infos.retain(|i| i.triangles > 0);
+    // Keep the materials in use, and renumber the triangles' material indices.
+    let mut renumber = vec![u32::MAX; infos.len()];
+    let mut kept = Vec::new();
+    for (k, i) in infos.into_iter().enumerate() {
+        if i.triangles > 0 {
+            renumber[k] = kept.len() as u32;
+            kept.push(i);
+        }
+    }
+    material.iter_mut().for_each(|m| *m = renumber[*m as usize]);
     Ok(ModelGeometry {
         mesh,
-        materials: infos,
+        materials: kept,
+        material,
+        uvs,
     })
 }

@@ -1,0 +1,228 @@
+/* Packet ray tracing: each work-item traces 8 rays as float8 lanes through the TLAS and the
+ * instances' BLASes (BVH2, obvhs layout), so traversal is vector code whatever PoCL's
+ * work-item vectoriser does with loops (notes/platform.md). A node is entered when any active
+ * lane hits its box; the packet descends into the child nearer to the first active lane.
+ *
+ * Rays (SoA, n a multiple of 8): rays[c * n + i] for c = ox, oy, oz, dx, dy, dz, tmax; a ray with
+ * tmax <= 0 is inactive. Closest hits: hit_f[0 n + i] = t, [1 n + i] = u, [2 n + i] = v;
+ * hit_u[0 n + i] = instance (index into the instance array, RT_GROUND or RT_MISS),
+ * [1 n + i] = triangle (flat BVH order). Barycentrics: p = v0 + u e1 + v e2. */
+
+#define RT_STACK 64
+#define RT_MIN(a, b) ((a) < (b) ? (a) : (b))
+#define RT_MAX(a, b) ((a) > (b) ? (a) : (b))
+
+typedef struct {
+    float8 ox, oy, oz, dx, dy, dz, ix, iy, iz;
+} RtRays8;
+
+inline float8 rt_safe_inv(float8 d) {
+    const float8 tiny = (float8)(1e-20f);
+    return 1.0f / (fabs(d) > tiny ? d : copysign(tiny, d));
+}
+
+inline RtRays8 rt_rays(float8 ox, float8 oy, float8 oz, float8 dx, float8 dy, float8 dz) {
+    RtRays8 r;
+    r.ox = ox; r.oy = oy; r.oz = oz; r.dx = dx; r.dy = dy; r.dz = dz;
+    r.ix = rt_safe_inv(dx); r.iy = rt_safe_inv(dy); r.iz = rt_safe_inv(dz);
+    return r;
+}
+
+/* Lanes (of `active`) whose ray meets the node's box before `tmax`; entry distance in tnear. */
+inline int8 rt_box(global const RtNode *n, const RtRays8 *r, float8 tmax, int8 active, float8 *tnear) {
+    const float8 ax = (n->min.x - r->ox) * r->ix, bx = (n->max.x - r->ox) * r->ix;
+    const float8 ay = (n->min.y - r->oy) * r->iy, by = (n->max.y - r->oy) * r->iy;
+    const float8 az = (n->min.z - r->oz) * r->iz, bz = (n->max.z - r->oz) * r->iz;
+    const float8 tn = RT_MAX(RT_MAX(RT_MIN(ax, bx), RT_MIN(ay, by)), RT_MAX(RT_MIN(az, bz), (float8)(0.0f)));
+    const float8 tf = RT_MIN(RT_MIN(RT_MAX(ax, bx), RT_MAX(ay, by)), RT_MIN(RT_MAX(az, bz), tmax));
+    *tnear = tn;
+    return active & (tn <= tf);
+}
+
+/* Entry distance of the first active lane (the packet's order key). */
+inline float rt_key(float8 tn, int8 m) {
+    float a[8];
+    int b[8];
+    vstore8(tn, 0, a);
+    vstore8(m, 0, b);
+    for (int k = 0; k < 8; k++)
+        if (b[k]) return a[k];
+    return INFINITY;
+}
+
+/* Hit state of a packet. */
+typedef struct {
+    float8 t, u, v;
+    int8 inst, prim;
+} RtHits8;
+
+/* Drops lanes of `m` whose hit on triangle `tri` falls on a transparent texel. */
+inline int8 rt_alpha(int8 m, float8 u, float8 v, global const RtTriAttr *attr, global const RtMaterial *mats,
+                     global const uint *texels) {
+    global const RtMaterial *mat = mats + attr->material;
+    if (!(mat->flags & RT_MAT_ALPHA_TEST)) return m;
+    int b[8];
+    float uu[8], vv[8];
+    vstore8(m, 0, b);
+    vstore8(u, 0, uu);
+    vstore8(v, 0, vv);
+    for (int k = 0; k < 8; k++) {
+        if (!b[k]) continue;
+        const float w = 1.0f - uu[k] - vv[k];
+        const float2 uv = w * attr->uv[0] + uu[k] * attr->uv[1] + vv[k] * attr->uv[2];
+        if (rt_texel(mat, texels, uv.x, uv.y).w < 0.5f) b[k] = 0;
+    }
+    return vload8(0, b);
+}
+
+/* Traverses one BLAS with object-space rays; updates `h` (closest) or, with `any`, marks hit
+ * lanes in `h->inst` and stops when every active lane is occluded (anyhit). */
+inline void rt_blas(global const RtNode *nodes, global const RtTri *tris, global const RtTriAttr *attrs,
+                    global const RtMaterial *mats, global const uint *texels, const RtRays8 *r, uint root,
+                    int inst, int8 active, RtHits8 *h, int anyhit) {
+    uint stack[RT_STACK];
+    int sp = 0;
+    uint node = root;
+    for (;;) {
+        global const RtNode *n = nodes + node;
+        if (n->prim_count == 0) {
+            float8 t0, t1;
+            const int8 m0 = rt_box(nodes + n->first_index, r, h->t, active, &t0);
+            const int8 m1 = rt_box(nodes + n->first_index + 1, r, h->t, active, &t1);
+            const int a0 = any(m0), a1 = any(m1);
+            if (a0 && a1) {
+                const int near1 = rt_key(t1, m1) < rt_key(t0, m0);
+                if (sp < RT_STACK) stack[sp++] = n->first_index + (near1 ? 0 : 1);
+                node = n->first_index + (near1 ? 1 : 0);
+                continue;
+            } else if (a0 || a1) {
+                node = n->first_index + (a0 ? 0 : 1);
+                continue;
+            }
+        } else {
+            for (uint k = n->first_index; k < n->first_index + n->prim_count; k++) {
+                global const RtTri *tri = tris + k;
+                const float4 e1 = tri->e1, e2 = tri->e2, v0 = tri->v0;
+                const float8 px = r->dy * e2.z - r->dz * e2.y;
+                const float8 py = r->dz * e2.x - r->dx * e2.z;
+                const float8 pz = r->dx * e2.y - r->dy * e2.x;
+                const float8 det = e1.x * px + e1.y * py + e1.z * pz;
+                const float8 inv = 1.0f / det;
+                const float8 sx = r->ox - v0.x, sy = r->oy - v0.y, sz = r->oz - v0.z;
+                const float8 u = (sx * px + sy * py + sz * pz) * inv;
+                const float8 qx = sy * e1.z - sz * e1.y;
+                const float8 qy = sz * e1.x - sx * e1.z;
+                const float8 qz = sx * e1.y - sy * e1.x;
+                const float8 v = (r->dx * qx + r->dy * qy + r->dz * qz) * inv;
+                const float8 t = (e2.x * qx + e2.y * qy + e2.z * qz) * inv;
+                int8 m = active & (det != 0.0f) & (u >= 0.0f) & (v >= 0.0f) & (u + v <= 1.0f) & (t > 0.0f) &
+                         (t < h->t);
+                if (!any(m)) continue;
+                m = rt_alpha(m, u, v, attrs + k, mats, texels);
+                h->t = m ? t : h->t;
+                h->u = m ? u : h->u;
+                h->v = m ? v : h->v;
+                h->inst = m ? (int8)(inst) : h->inst;
+                h->prim = m ? (int8)((int)k) : h->prim;
+                if (anyhit) {
+                    active &= ~m;
+                    if (!any(active)) return;
+                }
+            }
+        }
+        if (sp == 0) return;
+        node = stack[--sp];
+    }
+}
+
+/* Two-level traversal of 8 world-space rays from `ray0` of the SoA buffer. */
+inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global const RtNode *nodes,
+                         global const RtTri *tris, global const RtTriAttr *attrs, global const RtMaterial *mats,
+                         global const uint *texels, global const RtInstance *insts, constant RtScene *sc,
+                         int anyhit) {
+    const float8 ox = vload8(0, rays + 0 * n + ray0), oy = vload8(0, rays + 1 * n + ray0);
+    const float8 oz = vload8(0, rays + 2 * n + ray0), dx = vload8(0, rays + 3 * n + ray0);
+    const float8 dy = vload8(0, rays + 4 * n + ray0), dz = vload8(0, rays + 5 * n + ray0);
+    const float8 tmax = vload8(0, rays + 6 * n + ray0);
+    const RtRays8 w = rt_rays(ox, oy, oz, dx, dy, dz);
+    RtHits8 h;
+    h.t = tmax > 0.0f ? tmax : (float8)(0.0f);
+    h.u = h.v = (float8)(0.0f);
+    h.inst = h.prim = (int8)((int)RT_MISS);
+    int8 active = tmax > 0.0f;
+    uint stack[RT_STACK];
+    int sp = 0;
+    uint node = sc->tlas_root;
+    float8 tn;
+    if (any(active) && any(rt_box(nodes + node, &w, h.t, active, &tn))) {
+        for (;;) {
+            global const RtNode *nd = nodes + node;
+            if (nd->prim_count == 0) {
+                float8 t0, t1;
+                const int8 m0 = rt_box(nodes + nd->first_index, &w, h.t, active, &t0);
+                const int8 m1 = rt_box(nodes + nd->first_index + 1, &w, h.t, active, &t1);
+                const int a0 = any(m0), a1 = any(m1);
+                if (a0 && a1) {
+                    const int near1 = rt_key(t1, m1) < rt_key(t0, m0);
+                    if (sp < RT_STACK) stack[sp++] = nd->first_index + (near1 ? 0 : 1);
+                    node = nd->first_index + (near1 ? 1 : 0);
+                    continue;
+                } else if (a0 || a1) {
+                    node = nd->first_index + (a0 ? 0 : 1);
+                    continue;
+                }
+            } else {
+                for (uint k = nd->first_index; k < nd->first_index + nd->prim_count; k++) {
+                    global const RtInstance *in = insts + k;
+                    float8 tb;
+                    /* Object-space rays: same t, since the direction is not renormalised. */
+                    const float4 a = in->w2o[0], b = in->w2o[1], c = in->w2o[2];
+                    const RtRays8 o = rt_rays(a.x * ox + a.y * oy + a.z * oz + a.w, b.x * ox + b.y * oy + b.z * oz + b.w,
+                                              c.x * ox + c.y * oy + c.z * oz + c.w, a.x * dx + a.y * dy + a.z * dz,
+                                              b.x * dx + b.y * dy + b.z * dz, c.x * dx + c.y * dy + c.z * dz);
+                    const int8 in_box = rt_box(nodes + in->node_offset, &o, h.t, active, &tb);
+                    if (!any(in_box)) continue;
+                    rt_blas(nodes, tris, attrs, mats, texels, &o, in->node_offset, (int)k, in_box, &h, anyhit);
+                    if (anyhit) {
+                        active &= h.inst == (int8)((int)RT_MISS);
+                        if (!any(active)) break;
+                    }
+                }
+                if (anyhit && !any(active)) break;
+            }
+            if (sp == 0) break;
+            node = stack[--sp];
+        }
+    }
+    if (sc->ground) {
+        const float8 tg = -oz / dz;
+        const int8 g = active & (dz < 0.0f) & (oz > 0.0f) & (tg < h.t);
+        h.t = g ? tg : h.t;
+        h.inst = g ? (int8)((int)RT_GROUND) : h.inst;
+    }
+    return h;
+}
+
+#define RT_TRACE_ARGS                                                                             \
+    global const float *restrict rays, const uint n, global const RtNode *restrict nodes,        \
+        global const RtTri *restrict tris, global const RtTriAttr *restrict attrs,               \
+        global const RtMaterial *restrict mats, global const uint *restrict texels,              \
+        global const RtInstance *restrict insts, constant RtScene *sc
+
+/* Closest hits of rays [8 g, 8 g + 8) for work-item g. */
+kernel void rt_closest(RT_TRACE_ARGS, global float *restrict hit_f, global uint *restrict hit_u) {
+    const uint ray0 = get_global_id(0) * 8;
+    const RtHits8 h = rt_trace8(rays, n, ray0, nodes, tris, attrs, mats, texels, insts, sc, 0);
+    vstore8(h.t, 0, hit_f + 0 * n + ray0);
+    vstore8(h.u, 0, hit_f + 1 * n + ray0);
+    vstore8(h.v, 0, hit_f + 2 * n + ray0);
+    vstore8(as_uint8(h.inst), 0, hit_u + 0 * n + ray0);
+    vstore8(as_uint8(h.prim), 0, hit_u + 1 * n + ray0);
+}
+
+/* Any hit (shadow rays): occluded[i] = 1 if something lies within (0, tmax]. */
+kernel void rt_occluded(RT_TRACE_ARGS, global uint *restrict occluded) {
+    const uint ray0 = get_global_id(0) * 8;
+    const RtHits8 h = rt_trace8(rays, n, ray0, nodes, tris, attrs, mats, texels, insts, sc, 1);
+    vstore8(as_uint8(h.inst != (int8)((int)RT_MISS)) & 1u, 0, occluded + ray0);
+}

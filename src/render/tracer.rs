@@ -1,0 +1,183 @@
+//! The trace kernels (kernels/trace.cl) on the device: closest hits for camera rays and any
+//! hits for shadow rays, over the buffers of an [`Accel`]. Rays and hits are SoA batches whose
+//! length is a multiple of 8, so each work-item traces one packet of 8 neighbouring rays. A
+//! path tracer can reuse it as is.
+
+use glam::Vec3A;
+use opencl3::command_queue::CommandQueue;
+use opencl3::kernel::{ExecuteKernel, Kernel};
+
+use crate::accel::layout::*;
+use crate::accel::Accel;
+use crate::cl::buffer::DeviceBuffer;
+use crate::cl::kernel::{checked_kernel, KernelSig};
+use crate::cl::{cl_err, runtime};
+use crate::error::Result;
+
+pub const LANES: usize = 8;
+
+const TRACE_ARGS: [(&str, &str); 9] = [
+    ("rays", "float*"),
+    ("n", "uint"),
+    ("nodes", "RtNode*"),
+    ("tris", "RtTri*"),
+    ("attrs", "RtTriAttr*"),
+    ("mats", "RtMaterial*"),
+    ("texels", "uint*"),
+    ("insts", "RtInstance*"),
+    ("sc", "RtScene*"),
+];
+const CLOSEST: KernelSig = KernelSig {
+    name: "rt_closest",
+    args: &[
+        TRACE_ARGS[0], TRACE_ARGS[1], TRACE_ARGS[2], TRACE_ARGS[3], TRACE_ARGS[4], TRACE_ARGS[5],
+        TRACE_ARGS[6], TRACE_ARGS[7], TRACE_ARGS[8], ("hit_f", "float*"), ("hit_u", "uint*"),
+    ],
+};
+const OCCLUDED: KernelSig = KernelSig {
+    name: "rt_occluded",
+    args: &[
+        TRACE_ARGS[0], TRACE_ARGS[1], TRACE_ARGS[2], TRACE_ARGS[3], TRACE_ARGS[4], TRACE_ARGS[5],
+        TRACE_ARGS[6], TRACE_ARGS[7], TRACE_ARGS[8], ("occluded", "uint*"),
+    ],
+};
+
+/// Rays in the kernels' SoA layout: `data[c * n + i]`, c = ox, oy, oz, dx, dy, dz, tmax.
+#[derive(Clone, Debug)]
+pub struct RayBatch {
+    pub n: usize,
+    pub data: Vec<f32>,
+}
+
+impl RayBatch {
+    /// `count` inactive rays (tmax = 0), padded to a multiple of 8.
+    pub fn new(count: usize) -> Self {
+        let n = count.div_ceil(LANES).max(1) * LANES;
+        RayBatch {
+            n,
+            data: vec![0.0; 7 * n],
+        }
+    }
+
+    pub fn set(&mut self, i: usize, o: Vec3A, d: Vec3A, tmax: f32) {
+        let n = self.n;
+        for (c, v) in [o.x, o.y, o.z, d.x, d.y, d.z, tmax].into_iter().enumerate() {
+            self.data[c * n + i] = v;
+        }
+    }
+
+    pub fn get(&self, i: usize) -> (Vec3A, Vec3A, f32) {
+        let n = self.n;
+        let c = |k: usize| self.data[k * n + i];
+        (Vec3A::new(c(0), c(1), c(2)), Vec3A::new(c(3), c(4), c(5)), c(6))
+    }
+}
+
+/// Closest hits as the kernel reports them.
+#[derive(Clone, Debug)]
+pub struct Hits {
+    pub t: Vec<f32>,
+    pub u: Vec<f32>,
+    pub v: Vec<f32>,
+    /// Index into `Accel::instances` (TLAS order), or reference::GROUND / MISS.
+    pub inst: Vec<u32>,
+    /// Triangle in the flat BVH-order buffers.
+    pub prim: Vec<u32>,
+}
+
+pub struct Tracer {
+    pub queue: CommandQueue,
+    closest: Kernel,
+    occluded: Kernel,
+    pub nodes: DeviceBuffer<RtNode>,
+    pub tris: DeviceBuffer<RtTri>,
+    pub attrs: DeviceBuffer<RtTriAttr>,
+    pub mats: DeviceBuffer<RtMaterial>,
+    pub texels: DeviceBuffer<u32>,
+    pub insts: DeviceBuffer<RtInstance>,
+    pub scene: DeviceBuffer<RtScene>,
+}
+
+impl Tracer {
+    pub fn new(a: &Accel) -> Result<Self> {
+        let rt = runtime()?;
+        let queue = rt.queue()?;
+        let ctx = &rt.context;
+        let texels = if a.texels.is_empty() { vec![0u32] } else { a.texels.clone() };
+        Ok(Tracer {
+            closest: checked_kernel(&rt.program, &CLOSEST)?,
+            occluded: checked_kernel(&rt.program, &OCCLUDED)?,
+            nodes: DeviceBuffer::from_slice(ctx, &queue, &a.nodes)?,
+            tris: DeviceBuffer::from_slice(ctx, &queue, &a.tris)?,
+            attrs: DeviceBuffer::from_slice(ctx, &queue, &a.attrs)?,
+            mats: DeviceBuffer::from_slice(ctx, &queue, &a.materials)?,
+            texels: DeviceBuffer::from_slice(ctx, &queue, &texels)?,
+            insts: DeviceBuffer::from_slice(ctx, &queue, &a.instances)?,
+            scene: DeviceBuffer::from_slice(ctx, &queue, &[a.scene])?,
+            queue,
+        })
+    }
+
+    fn launch(&self, kernel: &Kernel, rays: &DeviceBuffer<f32>, n: usize, outs: &[&DeviceBuffer<f32>], outs_u: &[&DeviceBuffer<u32>]) -> Result<()> {
+        let n32 = n as u32;
+        unsafe {
+            let mut k = ExecuteKernel::new(kernel);
+            k.set_arg(rays.raw())
+                .set_arg(&n32)
+                .set_arg(self.nodes.raw())
+                .set_arg(self.tris.raw())
+                .set_arg(self.attrs.raw())
+                .set_arg(self.mats.raw())
+                .set_arg(self.texels.raw())
+                .set_arg(self.insts.raw())
+                .set_arg(self.scene.raw());
+            for o in outs {
+                k.set_arg(o.raw());
+            }
+            for o in outs_u {
+                k.set_arg(o.raw());
+            }
+            k.set_global_work_size(n / LANES)
+                .enqueue_nd_range(&self.queue)
+                .map_err(cl_err("enqueueing a trace kernel"))?;
+        }
+        Ok(())
+    }
+
+    /// Enqueues closest-hit tracing of `n` device rays into device hit buffers (3 n floats,
+    /// 2 n uints).
+    pub fn enqueue_closest(&self, rays: &DeviceBuffer<f32>, n: usize, hit_f: &DeviceBuffer<f32>, hit_u: &DeviceBuffer<u32>) -> Result<()> {
+        self.launch(&self.closest, rays, n, &[hit_f], &[hit_u])
+    }
+
+    /// Enqueues any-hit tracing of `n` device rays into `occluded` (n uints, 1 = blocked).
+    pub fn enqueue_occluded(&self, rays: &DeviceBuffer<f32>, n: usize, occluded: &DeviceBuffer<u32>) -> Result<()> {
+        self.launch(&self.occluded, rays, n, &[], &[occluded])
+    }
+
+    /// Closest hits of a host batch (blocking).
+    pub fn closest(&self, rays: &RayBatch) -> Result<Hits> {
+        let ctx = &runtime()?.context;
+        let rb = DeviceBuffer::from_slice(ctx, &self.queue, &rays.data)?;
+        let (hf, hu) = (DeviceBuffer::new(ctx, 3 * rays.n)?, DeviceBuffer::new(ctx, 2 * rays.n)?);
+        self.enqueue_closest(&rb, rays.n, &hf, &hu)?;
+        let (f, u) = (hf.read(&self.queue)?, hu.read(&self.queue)?);
+        let n = rays.n;
+        Ok(Hits {
+            t: f[..n].to_vec(),
+            u: f[n..2 * n].to_vec(),
+            v: f[2 * n..].to_vec(),
+            inst: u[..n].to_vec(),
+            prim: u[n..].to_vec(),
+        })
+    }
+
+    /// Occlusion of a host batch (blocking).
+    pub fn occluded(&self, rays: &RayBatch) -> Result<Vec<bool>> {
+        let ctx = &runtime()?.context;
+        let rb = DeviceBuffer::from_slice(ctx, &self.queue, &rays.data)?;
+        let out = DeviceBuffer::new(ctx, rays.n)?;
+        self.enqueue_occluded(&rb, rays.n, &out)?;
+        Ok(out.read(&self.queue)?.into_iter().map(|v| v != 0).collect())
+    }
+}

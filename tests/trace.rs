@@ -1,0 +1,178 @@
+//! The packet trace kernels against obvhs's CPU traversal (accel::reference) and against a
+//! brute-force scan of every triangle, on instanced procedural plants and on the shared OBJ
+//! models (alpha-cut leaf cards). Same instance and triangle, t within 1e-4 relative; a few
+//! rays grazing shared edges may pick the neighbouring triangle (allowed: 0.2 % of rays).
+
+use std::path::Path;
+
+use forestcl::accel::reference::{self, GROUND, MISS};
+use forestcl::accel::{build, Accel};
+use forestcl::config::Config;
+use forestcl::random::SplitMix64;
+use forestcl::render::tracer::{RayBatch, Tracer};
+use forestcl::scene::Scene;
+use glam::{DVec3, Vec3A};
+
+fn scene(text: &str, dir: &Path) -> Scene {
+    Scene::from_config(Config::parse(text, Path::new("t.toml")).unwrap(), "t", dir).unwrap()
+}
+
+const FOREST: &str = "[[model]]\nname = \"a\"\npreset = \"small\"\n[[model]]\nname = \"b\"\npreset = \"sapling\"\nseed = 3\n\
+    [[instance]]\nmodel = \"a\"\n[[instance]]\nmodel = \"b\"\nposition = [3, 1, 0]\nyaw = 70\nscale = 1.3\n\
+    [[instance]]\nmodel = \"a\"\nposition = [-2, 2.5, 0.2]\nrotation = { axis = [1, 1, 0], angle = 25 }\nscale = 0.8\n";
+
+/// Rays from around the scene toward random points inside its bounds.
+fn rays(s: &Scene, count: usize, seed: u64) -> RayBatch {
+    let (lo, hi) = s.bounds();
+    let (c, r) = ((lo + hi) * 0.5, (hi - lo).length());
+    let mut g = SplitMix64(seed);
+    let mut b = RayBatch::new(count);
+    for i in 0..count {
+        let mut u = || g.uniform();
+        let target = lo + (hi - lo) * DVec3::new(u(), u(), u());
+        let dir = DVec3::new(u() - 0.5, u() - 0.5, u() * 0.8 - 0.2).normalize();
+        let o = c - dir * r;
+        let d = (target - o).normalize();
+        b.set(i, o.as_vec3().into(), d.as_vec3().into(), 1e4);
+    }
+    b
+}
+
+/// Brute force: every triangle of every instance, in f64.
+fn brute(s: &Scene, o: DVec3, d: DVec3) -> (f64, u32, u32) {
+    let mut best = (f64::INFINITY, MISS, 0);
+    for (k, inst) in s.instances.iter().enumerate() {
+        let m = &s.models[inst.model].geometry.mesh;
+        let w2o = inst.to_world().inverse();
+        let (oo, od) = (w2o.transform_point3(o), w2o.transform_vector3(d));
+        for t in 0..m.triangles.len() {
+            let [a, b, c] = m.triangle(t);
+            let (e1, e2) = (b - a, c - a);
+            let p = od.cross(e2);
+            let det = e1.dot(p);
+            if det.abs() < 1e-15 {
+                continue;
+            }
+            let sv = oo - a;
+            let u = sv.dot(p) / det;
+            let q = sv.cross(e1);
+            let v = od.dot(q) / det;
+            let tt = e2.dot(q) / det;
+            if u >= 0.0 && v >= 0.0 && u + v <= 1.0 && tt > 0.0 && tt < best.0 {
+                best = (tt, k as u32, t as u32);
+            }
+        }
+    }
+    if s.config.ground.enabled && d.z < 0.0 && o.z > 0.0 && -o.z / d.z < best.0 {
+        best = (-o.z / d.z, GROUND, 0);
+    }
+    best
+}
+
+/// Kernel hit i as (t, scene instance, original triangle).
+fn kernel_hit(a: &Accel, h: &forestcl::render::tracer::Hits, i: usize) -> (f32, u32, u32) {
+    match h.inst[i] {
+        GROUND => (h.t[i], GROUND, 0),
+        MISS => (f32::INFINITY, MISS, 0),
+        k => {
+            let inst = &a.instances[k as usize];
+            let local = h.prim[i] - a.model_tris[inst.model as usize];
+            (h.t[i], inst.id, a.blas[inst.model as usize].original[local as usize])
+        }
+    }
+}
+
+fn agree(what: &str, got: &[(f32, u32, u32)], want: &[(f64, u32, u32)]) {
+    let mut bad = 0;
+    for (g, w) in got.iter().zip(want) {
+        let same_t = (g.0 as f64 - w.0).abs() <= 1e-4 * w.0.max(1.0) || (g.0.is_infinite() && w.0.is_infinite());
+        if !(same_t && g.1 == w.1 && (g.2 == w.2 || g.1 == GROUND || g.1 == MISS)) {
+            if bad < 5 {
+                eprintln!("{what}: got {g:?}, want {w:?}");
+            }
+            bad += 1;
+        }
+    }
+    let hits = want.iter().filter(|w| w.1 != MISS).count();
+    assert!(hits > want.len() / 5, "{what}: only {hits} of {} rays hit", want.len());
+    assert!(bad * 500 <= got.len(), "{what}: {bad} of {} rays disagree", got.len());
+}
+
+#[test]
+fn closest_hits_match_brute_force_and_obvhs() {
+    let s = scene(FOREST, Path::new("."));
+    let a = build(&s).unwrap();
+    let tr = Tracer::new(&a).unwrap();
+    let b = rays(&s, 2000, 5);
+    let h = tr.closest(&b).unwrap();
+    let mut want = Vec::new();
+    let mut cpu = Vec::new();
+    let mut got = Vec::new();
+    for i in 0..2000 {
+        let (o, d, tmax) = b.get(i);
+        want.push(brute(&s, o.as_dvec3(), d.as_dvec3()));
+        let r = reference::closest(&a, o, d, tmax);
+        cpu.push((r.t, r.instance, r.prim));
+        got.push(kernel_hit(&a, &h, i));
+    }
+    agree("kernel vs brute force", &got, &want);
+    agree("obvhs vs brute force", &cpu, &want);
+    // Padding lanes (rays 2000..2008) are inactive.
+    assert!(h.inst[2000..].iter().all(|&k| k == MISS));
+}
+
+#[test]
+fn shadow_rays_match_obvhs_any_hit() {
+    let s = scene(FOREST, Path::new("."));
+    let a = build(&s).unwrap();
+    let tr = Tracer::new(&a).unwrap();
+    // From points on the ground toward a high sun, and from random points.
+    let mut g = SplitMix64(9);
+    let mut b = RayBatch::new(3000);
+    let sun = Vec3A::new(0.3, -0.2, 0.93).normalize();
+    for i in 0..3000 {
+        let o = Vec3A::new(g.uniform() as f32 * 8.0 - 4.0, g.uniform() as f32 * 6.0 - 1.0, 0.01 + g.uniform() as f32 * 2.0);
+        b.set(i, o, sun, 100.0);
+    }
+    let occ = tr.occluded(&b).unwrap();
+    let mut blocked = 0;
+    let mut bad = 0;
+    for (i, &o) in occ.iter().enumerate().take(3000) {
+        let (ro, rd, tmax) = b.get(i);
+        let want = reference::occluded(&a, ro, rd, tmax);
+        bad += (o != want) as usize;
+        blocked += want as usize;
+    }
+    assert!(blocked > 100 && blocked < 2900, "{blocked} of 3000 blocked");
+    assert!(bad * 500 <= 3000, "{bad} shadow rays disagree");
+}
+
+#[test]
+fn shared_alpha_cut_models_trace_like_obvhs() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/plants");
+    if !p.is_dir() {
+        eprintln!("skipping: ../shared/data/plants is absent");
+        return;
+    }
+    let text = format!(
+        "[[model]]\nname = \"birch\"\nobj = \"{}\"\n[[model]]\nname = \"oak\"\nobj = \"{}\"\n[[instance]]\nmodel = \"birch\"\n\
+         [[instance]]\nmodel = \"oak\"\nposition = [6, 0, 0]\nyaw = 40\n",
+        p.join("quaternius_cc0/Birch_1.obj").display(),
+        p.join("eztree_mit/eztree_oak_medium.obj").display()
+    );
+    let s = scene(&text, Path::new("."));
+    let a = build(&s).unwrap();
+    assert!(a.materials.iter().any(|m| m.flags & forestcl::accel::layout::MAT_ALPHA_TEST != 0));
+    let tr = Tracer::new(&a).unwrap();
+    let b = rays(&s, 3000, 11);
+    let h = tr.closest(&b).unwrap();
+    let mut got = Vec::new();
+    let mut cpu = Vec::new();
+    for i in 0..3000 {
+        let (o, d, tmax) = b.get(i);
+        let r = reference::closest(&a, o, d, tmax);
+        cpu.push((r.t as f64, r.instance, r.prim));
+        got.push(kernel_hit(&a, &h, i));
+    }
+    agree("kernel vs obvhs on shared models", &got, &cpu);
+}
