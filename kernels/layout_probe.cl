@@ -16,4 +16,8 @@ kernel void layout_probe(global uint *out) {
     out[k++] = sizeof(RtInstance);
     out[k++] = __builtin_offsetof(RtInstance, node_offset);
     out[k++] = sizeof(RtScene);
+    out[k++] = sizeof(RtFrame);
+    out[k++] = sizeof(RtLight);
+    out[k++] = sizeof(RtBake);
+    out[k++] = __builtin_offsetof(RtBake, offset);
 }

@@ -60,7 +60,7 @@ inline float4 rt_texel(global const RtMaterial *m, global const uint *texels, fl
     return (float4)((float)(p & 255u), (float)((p >> 8) & 255u), (float)((p >> 16) & 255u), (float)(p >> 24)) / 255.0f;
 }
 
-inline float3 rt_apply(const float4 *rows, float3 p, float w) {
+inline float3 rt_apply(global const float4 *rows, float3 p, float w) {
     const float4 q = (float4)(p, w);
     return (float3)(dot(rows[0], q), dot(rows[1], q), dot(rows[2], q));
 }

@@ -77,7 +77,11 @@ fn kernel_hit(a: &Accel, h: &forestcl::render::tracer::Hits, i: usize) -> (f32, 
         k => {
             let inst = &a.instances[k as usize];
             let local = h.prim[i] - a.model_tris[inst.model as usize];
-            (h.t[i], inst.id, a.blas[inst.model as usize].original[local as usize])
+            (
+                h.t[i],
+                inst.id,
+                a.blas[inst.model as usize].original[local as usize],
+            )
         }
     }
 }
@@ -85,7 +89,8 @@ fn kernel_hit(a: &Accel, h: &forestcl::render::tracer::Hits, i: usize) -> (f32, 
 fn agree(what: &str, got: &[(f32, u32, u32)], want: &[(f64, u32, u32)]) {
     let mut bad = 0;
     for (g, w) in got.iter().zip(want) {
-        let same_t = (g.0 as f64 - w.0).abs() <= 1e-4 * w.0.max(1.0) || (g.0.is_infinite() && w.0.is_infinite());
+        let same_t = (g.0 as f64 - w.0).abs() <= 1e-4 * w.0.max(1.0)
+            || (g.0.is_infinite() && w.0.is_infinite());
         if !(same_t && g.1 == w.1 && (g.2 == w.2 || g.1 == GROUND || g.1 == MISS)) {
             if bad < 5 {
                 eprintln!("{what}: got {g:?}, want {w:?}");
@@ -94,8 +99,16 @@ fn agree(what: &str, got: &[(f32, u32, u32)], want: &[(f64, u32, u32)]) {
         }
     }
     let hits = want.iter().filter(|w| w.1 != MISS).count();
-    assert!(hits > want.len() / 5, "{what}: only {hits} of {} rays hit", want.len());
-    assert!(bad * 500 <= got.len(), "{what}: {bad} of {} rays disagree", got.len());
+    assert!(
+        hits > want.len() / 5,
+        "{what}: only {hits} of {} rays hit",
+        want.len()
+    );
+    assert!(
+        bad * 500 <= got.len(),
+        "{what}: {bad} of {} rays disagree",
+        got.len()
+    );
 }
 
 #[test]
@@ -131,7 +144,11 @@ fn shadow_rays_match_obvhs_any_hit() {
     let mut b = RayBatch::new(3000);
     let sun = Vec3A::new(0.3, -0.2, 0.93).normalize();
     for i in 0..3000 {
-        let o = Vec3A::new(g.uniform() as f32 * 8.0 - 4.0, g.uniform() as f32 * 6.0 - 1.0, 0.01 + g.uniform() as f32 * 2.0);
+        let o = Vec3A::new(
+            g.uniform() as f32 * 8.0 - 4.0,
+            g.uniform() as f32 * 6.0 - 1.0,
+            0.01 + g.uniform() as f32 * 2.0,
+        );
         b.set(i, o, sun, 100.0);
     }
     let occ = tr.occluded(&b).unwrap();
@@ -162,7 +179,10 @@ fn shared_alpha_cut_models_trace_like_obvhs() {
     );
     let s = scene(&text, Path::new("."));
     let a = build(&s).unwrap();
-    assert!(a.materials.iter().any(|m| m.flags & forestcl::accel::layout::MAT_ALPHA_TEST != 0));
+    assert!(a
+        .materials
+        .iter()
+        .any(|m| m.flags & forestcl::accel::layout::MAT_ALPHA_TEST != 0));
     let tr = Tracer::new(&a).unwrap();
     let b = rays(&s, 3000, 11);
     let h = tr.closest(&b).unwrap();

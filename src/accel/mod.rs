@@ -75,7 +75,11 @@ pub fn build_blas(geom: &crate::scene::model::ModelGeometry) -> Blas {
     let tris: Vec<Triangle> = (0..m.triangles.len())
         .map(|t| {
             let [a, b, c] = m.triangle(t).map(|p| p.as_vec3().into());
-            Triangle { v0: a, v1: b, v2: c }
+            Triangle {
+                v0: a,
+                v1: b,
+                v2: c,
+            }
         })
         .collect();
     let mut dt = Duration::ZERO;
@@ -94,7 +98,11 @@ pub fn build(scene: &Scene) -> Result<Accel> {
     let t = Instant::now();
     let blas: Vec<Blas> = {
         use rayon::prelude::*;
-        scene.models.par_iter().map(|m| build_blas(&m.geometry)).collect()
+        scene
+            .models
+            .par_iter()
+            .map(|m| build_blas(&m.geometry))
+            .collect()
     };
     let blas_seconds = t.elapsed().as_secs_f64();
     let mut nodes = Vec::new();

@@ -72,7 +72,10 @@ fn trace(a: &Accel, o: Vec3A, d: Vec3A, tmin: f32, tmax: f32, any: bool) -> Hit 
         }
         let inst: &RtInstance = &a.instances[k];
         let blas = &a.blas[inst.model as usize];
-        let (oo, od) = (apply(&inst.world_to_object, ray.origin, 1.0), apply(&inst.world_to_object, ray.direction, 0.0));
+        let (oo, od) = (
+            apply(&inst.world_to_object, ray.origin, 1.0),
+            apply(&inst.world_to_object, ray.direction, 0.0),
+        );
         let oray = Ray::new(oo, od, ray.tmin, ray.tmax);
         let base = inst.tri_offset as usize;
         let mut found: Option<(u32, f32, f32)> = None;
@@ -80,7 +83,13 @@ fn trace(a: &Accel, o: Vec3A, d: Vec3A, tmin: f32, tmax: f32, any: bool) -> Hit 
             let tri = &blas.tris[p];
             let t = tri.intersect(r);
             if t.is_finite() {
-                let (u, v) = barycentrics(tri.v0, tri.v1 - tri.v0, tri.v2 - tri.v0, r.origin, r.direction);
+                let (u, v) = barycentrics(
+                    tri.v0,
+                    tri.v1 - tri.v0,
+                    tri.v2 - tri.v0,
+                    r.origin,
+                    r.direction,
+                );
                 if opaque(a, base + p, u, v) {
                     found = Some((p as u32, u, v));
                     return t;

@@ -12,15 +12,20 @@ use crate::scene::optics::Band;
 
 pub const MAX_SIDE: u32 = 1024;
 
+/// (colour file, alpha file) and where the packed texture lies: (offset, width, height).
+type TexKey = (Option<PathBuf>, Option<PathBuf>);
+type TexLoc = (u32, u32, u32);
+
 #[derive(Default)]
 pub struct Atlas {
     pub texels: Vec<u32>,
     /// (colour, alpha) file pair -> (offset, w, h).
-    loaded: HashMap<(Option<PathBuf>, Option<PathBuf>), (u32, u32, u32)>,
+    loaded: HashMap<TexKey, TexLoc>,
 }
 
 fn load(path: &Path) -> Result<image::RgbaImage> {
-    let img = image::open(path).map_err(|e| Error::bad_file(path, format!("cannot read texture: {e}")))?;
+    let img = image::open(path)
+        .map_err(|e| Error::bad_file(path, format!("cannot read texture: {e}")))?;
     let img = if img.width() > MAX_SIDE || img.height() > MAX_SIDE {
         img.resize(MAX_SIDE, MAX_SIDE, image::imageops::FilterType::Triangle)
     } else {
@@ -32,7 +37,7 @@ fn load(path: &Path) -> Result<image::RgbaImage> {
 impl Atlas {
     /// Adds the colour texture and/or alpha mask; the alpha comes from the mask's alpha (or
     /// grey level when it has none), else from the colour texture's alpha.
-    fn add(&mut self, colour: Option<&PathBuf>, alpha: Option<&PathBuf>) -> Result<(u32, u32, u32)> {
+    fn add(&mut self, colour: Option<&PathBuf>, alpha: Option<&PathBuf>) -> Result<TexLoc> {
         let key = (colour.cloned(), alpha.cloned());
         if let Some(&v) = self.loaded.get(&key) {
             return Ok(v);
@@ -45,16 +50,27 @@ impl Atlas {
         let mut img = base;
         if let (Some(a), Some(_)) = (alpha, colour) {
             if Some(a) != colour {
-                let raw = image::open(a).map_err(|e| Error::bad_file(a, format!("cannot read texture: {e}")))?;
+                let raw = image::open(a)
+                    .map_err(|e| Error::bad_file(a, format!("cannot read texture: {e}")))?;
                 let has_alpha = raw.color().has_alpha();
-                let mask = image::imageops::resize(&raw.to_rgba8(), w, h, image::imageops::FilterType::Nearest);
+                let mask = image::imageops::resize(
+                    &raw.to_rgba8(),
+                    w,
+                    h,
+                    image::imageops::FilterType::Nearest,
+                );
                 for (p, m) in img.pixels_mut().zip(mask.pixels()) {
-                    p.0[3] = if has_alpha { m.0[3] } else { ((m.0[0] as u32 + m.0[1] as u32 + m.0[2] as u32) / 3) as u8 };
+                    p.0[3] = if has_alpha {
+                        m.0[3]
+                    } else {
+                        ((m.0[0] as u32 + m.0[1] as u32 + m.0[2] as u32) / 3) as u8
+                    };
                 }
             }
         }
         let offset = self.texels.len() as u32;
-        self.texels.extend(img.pixels().map(|p| u32::from_le_bytes(p.0)));
+        self.texels
+            .extend(img.pixels().map(|p| u32::from_le_bytes(p.0)));
         let v = (offset, w, h);
         self.loaded.insert(key, v);
         Ok(v)
@@ -85,7 +101,11 @@ pub fn material(info: &MaterialInfo, bands: &[Band], atlas: &mut Atlas) -> Resul
         let mut kt = [0.0f32; 4];
         for (c, name) in ["red", "green", "blue"].iter().enumerate() {
             let (r, t) = band_rt(bands, name);
-            kt[c] = if r > 0.0 { (info.kd[c] as f64 * t / r).min(1.0) as f32 } else { t as f32 };
+            kt[c] = if r > 0.0 {
+                (info.kd[c] as f64 * t / r).min(1.0) as f32
+            } else {
+                t as f32
+            };
         }
         kt
     } else {

@@ -13,6 +13,7 @@
 //! Left out when not needed: B_0 when `[bake] ambient = false`; all but one band when the optics
 //! are grey.
 
+pub mod cache;
 pub mod file;
 pub mod preview;
 

@@ -56,6 +56,7 @@ pub fn expected_probe() -> Vec<u32> {
     layout_defines()
         .into_iter()
         .chain(crate::accel::layout::layout_defines())
+        .chain(crate::render::layout::layout_defines())
         .filter(|(name, _)| name.contains("SIZE") || name.contains("OFFSET"))
         .map(|(_, v)| v as u32)
         .collect()

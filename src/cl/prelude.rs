@@ -26,6 +26,7 @@ pub fn prelude() -> String {
     for (name, value) in layout_defines()
         .into_iter()
         .chain(crate::accel::layout::layout_defines())
+        .chain(crate::render::layout::layout_defines())
     {
         writeln!(s, "#define {name} {value}").unwrap();
     }

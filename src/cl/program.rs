@@ -18,7 +18,11 @@ pub const SOURCES: &[(&str, &str)] = &[
     ("lb_step_aa.cl", include_str!("../../kernels/lb_step_aa.cl")),
     ("rt_types.cl", include_str!("../../kernels/rt_types.cl")),
     ("trace.cl", include_str!("../../kernels/trace.cl")),
-    ("layout_probe.cl", include_str!("../../kernels/layout_probe.cl")),
+    ("shade.cl", include_str!("../../kernels/shade.cl")),
+    (
+        "layout_probe.cl",
+        include_str!("../../kernels/layout_probe.cl"),
+    ),
 ];
 
 /// Options: argument info for the signature checks; `a*b+c` contraction (notes/platform.md).

@@ -4,6 +4,7 @@ mod bake;
 mod info;
 mod lattice;
 mod plant;
+mod render;
 mod scene;
 mod voxelize;
 
@@ -34,6 +35,8 @@ enum Command {
     Bake(bake::BakeArgs),
     /// Generate a procedural plant (catalpa, conifer, shrub, sapling, small) as OBJ + MTL.
     Plant(plant::PlantArgs),
+    /// Render a frame (default: the built-in forest): bakes what is missing, writes EXR + PNG.
+    Render(render::RenderArgs),
     /// Scene files: check and summarise.
     #[command(subcommand)]
     Scene(scene::SceneCommand),
@@ -52,6 +55,7 @@ pub fn run() -> anyhow::Result<()> {
         Command::Lattice(c) => lattice::run(c),
         Command::Bake(a) => bake::run(a),
         Command::Plant(a) => plant::run(a),
+        Command::Render(a) => render::run(a),
         Command::Scene(c) => scene::run(c),
         Command::Voxelize(a) => voxelize::run(a),
     }

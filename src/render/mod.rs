@@ -1,4 +1,10 @@
 //! The relighting renderer: camera rays, packet tracing on the device, shading with the baked
 //! base solutions, and image output.
 
+pub mod camera;
+pub mod frame;
+pub mod job;
+pub mod layout;
+pub mod lighting;
+pub mod output;
 pub mod tracer;

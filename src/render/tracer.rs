@@ -30,15 +30,32 @@ const TRACE_ARGS: [(&str, &str); 9] = [
 const CLOSEST: KernelSig = KernelSig {
     name: "rt_closest",
     args: &[
-        TRACE_ARGS[0], TRACE_ARGS[1], TRACE_ARGS[2], TRACE_ARGS[3], TRACE_ARGS[4], TRACE_ARGS[5],
-        TRACE_ARGS[6], TRACE_ARGS[7], TRACE_ARGS[8], ("hit_f", "float*"), ("hit_u", "uint*"),
+        TRACE_ARGS[0],
+        TRACE_ARGS[1],
+        TRACE_ARGS[2],
+        TRACE_ARGS[3],
+        TRACE_ARGS[4],
+        TRACE_ARGS[5],
+        TRACE_ARGS[6],
+        TRACE_ARGS[7],
+        TRACE_ARGS[8],
+        ("hit_f", "float*"),
+        ("hit_u", "uint*"),
     ],
 };
 const OCCLUDED: KernelSig = KernelSig {
     name: "rt_occluded",
     args: &[
-        TRACE_ARGS[0], TRACE_ARGS[1], TRACE_ARGS[2], TRACE_ARGS[3], TRACE_ARGS[4], TRACE_ARGS[5],
-        TRACE_ARGS[6], TRACE_ARGS[7], TRACE_ARGS[8], ("occluded", "uint*"),
+        TRACE_ARGS[0],
+        TRACE_ARGS[1],
+        TRACE_ARGS[2],
+        TRACE_ARGS[3],
+        TRACE_ARGS[4],
+        TRACE_ARGS[5],
+        TRACE_ARGS[6],
+        TRACE_ARGS[7],
+        TRACE_ARGS[8],
+        ("occluded", "uint*"),
     ],
 };
 
@@ -69,7 +86,11 @@ impl RayBatch {
     pub fn get(&self, i: usize) -> (Vec3A, Vec3A, f32) {
         let n = self.n;
         let c = |k: usize| self.data[k * n + i];
-        (Vec3A::new(c(0), c(1), c(2)), Vec3A::new(c(3), c(4), c(5)), c(6))
+        (
+            Vec3A::new(c(0), c(1), c(2)),
+            Vec3A::new(c(3), c(4), c(5)),
+            c(6),
+        )
     }
 }
 
@@ -103,7 +124,11 @@ impl Tracer {
         let rt = runtime()?;
         let queue = rt.queue()?;
         let ctx = &rt.context;
-        let texels = if a.texels.is_empty() { vec![0u32] } else { a.texels.clone() };
+        let texels = if a.texels.is_empty() {
+            vec![0u32]
+        } else {
+            a.texels.clone()
+        };
         Ok(Tracer {
             closest: checked_kernel(&rt.program, &CLOSEST)?,
             occluded: checked_kernel(&rt.program, &OCCLUDED)?,
@@ -118,7 +143,14 @@ impl Tracer {
         })
     }
 
-    fn launch(&self, kernel: &Kernel, rays: &DeviceBuffer<f32>, n: usize, outs: &[&DeviceBuffer<f32>], outs_u: &[&DeviceBuffer<u32>]) -> Result<()> {
+    fn launch(
+        &self,
+        kernel: &Kernel,
+        rays: &DeviceBuffer<f32>,
+        n: usize,
+        outs: &[&DeviceBuffer<f32>],
+        outs_u: &[&DeviceBuffer<u32>],
+    ) -> Result<()> {
         let n32 = n as u32;
         unsafe {
             let mut k = ExecuteKernel::new(kernel);
@@ -146,12 +178,23 @@ impl Tracer {
 
     /// Enqueues closest-hit tracing of `n` device rays into device hit buffers (3 n floats,
     /// 2 n uints).
-    pub fn enqueue_closest(&self, rays: &DeviceBuffer<f32>, n: usize, hit_f: &DeviceBuffer<f32>, hit_u: &DeviceBuffer<u32>) -> Result<()> {
+    pub fn enqueue_closest(
+        &self,
+        rays: &DeviceBuffer<f32>,
+        n: usize,
+        hit_f: &DeviceBuffer<f32>,
+        hit_u: &DeviceBuffer<u32>,
+    ) -> Result<()> {
         self.launch(&self.closest, rays, n, &[hit_f], &[hit_u])
     }
 
     /// Enqueues any-hit tracing of `n` device rays into `occluded` (n uints, 1 = blocked).
-    pub fn enqueue_occluded(&self, rays: &DeviceBuffer<f32>, n: usize, occluded: &DeviceBuffer<u32>) -> Result<()> {
+    pub fn enqueue_occluded(
+        &self,
+        rays: &DeviceBuffer<f32>,
+        n: usize,
+        occluded: &DeviceBuffer<u32>,
+    ) -> Result<()> {
         self.launch(&self.occluded, rays, n, &[], &[occluded])
     }
 
@@ -159,7 +202,10 @@ impl Tracer {
     pub fn closest(&self, rays: &RayBatch) -> Result<Hits> {
         let ctx = &runtime()?.context;
         let rb = DeviceBuffer::from_slice(ctx, &self.queue, &rays.data)?;
-        let (hf, hu) = (DeviceBuffer::new(ctx, 3 * rays.n)?, DeviceBuffer::new(ctx, 2 * rays.n)?);
+        let (hf, hu) = (
+            DeviceBuffer::new(ctx, 3 * rays.n)?,
+            DeviceBuffer::new(ctx, 2 * rays.n)?,
+        );
         self.enqueue_closest(&rb, rays.n, &hf, &hu)?;
         let (f, u) = (hf.read(&self.queue)?, hu.read(&self.queue)?);
         let n = rays.n;

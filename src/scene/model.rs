@@ -42,13 +42,23 @@ impl ModelGeometry {
         let plant = generate(p, seed);
         let mesh = plant.to_mesh();
         let bands = crate::scene::optics::default_bands();
-        let r = |n: &str| bands.iter().find(|b| b.name == n).map(|b| b.reflectance as f32).unwrap_or(0.1);
+        let r = |n: &str| {
+            bands
+                .iter()
+                .find(|b| b.name == n)
+                .map(|b| b.reflectance as f32)
+                .unwrap_or(0.1)
+        };
         let bark = crate::scene::optics::BARK_ALBEDO as f32;
         let info = |name: &str, leaf: bool| MaterialInfo {
             name: name.into(),
             leaf,
             diffuse_texture: None,
-            kd: if leaf { [r("red"), r("green"), r("blue")] } else { [bark; 3] },
+            kd: if leaf {
+                [r("red"), r("green"), r("blue")]
+            } else {
+                [bark; 3]
+            },
             ks: if leaf { [0.02; 3] } else { [0.0; 3] },
             shininess: 20.0,
             triangles: mesh.leaf.iter().filter(|&&l| l == leaf).count(),
@@ -61,7 +71,11 @@ impl ModelGeometry {
         ModelGeometry {
             materials: vec![info("bark", false), info(p.leaf_material(), true)],
             material: mesh.leaf.iter().map(|&l| l as u32).collect(),
-            uvs: plant.uvs.iter().map(|t| [t[0] as f32, t[1] as f32]).collect(),
+            uvs: plant
+                .uvs
+                .iter()
+                .map(|t| [t[0] as f32, t[1] as f32])
+                .collect(),
             mesh,
         }
     }

@@ -183,7 +183,11 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
         }
         let has_uv = m.texcoords.len() >= 2 * m.positions.len() / 3;
         for k in 0..m.positions.len() / 3 {
-            uvs.push(if has_uv { [m.texcoords[2 * k], m.texcoords[2 * k + 1]] } else { [0.0; 2] });
+            uvs.push(if has_uv {
+                [m.texcoords[2 * k], m.texcoords[2 * k + 1]]
+            } else {
+                [0.0; 2]
+            });
         }
         let slot = m
             .material_id

@@ -1,0 +1,151 @@
+//! Renderer benchmark on the paper's single-tree scene (procedural catalpa, ~300K triangles)
+//! at 512 x 512, 1 and 4 rays per pixel: seconds per frame (median of 5 after a warm-up), split
+//! into trace and shade, and Mrays/s (camera + shadow rays). Beside it, obvhs's own CPU
+//! traversal of the same camera rays with its BVH2 and CWBVH (rayon, all cores), which decides
+//! the structure and shows what the OpenCL packet kernel reaches against native code. The
+//! paper's Catalpa took 0.072 s (1 ray/pixel) and 0.258 s (4) on one Tesla GPU.
+//!
+//! Run: `cargo bench --bench render`. Uses the bake cache (FORESTCL_CACHE or ~/.cache/forestcl)
+//! at lattice 64. Writes target/bench/render.csv.
+
+mod common;
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use common::median;
+use forestcl::bake::cache::cache_dir;
+use forestcl::config::Config;
+use forestcl::render::camera::{primary_rays, Tile};
+use forestcl::render::job::{prepare, tiles, FrameSpec};
+use forestcl::scene::Scene;
+use obvhs::ray::{Ray, RayHit};
+use rayon::prelude::*;
+
+const SCENE: &str = "[bake]\nsize = 64\n[[model]]\nname = \"catalpa\"\npreset = \"catalpa\"\n[[instance]]\nmodel = \"catalpa\"\n\
+    [camera]\nposition = [0.0, -14.0, 4.2]\nlook_at = [0.0, 0.0, 4.2]\nfov = 40.0\n[sun]\nazimuth = 150.0\nelevation = 50.0\n";
+
+fn main() {
+    let scene = Scene::from_config(
+        Config::parse(SCENE, Path::new("bench.toml")).unwrap(),
+        "bench",
+        Path::new("."),
+    )
+    .unwrap();
+    let mut prep = prepare(scene, &cache_dir(None), |_, _, _| {}).unwrap();
+    let tris = prep.scene.models[0].geometry.mesh.triangles.len();
+    println!(
+        "single catalpa: {tris} triangles; device {}",
+        forestcl::cl::runtime().unwrap().info.name
+    );
+    let mut csv = String::from("what,config,value,unit\n");
+    for spp in [1u32, 4] {
+        let spec = FrameSpec {
+            width: 512,
+            height: 512,
+            spp,
+            seed: 1,
+            sun_azimuth: 150.0,
+            sun_elevation: 50.0,
+        };
+        let list = tiles(512, 512, 128);
+        prep.render(&spec, &list, |_| {}).unwrap(); // warm-up: kernel compiles
+        let (mut frame, mut trace, mut shade, mut rays) = (Vec::new(), Vec::new(), Vec::new(), 0);
+        for _ in 0..5 {
+            let t = Instant::now();
+            let (_, tm) = prep.render(&spec, &list, |_| {}).unwrap();
+            frame.push(t.elapsed().as_secs_f64());
+            trace.push(tm.trace);
+            shade.push(tm.shade);
+            rays = tm.rays;
+        }
+        let (f, tr, sh) = (median(frame), median(trace), median(shade));
+        println!(
+            "  {spp} spp: frame {f:.3} s (trace {tr:.3}, shade {sh:.3}); {:.2} Mrays/s ({} rays: camera + shadow); paper (Tesla) {} s",
+            rays as f64 / tr / 1e6,
+            rays,
+            if spp == 1 { "0.072" } else { "0.258" }
+        );
+        csv += &format!("frame,{spp} spp,{f:.4},s\ntrace,{spp} spp,{tr:.4},s\nshade,{spp} spp,{sh:.4},s\nmrays,{spp} spp,{:.3},Mrays/s\n", rays as f64 / tr / 1e6);
+    }
+    // obvhs native traversal of the same camera rays (1 spp), BVH2 and CWBVH.
+    let (batch, _) = primary_rays(
+        &prep.camera,
+        Tile {
+            x0: 0,
+            y0: 0,
+            w: 512,
+            h: 512,
+        },
+        512,
+        512,
+        1,
+        1,
+    );
+    let rays: Vec<Ray> = (0..batch.n)
+        .map(|i| {
+            let (o, d, t) = batch.get(i);
+            Ray::new(o, d, 0.0, t)
+        })
+        .collect();
+    let m = &prep.scene.models[0].geometry.mesh;
+    let otris: Vec<obvhs::triangle::Triangle> = (0..m.triangles.len())
+        .map(|t| {
+            let [a, b, c] = m.triangle(t).map(|p| p.as_vec3().into());
+            obvhs::triangle::Triangle {
+                v0: a,
+                v1: b,
+                v2: c,
+            }
+        })
+        .collect();
+    let mut dt = Duration::ZERO;
+    let t = Instant::now();
+    let bvh2 = obvhs::bvh2::builder::build_bvh2_from_tris(
+        &otris,
+        obvhs::BvhBuildParams::medium_build(),
+        &mut dt,
+    );
+    let b2_build = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let cw = obvhs::cwbvh::builder::build_cwbvh_from_tris(
+        &otris,
+        obvhs::BvhBuildParams::medium_build(),
+        &mut dt,
+    );
+    let cw_build = t.elapsed().as_secs_f64();
+    let time = |f: &(dyn Fn(&Ray) -> f32 + Sync)| {
+        let mut v = Vec::new();
+        for _ in 0..5 {
+            let t = Instant::now();
+            let s: f32 = rays.par_iter().map(f).filter(|t| t.is_finite()).sum();
+            std::hint::black_box(s);
+            v.push(t.elapsed().as_secs_f64());
+        }
+        median(v)
+    };
+    let b2 = time(&|r| {
+        let mut h = RayHit::none();
+        bvh2.ray_traverse(*r, &mut h, |r, i| {
+            otris[bvh2.primitive_indices[i] as usize].intersect(r)
+        });
+        h.t
+    });
+    let cwt = time(&|r| {
+        let mut h = RayHit::none();
+        cw.ray_traverse(*r, &mut h, |r, i| {
+            otris[cw.primitive_indices[i] as usize].intersect(r)
+        });
+        h.t
+    });
+    let n = rays.len() as f64;
+    println!("  obvhs CPU, camera rays only: BVH2 {:.3} s ({:.2} Mrays/s, build {b2_build:.2} s), CWBVH {:.3} s ({:.2} Mrays/s, build {cw_build:.2} s)", b2, n / b2 / 1e6, cwt, n / cwt / 1e6);
+    csv += &format!(
+        "obvhs bvh2,camera,{:.3},Mrays/s\nobvhs cwbvh,camera,{:.3},Mrays/s\n",
+        n / b2 / 1e6,
+        n / cwt / 1e6
+    );
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("render.csv"), csv).unwrap();
+}

@@ -1,0 +1,165 @@
+/* Shading (the paper's sections 3.1 and 4): direct sunlight with shadow rays, and indirect
+ * light from the baked base solutions, blended per instance in its own lattice frame.
+ *
+ *   direct   = kd (n.l) sun + ks (v.r)^s sun, if the shadow ray is clear; a leaf lit from
+ *              behind transmits kt |n.l| sun instead
+ *   indirect = (kd + kt) (sun sum_k w_k B_jk(x) + sky w_0 B_0(x))
+ * The host folds into w_k the blend weights, 1/|c_j| (an edge beam of unit density carries
+ * sqrt 2 the flux of an axial one: notes, defect 4) and 5/18, the irradiance on a plane of an
+ * isotropic lattice field per unit density; w_0 = ambient scale / 18 (1 under open sky).
+ * kt is 0 for bark. The ground is lit by the sun (with shadows) and the open sky. */
+
+typedef struct {
+    float4 sun_dir;       /* toward the sun; w = 1 if above the horizon */
+    float4 sun_rgb;       /* colour times intensity */
+    float4 sky_rgb;
+    float4 ground_rgb;    /* albedo; w = ambient scale (ground) */
+    uint flags, pad0, pad1, pad2;
+} RtFrame;
+
+typedef struct {
+    int slot[4];          /* payload slots of the 3 blended solutions and of B_0; -1: none */
+    float w[4];
+} RtLight;
+
+typedef struct {
+    float4 m2l[3];        /* model space to lattice coordinates (node centres at integers) */
+    uint dims[4];         /* nx, ny, nz, nodes */
+    uint offset;          /* first float of the model's payload [slot][band][node] */
+    uint bands;           /* solved bands: 1 (grey) or 3 */
+    uint rgb_band[3];     /* band of r, g, b */
+    uint pad[3];
+} RtBake;
+
+_Static_assert(sizeof(RtFrame) == RT_FRAME_SIZE, "RtFrame size differs from the host");
+_Static_assert(sizeof(RtLight) == RT_LIGHT_SIZE, "RtLight size differs from the host");
+_Static_assert(sizeof(RtBake) == RT_BAKE_SIZE, "RtBake size differs from the host");
+_Static_assert(__builtin_offsetof(RtBake, offset) == RT_BAKE_OFFSET_OFFSET, "RtBake.offset offset");
+
+#define RT_SHADE_CHANNELS 14   /* rgb, alpha, direct rgb, indirect rgb, depth, normal xyz */
+#if RT_SHADE_CHANNELS != RT_SHADE_CHANNELS_HOST
+#error "shade channel count differs from the host"
+#endif
+
+inline float3 rt_ray_o(global const float *r, uint n, uint i) { return (float3)(r[i], r[n + i], r[2 * n + i]); }
+inline float3 rt_ray_d(global const float *r, uint n, uint i) { return (float3)(r[3 * n + i], r[4 * n + i], r[5 * n + i]); }
+
+/* World-space geometric normal of triangle `tri` of instance `in`. */
+inline float3 rt_normal(global const RtTri *tri, global const RtInstance *in) {
+    const float3 no = cross(tri->e1.xyz, tri->e2.xyz);
+    const float3 nw = in->w2o[0].xyz * no.x + in->w2o[1].xyz * no.y + in->w2o[2].xyz * no.z;
+    return normalize(nw);
+}
+
+/* Shadow rays toward the sun from each hit, offset off the surface on the sun's side. */
+kernel void rt_shadow_rays(global const float *restrict rays, const uint n, global const float *restrict hit_f,
+                           global const uint *restrict hit_u, global const RtTri *restrict tris,
+                           global const RtInstance *restrict insts, constant RtFrame *fr,
+                           global float *restrict out) {
+    const uint i = get_global_id(0);
+    const uint inst = hit_u[i];
+    const float3 o = rt_ray_o(rays, n, i), d = rt_ray_d(rays, n, i);
+    const float t = hit_f[i];
+    const float3 l = fr->sun_dir.xyz;
+    float3 nw = (float3)(0.0f, 0.0f, 1.0f);
+    if (inst != RT_GROUND && inst != RT_MISS) nw = rt_normal(tris + hit_u[n + i], insts + inst);
+    const float3 p = o + t * d;
+    const float eps = 1e-4f * (1.0f + fabs(p.x) + fabs(p.y) + fabs(p.z));
+    const float3 s = p + (dot(nw, l) >= 0.0f ? eps : -eps) * nw;
+    const int live = inst != RT_MISS && fr->sun_dir.w > 0.0f;
+    out[i] = s.x;
+    out[n + i] = s.y;
+    out[2 * n + i] = s.z;
+    out[3 * n + i] = l.x;
+    out[4 * n + i] = l.y;
+    out[5 * n + i] = l.z;
+    out[6 * n + i] = live ? 1e30f : 0.0f;
+}
+
+/* Trilinear sample of payload slot `slot` at lattice point q, for the r, g, b bands. */
+inline float3 rt_bake_sample(global const RtBake *b, global const float *restrict payload, int slot, float3 q) {
+    if (slot < 0) return (float3)(0.0f);
+    const float3 hi = (float3)((float)b->dims[0] - 1.0f, (float)b->dims[1] - 1.0f, (float)b->dims[2] - 1.0f);
+    q = clamp(q, (float3)(0.0f), hi);
+    const float3 f0 = floor(q), f = q - f0;
+    const uint x0 = (uint)f0.x, y0 = (uint)f0.y, z0 = (uint)f0.z;
+    const uint x1 = min(x0 + 1, b->dims[0] - 1), y1 = min(y0 + 1, b->dims[1] - 1), z1 = min(z0 + 1, b->dims[2] - 1);
+    const uint nx = b->dims[0], nxy = b->dims[0] * b->dims[1];
+    float v[3];
+    for (int c = 0; c < 3; c++) {
+        global const float *g = payload + b->offset + ((uint)slot * b->bands + b->rgb_band[c]) * b->dims[3];
+        const float c00 = mix(g[x0 + nx * y0 + nxy * z0], g[x1 + nx * y0 + nxy * z0], f.x);
+        const float c10 = mix(g[x0 + nx * y1 + nxy * z0], g[x1 + nx * y1 + nxy * z0], f.x);
+        const float c01 = mix(g[x0 + nx * y0 + nxy * z1], g[x1 + nx * y0 + nxy * z1], f.x);
+        const float c11 = mix(g[x0 + nx * y1 + nxy * z1], g[x1 + nx * y1 + nxy * z1], f.x);
+        v[c] = mix(mix(c00, c10, f.y), mix(c01, c11, f.y), f.z);
+    }
+    return (float3)(v[0], v[1], v[2]);
+}
+
+kernel void rt_shade(global const float *restrict rays, const uint n, global const float *restrict hit_f,
+                     global const uint *restrict hit_u, global const uint *restrict occluded,
+                     global const RtTri *restrict tris, global const RtTriAttr *restrict attrs,
+                     global const RtMaterial *restrict mats, global const uint *restrict texels,
+                     global const RtInstance *restrict insts, constant RtFrame *fr,
+                     global const RtLight *restrict lights, global const RtBake *restrict bakes,
+                     global const float *restrict payload, global float *restrict out) {
+    const uint i = get_global_id(0);
+    const uint inst = hit_u[i];
+    const float3 o = rt_ray_o(rays, n, i), d = rt_ray_d(rays, n, i);
+    const float t = hit_f[i];
+    float3 direct = (float3)(0.0f), indirect = (float3)(0.0f), nw = (float3)(0.0f);
+    float3 colour = fr->sky_rgb.xyz;
+    float alpha = 0.0f, depth = INFINITY;
+    const float3 l = fr->sun_dir.xyz;
+    const int sun = fr->sun_dir.w > 0.0f && occluded[i] == 0;
+    if (inst == RT_GROUND) {
+        nw = (float3)(0.0f, 0.0f, 1.0f);
+        const float3 kd = fr->ground_rgb.xyz;
+        if (sun) direct = kd * max(l.z, 0.0f) * fr->sun_rgb.xyz;
+        indirect = kd * fr->ground_rgb.w * fr->sky_rgb.xyz;
+    } else if (inst != RT_MISS) {
+        const uint k = hit_u[n + i];
+        global const RtTri *tri = tris + k;
+        global const RtTriAttr *at = attrs + k;
+        global const RtMaterial *m = mats + at->material;
+        global const RtInstance *in = insts + inst;
+        const float u = hit_f[n + i], v = hit_f[2 * n + i], w = 1.0f - u - v;
+        const float2 uv = w * at->uv[0] + u * at->uv[1] + v * at->uv[2];
+        const float4 tex = (m->flags & RT_MAT_TEXTURE) ? rt_texel(m, texels, uv.x, uv.y) : (float4)(1.0f);
+        const float3 kd = m->kd.xyz * tex.xyz;
+        const int leaf = (m->flags & RT_MAT_LEAF) != 0;
+        const float3 kt = leaf ? m->kt.xyz * tex.xyz : (float3)(0.0f);
+        nw = rt_normal(tri, in);
+        if (dot(nw, d) > 0.0f) nw = -nw;  /* face the viewer: leaves are two-sided */
+        const float ndl = dot(nw, l);
+        if (sun) {
+            if (ndl > 0.0f) {
+                const float3 r = 2.0f * ndl * nw - l;
+                const float spec = pow(max(dot(-d, r), 0.0f), m->ks.w);
+                direct = (kd * ndl + m->ks.xyz * spec) * fr->sun_rgb.xyz;
+            } else if (leaf) {
+                direct = kt * (-ndl) * fr->sun_rgb.xyz;
+            }
+        }
+        if (fr->flags) {
+            global const RtLight *li = lights + inst;
+            global const RtBake *b = bakes + in->model;
+            const float3 po = tri->v0.xyz + u * tri->e1.xyz + v * tri->e2.xyz;
+            const float3 q = rt_apply(b->m2l, po, 1.0f);
+            float3 e = (float3)(0.0f);
+            for (int s = 0; s < 3; s++)
+                if (li->w[s] != 0.0f) e += li->w[s] * rt_bake_sample(b, payload, li->slot[s], q);
+            const float3 amb = li->w[3] != 0.0f ? li->w[3] * rt_bake_sample(b, payload, li->slot[3], q) : (float3)(0.0f);
+            indirect = (kd + kt) * (e * fr->sun_rgb.xyz + amb * fr->sky_rgb.xyz);
+        }
+    }
+    if (inst != RT_MISS) {
+        colour = direct + indirect;
+        alpha = 1.0f;
+        depth = t * length(d);
+    }
+    const float vals[RT_SHADE_CHANNELS] = {colour.x, colour.y, colour.z, alpha, direct.x, direct.y, direct.z,
+                                           indirect.x, indirect.y, indirect.z, depth, nw.x, nw.y, nw.z};
+    for (int c = 0; c < RT_SHADE_CHANNELS; c++) out[c * n + i] = vals[c];
+}

@@ -1,0 +1,180 @@
+//! `forestcl render [SCENE] [--sun AZ,EL] [--size WxH] [--spp 1|4] [-o out.exr]`: bakes what
+//! is missing (cached), renders the frame and writes the EXR and an sRGB PNG beside it.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use forestcl::bake::cache::cache_dir;
+use forestcl::render::job::{prepare, tiles, FrameSpec};
+use forestcl::render::output::{write_exr, write_png};
+use forestcl::scene::{Scene, LAYERS};
+
+#[derive(Args)]
+pub struct RenderArgs {
+    /// Scene TOML; default: the built-in default forest.
+    pub scene: Option<PathBuf>,
+    /// Sun azimuth and elevation in degrees, e.g. 135,40 (default: the scene's [sun]).
+    #[arg(long, value_parser = parse_pair::<f64>)]
+    pub sun: Option<(f64, f64)>,
+    /// Image size, e.g. 960x540 (default: the scene's [output] size).
+    #[arg(long, value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Samples per pixel: 1 or 4 (stratified).
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Output EXR; a PNG preview is written beside it (default: the scene's [output] path).
+    #[arg(short, long)]
+    pub out: Option<PathBuf>,
+    /// Extra EXR layers, comma-separated: direct, indirect, depth, normal.
+    #[arg(long, value_delimiter = ',')]
+    pub layers: Option<Vec<String>>,
+    /// Bake cache folder (default: $FORESTCL_CACHE, else ~/.cache/forestcl).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+    /// Tile edge in pixels.
+    #[arg(long, default_value_t = 64)]
+    pub tile: u32,
+    /// Sampling seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Skip the PNG preview.
+    #[arg(long)]
+    pub no_preview: bool,
+}
+
+fn parse_pair<T: std::str::FromStr>(s: &str) -> Result<(T, T), String> {
+    let (a, b) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected A,B, got {s:?}"))?;
+    let p = |v: &str| {
+        v.trim()
+            .parse::<T>()
+            .map_err(|_| format!("{v:?} is not a number"))
+    };
+    Ok((p(a)?, p(b)?))
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (a, b) = s
+        .split_once('x')
+        .ok_or_else(|| format!("expected WxH, got {s:?}"))?;
+    let p = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| (1..=16384).contains(&n))
+            .ok_or_else(|| format!("{v:?} is not a size in 1..16384"))
+    };
+    Ok((p(a)?, p(b)?))
+}
+
+pub fn run(a: RenderArgs) -> anyhow::Result<()> {
+    let t_all = Instant::now();
+    let scene = match &a.scene {
+        Some(p) => Scene::load(p)?,
+        None => Scene::builtin()?,
+    };
+    let mut spec = FrameSpec::from_scene(&scene);
+    spec.seed = a.seed;
+    if let Some((w, h)) = a.size {
+        (spec.width, spec.height) = (w, h);
+    }
+    if let Some(s) = a.spp {
+        anyhow::ensure!(matches!(s, 1 | 4), "invalid --spp {s}: must be 1 or 4");
+        spec.spp = s;
+    }
+    if let Some((az, el)) = a.sun {
+        anyhow::ensure!(
+            az.is_finite() && (-90.0..=90.0).contains(&el),
+            "invalid --sun {az},{el}: elevation must lie in [-90, 90]"
+        );
+        (spec.sun_azimuth, spec.sun_elevation) = (az, el);
+    }
+    anyhow::ensure!(a.tile >= 8, "invalid --tile {}: at least 8 pixels", a.tile);
+    let layers = a
+        .layers
+        .clone()
+        .unwrap_or_else(|| scene.config.output.layers.clone());
+    for l in &layers {
+        anyhow::ensure!(
+            LAYERS.contains(&l.as_str()),
+            "unknown layer {l:?}: known layers are {}",
+            LAYERS.join(", ")
+        );
+    }
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| scene.resolve(&scene.config.output.path));
+    let cache = cache_dir(a.cache.as_deref());
+    println!(
+        "{}: {} models, {} instances; {}x{} at {} spp, sun azimuth {:.1} elevation {:.1}",
+        scene.source,
+        scene.models.len(),
+        scene.instances.len(),
+        spec.width,
+        spec.height,
+        spec.spp,
+        spec.sun_azimuth,
+        spec.sun_elevation
+    );
+    let bar = forestcl::progress::bar(1, "bake");
+    let mut current = String::new();
+    let prep = prepare(scene, &cache, |model, done, total| {
+        if model != current {
+            current = model.to_string();
+            bar.set_length(total as u64);
+            bar.set_position(0);
+        }
+        bar.set_position(done as u64);
+        bar.set_message(format!("{model}: solve {done}/{total}"));
+    });
+    bar.finish_and_clear();
+    let mut prep = prep?;
+    for (m, b) in prep.scene.models.iter().zip(&prep.bakes) {
+        if let Some(b) = b {
+            println!(
+                "  {}: {} {} ({:.1} s)",
+                m.name,
+                if b.baked { "baked into" } else { "loaded" },
+                b.path.display(),
+                b.seconds
+            );
+        }
+    }
+    let list = tiles(spec.width, spec.height, a.tile);
+    let bar = forestcl::progress::bar(list.len() as u64, "render");
+    let t = Instant::now();
+    let (img, timing) = prep.render(&spec, &list, |_| bar.inc(1))?;
+    let frame_s = t.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+    write_exr(&out, &img, &layers)?;
+    let mut wrote = vec![out.display().to_string()];
+    if !a.no_preview {
+        let png = out.with_extension("png");
+        write_png(&png, &img)?;
+        wrote.push(png.display().to_string());
+    }
+    let tris: u64 = prep
+        .scene
+        .instances
+        .iter()
+        .map(|i| prep.scene.models[i.model].geometry.mesh.triangles.len() as u64)
+        .sum();
+    println!(
+        "timing: build {:.2} s (BLAS {:.2}, TLAS {:.3}), bakes {:.1} s, frame {:.2} s (trace {:.2}, shade {:.2}), {:.2} Mrays/s over {:.1} M instanced triangles; total {:.1} s",
+        prep.build_seconds,
+        prep.accel.blas_seconds,
+        prep.accel.tlas_seconds,
+        prep.bake_seconds,
+        frame_s,
+        timing.trace,
+        timing.shade,
+        timing.rays as f64 / timing.trace.max(1e-9) / 1e6,
+        tris as f64 / 1e6,
+        t_all.elapsed().as_secs_f64()
+    );
+    println!("wrote {}", wrote.join(", "));
+    Ok(())
+}

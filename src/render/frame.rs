@@ -1,0 +1,239 @@
+//! One frame on the device, tile by tile: primary rays (host), closest hits, shadow rays toward
+//! the sun and their any hits (left out with the sun below the horizon), then shading with the
+//! baked lighting; samples are averaged into pixels on the host.
+
+use std::time::Instant;
+
+use opencl3::kernel::{ExecuteKernel, Kernel};
+
+use super::camera::{primary_rays, Camera, Tile};
+use super::job::FrameSpec;
+use super::layout::{RtBake, RtFrame, RtLight, SHADE_CHANNELS};
+use super::lighting::BakeSet;
+use super::tracer::Tracer;
+use crate::accel::Accel;
+use crate::cl::buffer::DeviceBuffer;
+use crate::cl::kernel::{checked_kernel, KernelSig};
+use crate::cl::{cl_err, runtime};
+use crate::error::Result;
+
+const SHADOW: KernelSig = KernelSig {
+    name: "rt_shadow_rays",
+    args: &[
+        ("rays", "float*"),
+        ("n", "uint"),
+        ("hit_f", "float*"),
+        ("hit_u", "uint*"),
+        ("tris", "RtTri*"),
+        ("insts", "RtInstance*"),
+        ("fr", "RtFrame*"),
+        ("out", "float*"),
+    ],
+};
+const SHADE: KernelSig = KernelSig {
+    name: "rt_shade",
+    args: &[
+        ("rays", "float*"),
+        ("n", "uint"),
+        ("hit_f", "float*"),
+        ("hit_u", "uint*"),
+        ("occluded", "uint*"),
+        ("tris", "RtTri*"),
+        ("attrs", "RtTriAttr*"),
+        ("mats", "RtMaterial*"),
+        ("texels", "uint*"),
+        ("insts", "RtInstance*"),
+        ("fr", "RtFrame*"),
+        ("lights", "RtLight*"),
+        ("bakes", "RtBake*"),
+        ("payload", "float*"),
+        ("out", "float*"),
+    ],
+};
+
+/// Pixels of an image or tile, `SHADE_CHANNELS` floats each: rgb, alpha, direct rgb, indirect
+/// rgb, depth, normal xyz.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Pixels {
+    pub w: u32,
+    pub h: u32,
+    pub data: Vec<f32>,
+}
+
+impl Pixels {
+    pub fn new(w: u32, h: u32) -> Self {
+        Pixels {
+            w,
+            h,
+            data: vec![0.0; (w * h) as usize * SHADE_CHANNELS],
+        }
+    }
+
+    pub fn pixel(&self, x: u32, y: u32) -> &[f32] {
+        let k = (y * self.w + x) as usize * SHADE_CHANNELS;
+        &self.data[k..k + SHADE_CHANNELS]
+    }
+
+    /// Copies `tile` (its own pixels) into place.
+    pub fn paste(&mut self, tile: Tile, p: &Pixels) {
+        for y in 0..tile.h {
+            let src = (y * p.w) as usize * SHADE_CHANNELS;
+            let dst = ((tile.y0 + y) * self.w + tile.x0) as usize * SHADE_CHANNELS;
+            let len = tile.w as usize * SHADE_CHANNELS;
+            self.data[dst..dst + len].copy_from_slice(&p.data[src..src + len]);
+        }
+    }
+}
+
+/// Seconds spent per stage, and rays traced.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Timing {
+    pub trace: f64,
+    pub shade: f64,
+    pub rays: u64,
+}
+
+impl std::ops::AddAssign for Timing {
+    fn add_assign(&mut self, o: Timing) {
+        self.trace += o.trace;
+        self.shade += o.shade;
+        self.rays += o.rays;
+    }
+}
+
+pub struct Renderer {
+    pub tracer: Tracer,
+    shadow: Kernel,
+    shade: Kernel,
+    bakes: DeviceBuffer<RtBake>,
+    payload: DeviceBuffer<f32>,
+    lights: DeviceBuffer<RtLight>,
+    frame: DeviceBuffer<RtFrame>,
+}
+
+impl Renderer {
+    pub fn new(accel: &Accel, set: &BakeSet) -> Result<Self> {
+        let rt = runtime()?;
+        let tracer = Tracer::new(accel)?;
+        let q = &tracer.queue;
+        let ctx = &rt.context;
+        Ok(Renderer {
+            shadow: checked_kernel(&rt.program, &SHADOW)?,
+            shade: checked_kernel(&rt.program, &SHADE)?,
+            bakes: DeviceBuffer::from_slice(ctx, q, &set.table)?,
+            payload: DeviceBuffer::from_slice(ctx, q, &set.payload)?,
+            lights: DeviceBuffer::new(ctx, accel.instances.len().max(1))?,
+            frame: DeviceBuffer::new(ctx, 1)?,
+            tracer,
+        })
+    }
+
+    /// Sets the frame's sun, sky and per-instance lighting.
+    pub fn set_frame(&mut self, frame: &RtFrame, lights: &[RtLight]) -> Result<()> {
+        let q = &self.tracer.queue;
+        self.frame.write(q, &[*frame])?;
+        let mut l = lights.to_vec();
+        l.resize(self.lights.len(), RtLight::default());
+        self.lights.write(q, &l)
+    }
+
+    /// Renders `tile` of a `w x h` image at `spp` samples per pixel.
+    /// Renders `tile` of frame `f` (sun and lighting as last set by `set_frame`).
+    pub fn render_tile(
+        &self,
+        cam: &Camera,
+        tile: Tile,
+        f: &FrameSpec,
+        sun_up: bool,
+    ) -> Result<(Pixels, Timing)> {
+        let (w, h, spp, seed) = (f.width, f.height, f.spp, f.seed);
+        let ctx = &runtime()?.context;
+        let q = &self.tracer.queue;
+        let (rays, pixel) = primary_rays(cam, tile, w, h, spp, seed);
+        let n = rays.n;
+        let t0 = Instant::now();
+        let rb = DeviceBuffer::from_slice(ctx, q, &rays.data)?;
+        let hit_f = DeviceBuffer::<f32>::new(ctx, 3 * n)?;
+        let hit_u = DeviceBuffer::<u32>::new(ctx, 2 * n)?;
+        let mut occluded = DeviceBuffer::<u32>::new(ctx, n)?;
+        self.tracer.enqueue_closest(&rb, n, &hit_f, &hit_u)?;
+        let mut traced = n as u64;
+        if sun_up {
+            let shadow_rays = DeviceBuffer::<f32>::new(ctx, 7 * n)?;
+            unsafe {
+                ExecuteKernel::new(&self.shadow)
+                    .set_arg(rb.raw())
+                    .set_arg(&(n as u32))
+                    .set_arg(hit_f.raw())
+                    .set_arg(hit_u.raw())
+                    .set_arg(self.tracer.tris.raw())
+                    .set_arg(self.tracer.insts.raw())
+                    .set_arg(self.frame.raw())
+                    .set_arg(shadow_rays.raw())
+                    .set_global_work_size(n)
+                    .enqueue_nd_range(q)
+                    .map_err(cl_err("enqueueing rt_shadow_rays"))?;
+            }
+            self.tracer.enqueue_occluded(&shadow_rays, n, &occluded)?;
+            traced += n as u64;
+        } else {
+            occluded.fill(q, 1)?;
+        }
+        q.finish().map_err(cl_err("tracing"))?;
+        let trace = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        let out = DeviceBuffer::<f32>::new(ctx, SHADE_CHANNELS * n)?;
+        unsafe {
+            ExecuteKernel::new(&self.shade)
+                .set_arg(rb.raw())
+                .set_arg(&(n as u32))
+                .set_arg(hit_f.raw())
+                .set_arg(hit_u.raw())
+                .set_arg(occluded.raw())
+                .set_arg(self.tracer.tris.raw())
+                .set_arg(self.tracer.attrs.raw())
+                .set_arg(self.tracer.mats.raw())
+                .set_arg(self.tracer.texels.raw())
+                .set_arg(self.tracer.insts.raw())
+                .set_arg(self.frame.raw())
+                .set_arg(self.lights.raw())
+                .set_arg(self.bakes.raw())
+                .set_arg(self.payload.raw())
+                .set_arg(out.raw())
+                .set_global_work_size(n)
+                .enqueue_nd_range(q)
+                .map_err(cl_err("enqueueing rt_shade"))?;
+        }
+        let samples = out.read(q)?;
+        let mut px = Pixels::new(tile.w, tile.h);
+        let mut depth = vec![f32::INFINITY; (tile.w * tile.h) as usize];
+        let inv = 1.0 / spp as f32;
+        for (i, p) in pixel.iter().enumerate() {
+            let Some(p) = *p else { continue };
+            let dst = &mut px.data[p as usize * SHADE_CHANNELS..][..SHADE_CHANNELS];
+            for (c, d) in dst.iter_mut().enumerate() {
+                if c != 10 {
+                    *d += samples[c * n + i] * inv;
+                }
+            }
+            depth[p as usize] = depth[p as usize].min(samples[10 * n + i]);
+        }
+        for (k, d) in depth.into_iter().enumerate() {
+            let p = &mut px.data[k * SHADE_CHANNELS..][..SHADE_CHANNELS];
+            p[10] = d;
+            let l = (p[11] * p[11] + p[12] * p[12] + p[13] * p[13]).sqrt();
+            if l > 0.0 {
+                p[11..14].iter_mut().for_each(|v| *v /= l);
+            }
+        }
+        let shade = t1.elapsed().as_secs_f64();
+        Ok((
+            px,
+            Timing {
+                trace,
+                shade,
+                rays: traced,
+            },
+        ))
+    }
+}

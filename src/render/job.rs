@@ -1,0 +1,198 @@
+//! A render job as the commands run it: build the acceleration structures, bake or load what
+//! the frame needs, then render frames tile by tile. `prepare` is done once and serves any
+//! number of frames (sun animations) and any split of the image into tiles.
+
+use std::path::Path;
+use std::time::Instant;
+
+use glam::DVec3;
+
+use super::camera::{Camera, Tile};
+use super::frame::{Pixels, Renderer, Timing};
+use super::layout::RtFrame;
+use super::lighting::{bake_set, instance_lights, BakeSet};
+use crate::accel::{build, Accel};
+use crate::bake::cache::{ensure, CachedBake};
+use crate::bake::plan;
+use crate::error::Result;
+use crate::scene::Scene;
+use crate::solve::{Backend, TimeStepping};
+
+/// Unit vector toward the sun at compass azimuth `az` and elevation `el`, degrees.
+pub fn sun_direction(az: f64, el: f64) -> DVec3 {
+    let (a, e) = (az.to_radians(), el.to_radians());
+    DVec3::new(a.sin() * e.cos(), a.cos() * e.cos(), e.sin())
+}
+
+pub struct Prepared {
+    pub scene: Scene,
+    pub accel: Accel,
+    /// Per model, its bake; None when the frame needs no baked light.
+    pub bakes: Vec<Option<CachedBake>>,
+    pub set: BakeSet,
+    pub renderer: Renderer,
+    pub camera: Camera,
+    pub build_seconds: f64,
+    pub bake_seconds: f64,
+}
+
+/// Whether the scene's frames use baked light at all.
+pub fn needs_bakes(scene: &Scene) -> bool {
+    scene.config.lighting.ambient > 0.0 || scene.config.lighting.indirect > 0.0
+}
+
+/// Builds everything a frame needs. `on_bake(model, done, total)` reports bake progress.
+pub fn prepare(
+    scene: Scene,
+    cache: &Path,
+    mut on_bake: impl FnMut(&str, usize, usize),
+) -> Result<Prepared> {
+    let t = Instant::now();
+    let accel = build(&scene)?;
+    let build_seconds = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let mut bakes = Vec::new();
+    if needs_bakes(&scene) {
+        let mut solver = TimeStepping::new(Backend::OpenCl);
+        let ambient = scene.config.lighting.ambient > 0.0;
+        for m in &scene.models {
+            let total = plan(&m.bake).solutions.len() * plan(&m.bake).bands;
+            let mut done = 0;
+            let b = ensure(m, ambient, cache, &mut solver, |_| {
+                done += 1;
+                on_bake(&m.name, done, total);
+            })?;
+            bakes.push(Some(b));
+        }
+    } else {
+        bakes.extend(scene.models.iter().map(|_| None));
+    }
+    let set = bake_set(
+        &bakes
+            .iter()
+            .map(|b| b.as_ref().map(|c| &c.bake))
+            .collect::<Vec<_>>(),
+    )?;
+    let bake_seconds = t.elapsed().as_secs_f64();
+    let renderer = Renderer::new(&accel, &set)?;
+    let camera = Camera::for_scene(&scene);
+    Ok(Prepared {
+        scene,
+        accel,
+        bakes,
+        set,
+        renderer,
+        camera,
+        build_seconds,
+        bake_seconds,
+    })
+}
+
+/// What one frame is: image size, samples, seed and sun.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameSpec {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub seed: u64,
+    pub sun_azimuth: f64,
+    pub sun_elevation: f64,
+}
+
+impl FrameSpec {
+    pub fn from_scene(s: &Scene) -> Self {
+        let c = &s.config;
+        FrameSpec {
+            width: c.output.size[0],
+            height: c.output.size[1],
+            spp: c.output.spp,
+            seed: 1,
+            sun_azimuth: c.sun.azimuth,
+            sun_elevation: c.sun.elevation,
+        }
+    }
+}
+
+/// Tiles of `tile x tile` pixels covering the image, row by row.
+pub fn tiles(w: u32, h: u32, tile: u32) -> Vec<Tile> {
+    let mut v = Vec::new();
+    for y0 in (0..h).step_by(tile as usize) {
+        for x0 in (0..w).step_by(tile as usize) {
+            v.push(Tile {
+                x0,
+                y0,
+                w: tile.min(w - x0),
+                h: tile.min(h - y0),
+            });
+        }
+    }
+    v
+}
+
+impl Prepared {
+    /// Loads the frame's sun and per-instance lighting.
+    pub fn set_frame(&mut self, f: &FrameSpec) -> Result<bool> {
+        let c = &self.scene.config;
+        let to_sun = sun_direction(f.sun_azimuth, f.sun_elevation);
+        let sun_up = f.sun_elevation > 0.0;
+        let sun_rgb = c.sun.colour.map(|v| (v * c.sun.intensity) as f32);
+        let g = if c.ground.enabled {
+            c.ground.albedo
+        } else {
+            [0.0; 3]
+        };
+        let frame = RtFrame {
+            sun_dir: [
+                to_sun.x as f32,
+                to_sun.y as f32,
+                to_sun.z as f32,
+                sun_up as u32 as f32,
+            ],
+            sun_rgb: [sun_rgb[0], sun_rgb[1], sun_rgb[2], 0.0],
+            sky_rgb: [
+                c.sky.colour[0] as f32,
+                c.sky.colour[1] as f32,
+                c.sky.colour[2] as f32,
+                0.0,
+            ],
+            ground_rgb: [
+                g[0] as f32,
+                g[1] as f32,
+                g[2] as f32,
+                c.lighting.ambient as f32,
+            ],
+            flags: self.bakes.iter().any(|b| b.is_some()) as u32,
+            _pad: [0; 3],
+        };
+        let lights = instance_lights(&self.accel, &self.set, to_sun, sun_up, &c.lighting)?;
+        self.renderer.set_frame(&frame, &lights)?;
+        Ok(sun_up)
+    }
+
+    /// Renders the given tiles of frame `f` into a full-size image (other pixels stay 0).
+    pub fn render(
+        &mut self,
+        f: &FrameSpec,
+        tiles: &[Tile],
+        mut on_tile: impl FnMut(usize),
+    ) -> Result<(Pixels, Timing)> {
+        let sun_up = self.set_frame(f)?;
+        let mut img = Pixels::new(f.width, f.height);
+        let mut timing = Timing::default();
+        for (k, t) in tiles.iter().enumerate() {
+            let (px, tm) = self.renderer.render_tile(
+                &self.camera,
+                *t,
+                f.width,
+                f.height,
+                f.spp,
+                f.seed,
+                sun_up,
+            )?;
+            img.paste(*t, &px);
+            timing += tm;
+            on_tile(k);
+        }
+        Ok((img, timing))
+    }
+}

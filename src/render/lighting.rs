@@ -1,0 +1,150 @@
+//! Baked lighting on the device: every model's bake in one payload buffer with a table saying
+//! where each lies, and per frame, per instance, the three base solutions and weights that
+//! relight it for the sun (the paper's section 3.1), found in the instance's own frame.
+
+use glam::DVec3;
+
+use super::layout::{RtBake, RtLight};
+use crate::accel::Accel;
+use crate::bake::Bake;
+use crate::config::LightingDef;
+use crate::error::{Error, Result};
+use crate::lattice::basis::select;
+use crate::lattice::d3q19::is_axial;
+
+/// Irradiance on a plane per unit density of an isotropic D3Q19 field: of 18 equal f_i, the
+/// 5 that cross a plane from one side carry 5/18 of the density across it at unit normal speed.
+pub const DENSITY_TO_IRRADIANCE: f64 = 5.0 / 18.0;
+/// Sampled density of B_0 under open sky: 18 directions at 1.
+pub const OPEN_SKY: f64 = 18.0;
+
+pub struct BakeSet {
+    pub table: Vec<RtBake>,
+    pub payload: Vec<f32>,
+    /// Per model, the base solutions its bake holds (index = payload slot); empty: no bake.
+    pub solutions: Vec<Vec<usize>>,
+}
+
+/// Concatenates the models' bakes (None: the model has none) into one payload.
+pub fn bake_set(bakes: &[Option<&Bake>]) -> Result<BakeSet> {
+    let mut table = Vec::new();
+    let mut payload = Vec::new();
+    let mut solutions = Vec::new();
+    for b in bakes {
+        let Some(b) = b else {
+            table.push(RtBake::default());
+            solutions.push(Vec::new());
+            continue;
+        };
+        let h = &b.header;
+        if payload.len() + b.payload.len() > u32::MAX as usize {
+            return Err(Error::invalid(
+                "bakes",
+                format!("{} floats", payload.len() + b.payload.len()),
+                "exceed the 2^32 floats one payload buffer can index; use smaller lattices",
+            ));
+        }
+        let m = glam::Mat4::from_cols_array(&h.model_to_lattice);
+        let row = |i: usize| m.row(i).to_array();
+        // Which solved band serves r, g and b: by name, else in order (grey: band 0).
+        let band = |name: &str, k: usize| -> u32 {
+            if h.solved_bands == 1 {
+                return 0;
+            }
+            h.bands
+                .iter()
+                .position(|b| b.name == name)
+                .unwrap_or(k.min(h.solved_bands - 1)) as u32
+        };
+        table.push(RtBake {
+            m2l: [row(0), row(1), row(2)],
+            dims: [
+                h.dims[0] as u32,
+                h.dims[1] as u32,
+                h.dims[2] as u32,
+                h.nodes() as u32,
+            ],
+            offset: payload.len() as u32,
+            bands: h.solved_bands as u32,
+            rgb_band: [band("red", 0), band("green", 1), band("blue", 2)],
+            _pad: [0; 3],
+        });
+        payload.extend_from_slice(&b.payload);
+        solutions.push(h.solutions.clone());
+    }
+    if payload.is_empty() {
+        payload.push(0.0);
+    }
+    Ok(BakeSet {
+        table,
+        payload,
+        solutions,
+    })
+}
+
+/// Per instance (TLAS order): blend for photons travelling along `-to_sun`, in each instance's
+/// model frame (rotation undone), with the scene's lighting scales folded in.
+pub fn instance_lights(
+    accel: &Accel,
+    set: &BakeSet,
+    to_sun: DVec3,
+    sun_up: bool,
+    lighting: &LightingDef,
+) -> Result<Vec<RtLight>> {
+    let travel = -to_sun.normalize();
+    accel
+        .instances
+        .iter()
+        .map(|inst| {
+            let sols = &set.solutions[inst.model as usize];
+            let slot = |j: usize| {
+                sols.iter()
+                    .position(|&s| s == j)
+                    .map(|p| p as i32)
+                    .unwrap_or(-1)
+            };
+            let mut l = RtLight {
+                slot: [-1; 4],
+                w: [0.0; 4],
+            };
+            if sols.is_empty() {
+                return Ok(l);
+            }
+            if sun_up && lighting.indirect > 0.0 {
+                let r = inst.world_to_object;
+                let d = DVec3::new(
+                    (r[0][0] as f64) * travel.x
+                        + (r[0][1] as f64) * travel.y
+                        + (r[0][2] as f64) * travel.z,
+                    (r[1][0] as f64) * travel.x
+                        + (r[1][1] as f64) * travel.y
+                        + (r[1][2] as f64) * travel.z,
+                    (r[2][0] as f64) * travel.x
+                        + (r[2][1] as f64) * travel.y
+                        + (r[2][2] as f64) * travel.z,
+                );
+                let b = select(d.to_array())?;
+                for k in 0..3 {
+                    let j = b.indices[k];
+                    let speed = if is_axial(j) {
+                        1.0
+                    } else {
+                        std::f64::consts::SQRT_2
+                    };
+                    l.slot[k] = slot(j);
+                    l.w[k] =
+                        (b.weights[k] / speed * DENSITY_TO_IRRADIANCE * lighting.indirect) as f32;
+                }
+            }
+            if lighting.ambient > 0.0 {
+                l.slot[3] = slot(0);
+                l.w[3] = if l.slot[3] >= 0 {
+                    (lighting.ambient / OPEN_SKY) as f32
+                } else {
+                    0.0
+                };
+            }
+            Ok(l)
+        })
+        .collect()
+}

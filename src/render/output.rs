@@ -1,0 +1,100 @@
+//! Frame output: OpenEXR (scene-linear; beauty as half-float RGBA, extra layers as `direct.*`,
+//! `indirect.*` (half) and `depth.Z`, `normal.*` (f32); one part, scanlines, ZIP, increasing y),
+//! and an sRGB PNG preview. Both are written to a temporary name and renamed.
+
+use std::path::Path;
+
+use exr::prelude::*;
+
+use super::frame::Pixels;
+use crate::bake::preview::srgb;
+use crate::error::{Error, Result};
+use crate::io::atomic::write_atomic;
+
+/// (layer, channel names, first pixel channel, half precision).
+const LAYERS: [(&str, [&str; 3], usize, bool); 4] = [
+    ("direct", ["R", "G", "B"], 4, true),
+    ("indirect", ["R", "G", "B"], 7, true),
+    ("depth", ["Z", "", ""], 10, false),
+    ("normal", ["X", "Y", "Z"], 11, false),
+];
+
+pub fn write_exr(path: &Path, px: &Pixels, layers: &[String]) -> Result<()> {
+    let size = Vec2(px.w as usize, px.h as usize);
+    let n = size.area();
+    let plane = |c: usize| -> Vec<f32> {
+        (0..n)
+            .map(|k| px.data[k * super::layout::SHADE_CHANNELS + c])
+            .collect()
+    };
+    let half = |c: usize| FlatSamples::F16(plane(c).into_iter().map(f16::from_f32).collect());
+    let mut channels: Vec<AnyChannel<FlatSamples>> = ["R", "G", "B", "A"]
+        .iter()
+        .enumerate()
+        .map(|(c, name)| AnyChannel::new(*name, half(c)))
+        .collect();
+    for (layer, names, first, is_half) in LAYERS {
+        if !layers.iter().any(|l| l == layer) {
+            continue;
+        }
+        for (k, name) in names.iter().enumerate().filter(|(_, n)| !n.is_empty()) {
+            let samples = if is_half {
+                half(first + k)
+            } else {
+                FlatSamples::F32(
+                    plane(first + k)
+                        .into_iter()
+                        .map(|v| if v.is_finite() { v } else { f32::MAX })
+                        .collect(),
+                )
+            };
+            channels.push(AnyChannel::new(format!("{layer}.{name}").as_str(), samples));
+        }
+    }
+    let encoding = Encoding {
+        compression: Compression::ZIP16,
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    };
+    let layer = Layer::new(
+        size,
+        LayerAttributes::named("forestcl"),
+        encoding,
+        AnyChannels::sort(channels.into()),
+    );
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    Image::from_layer(layer)
+        .write()
+        .non_parallel()
+        .to_buffered(&mut bytes)
+        .map_err(|e| Error::bad_file(path, format!("EXR encoding failed: {e}")))?;
+    write_atomic(path, bytes.get_ref())
+}
+
+/// The beauty pass, sRGB-encoded (clipped to [0, 1]).
+pub fn to_png(px: &Pixels) -> image::RgbImage {
+    image::RgbImage::from_fn(px.w, px.h, |x, y| {
+        let p = px.pixel(x, y);
+        image::Rgb([srgb(p[0]), srgb(p[1]), srgb(p[2])])
+    })
+}
+
+pub fn write_png(path: &Path, px: &Pixels) -> Result<()> {
+    crate::io::png::write_png(path, &to_png(px))
+}
+
+/// Reads the beauty RGBA of an EXR (any layout exr reads) as linear f32, row-major.
+pub fn read_exr_rgba(path: &Path) -> Result<(u32, u32, Vec<[f32; 4]>)> {
+    let img = read_first_rgba_layer_from_file(
+        path,
+        |res, _| (res.width(), vec![[0.0f32; 4]; res.area()]),
+        |(w, v), pos, (r, g, b, a): (f32, f32, f32, f32)| v[pos.y() * *w + pos.x()] = [r, g, b, a],
+    )
+    .map_err(|e| Error::bad_file(path, format!("cannot read EXR: {e}")))?;
+    let size = img.layer_data.size;
+    Ok((
+        size.width() as u32,
+        size.height() as u32,
+        img.layer_data.channel_data.pixels.1,
+    ))
+}
