@@ -180,15 +180,7 @@ impl Prepared {
         let mut img = Pixels::new(f.width, f.height);
         let mut timing = Timing::default();
         for (k, t) in tiles.iter().enumerate() {
-            let (px, tm) = self.renderer.render_tile(
-                &self.camera,
-                *t,
-                f.width,
-                f.height,
-                f.spp,
-                f.seed,
-                sun_up,
-            )?;
+            let (px, tm) = self.renderer.render_tile(&self.camera, *t, f, sun_up)?;
             img.paste(*t, &px);
             timing += tm;
             on_tile(k);
