@@ -1,0 +1,248 @@
+//! The renderer on analytic scenes (a sunlit plane is exactly kd (n.l); a quad's shadow is
+//! black without ambient light; rotating instance, sun and camera together changes nothing),
+//! tiling independence, the bake cache, and the command line with its EXR and PNG outputs.
+
+use std::path::Path;
+
+use forestcl::config::Config;
+use forestcl::render::frame::Pixels;
+use forestcl::render::job::{prepare, tiles, FrameSpec, Prepared};
+use forestcl::scene::Scene;
+
+fn load(text: &str, dir: &Path) -> Scene {
+    Scene::from_config(Config::parse(text, &dir.join("t.toml")).unwrap(), "t", dir).unwrap()
+}
+
+fn prep(text: &str, dir: &Path) -> Prepared {
+    prepare(load(text, dir), &dir.join("cache"), |_, _, _| {}).unwrap()
+}
+
+fn frame(p: &mut Prepared, w: u32, h: u32, spp: u32, az: f64, el: f64, tile: u32) -> Pixels {
+    let spec = FrameSpec {
+        width: w,
+        height: h,
+        spp,
+        seed: 1,
+        sun_azimuth: az,
+        sun_elevation: el,
+    };
+    p.render(&spec, &tiles(w, h, tile), |_| {}).unwrap().0
+}
+
+/// A 10 x 10 m quad at height z (material "slab", Kd 0.5), and a 1 x 1 m one at z2 (if any).
+fn quads(dir: &Path, z: f64, z2: Option<f64>) {
+    std::fs::write(dir.join("q.mtl"), "newmtl slab\nKd 0.5 0.5 0.5\nKs 0 0 0\n").unwrap();
+    let mut obj = format!("mtllib q.mtl\nv -5 -5 {z}\nv 5 -5 {z}\nv 5 5 {z}\nv -5 5 {z}\n");
+    if let Some(z2) = z2 {
+        obj += &format!("v -0.5 -0.5 {z2}\nv 0.5 -0.5 {z2}\nv 0.5 0.5 {z2}\nv -0.5 0.5 {z2}\n");
+    }
+    obj += "usemtl slab\nf 1 2 3\nf 1 3 4\n";
+    if z2.is_some() {
+        obj += "f 5 6 7\nf 5 7 8\n";
+    }
+    std::fs::write(dir.join("q.obj"), obj).unwrap();
+}
+
+const FLAT: &str = "[[model]]\nname = \"q\"\nobj = \"q.obj\"\nup = \"z\"\n[[instance]]\nmodel = \"q\"\n\
+    [ground]\nenabled = false\n[lighting]\nambient = 0.0\nindirect = 0.0\n[sun]\ncolour = [1.0, 1.0, 1.0]\n\
+    [camera]\nposition = [0.0, 0.0, 20.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov = 20.0\n";
+
+#[test]
+fn a_sunlit_plane_is_exactly_kd_n_dot_l() {
+    let dir = tempfile::tempdir().unwrap();
+    quads(dir.path(), 1.0, None);
+    let mut p = prep(FLAT, dir.path());
+    for el in [60.0f64, 25.0] {
+        let img = frame(&mut p, 40, 30, 1, 30.0, el, 64);
+        let want = 0.5 * el.to_radians().sin() as f32;
+        for y in 0..30 {
+            for x in 0..40 {
+                let px = img.pixel(x, y);
+                assert_eq!(px[3], 1.0, "pixel ({x}, {y}) misses the plane");
+                assert!(
+                    (px[0] - want).abs() < 1e-5 && (px[2] - want).abs() < 1e-5,
+                    "({x}, {y}): {} vs {want}",
+                    px[0]
+                );
+                // Depth is the distance along the ray: 19 m straight down, more off-axis.
+                assert!(px[10] > 18.999 && px[10] < 19.9, "depth {}", px[10]);
+            }
+        }
+    }
+    // No bakes were needed: ambient and indirect scales are 0.
+    assert!(p.bakes.iter().all(|b| b.is_none()));
+    assert!(!dir.path().join("cache").exists());
+}
+
+#[test]
+fn a_plane_under_an_opaque_quad_is_in_shadow() {
+    let dir = tempfile::tempdir().unwrap();
+    quads(dir.path(), 1.0, Some(3.0));
+    let mut p = prep(FLAT, dir.path());
+    // Sun straight up: the shadow of the 1 m quad lies right under it.
+    let img = frame(&mut p, 64, 64, 1, 0.0, 90.0, 64);
+    // Pixel footprint on the plane at depth 19: about 6.7 / 64 m; the small quad (seen at
+    // depth 17) covers the centre. Look at a ring just outside its image.
+    let lit = img.pixel(2, 2)[0];
+    assert!((lit - 0.5).abs() < 1e-5, "corner {lit}");
+    let centre = img.pixel(32, 32);
+    assert!(
+        (centre[10] - 17.0).abs() < 0.2,
+        "centre sees the small quad: depth {}",
+        centre[10]
+    );
+    // Sun from 45 degrees: the shadow moves 2 m away from the sun, where the plane is dark.
+    let img = frame(&mut p, 64, 64, 1, 90.0, 45.0, 64);
+    // Azimuth 90 = +x: the shadow falls toward -x, centred 2 m from the axis.
+    let m_per_px = 2.0 * 19.0 * (10f64.to_radians()).tan() / 64.0;
+    let sx = (32.0 - 2.0 / m_per_px) as u32;
+    let dark = img.pixel(sx, 32);
+    assert!(
+        dark[0].abs() < 1e-6 && (dark[10] - 19.0).abs() < 0.2,
+        "shadow pixel {:?}",
+        &dark[..4]
+    );
+}
+
+const TREE: &str = "[bake]\nsize = 16\n[[model]]\nname = \"t\"\npreset = \"small\"\n[lighting]\nambient = 0.5\nindirect = 1.0\n";
+
+fn tree(yaw: f64, cam: ([f64; 3], [f64; 3])) -> String {
+    format!(
+        "{TREE}[[instance]]\nmodel = \"t\"\nposition = [0, 0, 0]\nyaw = {yaw}\n[camera]\nposition = {:?}\nlook_at = {:?}\nfov = 50.0\n",
+        cam.0, cam.1
+    )
+}
+
+#[test]
+fn rotating_instance_sun_and_camera_together_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut a = prep(&tree(0.0, ([2.0, -6.0, 1.5], [0.0, 0.0, 1.0])), dir.path());
+    // Yaw +90 (counter-clockwise) turns (x, y) into (-y, x), and compass azimuths by -90.
+    let mut b = prep(&tree(90.0, ([6.0, 2.0, 1.5], [0.0, 0.0, 1.0])), dir.path());
+    let (ia, ib) = (
+        frame(&mut a, 48, 40, 1, 40.0, 35.0, 64),
+        frame(&mut b, 48, 40, 1, -50.0, 35.0, 64),
+    );
+    let mut diffs: Vec<f32> = ia
+        .data
+        .chunks(14)
+        .zip(ib.data.chunks(14))
+        .map(|(p, q)| (0..3).map(|c| (p[c] - q[c]).abs()).fold(0.0, f32::max))
+        .collect();
+    let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
+    diffs.sort_by(|x, y| x.partial_cmp(y).unwrap());
+    let p99 = diffs[diffs.len() * 99 / 100];
+    assert!(
+        mean < 2e-3 && p99 < 2e-2,
+        "mean {mean}, 99th percentile {p99}"
+    );
+    // The tree does get indirect light.
+    let ind: f32 = ia.data.chunks(14).map(|p| p[7] + p[8] + p[9]).sum();
+    assert!(ind > 0.0);
+}
+
+#[test]
+fn tiles_do_not_change_the_image_and_bakes_are_cached() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = tree(20.0, ([2.0, -6.0, 1.5], [0.0, 0.0, 1.0]));
+    let mut p = prep(&text, dir.path());
+    assert!(p.bakes[0].as_ref().unwrap().baked);
+    let (a, b) = (
+        frame(&mut p, 50, 30, 4, 120.0, 30.0, 16),
+        frame(&mut p, 50, 30, 4, 120.0, 30.0, 64),
+    );
+    assert_eq!(a, b);
+    assert!(a.data.iter().all(|v| !v.is_nan()));
+    let again = prep(&text, dir.path());
+    assert!(
+        !again.bakes[0].as_ref().unwrap().baked,
+        "second run should load the cached bake"
+    );
+    // Sun below the horizon: no direct light anywhere.
+    let night = frame(&mut p, 50, 30, 1, 120.0, -5.0, 64);
+    assert!(night
+        .data
+        .chunks(14)
+        .all(|px| px[4] == 0.0 && px[5] == 0.0 && px[6] == 0.0));
+}
+
+#[test]
+fn render_command_writes_exr_layers_and_png() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("s.toml"),
+        tree(0.0, ([2.0, -6.0, 1.5], [0.0, 0.0, 1.0])),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
+        .args([
+            "render",
+            "s.toml",
+            "--size",
+            "40x30",
+            "--spp",
+            "4",
+            "--sun",
+            "100,30",
+            "-o",
+            "img/f.exr",
+            "--layers",
+            "depth,normal,indirect",
+            "--cache",
+            "c",
+        ])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.status.success(), "{text}");
+    assert!(
+        text.contains("Mrays/s") && text.contains("trace") && text.contains("shade"),
+        "{text}"
+    );
+    let exr = dir.path().join("img/f.exr");
+    let meta = exr::meta::MetaData::read_from_file(&exr, false).unwrap();
+    let h = &meta.headers[0];
+    assert_eq!(h.compression, exr::compression::Compression::ZIP16);
+    assert!(matches!(h.blocks, exr::meta::BlockDescription::ScanLines));
+    let names: Vec<String> = h.channels.list.iter().map(|c| c.name.to_string()).collect();
+    for want in ["R", "G", "B", "A", "depth.Z", "normal.X", "indirect.R"] {
+        assert!(
+            names.iter().any(|n| n == want),
+            "{want} missing from {names:?}"
+        );
+    }
+    let r = h
+        .channels
+        .list
+        .iter()
+        .find(|c| c.name.to_string() == "R")
+        .unwrap();
+    assert_eq!(r.sample_type, exr::meta::attribute::SampleType::F16);
+    let (w, hh, px) = forestcl::render::output::read_exr_rgba(&exr).unwrap();
+    assert_eq!((w, hh), (40, 30));
+    assert!(
+        px.iter().any(|p| p[3] == 1.0) && px.iter().any(|p| p[3] == 0.0),
+        "plant and sky both in view"
+    );
+    assert!(dir.path().join("img/f.png").exists());
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path().join("img"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(leftovers.len(), 2, "{leftovers:?}");
+    // Bad input: a clear error and nothing written.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
+        .args([
+            "render", "s.toml", "--spp", "3", "-o", "bad.exr", "--cache", "c",
+        ])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--spp"));
+    assert!(!dir.path().join("bad.exr").exists());
+}
