@@ -246,3 +246,33 @@ fn render_command_writes_exr_layers_and_png() {
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--spp"));
     assert!(!dir.path().join("bad.exr").exists());
 }
+
+/// Stored reference: tests/data/small_tree.exr (64 x 48, 4 spp). Compared by statistics, never
+/// byte for byte: mean absolute error and its 99th percentile over RGB. Regenerate after an
+/// intended change with FORESTCL_UPDATE_REFS=1.
+#[test]
+fn small_tree_matches_its_stored_reference_statistically() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut p = prep(&tree(15.0, ([2.0, -4.5, 1.6], [0.0, 0.0, 1.3])), dir.path());
+    let img = frame(&mut p, 64, 48, 4, 210.0, 40.0, 64);
+    let reference = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small_tree.exr");
+    if std::env::var_os("FORESTCL_UPDATE_REFS").is_some() {
+        forestcl::render::output::write_exr(&reference, &img, &[]).unwrap();
+        eprintln!("wrote {}", reference.display());
+        return;
+    }
+    let (w, h, want) = forestcl::render::output::read_exr_rgba(&reference).unwrap();
+    assert_eq!((w, h), (64, 48));
+    let mut err: Vec<f32> = Vec::new();
+    for (k, q) in want.iter().enumerate() {
+        let px = &img.data[k * 14..k * 14 + 3];
+        err.extend((0..3).map(|c| (px[c] - q[c]).abs()));
+    }
+    let mean = err.iter().sum::<f32>() / err.len() as f32;
+    err.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let p99 = err[err.len() * 99 / 100];
+    assert!(
+        mean < 2e-3 && p99 < 2e-2,
+        "against the reference: mean {mean:.2e}, 99th percentile {p99:.2e}"
+    );
+}
