@@ -25,6 +25,112 @@ use rayon::prelude::*;
 const SCENE: &str = "[bake]\nsize = 64\n[[model]]\nname = \"catalpa\"\npreset = \"catalpa\"\n[[instance]]\nmodel = \"catalpa\"\n\
     [camera]\nposition = [0.0, -14.0, 4.2]\nlook_at = [0.0, 0.0, 4.2]\nfov = 40.0\n[sun]\nazimuth = 150.0\nelevation = 50.0\n";
 
+/// A uniform grid over a model's triangles (about `density` cells per triangle), traversed by
+/// 3D DDA (Amanatides & Woo): the baseline for the BVH choice.
+struct Grid {
+    lo: glam::Vec3A,
+    cell: glam::Vec3A,
+    res: [usize; 3],
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl Grid {
+    fn build(tris: &[obvhs::triangle::Triangle], density: f32) -> Grid {
+        let (mut lo, mut hi) = (glam::Vec3A::splat(f32::MAX), glam::Vec3A::splat(f32::MIN));
+        for t in tris {
+            for v in [t.v0, t.v1, t.v2] {
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+        let ext = (hi - lo).max(glam::Vec3A::splat(1e-6));
+        let k = (density * tris.len() as f32 / (ext.x * ext.y * ext.z)).cbrt();
+        let res = [0, 1, 2].map(|a| ((ext[a] * k).ceil() as usize).clamp(1, 512));
+        let cell = ext / glam::Vec3A::new(res[0] as f32, res[1] as f32, res[2] as f32);
+        let idx = |p: glam::Vec3A| {
+            [0, 1, 2].map(|a| (((p[a] - lo[a]) / cell[a]) as usize).min(res[a] - 1))
+        };
+        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); res[0] * res[1] * res[2]];
+        for (i, t) in tris.iter().enumerate() {
+            let (a, b) = (idx(t.v0.min(t.v1).min(t.v2)), idx(t.v0.max(t.v1).max(t.v2)));
+            for z in a[2]..=b[2] {
+                for y in a[1]..=b[1] {
+                    for x in a[0]..=b[0] {
+                        lists[x + res[0] * (y + res[1] * z)].push(i as u32);
+                    }
+                }
+            }
+        }
+        let mut start = vec![0u32];
+        let mut items = Vec::new();
+        for l in lists {
+            items.extend(l);
+            start.push(items.len() as u32);
+        }
+        Grid {
+            lo,
+            cell,
+            res,
+            start,
+            items,
+        }
+    }
+
+    fn trace(&self, tris: &[obvhs::triangle::Triangle], r: &Ray) -> f32 {
+        let hi = self.lo
+            + self.cell
+                * glam::Vec3A::new(self.res[0] as f32, self.res[1] as f32, self.res[2] as f32);
+        let (t0, t1) = (
+            (self.lo - r.origin) * r.inv_direction,
+            (hi - r.origin) * r.inv_direction,
+        );
+        let (tn, tf) = (
+            t0.min(t1).max_element().max(0.0),
+            t0.max(t1).min_element().min(r.tmax),
+        );
+        if tn > tf {
+            return f32::INFINITY;
+        }
+        let p = r.origin + r.direction * tn;
+        let mut c = [0, 1, 2].map(|a| {
+            ((((p[a] - self.lo[a]) / self.cell[a]) as i64).clamp(0, self.res[a] as i64 - 1))
+        });
+        let step = [0, 1, 2].map(|a| if r.direction[a] >= 0.0 { 1i64 } else { -1 });
+        let mut next = [0, 1, 2].map(|a| {
+            let b = self.lo[a] + (c[a] + (step[a] > 0) as i64) as f32 * self.cell[a];
+            (b - r.origin[a]) * r.inv_direction[a]
+        });
+        let delta = [0, 1, 2].map(|a| (self.cell[a] * r.inv_direction[a]).abs());
+        let mut best = f32::INFINITY;
+        loop {
+            let k = c[0] as usize + self.res[0] * (c[1] as usize + self.res[1] * c[2] as usize);
+            for &i in &self.items[self.start[k] as usize..self.start[k + 1] as usize] {
+                best = best.min(tris[i as usize].intersect(r));
+            }
+            let a = if next[0] < next[1] {
+                if next[0] < next[2] {
+                    0
+                } else {
+                    2
+                }
+            } else if next[1] < next[2] {
+                1
+            } else {
+                2
+            };
+            if best <= next[a] || next[a] > tf {
+                return best;
+            }
+            c[a] += step[a];
+            if c[a] < 0 || c[a] >= self.res[a] as i64 {
+                return best;
+            }
+            next[a] += delta[a];
+        }
+    }
+}
+
 fn main() {
     let scene = Scene::from_config(
         Config::parse(SCENE, Path::new("bench.toml")).unwrap(),
@@ -138,7 +244,36 @@ fn main() {
         });
         h.t
     });
+    let t = Instant::now();
+    let grid = Grid::build(&otris, 2.0);
+    let grid_build = t.elapsed().as_secs_f64();
+    let gt = time(&|r| grid.trace(&otris, r));
+    let agree = rays
+        .par_iter()
+        .filter(|r| {
+            let mut h = RayHit::none();
+            bvh2.ray_traverse(**r, &mut h, |r, i| {
+                otris[bvh2.primitive_indices[i] as usize].intersect(r)
+            });
+            let g = grid.trace(&otris, r);
+            (g.is_infinite() && h.t.is_infinite()) || (g - h.t).abs() <= 1e-4 * h.t.max(1.0)
+        })
+        .count();
+    assert!(
+        agree * 1000 >= rays.len() * 999,
+        "grid and BVH disagree on {} rays",
+        rays.len() - agree
+    );
     let n = rays.len() as f64;
+    println!(
+        "  uniform grid (the paper's per-model structure), same rays, CPU: {:.3} s ({:.2} Mrays/s, {}x{}x{} cells, build {grid_build:.2} s)",
+        gt,
+        n / gt / 1e6,
+        grid.res[0],
+        grid.res[1],
+        grid.res[2]
+    );
+    csv += &format!("uniform grid,camera,{:.3},Mrays/s\n", n / gt / 1e6);
     println!("  obvhs CPU, camera rays only: BVH2 {:.3} s ({:.2} Mrays/s, build {b2_build:.2} s), CWBVH {:.3} s ({:.2} Mrays/s, build {cw_build:.2} s)", b2, n / b2 / 1e6, cwt, n / cwt / 1e6);
     csv += &format!(
         "obvhs bvh2,camera,{:.3},Mrays/s\nobvhs cwbvh,camera,{:.3},Mrays/s\n",

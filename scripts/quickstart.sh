@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# Quick start: install what is needed, build, and run the main job on the built-in default
-# (a 128^3 bake of the built-in crown: 57 solves, a few minutes on 2 cores).
+# Quick start: install what is needed, build, and run the main job on the built-in default:
+# render the default forest (baking its four plant models on first use, under a minute on
+# 2 cores; later runs load the bakes from the cache) to forestcl.exr and forestcl.png.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 source scripts/env.sh
 cargo build --release --locked
 target/release/forestcl info
-target/release/forestcl bake "$@"
+target/release/forestcl render "$@"
