@@ -256,7 +256,9 @@ fn main() {
                 otris[bvh2.primitive_indices[i] as usize].intersect(r)
             });
             let g = grid.trace(&otris, r);
-            (g.is_infinite() && h.t.is_infinite()) || (g - h.t).abs() <= 1e-4 * h.t.max(1.0)
+            // obvhs leaves t at the ray's tmax (1e30) on a miss.
+            let miss = |t: f32| t >= 1e29;
+            (miss(g) && miss(h.t)) || (g - h.t).abs() <= 1e-4 * h.t.max(1.0)
         })
         .count();
     assert!(
