@@ -13,7 +13,7 @@ mod common;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use common::median;
+use common::{median, stream_triad};
 use forestcl::bake::cache::cache_dir;
 use forestcl::config::Config;
 use forestcl::render::camera::{primary_rays, Tile};
