@@ -17,6 +17,8 @@ kernel void layout_probe(global uint *out) {
     out[k++] = __builtin_offsetof(RtInstance, node_offset);
     out[k++] = sizeof(RtScene);
     out[k++] = sizeof(RtFrame);
+    out[k++] = __builtin_offsetof(RtFrame, gslot);
+    out[k++] = sizeof(RtCoarse);
     out[k++] = sizeof(RtLight);
     out[k++] = sizeof(RtBake);
     out[k++] = __builtin_offsetof(RtBake, offset);

@@ -7,15 +7,25 @@
  * The host folds into w_k the blend weights, 1/|c_j| (an edge beam of unit density carries
  * sqrt 2 the flux of an axial one: notes, defect 4) and 5/18, the irradiance on a plane of an
  * isotropic lattice field per unit density; w_0 = ambient scale / 18 (1 under open sky).
- * kt is 0 for bark. The ground is lit by the sun (with shadows) and the open sky. */
+ * kt is 0 for bark. The ground is lit by the sun (with shadows) and the sky. With the global
+ * grid (src/global), the two indirect terms are scaled by forest-over-alone coarse ratios, and
+ * the ground's sky by the coarse B_0 over open sky. */
 
 typedef struct {
     float4 sun_dir;       /* toward the sun; w = 1 if above the horizon */
     float4 sun_rgb;       /* colour times intensity */
     float4 sky_rgb;
     float4 ground_rgb;    /* albedo; w = ambient scale (ground) */
-    uint flags, pad0, pad1, pad2;
+    uint flags, pad0, pad1, pad2;   /* RT_FRAME_BAKED | RT_FRAME_GLOBAL */
+    int gslot[4];         /* global grid: the sun's three coarse solutions and B_0 */
+    float gw[4];
 } RtFrame;
+
+typedef struct {
+    float4 w2l[3];        /* world to lattice coordinates */
+    uint dims[4];         /* nx, ny, nz, nodes */
+    uint offset, pad0, pad1, pad2;
+} RtCoarse;
 
 typedef struct {
     int slot[4];          /* payload slots of the 3 blended solutions and of B_0; -1: none */
@@ -32,11 +42,13 @@ typedef struct {
 } RtBake;
 
 _Static_assert(sizeof(RtFrame) == RT_FRAME_SIZE, "RtFrame size differs from the host");
+_Static_assert(__builtin_offsetof(RtFrame, gslot) == RT_FRAME_OFFSET_GSLOT, "RtFrame.gslot offset");
+_Static_assert(sizeof(RtCoarse) == RT_COARSE_SIZE, "RtCoarse size differs from the host");
 _Static_assert(sizeof(RtLight) == RT_LIGHT_SIZE, "RtLight size differs from the host");
 _Static_assert(sizeof(RtBake) == RT_BAKE_SIZE, "RtBake size differs from the host");
 _Static_assert(__builtin_offsetof(RtBake, offset) == RT_BAKE_OFFSET_OFFSET, "RtBake.offset offset");
 
-#define RT_SHADE_CHANNELS 14   /* rgb, alpha, direct rgb, indirect rgb, depth, normal xyz */
+#define RT_SHADE_CHANNELS 15   /* rgb, alpha, direct rgb, indirect rgb, depth, normal xyz, instance + 1 */
 #if RT_SHADE_CHANNELS != RT_SHADE_CHANNELS_HOST
 #error "shade channel count differs from the host"
 #endif
@@ -97,13 +109,49 @@ inline float3 rt_bake_sample(global const RtBake *b, global const float *restric
     return (float3)(v[0], v[1], v[2]);
 }
 
+/* Trilinear sample of coarse solution `slot` (one band) of lattice `c` at world point p. */
+inline float rt_coarse_sample(global const RtCoarse *c, global const float *restrict g, int slot, float3 p) {
+    const float3 hi = (float3)((float)c->dims[0] - 1.0f, (float)c->dims[1] - 1.0f, (float)c->dims[2] - 1.0f);
+    const float3 q = clamp(rt_apply(c->w2l, p, 1.0f), (float3)(0.0f), hi);
+    const float3 f0 = floor(q), f = q - f0;
+    const uint x0 = (uint)f0.x, y0 = (uint)f0.y, z0 = (uint)f0.z;
+    const uint x1 = min(x0 + 1, c->dims[0] - 1), y1 = min(y0 + 1, c->dims[1] - 1), z1 = min(z0 + 1, c->dims[2] - 1);
+    const uint nx = c->dims[0], nxy = c->dims[0] * c->dims[1];
+    global const float *v = g + c->offset + (uint)slot * c->dims[3];
+    const float c00 = mix(v[x0 + nx * y0 + nxy * z0], v[x1 + nx * y0 + nxy * z0], f.x);
+    const float c10 = mix(v[x0 + nx * y1 + nxy * z0], v[x1 + nx * y1 + nxy * z0], f.x);
+    const float c01 = mix(v[x0 + nx * y0 + nxy * z1], v[x1 + nx * y0 + nxy * z1], f.x);
+    const float c11 = mix(v[x0 + nx * y1 + nxy * z1], v[x1 + nx * y1 + nxy * z1], f.x);
+    return mix(mix(c00, c10, f.y), mix(c01, c11, f.y), f.z);
+}
+
+/* The frame's sun blend (s = 0) or B_0 (s = 1) of coarse lattice c at p. */
+inline float rt_coarse_light(constant RtFrame *fr, global const RtCoarse *c, global const float *restrict g, int s, float3 p) {
+    if (s == 1) return fr->gslot[3] >= 0 ? rt_coarse_sample(c, g, fr->gslot[3], p) : 0.0f;
+    float e = 0.0f;
+    for (int k = 0; k < 3; k++)
+        if (fr->gw[k] != 0.0f && fr->gslot[k] >= 0) e += fr->gw[k] * rt_coarse_sample(c, g, fr->gslot[k], p);
+    return e;
+}
+
+/* Global scale factors (sun, sky) for instance at TLAS position k at world point p: forest over
+ * the instance alone, on the same coarse cells (src/global/mod.rs). */
+inline float2 rt_global_scale(constant RtFrame *fr, global const RtCoarse *coarse, global const float *restrict g,
+                              uint k, float3 p) {
+    const float eps_sun = 1e-3f, eps_sky = 18e-3f;
+    const float fs = rt_coarse_light(fr, coarse, g, 0, p), as = rt_coarse_light(fr, coarse + 1 + k, g, 0, p);
+    const float fa = rt_coarse_light(fr, coarse, g, 1, p), aa = rt_coarse_light(fr, coarse + 1 + k, g, 1, p);
+    return clamp((float2)((fs + eps_sun) / (as + eps_sun), (fa + eps_sky) / (aa + eps_sky)), 0.0f, 2.0f);
+}
+
 kernel void rt_shade(global const float *restrict rays, const uint n, global const float *restrict hit_f,
                      global const uint *restrict hit_u, global const uint *restrict occluded,
                      global const RtTri *restrict tris, global const RtTriAttr *restrict attrs,
                      global const RtMaterial *restrict mats, global const uint *restrict texels,
                      global const RtInstance *restrict insts, constant RtFrame *fr,
                      global const RtLight *restrict lights, global const RtBake *restrict bakes,
-                     global const float *restrict payload, global float *restrict out) {
+                     global const float *restrict payload, global const RtCoarse *restrict coarse,
+                     global const float *restrict gpayload, global float *restrict out) {
     const uint i = get_global_id(0);
     const uint inst = hit_u[i];
     const float3 o = rt_ray_o(rays, n, i), d = rt_ray_d(rays, n, i);
@@ -117,7 +165,14 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
         nw = (float3)(0.0f, 0.0f, 1.0f);
         const float3 kd = fr->ground_rgb.xyz;
         if (sun) direct = kd * max(l.z, 0.0f) * fr->sun_rgb.xyz;
-        indirect = kd * fr->ground_rgb.w * fr->sky_rgb.xyz;
+        float sky = 1.0f;
+        if (fr->flags & RT_FRAME_GLOBAL) {
+            /* Sky seen from the ground under the forest: coarse B_0 half a cell up, over open sky. */
+            const float3 p = o + t * d;
+            const float up = 0.5f / length(coarse->w2l[0].xyz);
+            sky = clamp(rt_coarse_light(fr, coarse, gpayload, 1, p + (float3)(0.0f, 0.0f, up)) / 18.0f, 0.0f, 1.0f);
+        }
+        indirect = kd * fr->ground_rgb.w * fr->sky_rgb.xyz * sky;
     } else if (inst != RT_MISS) {
         const uint k = hit_u[n + i];
         global const RtTri *tri = tris + k;
@@ -142,7 +197,7 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
                 direct = kt * (-ndl) * fr->sun_rgb.xyz;
             }
         }
-        if (fr->flags) {
+        if (fr->flags & RT_FRAME_BAKED) {
             global const RtLight *li = lights + inst;
             global const RtBake *b = bakes + in->model;
             const float3 po = tri->v0.xyz + u * tri->e1.xyz + v * tri->e2.xyz;
@@ -151,15 +206,18 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
             for (int s = 0; s < 3; s++)
                 if (li->w[s] != 0.0f) e += li->w[s] * rt_bake_sample(b, payload, li->slot[s], q);
             const float3 amb = li->w[3] != 0.0f ? li->w[3] * rt_bake_sample(b, payload, li->slot[3], q) : (float3)(0.0f);
-            indirect = (kd + kt) * (e * fr->sun_rgb.xyz + amb * fr->sky_rgb.xyz);
+            float2 sc = (float2)(1.0f);
+            if (fr->flags & RT_FRAME_GLOBAL) sc = rt_global_scale(fr, coarse, gpayload, inst, o + t * d);
+            indirect = (kd + kt) * (sc.x * e * fr->sun_rgb.xyz + sc.y * amb * fr->sky_rgb.xyz);
         }
     }
+    const float id = (inst != RT_MISS && inst != RT_GROUND) ? (float)insts[inst].id + 1.0f : 0.0f;
     if (inst != RT_MISS) {
         colour = direct + indirect;
         alpha = 1.0f;
         depth = t * length(d);
     }
     const float vals[RT_SHADE_CHANNELS] = {colour.x, colour.y, colour.z, alpha, direct.x, direct.y, direct.z,
-                                           indirect.x, indirect.y, indirect.z, depth, nw.x, nw.y, nw.z};
+                                           indirect.x, indirect.y, indirect.z, depth, nw.x, nw.y, nw.z, id};
     for (int c = 0; c < RT_SHADE_CHANNELS; c++) out[c * n + i] = vals[c];
 }

@@ -39,6 +39,7 @@ pub mod bake;
 pub mod cl;
 pub mod config;
 pub mod error;
+pub mod global;
 pub mod io;
 pub mod lattice;
 pub mod progress;

@@ -140,11 +140,32 @@ impl Bake {
     }
 }
 
+/// What a bake stores per base solution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// B_0 whole, B_j minus the uncollided beam: what plant bakes store for shading.
+    Scattered,
+    /// The whole sampled density: what the coarse global grid stores (its ratios scale both
+    /// the beam and the light scattered from it).
+    Total,
+}
+
 /// Runs every solve of the plan. `on_unit` is told after each (solution, band).
 pub fn bake(
     input: &BakeInput,
     settings: &BakeSettings,
     solver: &mut dyn SteadySolver,
+    on_unit: impl FnMut(&SolveStat),
+) -> Result<Bake> {
+    bake_quantity(input, settings, solver, Quantity::Scattered, on_unit)
+}
+
+/// [`bake`], storing `quantity`.
+pub fn bake_quantity(
+    input: &BakeInput,
+    settings: &BakeSettings,
+    solver: &mut dyn SteadySolver,
+    quantity: Quantity,
     mut on_unit: impl FnMut(&SolveStat),
 ) -> Result<Bake> {
     settings.validate()?;
@@ -173,7 +194,8 @@ pub fn bake(
                 medium.sigma_t(),
                 boundary.values().expect("fixed"),
             );
-            let beam = (j > 0).then(|| init[j * n..(j + 1) * n].to_vec());
+            let beam = (j > 0 && quantity == Quantity::Scattered)
+                .then(|| init[j * n..(j + 1) * n].to_vec());
             let mut problem = Problem::new(dims, input.nu.clone(), omega, boundary, init);
             if let Some(share) = &input.wood_share {
                 let bark = Omega::new(bark_medium(), settings.solver.transport, nu_max.max(1e-6))?;
@@ -211,7 +233,11 @@ pub fn bake(
         bands: settings.bands.clone(),
         solved_bands: plan.bands,
         solutions: plan.solutions,
-        quantity: "scattered density: B_0 total, B_j minus the uncollided beam".into(),
+        quantity: match quantity {
+            Quantity::Scattered => "scattered density: B_0 total, B_j minus the uncollided beam",
+            Quantity::Total => "total density",
+        }
+        .into(),
         stats,
     };
     Ok(Bake { header, payload })

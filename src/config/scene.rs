@@ -241,6 +241,14 @@ pub struct LightingDef {
     pub ambient: f64,
     /// Indirect sunlight from the three blended base solutions, times the sun. Default 1.
     pub indirect: f64,
+    /// The coarse global grid for plant-plant occlusion (the paper's section 3.2): true or
+    /// false; omitted, it is used when instances are close enough to shade each other.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub global: Option<bool>,
+    /// Cell edge of the global grid, metres. Default: 1 m, or the forest's longest edge / 256
+    /// if that is larger (at most 256 cells along any edge).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub grid_cell: Option<f64>,
 }
 
 impl Default for LightingDef {
@@ -248,6 +256,8 @@ impl Default for LightingDef {
         LightingDef {
             ambient: 0.3,
             indirect: 1.0,
+            global: None,
+            grid_cell: None,
         }
     }
 }

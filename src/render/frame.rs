@@ -8,7 +8,7 @@ use opencl3::kernel::{ExecuteKernel, Kernel};
 
 use super::camera::{primary_rays, Camera, Tile};
 use super::job::FrameSpec;
-use super::layout::{RtBake, RtFrame, RtLight, SHADE_CHANNELS};
+use super::layout::{RtBake, RtCoarse, RtFrame, RtLight, INSTANCE_CHANNEL, SHADE_CHANNELS};
 use super::lighting::BakeSet;
 use super::tracer::Tracer;
 use crate::accel::Accel;
@@ -47,12 +47,14 @@ const SHADE: KernelSig = KernelSig {
         ("lights", "RtLight*"),
         ("bakes", "RtBake*"),
         ("payload", "float*"),
+        ("coarse", "RtCoarse*"),
+        ("gpayload", "float*"),
         ("out", "float*"),
     ],
 };
 
 /// Pixels of an image or tile, `SHADE_CHANNELS` floats each: rgb, alpha, direct rgb, indirect
-/// rgb, depth, normal xyz.
+/// rgb, depth, normal xyz, instance + 1.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Pixels {
     pub w: u32,
@@ -109,14 +111,19 @@ pub struct Renderer {
     payload: DeviceBuffer<f32>,
     lights: DeviceBuffer<RtLight>,
     frame: DeviceBuffer<RtFrame>,
+    coarse: DeviceBuffer<RtCoarse>,
+    gpayload: DeviceBuffer<f32>,
 }
 
 impl Renderer {
-    pub fn new(accel: &Accel, set: &BakeSet) -> Result<Self> {
+    /// `coarse`: the global grid's table and payload (empty when it is not used).
+    pub fn new(accel: &Accel, set: &BakeSet, coarse: (&[RtCoarse], &[f32])) -> Result<Self> {
         let rt = runtime()?;
         let tracer = Tracer::new(accel)?;
         let q = &tracer.queue;
         let ctx = &rt.context;
+        // Buffers may not be empty: one unused entry when there is no global grid.
+        let no_grid = [RtCoarse::default()];
         Ok(Renderer {
             shadow: checked_kernel(&rt.program, &SHADOW)?,
             shade: checked_kernel(&rt.program, &SHADE)?,
@@ -124,6 +131,24 @@ impl Renderer {
             payload: DeviceBuffer::from_slice(ctx, q, &set.payload)?,
             lights: DeviceBuffer::new(ctx, accel.instances.len().max(1))?,
             frame: DeviceBuffer::new(ctx, 1)?,
+            coarse: DeviceBuffer::from_slice(
+                ctx,
+                q,
+                if coarse.0.is_empty() {
+                    &no_grid
+                } else {
+                    coarse.0
+                },
+            )?,
+            gpayload: DeviceBuffer::from_slice(
+                ctx,
+                q,
+                if coarse.1.is_empty() {
+                    &[0.0]
+                } else {
+                    coarse.1
+                },
+            )?,
             tracer,
         })
     }
@@ -199,6 +224,8 @@ impl Renderer {
                 .set_arg(self.lights.raw())
                 .set_arg(self.bakes.raw())
                 .set_arg(self.payload.raw())
+                .set_arg(self.coarse.raw())
+                .set_arg(self.gpayload.raw())
                 .set_arg(out.raw())
                 .set_global_work_size(n)
                 .enqueue_nd_range(q)
@@ -212,8 +239,10 @@ impl Renderer {
             let Some(p) = *p else { continue };
             let dst = &mut px.data[p as usize * SHADE_CHANNELS..][..SHADE_CHANNELS];
             for (c, d) in dst.iter_mut().enumerate() {
-                if c != 10 {
-                    *d += samples[c * n + i] * inv;
+                match c {
+                    10 => {}
+                    INSTANCE_CHANNEL => *d = samples[c * n + i],
+                    _ => *d += samples[c * n + i] * inv,
                 }
             }
             depth[p as usize] = depth[p as usize].min(samples[10 * n + i]);

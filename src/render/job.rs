@@ -9,12 +9,15 @@ use glam::DVec3;
 
 use super::camera::{Camera, Tile};
 use super::frame::{Pixels, Renderer, Timing};
-use super::layout::RtFrame;
+use super::global::{coarse_blend, coarse_buffers};
+use super::layout::{RtFrame, FRAME_BAKED, FRAME_GLOBAL};
 use super::lighting::{bake_set, instance_lights, BakeSet};
 use crate::accel::{build, Accel};
 use crate::bake::cache::{ensure, CachedBake};
 use crate::bake::plan;
 use crate::error::Result;
+use crate::global::{self, decide, GlobalGrid};
+use crate::lattice::d3q19::Q;
 use crate::scene::Scene;
 use crate::solve::{Backend, TimeStepping};
 
@@ -32,6 +35,9 @@ pub struct Prepared {
     pub set: BakeSet,
     pub renderer: Renderer,
     pub camera: Camera,
+    /// The coarse global grid, when used, and why it is or is not.
+    pub global: Option<GlobalGrid>,
+    pub global_reason: String,
     pub build_seconds: f64,
     pub bake_seconds: f64,
 }
@@ -73,8 +79,27 @@ pub fn prepare(
             .map(|b| b.as_ref().map(|c| &c.bake))
             .collect::<Vec<_>>(),
     )?;
+    let (wanted, mut global_reason) = decide(&scene);
+    let global = if wanted && needs_bakes(&scene) {
+        let total = Q * (1 + scene.instances.len());
+        let mut done = 0;
+        let mut solver = TimeStepping::new(Backend::OpenCl);
+        Some(global::build(&scene, cache, &mut solver, || {
+            done += 1;
+            on_bake("global grid", done, total);
+        })?)
+    } else {
+        if wanted {
+            global_reason += "; left out: the frame uses no baked light";
+        }
+        None
+    };
     let bake_seconds = t.elapsed().as_secs_f64();
-    let renderer = Renderer::new(&accel, &set)?;
+    let coarse = global
+        .as_ref()
+        .map(|g| coarse_buffers(g, &accel))
+        .unwrap_or_default();
+    let renderer = Renderer::new(&accel, &set, (&coarse.0, &coarse.1))?;
     let camera = Camera::for_scene(&scene);
     Ok(Prepared {
         scene,
@@ -83,6 +108,8 @@ pub fn prepare(
         set,
         renderer,
         camera,
+        global,
+        global_reason,
         build_seconds,
         bake_seconds,
     })
@@ -141,6 +168,7 @@ impl Prepared {
         } else {
             [0.0; 3]
         };
+        let (gslot, gw) = coarse_blend(to_sun, sun_up)?;
         let frame = RtFrame {
             sun_dir: [
                 to_sun.x as f32,
@@ -161,8 +189,18 @@ impl Prepared {
                 g[2] as f32,
                 c.lighting.ambient as f32,
             ],
-            flags: self.bakes.iter().any(|b| b.is_some()) as u32,
+            flags: if self.bakes.iter().any(|b| b.is_some()) {
+                FRAME_BAKED
+            } else {
+                0
+            } | if self.global.is_some() {
+                FRAME_GLOBAL
+            } else {
+                0
+            },
             _pad: [0; 3],
+            gslot,
+            gw,
         };
         let lights = instance_lights(&self.accel, &self.set, to_sun, sun_up, &c.lighting)?;
         self.renderer.set_frame(&frame, &lights)?;

@@ -12,7 +12,26 @@ pub struct RtFrame {
     pub sun_rgb: [f32; 4],
     pub sky_rgb: [f32; 4],
     pub ground_rgb: [f32; 4],
+    /// Bit 0: baked light; bit 1: the global grid.
     pub flags: u32,
+    pub _pad: [u32; 3],
+    /// Global grid: slots of the three coarse solutions blended for the sun and of B_0, and
+    /// their weights (world frame, shared by every instance).
+    pub gslot: [i32; 4],
+    pub gw: [f32; 4],
+}
+
+pub const FRAME_BAKED: u32 = 1;
+pub const FRAME_GLOBAL: u32 = 2;
+
+/// A coarse lattice in the global payload: world to lattice coordinates, dims, first float.
+/// Entry 0 is the forest's grid; entry 1 + k the window of the instance at TLAS position k.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct RtCoarse {
+    pub w2l: [[f32; 4]; 3],
+    pub dims: [u32; 4],
+    pub offset: u32,
     pub _pad: [u32; 3],
 }
 
@@ -37,11 +56,16 @@ pub struct RtBake {
     pub _pad: [u32; 3],
 }
 
-/// Channels the shading kernel writes per sample.
-pub const SHADE_CHANNELS: usize = 14;
+/// Channels the shading kernel writes per sample: rgb, alpha, direct rgb, indirect rgb, depth,
+/// normal xyz, and the scene instance index + 1 (0: ground or sky).
+pub const SHADE_CHANNELS: usize = 15;
+/// The instance channel: taken from one sample, not averaged.
+pub const INSTANCE_CHANNEL: usize = 14;
 
 const _: () = {
-    assert!(size_of::<RtFrame>() == 80);
+    assert!(size_of::<RtFrame>() == 112);
+    assert!(offset_of!(RtFrame, gslot) == 80);
+    assert!(size_of::<RtCoarse>() == 80);
     assert!(size_of::<RtLight>() == 32);
     assert!(size_of::<RtBake>() == 96);
     assert!(offset_of!(RtBake, offset) == 64);
@@ -50,6 +74,10 @@ const _: () = {
 pub fn layout_defines() -> Vec<(&'static str, usize)> {
     vec![
         ("RT_FRAME_SIZE", size_of::<RtFrame>()),
+        ("RT_FRAME_OFFSET_GSLOT", offset_of!(RtFrame, gslot)),
+        ("RT_COARSE_SIZE", size_of::<RtCoarse>()),
+        ("RT_FRAME_BAKED", FRAME_BAKED as usize),
+        ("RT_FRAME_GLOBAL", FRAME_GLOBAL as usize),
         ("RT_LIGHT_SIZE", size_of::<RtLight>()),
         ("RT_BAKE_SIZE", size_of::<RtBake>()),
         ("RT_BAKE_OFFSET_OFFSET", offset_of!(RtBake, offset)),

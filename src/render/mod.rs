@@ -3,6 +3,7 @@
 
 pub mod camera;
 pub mod frame;
+pub mod global;
 pub mod job;
 pub mod layout;
 pub mod lighting;

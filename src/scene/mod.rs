@@ -307,6 +307,9 @@ fn validate(c: &Config) -> Result<()> {
     non_negative("sky.colour", &c.sky.colour)?;
     non_negative("lighting.ambient", &[c.lighting.ambient])?;
     non_negative("lighting.indirect", &[c.lighting.indirect])?;
+    if let Some(g) = c.lighting.grid_cell {
+        positive("lighting.grid_cell", g)?;
+    }
     if c.lighting.ambient > 0.0 && !c.bake.ambient {
         return Err(Error::invalid(
             "lighting.ambient",
