@@ -1,6 +1,7 @@
 //! Command definitions; each subcommand's work lives in its own file.
 
 mod bake;
+mod global;
 mod info;
 mod lattice;
 mod plant;
@@ -37,6 +38,9 @@ enum Command {
     Plant(plant::PlantArgs),
     /// Render a frame (default: the built-in forest): bakes what is missing, writes EXR + PNG.
     Render(render::RenderArgs),
+    /// The coarse global grid for plant-plant occlusion: build it, or compare frames with it.
+    #[command(subcommand)]
+    Global(global::GlobalCommand),
     /// Scene files: check and summarise.
     #[command(subcommand)]
     Scene(scene::SceneCommand),
@@ -57,6 +61,7 @@ pub fn run() -> anyhow::Result<()> {
         Command::Plant(a) => plant::run(a),
         Command::Render(a) => render::run(a),
         Command::Scene(c) => scene::run(c),
+        Command::Global(c) => global::run(c),
         Command::Voxelize(a) => voxelize::run(a),
     }
 }

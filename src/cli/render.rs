@@ -38,12 +38,16 @@ pub struct RenderArgs {
     /// Sampling seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The coarse global grid for plant-plant occlusion: on or off (default: the scene's
+    /// [lighting] global, else on when instances are close enough to shade each other).
+    #[arg(long, value_parser = ["on", "off"])]
+    pub global: Option<String>,
     /// Skip the PNG preview.
     #[arg(long)]
     pub no_preview: bool,
 }
 
-fn parse_pair<T: std::str::FromStr>(s: &str) -> Result<(T, T), String> {
+pub fn parse_pair<T: std::str::FromStr>(s: &str) -> Result<(T, T), String> {
     let (a, b) = s
         .split_once(',')
         .ok_or_else(|| format!("expected A,B, got {s:?}"))?;
@@ -55,7 +59,7 @@ fn parse_pair<T: std::str::FromStr>(s: &str) -> Result<(T, T), String> {
     Ok((p(a)?, p(b)?))
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (a, b) = s
         .split_once('x')
         .ok_or_else(|| format!("expected WxH, got {s:?}"))?;
@@ -71,10 +75,13 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
 
 pub fn run(a: RenderArgs) -> anyhow::Result<()> {
     let t_all = Instant::now();
-    let scene = match &a.scene {
+    let mut scene = match &a.scene {
         Some(p) => Scene::load(p)?,
         None => Scene::builtin()?,
     };
+    if let Some(g) = &a.global {
+        scene.config.lighting.global = Some(g == "on");
+    }
     let mut spec = FrameSpec::from_scene(&scene);
     spec.seed = a.seed;
     if let Some((w, h)) = a.size {
@@ -132,6 +139,19 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
     });
     bar.finish_and_clear();
     let mut prep = prep?;
+    match &prep.global {
+        Some(g) => println!(
+            "  global grid: {}x{}x{} cells of {:.2} m, {} ({:.1} s, {} coarse solves run)",
+            g.grid.dims.nx,
+            g.grid.dims.ny,
+            g.grid.dims.nz,
+            g.grid.cell,
+            prep.global_reason,
+            g.seconds,
+            g.solves
+        ),
+        None => println!("  global grid: off ({})", prep.global_reason),
+    }
     for (m, b) in prep.scene.models.iter().zip(&prep.bakes) {
         if let Some(b) = b {
             println!(

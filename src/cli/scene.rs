@@ -96,6 +96,11 @@ pub fn run(c: SceneCommand) -> anyhow::Result<()> {
             "below the horizon"
         }
     );
+    println!(
+        "global grid: {} ({})",
+        if s.global_grid { "used" } else { "left out" },
+        s.global_reason
+    );
     if s.warnings.is_empty() {
         println!("no warnings");
     } else {

@@ -38,6 +38,8 @@ pub struct Prepared {
     /// The coarse global grid, when used, and why it is or is not.
     pub global: Option<GlobalGrid>,
     pub global_reason: String,
+    /// Frames use the global grid when it exists and this is true (default).
+    pub global_enabled: bool,
     pub build_seconds: f64,
     pub bake_seconds: f64,
 }
@@ -110,6 +112,7 @@ pub fn prepare(
         camera,
         global,
         global_reason,
+        global_enabled: true,
         build_seconds,
         bake_seconds,
     })
@@ -193,7 +196,7 @@ impl Prepared {
                 FRAME_BAKED
             } else {
                 0
-            } | if self.global.is_some() {
+            } | if self.global.is_some() && self.global_enabled {
                 FRAME_GLOBAL
             } else {
                 0

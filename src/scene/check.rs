@@ -35,6 +35,9 @@ pub struct Summary {
     pub bounds_min: [f64; 3],
     pub bounds_max: [f64; 3],
     pub sun_above_horizon: bool,
+    /// Whether renders use the coarse global grid, and why.
+    pub global_grid: bool,
+    pub global_reason: String,
     pub warnings: Vec<String>,
 }
 
@@ -149,7 +152,10 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
             warnings.push(format!("the camera is inside the bounds of {}", i.origin));
         }
     }
+    let (global_grid, global_reason) = crate::global::decide(scene);
     Ok(Summary {
+        global_grid,
+        global_reason,
         source: scene.source.clone(),
         models,
         instances: scene.instances.len(),

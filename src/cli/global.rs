@@ -1,0 +1,182 @@
+//! `forestcl global grid|compare`: the coarse global grid for plant-plant occlusion. `grid`
+//! builds and bakes it and writes its density for inspection; `compare` renders one frame
+//! without and with it, side by side (the paper's Figure 2), and prints each instance's mean
+//! indirect-light ratio.
+
+use std::path::PathBuf;
+
+use clap::{Args, Subcommand};
+use forestcl::bake::cache::cache_dir;
+use forestcl::io::npy::write_f32;
+use forestcl::render::job::{prepare, tiles, FrameSpec};
+use forestcl::render::layout::{INSTANCE_CHANNEL, SHADE_CHANNELS};
+use forestcl::render::output::{to_png, write_exr};
+use forestcl::scene::Scene;
+
+#[derive(Subcommand)]
+pub enum GlobalCommand {
+    /// Build and bake the grid; write its density (nu.npy) and a summary (grid.json).
+    Grid(GridArgs),
+    /// Render local-only and local+global images of one frame side by side into one PNG.
+    Compare(CompareArgs),
+}
+
+#[derive(Args)]
+pub struct GridArgs {
+    /// Scene TOML; default: the built-in default forest.
+    scene: Option<PathBuf>,
+    #[arg(long)]
+    out: PathBuf,
+    /// Bake cache folder (default: $FORESTCL_CACHE, else ~/.cache/forestcl).
+    #[arg(long)]
+    cache: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct CompareArgs {
+    /// Scene TOML; default: the built-in default forest.
+    scene: Option<PathBuf>,
+    /// Output PNG (left: local only, right: local + global); the two EXRs and ratios.csv are
+    /// written beside it.
+    #[arg(short, long, default_value = "global-compare.png")]
+    out: PathBuf,
+    /// Sun azimuth and elevation in degrees (default: the scene's).
+    #[arg(long, value_parser = super::render::parse_pair::<f64>)]
+    sun: Option<(f64, f64)>,
+    /// Image size (default: the scene's).
+    #[arg(long, value_parser = super::render::parse_size)]
+    size: Option<(u32, u32)>,
+    #[arg(long)]
+    cache: Option<PathBuf>,
+}
+
+fn load(p: &Option<PathBuf>) -> anyhow::Result<Scene> {
+    let mut s = match p {
+        Some(p) => Scene::load(p)?,
+        None => Scene::builtin()?,
+    };
+    s.config.lighting.global = Some(true);
+    Ok(s)
+}
+
+pub fn run(c: GlobalCommand) -> anyhow::Result<()> {
+    match c {
+        GlobalCommand::Grid(a) => grid(a),
+        GlobalCommand::Compare(a) => compare(a),
+    }
+}
+
+fn grid(a: GridArgs) -> anyhow::Result<()> {
+    let scene = load(&a.scene)?;
+    let cache = cache_dir(a.cache.as_deref());
+    let bar = forestcl::progress::bar(19 * (1 + scene.instances.len() as u64), "global grid");
+    let mut solver = forestcl::solve::TimeStepping::new(forestcl::solve::Backend::OpenCl);
+    let g = forestcl::global::build(&scene, &cache, &mut solver, || bar.inc(1))?;
+    bar.finish_and_clear();
+    let d = g.grid.dims;
+    write_f32(&a.out.join("nu.npy"), &d.as_array(), &g.nu)?;
+    let summary = serde_json::json!({
+        "scene": scene.source,
+        "dims": d.as_array(),
+        "cell_m": g.grid.cell,
+        "origin_m": g.grid.origin.to_array(),
+        "instances": scene.instances.len(),
+        "seconds": g.seconds,
+        "coarse_solves_run": g.solves,
+        "world_steps": g.world.header.stats.iter().map(|s| s.steps).collect::<Vec<_>>(),
+    });
+    forestcl::io::atomic::write_atomic(
+        &a.out.join("grid.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    println!(
+        "global grid of {}: {}x{}x{} cells of {:.2} m; {} coarse solves run in {:.1} s ({} instances); wrote {}",
+        scene.source,
+        d.nx,
+        d.ny,
+        d.nz,
+        g.grid.cell,
+        g.solves,
+        g.seconds,
+        scene.instances.len(),
+        a.out.join("nu.npy").display()
+    );
+    Ok(())
+}
+
+fn compare(a: CompareArgs) -> anyhow::Result<()> {
+    let scene = load(&a.scene)?;
+    let mut spec = FrameSpec::from_scene(&scene);
+    if let Some((w, h)) = a.size {
+        (spec.width, spec.height) = (w, h);
+    }
+    if let Some((az, el)) = a.sun {
+        (spec.sun_azimuth, spec.sun_elevation) = (az, el);
+    }
+    let cache = cache_dir(a.cache.as_deref());
+    let bar = forestcl::progress::bar(1, "bake");
+    let prep = prepare(scene, &cache, |m, done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(m.to_string());
+    });
+    bar.finish_and_clear();
+    let mut prep = prep?;
+    anyhow::ensure!(
+        prep.global.is_some(),
+        "the global grid was not built: {}",
+        prep.global_reason
+    );
+    let list = tiles(spec.width, spec.height, 64);
+    prep.global_enabled = false;
+    let (local, _) = prep.render(&spec, &list, |_| {})?;
+    prep.global_enabled = true;
+    let (global, _) = prep.render(&spec, &list, |_| {})?;
+    let (l, g) = (to_png(&local), to_png(&global));
+    let mut pair = image::RgbImage::new(2 * spec.width + 8, spec.height);
+    image::imageops::replace(&mut pair, &l, 0, 0);
+    image::imageops::replace(&mut pair, &g, (spec.width + 8) as i64, 0);
+    forestcl::io::png::write_png(&a.out, &pair)?;
+    write_exr(
+        &a.out.with_extension("local.exr"),
+        &local,
+        &["indirect".into()],
+    )?;
+    write_exr(
+        &a.out.with_extension("global.exr"),
+        &global,
+        &["indirect".into()],
+    )?;
+    // Mean indirect light (luminance) per instance, over the pixels showing it.
+    let n = prep.scene.instances.len();
+    let (mut sl, mut sg, mut count) = (vec![0.0f64; n], vec![0.0f64; n], vec![0usize; n]);
+    let lum = |p: &[f32]| 0.2126 * p[7] as f64 + 0.7152 * p[8] as f64 + 0.0722 * p[9] as f64;
+    for (p, q) in local
+        .data
+        .chunks(SHADE_CHANNELS)
+        .zip(global.data.chunks(SHADE_CHANNELS))
+    {
+        let id = p[INSTANCE_CHANNEL] as usize;
+        if id > 0 && q[INSTANCE_CHANNEL] as usize == id {
+            sl[id - 1] += lum(p);
+            sg[id - 1] += lum(q);
+            count[id - 1] += 1;
+        }
+    }
+    let mut csv = String::from("instance,origin,pixels,indirect_local,indirect_global,ratio\n");
+    println!("mean indirect light, global / local, per instance in view:");
+    for k in (0..n).filter(|&k| count[k] > 0) {
+        let r = sg[k] / sl[k].max(1e-12);
+        let origin = &prep.scene.instances[k].origin;
+        println!("  {origin}: {r:.3} over {} px", count[k]);
+        csv += &format!(
+            "{k},\"{origin}\",{},{:.6},{:.6},{r:.4}\n",
+            count[k],
+            sl[k] / count[k] as f64,
+            sg[k] / count[k] as f64
+        );
+    }
+    forestcl::io::atomic::write_atomic(&a.out.with_extension("ratios.csv"), csv.as_bytes())?;
+    println!("wrote {} (left: local only, right: local + global), its .local.exr, .global.exr and .ratios.csv", a.out.display());
+    Ok(())
+}
