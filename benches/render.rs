@@ -94,7 +94,7 @@ impl Grid {
         }
         let p = r.origin + r.direction * tn;
         let mut c = [0, 1, 2].map(|a| {
-            ((((p[a] - self.lo[a]) / self.cell[a]) as i64).clamp(0, self.res[a] as i64 - 1))
+            (((p[a] - self.lo[a]) / self.cell[a]) as i64).clamp(0, self.res[a] as i64 - 1)
         });
         let step = [0, 1, 2].map(|a| if r.direction[a] >= 0.0 { 1i64 } else { -1 });
         let mut next = [0, 1, 2].map(|a| {
@@ -141,8 +141,9 @@ fn main() {
     let mut prep = prepare(scene, &cache_dir(None), |_, _, _| {}).unwrap();
     let tris = prep.scene.models[0].geometry.mesh.triangles.len();
     println!(
-        "single catalpa: {tris} triangles; device {}",
-        forestcl::cl::runtime().unwrap().info.name
+        "single catalpa: {tris} triangles; device {}; machine: triad {:.1} GB/s, 2 cores (FP32 peak ~220 GFLOP/s with the 256-bit vectors PoCL emits, notes/platform.md)",
+        forestcl::cl::runtime().unwrap().info.name,
+        stream_triad()
     );
     let mut csv = String::from("what,config,value,unit\n");
     for spp in [1u32, 4] {

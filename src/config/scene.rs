@@ -245,8 +245,8 @@ pub struct LightingDef {
     /// false; omitted, it is used when instances are close enough to shade each other.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub global: Option<bool>,
-    /// Cell edge of the global grid, metres. Default: 1 m, or the forest's longest edge / 256
-    /// if that is larger (at most 256 cells along any edge).
+    /// Cell edge of the global grid, metres. Default: an eighth of the median instance height
+    /// (1 m for an 8 m tree), or the forest's longest edge / 256 if that is larger.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub grid_cell: Option<f64>,
 }

@@ -51,11 +51,10 @@ pub struct Region {
 const PAD: usize = 2;
 
 impl WorldGrid {
-    /// Cells of `cell` metres (default: 1 m or the longest edge / 256) over `bounds`.
-    pub fn fit(bounds: (DVec3, DVec3), cell: Option<f64>) -> Result<Self> {
+    /// Cells of `cell` metres over `bounds`.
+    pub fn fit(bounds: (DVec3, DVec3), cell: f64) -> Result<Self> {
         let (lo, hi) = bounds;
         let ext = hi - lo;
-        let cell = cell.unwrap_or_else(|| (ext.max_element() / 256.0).max(1.0));
         let n = |e: f64| (e / cell).ceil() as usize + 1 + 2 * PAD;
         let dims = Dims::new(n(ext.x), n(ext.y), n(ext.z))?;
         if dims.nodes() > 64 << 20 {
@@ -143,6 +142,22 @@ pub fn luminance_band(bands: &[Band]) -> Band {
         reflectance: set.iter().map(|(w, b)| w * b.reflectance).sum::<f64>() / total,
         transmittance: set.iter().map(|(w, b)| w * b.transmittance).sum::<f64>() / total,
     }
+}
+
+/// The default cell: an eighth of the median instance height (about 1 m for a 8 m tree), but
+/// at most 256 cells along the forest's longest edge.
+pub fn default_cell(scene: &Scene) -> f64 {
+    let mut h: Vec<f64> = scene
+        .instances
+        .iter()
+        .map(|i| {
+            let (lo, hi) = scene.instance_bounds(i);
+            hi.z - lo.z
+        })
+        .collect();
+    h.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let (lo, hi) = scene.bounds();
+    (h[h.len() / 2] / 8.0).max((hi - lo).max_element() / 256.0)
 }
 
 /// Whether a scene needs the grid, and why.
@@ -243,7 +258,12 @@ pub fn build(
     mut on_unit: impl FnMut(),
 ) -> Result<GlobalGrid> {
     let t = Instant::now();
-    let grid = WorldGrid::fit(scene.bounds(), scene.config.lighting.grid_cell)?;
+    let cell = scene
+        .config
+        .lighting
+        .grid_cell
+        .unwrap_or_else(|| default_cell(scene));
+    let grid = WorldGrid::fit(scene.bounds(), cell)?;
     let points: Vec<_> = scene
         .models
         .iter()

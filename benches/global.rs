@@ -1,0 +1,88 @@
+//! Global-grid benchmark on the canopy scene (scenes/canopy.toml: five models, 42 instances;
+//! plant bakes at lattice 64 to keep the first run short): the coarse bake time (forest grid
+//! plus every instance alone, from scratch, in a fresh cache folder), and the per-frame cost of
+//! the global term as a fraction of frame time (960 x 540, 1 spp, medians of 5 interleaved
+//! runs with the grid on and off). Target: <= 10 %.
+//!
+//! Run: `cargo bench --bench global`. Plant bakes come from the bake cache (FORESTCL_CACHE or
+//! ~/.cache/forestcl). Writes target/bench/global.csv.
+
+mod common;
+
+use std::path::Path;
+use std::time::Instant;
+
+use common::median;
+use forestcl::bake::cache::cache_dir;
+use forestcl::render::job::{prepare, tiles, FrameSpec};
+use forestcl::scene::Scene;
+use forestcl::solve::{Backend, TimeStepping};
+
+fn main() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/canopy.toml");
+    let load = || {
+        let mut s = Scene::load(&path).unwrap();
+        s.config.bake.size = 64;
+        for m in &mut s.models {
+            m.bake.size = 64;
+        }
+        s.config.lighting.global = Some(true);
+        s
+    };
+    let scene = load();
+    // Coarse bake from scratch.
+    let fresh = tempfile_dir();
+    let t = Instant::now();
+    let g = forestcl::global::build(
+        &scene,
+        &fresh,
+        &mut TimeStepping::new(Backend::OpenCl),
+        || {},
+    )
+    .unwrap();
+    let coarse_s = t.elapsed().as_secs_f64();
+    let d = g.grid.dims;
+    let window_nodes: usize = g.alone.iter().map(|(r, _)| r.dims.nodes()).sum();
+    println!(
+        "canopy: {} instances; coarse grid {}x{}x{} cells of {:.2} m, {} window nodes; coarse bake {coarse_s:.1} s ({} solves, {:.0} ms each)",
+        scene.instances.len(), d.nx, d.ny, d.nz, g.grid.cell, window_nodes, g.solves, coarse_s / g.solves as f64 * 1e3
+    );
+    let _ = std::fs::remove_dir_all(&fresh);
+    let mut p = prepare(load(), &cache_dir(None), |_, _, _| {}).unwrap();
+    let spec = FrameSpec {
+        width: 960,
+        height: 540,
+        spp: 1,
+        seed: 1,
+        sun_azimuth: 160.0,
+        sun_elevation: 35.0,
+    };
+    let list = tiles(960, 540, 64);
+    p.render(&spec, &list, |_| {}).unwrap();
+    let (mut on, mut off) = (Vec::new(), Vec::new());
+    for _ in 0..5 {
+        for (flag, v) in [(true, &mut on), (false, &mut off)] {
+            p.global_enabled = flag;
+            let t = Instant::now();
+            p.render(&spec, &list, |_| {}).unwrap();
+            v.push(t.elapsed().as_secs_f64());
+        }
+    }
+    let (on, off) = (median(on), median(off));
+    let frac = (on - off) / on;
+    println!(
+        "frame 960x540: {on:.3} s with the grid, {off:.3} s without; the global term is {:.1} % of frame time (target <= 10 %: {})",
+        frac * 100.0,
+        if frac <= 0.10 { "met" } else { "MISSED" }
+    );
+    let csv = format!("what,value,unit\ncoarse_bake,{coarse_s:.3},s\nframe_on,{on:.4},s\nframe_off,{off:.4},s\nglobal_fraction,{frac:.4},ratio\n");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("global.csv"), csv).unwrap();
+}
+
+fn tempfile_dir() -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("forestcl-global-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
