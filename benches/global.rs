@@ -16,7 +16,6 @@ use common::median;
 use forestcl::bake::cache::cache_dir;
 use forestcl::render::job::{prepare, tiles, FrameSpec};
 use forestcl::scene::Scene;
-use forestcl::solve::{Backend, TimeStepping};
 
 fn main() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/canopy.toml");
@@ -36,8 +35,8 @@ fn main() {
     let g = forestcl::global::build(
         &scene,
         &fresh,
-        &mut TimeStepping::new(Backend::OpenCl),
-        || {},
+        &mut forestcl::bake::jobs::LocalRunner::default(),
+        &mut |_, _, _| {},
     )
     .unwrap();
     let coarse_s = t.elapsed().as_secs_f64();

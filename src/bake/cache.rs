@@ -4,9 +4,9 @@
 //! re-lighting instances never re-bakes.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
-use super::{bake, key, Bake, BakeInput, SolveStat};
+use super::jobs::Job;
+use super::{bake, key, Bake, BakeInput, Quantity, SolveStat};
 use crate::config::BakeSettings;
 use crate::error::Result;
 use crate::scene::SceneModel;
@@ -60,21 +60,18 @@ fn file_name(input: &BakeInput, settings: &BakeSettings) -> String {
 pub struct CachedBake {
     pub bake: Bake,
     pub path: PathBuf,
-    /// True if it was baked now, false if loaded from the cache.
+    /// True if it was baked by this run, false if it was in the cache.
     pub baked: bool,
-    pub seconds: f64,
 }
 
-/// The model's bake from the cache, or baked and stored. Without ambient light (`ambient` false)
-/// a cached bake with B_0 still serves; a new one leaves B_0 out.
-pub fn ensure(
+/// A model's bake: its input, where it lies in the cache, and a job when it is missing.
+/// Without ambient light (`ambient` false) a cached bake with B_0 still serves; a new one
+/// leaves B_0 out.
+pub fn plan_model(
     m: &SceneModel,
     ambient: bool,
     cache: &Path,
-    solver: &mut dyn SteadySolver,
-    on_unit: impl FnMut(&SolveStat),
-) -> Result<CachedBake> {
-    let t = Instant::now();
+) -> Result<(BakeInput, PathBuf, Option<Job>)> {
     let input = model_input(m)?;
     let full = m.bake.clone();
     let lean = BakeSettings {
@@ -83,24 +80,44 @@ pub fn ensure(
     };
     for s in [&full, &lean] {
         let path = cache.join(file_name(&input, s));
-        if path.exists() {
-            if let Ok(bake) = Bake::load_expecting(&path, &input, s) {
-                return Ok(CachedBake {
-                    bake,
-                    path,
-                    baked: false,
-                    seconds: t.elapsed().as_secs_f64(),
-                });
-            }
+        if Bake::load_expecting(&path, &input, s).is_ok() {
+            return Ok((input, path, None));
         }
     }
-    let bake = bake(&input, &lean, solver, on_unit)?;
     let path = cache.join(file_name(&input, &lean));
-    bake.save(&path)?;
-    Ok(CachedBake {
-        bake,
-        path,
-        baked: true,
-        seconds: t.elapsed().as_secs_f64(),
-    })
+    let job = Job {
+        label: m.name.clone(),
+        input: input.clone(),
+        settings: lean,
+        quantity: Quantity::Scattered,
+        path: path.clone(),
+    };
+    Ok((input, path, Some(job)))
+}
+
+/// The model's bake from the cache, or baked here and stored.
+pub fn ensure(
+    m: &SceneModel,
+    ambient: bool,
+    cache: &Path,
+    solver: &mut dyn SteadySolver,
+    on_unit: impl FnMut(&SolveStat),
+) -> Result<CachedBake> {
+    let (input, path, job) = plan_model(m, ambient, cache)?;
+    match job {
+        None => Ok(CachedBake {
+            bake: Bake::load(&path)?,
+            path,
+            baked: false,
+        }),
+        Some(job) => {
+            let b = bake(&input, &job.settings, solver, on_unit)?;
+            b.save(&path)?;
+            Ok(CachedBake {
+                bake: b,
+                path,
+                baked: true,
+            })
+        }
+    }
 }

@@ -20,15 +20,26 @@ use crate::scene::optics::Band;
 pub const MAGIC: &[u8; 8] = b"FCLBAKE\0";
 pub const FORMAT_VERSION: u32 = 1;
 
-/// Per-solve statistics kept with the bake.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// Per-solve statistics kept with the bake. The wall time is not stored: a bake file depends
+/// only on its inputs, so bakes made by any number of ranks are byte-identical (and equality
+/// ignores it).
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SolveStat {
     pub solution: usize,
     pub band: usize,
     pub steps: usize,
     pub residual: f64,
     pub converged: bool,
+    #[serde(skip)]
     pub seconds: f64,
+}
+
+impl PartialEq for SolveStat {
+    fn eq(&self, o: &Self) -> bool {
+        (self.solution, self.band, self.steps, self.converged)
+            == (o.solution, o.band, o.steps, o.converged)
+            && self.residual.to_bits() == o.residual.to_bits()
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

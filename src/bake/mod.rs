@@ -15,6 +15,7 @@
 
 pub mod cache;
 pub mod file;
+pub mod jobs;
 pub mod preview;
 
 use std::path::Path;
@@ -36,6 +37,7 @@ use crate::solve::steady::SteadySolver;
 use crate::solve::uncollided::uncollided_start;
 
 /// What a bake needs of a model: its lattice density and where the lattice sits.
+#[derive(Clone, Debug)]
 pub struct BakeInput {
     pub model: String,
     pub dims: Dims,
@@ -160,19 +162,23 @@ pub fn bake(
     bake_quantity(input, settings, solver, Quantity::Scattered, on_unit)
 }
 
-/// [`bake`], storing `quantity`.
-pub fn bake_quantity(
-    input: &BakeInput,
-    settings: &BakeSettings,
-    solver: &mut dyn SteadySolver,
-    quantity: Quantity,
-    mut on_unit: impl FnMut(&SolveStat),
-) -> Result<Bake> {
-    settings.validate()?;
-    let plan = plan(settings);
-    let dims = input.dims;
-    let n = dims.nodes();
-    let nu_max = input.nu.iter().fold(0.0f32, |m, &v| m.max(v)) as f64;
+/// One unit of a bake: base solution `j` in band `b`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Unit {
+    pub j: usize,
+    pub band: usize,
+}
+
+/// The units of a bake, in payload order.
+pub fn units(settings: &BakeSettings) -> Vec<Unit> {
+    let p = plan(settings);
+    p.solutions
+        .iter()
+        .flat_map(|&j| (0..p.bands).map(move |band| Unit { j, band }))
+        .collect()
+}
+
+fn check_input(input: &BakeInput) -> Result<f64> {
     if input.nu.iter().any(|v| !(0.0..=1.0).contains(v)) {
         return Err(Error::invalid(
             "density nu",
@@ -180,54 +186,76 @@ pub fn bake_quantity(
             "every node needs 0 <= nu <= 1",
         ));
     }
-    let mut payload = vec![0.0f32; plan.solutions.len() * plan.bands * n];
+    Ok(input.nu.iter().fold(0.0f32, |m, &v| m.max(v)) as f64)
+}
+
+/// Solves one unit: the stored field and its statistics.
+pub fn solve_unit(
+    input: &BakeInput,
+    settings: &BakeSettings,
+    quantity: Quantity,
+    u: Unit,
+    solver: &mut dyn SteadySolver,
+) -> Result<(Vec<f32>, SolveStat)> {
+    let nu_max = check_input(input)?.max(1e-6);
+    let (dims, n, j) = (input.dims, input.dims.nodes(), u.j);
+    let medium = settings.bands[u.band].medium()?;
+    let omega = Omega::new(medium, settings.solver.transport, nu_max)?;
+    let t = Instant::now();
+    let boundary = Boundary::base(j);
+    let init = uncollided_start(
+        dims,
+        &input.nu,
+        medium.sigma_t(),
+        boundary.values().expect("fixed"),
+    );
+    let beam =
+        (j > 0 && quantity == Quantity::Scattered).then(|| init[j * n..(j + 1) * n].to_vec());
+    let mut problem = Problem::new(dims, input.nu.clone(), omega, boundary, init);
+    if let Some(share) = &input.wood_share {
+        let bark = Omega::new(bark_medium(), settings.solver.transport, nu_max)?;
+        problem = problem.with_mixture(share.clone(), bark)?;
+    }
+    let state = solver.solve(&problem, &settings.solver, None)?;
+    let field = match beam {
+        Some(b) => state
+            .density
+            .iter()
+            .zip(&b)
+            .map(|(r, u)| (r - u).max(0.0))
+            .collect(),
+        None => state.density,
+    };
+    let stat = SolveStat {
+        solution: j,
+        band: u.band,
+        steps: state.steps,
+        residual: state.residual,
+        converged: state.converged,
+        seconds: t.elapsed().as_secs_f64(),
+    };
+    Ok((field, stat))
+}
+
+/// The bake from its units' results, in [`units`] order (from one rank or many).
+pub fn assemble(
+    input: &BakeInput,
+    settings: &BakeSettings,
+    quantity: Quantity,
+    results: Vec<(Vec<f32>, SolveStat)>,
+) -> Result<Bake> {
+    let plan = plan(settings);
+    let mut payload = Vec::with_capacity(results.len() * input.dims.nodes());
     let mut stats = Vec::new();
-    for (s, &j) in plan.solutions.iter().enumerate() {
-        for b in 0..plan.bands {
-            let medium = settings.bands[b].medium()?;
-            let omega = Omega::new(medium, settings.solver.transport, nu_max.max(1e-6))?;
-            let t = Instant::now();
-            let boundary = Boundary::base(j);
-            let init = uncollided_start(
-                dims,
-                &input.nu,
-                medium.sigma_t(),
-                boundary.values().expect("fixed"),
-            );
-            let beam = (j > 0 && quantity == Quantity::Scattered)
-                .then(|| init[j * n..(j + 1) * n].to_vec());
-            let mut problem = Problem::new(dims, input.nu.clone(), omega, boundary, init);
-            if let Some(share) = &input.wood_share {
-                let bark = Omega::new(bark_medium(), settings.solver.transport, nu_max.max(1e-6))?;
-                problem = problem.with_mixture(share.clone(), bark)?;
-            }
-            let state = solver.solve(&problem, &settings.solver, None)?;
-            let out = &mut payload[(s * plan.bands + b) * n..][..n];
-            match beam {
-                Some(u) => {
-                    for ((o, r), u) in out.iter_mut().zip(&state.density).zip(&u) {
-                        *o = (r - u).max(0.0);
-                    }
-                }
-                None => out.copy_from_slice(&state.density),
-            }
-            let stat = SolveStat {
-                solution: j,
-                band: b,
-                steps: state.steps,
-                residual: state.residual,
-                converged: state.converged,
-                seconds: t.elapsed().as_secs_f64(),
-            };
-            on_unit(&stat);
-            stats.push(stat);
-        }
+    for (f, s) in results {
+        payload.extend_from_slice(&f);
+        stats.push(s);
     }
     let header = BakeHeader {
         model: input.model.clone(),
         content_hash: format!("{:016x}", input.content_hash()),
         key: format!("{:016x}", key(input, settings)),
-        dims: dims.as_array(),
+        dims: input.dims.as_array(),
         model_to_lattice: input.model_to_lattice.to_cols_array(),
         solver: settings.solver.clone(),
         bands: settings.bands.clone(),
@@ -240,5 +268,31 @@ pub fn bake_quantity(
         .into(),
         stats,
     };
+    if payload.len() != header.payload_floats() {
+        return Err(Error::invalid(
+            "bake units",
+            payload.len(),
+            "do not cover the plan",
+        ));
+    }
     Ok(Bake { header, payload })
+}
+
+/// [`bake`], storing `quantity`.
+pub fn bake_quantity(
+    input: &BakeInput,
+    settings: &BakeSettings,
+    solver: &mut dyn SteadySolver,
+    quantity: Quantity,
+    mut on_unit: impl FnMut(&SolveStat),
+) -> Result<Bake> {
+    settings.validate()?;
+    check_input(input)?;
+    let mut results = Vec::new();
+    for u in units(settings) {
+        let r = solve_unit(input, settings, quantity, u, solver)?;
+        on_unit(&r.1);
+        results.push(r);
+    }
+    assemble(input, settings, quantity, results)
 }

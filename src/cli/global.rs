@@ -70,8 +70,8 @@ fn grid(a: GridArgs) -> anyhow::Result<()> {
     let scene = load(&a.scene)?;
     let cache = cache_dir(a.cache.as_deref());
     let bar = forestcl::progress::bar(19 * (1 + scene.instances.len() as u64), "global grid");
-    let mut solver = forestcl::solve::TimeStepping::new(forestcl::solve::Backend::OpenCl);
-    let g = forestcl::global::build(&scene, &cache, &mut solver, || bar.inc(1))?;
+    let mut runner = forestcl::bake::jobs::LocalRunner::default();
+    let g = forestcl::global::build(&scene, &cache, &mut runner, &mut |_, _, _| bar.inc(1))?;
     bar.finish_and_clear();
     let d = g.grid.dims;
     write_f32(&a.out.join("nu.npy"), &d.as_array(), &g.nu)?;

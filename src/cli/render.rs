@@ -155,11 +155,10 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
     for (m, b) in prep.scene.models.iter().zip(&prep.bakes) {
         if let Some(b) = b {
             println!(
-                "  {}: {} {} ({:.1} s)",
+                "  {}: {} {}",
                 m.name,
                 if b.baked { "baked into" } else { "loaded" },
-                b.path.display(),
-                b.seconds
+                b.path.display()
             );
         }
     }

@@ -15,20 +15,19 @@
 
 pub mod density;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use glam::{DMat4, DVec3};
 
 use crate::bake::cache::model_input;
-use crate::bake::{bake_quantity, key, Bake, BakeInput, Quantity};
+use crate::bake::jobs::{Job, JobRunner};
+use crate::bake::{key, Bake, BakeInput, Quantity};
 use crate::config::BakeSettings;
 use crate::error::{Error, Result};
-use crate::lattice::d3q19::Q;
 use crate::lattice::grid::Dims;
 use crate::scene::optics::Band;
 use crate::scene::Scene;
-use crate::solve::SteadySolver;
 use density::{deposit, leaf_points, to_density};
 
 /// The world lattice: node (0, 0, 0) at `origin`, cubic cells of `cell` metres.
@@ -228,36 +227,18 @@ fn coarse_settings(scene: &Scene, dims: Dims) -> BakeSettings {
     }
 }
 
-/// Loads from the cache or solves (total density, luminance) the coarse problem `input`.
-fn cached(
-    input: &BakeInput,
-    s: &BakeSettings,
-    cache: &Path,
-    solver: &mut dyn SteadySolver,
-    solves: &mut usize,
-    on_unit: &mut dyn FnMut(),
-) -> Result<Bake> {
-    let path = cache.join(format!("coarse-total-{:016x}.bake", key(input, s)));
-    if let Ok(b) = Bake::load_expecting(&path, input, s) {
-        if b.header.quantity == "total density" {
-            return Ok(b);
-        }
-    }
-    let b = bake_quantity(input, s, solver, Quantity::Total, |_| on_unit())?;
-    *solves += Q;
-    b.save(&path)?;
-    Ok(b)
+/// The grid's layout and its coarse problems: the forest's, then each instance's alone.
+pub struct Layout {
+    pub grid: WorldGrid,
+    pub nu: Vec<f32>,
+    pub regions: Vec<Region>,
+    /// Coarse problems and their cache paths: forest first, then one per scene instance.
+    pub problems: Vec<(BakeInput, BakeSettings, PathBuf)>,
 }
 
-/// Builds the density, and bakes (or loads) the forest's and every instance's coarse solutions.
-/// `on_unit` is told after each coarse solve.
-pub fn build(
-    scene: &Scene,
-    cache: &Path,
-    solver: &mut dyn SteadySolver,
-    mut on_unit: impl FnMut(),
-) -> Result<GlobalGrid> {
-    let t = Instant::now();
+/// Builds the density of the forest and of every instance alone (cheap: a few splats per
+/// fine node), and names each coarse bake's place in the cache.
+pub fn layout(scene: &Scene, cache: &Path) -> Result<Layout> {
     let cell = scene
         .config
         .lighting
@@ -282,52 +263,98 @@ pub fn build(
         );
     }
     let nu = to_density(&area, grid.cell);
-    let settings = coarse_settings(scene, grid.dims);
-    let input = |name: &str, dims: Dims, nu: Vec<f32>, m: DMat4| BakeInput {
-        model: name.into(),
-        dims,
-        nu,
-        wood_share: None,
-        model_to_lattice: m.as_mat4(),
+    let problem = |name: String, dims: Dims, nu: Vec<f32>, m: DMat4| {
+        let input = BakeInput {
+            model: name,
+            dims,
+            nu,
+            wood_share: None,
+            model_to_lattice: m.as_mat4(),
+        };
+        let s = coarse_settings(scene, dims);
+        let path = cache.join(format!("coarse-total-{:016x}.bake", key(&input, &s)));
+        (input, s, path)
     };
-    let mut solves = 0;
-    let world_in = input(
-        "coarse:forest",
+    let mut problems = vec![problem(
+        "coarse:forest".into(),
         grid.dims,
         nu.clone(),
         grid.world_to_lattice(),
-    );
-    let world = cached(
-        &world_in,
-        &settings,
-        cache,
-        solver,
-        &mut solves,
-        &mut on_unit,
-    )?;
-    let mut alone = Vec::new();
+    )];
+    let mut regions = Vec::new();
     for (k, i) in scene.instances.iter().enumerate() {
         let r = grid.window(scene.instance_bounds(i))?;
         let mut a = vec![0.0f64; r.dims.nodes()];
         deposit(&grid, &r, &points[i.model], i.to_world(), i.scale, &mut a);
-        let s = coarse_settings(scene, r.dims);
-        let inp = input(
-            &format!("coarse:instance {k}"),
+        problems.push(problem(
+            format!("coarse:instance {k}"),
             r.dims,
             to_density(&a, grid.cell),
             grid.region_to_lattice(&r),
-        );
-        alone.push((
-            r,
-            cached(&inp, &s, cache, solver, &mut solves, &mut on_unit)?,
         ));
+        regions.push(r);
     }
-    Ok(GlobalGrid {
+    Ok(Layout {
         grid,
         nu,
-        world,
-        alone,
-        seconds: t.elapsed().as_secs_f64(),
-        solves,
+        regions,
+        problems,
     })
+}
+
+fn usable(path: &Path, input: &BakeInput, s: &BakeSettings) -> Option<Bake> {
+    Bake::load_expecting(path, input, s)
+        .ok()
+        .filter(|b| b.header.quantity == "total density")
+}
+
+impl Layout {
+    /// Jobs for the coarse bakes missing from the cache.
+    pub fn missing(&self) -> Vec<Job> {
+        self.problems
+            .iter()
+            .filter(|(i, s, p)| usable(p, i, s).is_none())
+            .map(|(i, s, p)| Job {
+                label: "global grid".into(),
+                input: i.clone(),
+                settings: s.clone(),
+                quantity: Quantity::Total,
+                path: p.clone(),
+            })
+            .collect()
+    }
+
+    /// Loads every coarse bake (after the missing ones have been run).
+    pub fn load(self, seconds: f64, solves: usize) -> Result<GlobalGrid> {
+        let mut bakes = Vec::new();
+        for (i, s, p) in &self.problems {
+            bakes.push(usable(p, i, s).ok_or_else(|| Error::bad_file(p, "coarse bake missing or unusable after baking (is the cache shared by all ranks?)"))?);
+        }
+        let mut bakes = bakes.into_iter();
+        let world = bakes.next().expect("the forest's bake");
+        Ok(GlobalGrid {
+            grid: self.grid,
+            nu: self.nu,
+            world,
+            alone: self.regions.into_iter().zip(bakes).collect(),
+            seconds,
+            solves,
+        })
+    }
+}
+
+/// Builds the density and bakes (with `runner`) or loads the forest's and every instance's
+/// coarse solutions.
+pub fn build(
+    scene: &Scene,
+    cache: &Path,
+    runner: &mut dyn JobRunner,
+    on_unit: &mut dyn FnMut(&str, usize, usize),
+) -> Result<GlobalGrid> {
+    let t = Instant::now();
+    let layout = layout(scene, cache)?;
+    let jobs = layout.missing();
+    runner.run(&jobs, on_unit)?;
+    let solves = jobs.iter().map(|j| j.units().len()).sum();
+    layout.load(t.elapsed().as_secs_f64(), solves)
 }

@@ -13,13 +13,12 @@ use super::global::{coarse_blend, coarse_buffers};
 use super::layout::{RtFrame, FRAME_BAKED, FRAME_GLOBAL};
 use super::lighting::{bake_set, instance_lights, BakeSet};
 use crate::accel::{build, Accel};
-use crate::bake::cache::{ensure, CachedBake};
-use crate::bake::plan;
+use crate::bake::cache::{plan_model, CachedBake};
+use crate::bake::jobs::{Job, JobRunner, LocalRunner};
+use crate::bake::Bake;
 use crate::error::Result;
 use crate::global::{self, decide, GlobalGrid};
-use crate::lattice::d3q19::Q;
 use crate::scene::Scene;
-use crate::solve::{Backend, TimeStepping};
 
 /// Unit vector toward the sun at compass azimuth `az` and elevation `el`, degrees.
 pub fn sun_direction(az: f64, el: f64) -> DVec3 {
@@ -49,31 +48,48 @@ pub fn needs_bakes(scene: &Scene) -> bool {
     scene.config.lighting.ambient > 0.0 || scene.config.lighting.indirect > 0.0
 }
 
-/// Builds everything a frame needs. `on_bake(model, done, total)` reports bake progress.
+/// Builds everything a frame needs, baking what is missing on this process.
+/// `on_bake(label, done, total)` reports bake progress ("global grid" for the coarse solves).
 pub fn prepare(
     scene: Scene,
     cache: &Path,
     mut on_bake: impl FnMut(&str, usize, usize),
 ) -> Result<Prepared> {
+    prepare_with(scene, cache, &mut LocalRunner::default(), &mut on_bake)
+}
+
+/// [`prepare`] with the missing bakes run by `runner` (e.g. spread over MPI ranks).
+pub fn prepare_with(
+    scene: Scene,
+    cache: &Path,
+    runner: &mut dyn JobRunner,
+    on_bake: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Prepared> {
     let t = Instant::now();
     let accel = build(&scene)?;
     let build_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let mut bakes = Vec::new();
+    let mut bakes: Vec<Option<CachedBake>> = scene.models.iter().map(|_| None).collect();
     if needs_bakes(&scene) {
-        let mut solver = TimeStepping::new(Backend::OpenCl);
         let ambient = scene.config.lighting.ambient > 0.0;
-        for m in &scene.models {
-            let total = plan(&m.bake).solutions.len() * plan(&m.bake).bands;
-            let mut done = 0;
-            let b = ensure(m, ambient, cache, &mut solver, |_| {
-                done += 1;
-                on_bake(&m.name, done, total);
-            })?;
-            bakes.push(Some(b));
+        let plans: Vec<_> = scene
+            .models
+            .iter()
+            .map(|m| plan_model(m, ambient, cache))
+            .collect::<Result<_>>()?;
+        let jobs: Vec<Job> = plans
+            .iter()
+            .filter_map(|p| p.2.as_ref().map(clone_job))
+            .collect();
+        runner.run(&jobs, on_bake)?;
+        for (k, (_, path, job)) in plans.into_iter().enumerate() {
+            let bake = Bake::load(&path)?;
+            bakes[k] = Some(CachedBake {
+                bake,
+                path,
+                baked: job.is_some(),
+            });
         }
-    } else {
-        bakes.extend(scene.models.iter().map(|_| None));
     }
     let set = bake_set(
         &bakes
@@ -83,13 +99,7 @@ pub fn prepare(
     )?;
     let (wanted, mut global_reason) = decide(&scene);
     let global = if wanted && needs_bakes(&scene) {
-        let total = Q * (1 + scene.instances.len());
-        let mut done = 0;
-        let mut solver = TimeStepping::new(Backend::OpenCl);
-        Some(global::build(&scene, cache, &mut solver, || {
-            done += 1;
-            on_bake("global grid", done, total);
-        })?)
+        Some(global::build(&scene, cache, runner, on_bake)?)
     } else {
         if wanted {
             global_reason += "; left out: the frame uses no baked light";
@@ -116,6 +126,16 @@ pub fn prepare(
         build_seconds,
         bake_seconds,
     })
+}
+
+fn clone_job(j: &Job) -> Job {
+    Job {
+        label: j.label.clone(),
+        input: j.input.clone(),
+        settings: j.settings.clone(),
+        quantity: j.quantity,
+        path: j.path.clone(),
+    }
 }
 
 /// What one frame is: image size, samples, seed and sun.

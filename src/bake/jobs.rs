@@ -1,0 +1,74 @@
+//! Bake jobs: what is missing from the cache, as self-contained work (a lattice input, its
+//! settings, what to store, where). A runner makes every job's file exist, on this process
+//! ([`LocalRunner`]) or spread over MPI ranks (dist::MpiRunner); the file is the same either
+//! way, so everything after a runner simply loads from the cache.
+
+use std::path::PathBuf;
+
+use super::{assemble, solve_unit, units, BakeInput, Quantity, Unit};
+use crate::config::BakeSettings;
+use crate::error::Result;
+use crate::solve::{Backend, TimeStepping};
+
+pub struct Job {
+    /// What the progress bar shows ("catalpa", "global grid").
+    pub label: String,
+    pub input: BakeInput,
+    pub settings: BakeSettings,
+    pub quantity: Quantity,
+    pub path: PathBuf,
+}
+
+impl Job {
+    pub fn units(&self) -> Vec<Unit> {
+        units(&self.settings)
+    }
+
+    /// Relative cost of one unit: nodes times the longest edge (steps grow with it).
+    pub fn unit_cost(&self) -> f64 {
+        let d = self.input.dims;
+        d.nodes() as f64 * d.nx.max(d.ny).max(d.nz) as f64
+    }
+}
+
+pub trait JobRunner {
+    /// Runs `jobs`; `on_unit(label, done, total)` is told as units finish (where they run).
+    fn run(&mut self, jobs: &[Job], on_unit: &mut dyn FnMut(&str, usize, usize)) -> Result<()>;
+}
+
+/// Runs every unit here, in order, on one reused OpenCL stepper.
+pub struct LocalRunner {
+    solver: TimeStepping,
+}
+
+impl Default for LocalRunner {
+    fn default() -> Self {
+        LocalRunner {
+            solver: TimeStepping::new(Backend::OpenCl),
+        }
+    }
+}
+
+impl JobRunner for LocalRunner {
+    fn run(&mut self, jobs: &[Job], on_unit: &mut dyn FnMut(&str, usize, usize)) -> Result<()> {
+        let total: usize = jobs.iter().map(|j| j.units().len()).sum();
+        let mut done = 0;
+        for job in jobs {
+            job.settings.validate()?;
+            let mut results = Vec::new();
+            for u in job.units() {
+                results.push(solve_unit(
+                    &job.input,
+                    &job.settings,
+                    job.quantity,
+                    u,
+                    &mut self.solver,
+                )?);
+                done += 1;
+                on_unit(&job.label, done, total);
+            }
+            assemble(&job.input, &job.settings, job.quantity, results)?.save(&job.path)?;
+        }
+        Ok(())
+    }
+}
