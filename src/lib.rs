@@ -38,6 +38,7 @@ pub mod accel;
 pub mod bake;
 pub mod cl;
 pub mod config;
+pub mod dist;
 pub mod error;
 pub mod global;
 pub mod io;

@@ -4,8 +4,13 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 
 pub fn bar(len: u64, what: &str) -> ProgressBar {
+    bar_on(true, len, what)
+}
+
+/// A bar shown only if `show` (rank 0 of an MPI job) and stderr is a terminal.
+pub fn bar_on(show: bool, len: u64, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);
-    if !std::io::stderr().is_terminal() {
+    if !show || !std::io::stderr().is_terminal() {
         bar.set_draw_target(ProgressDrawTarget::hidden());
     }
     bar.set_style(

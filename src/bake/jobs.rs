@@ -10,6 +10,7 @@ use crate::config::BakeSettings;
 use crate::error::Result;
 use crate::solve::{Backend, TimeStepping};
 
+#[derive(Clone)]
 pub struct Job {
     /// What the progress bar shows ("catalpa", "global grid").
     pub label: String,

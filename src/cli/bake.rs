@@ -1,4 +1,6 @@
-//! `forestcl bake`: the base solutions of the built-in crown, the main job until scenes exist.
+//! `forestcl bake [SCENE]`: a scene's bakes into the cache (its plant models, and the global
+//! grid when the scene uses it), spread over MPI ranks under mpirun; without a scene, the
+//! built-in crown into one file.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -12,6 +14,11 @@ use forestcl::voxels::builtin::builtin_crown;
 
 #[derive(Args)]
 pub struct BakeArgs {
+    /// Scene TOML: bake its models (and global grid) into the cache.
+    scene: Option<PathBuf>,
+    /// Bake cache folder for a scene (default: $FORESTCL_CACHE, else ~/.cache/forestcl).
+    #[arg(long)]
+    cache: Option<PathBuf>,
     /// Nodes on the longest edge (default from the config: 128).
     #[arg(long)]
     size: Option<usize>,
@@ -27,6 +34,9 @@ pub struct BakeArgs {
 }
 
 pub fn run(a: BakeArgs) -> anyhow::Result<()> {
+    if let Some(scene) = a.scene.clone() {
+        return super::ranks::with_ranks(|comm| bake_scene(&scene, &a, comm));
+    }
     let mut cfg = match &a.config {
         Some(p) => Config::load(p)?,
         None => Config::default(),
@@ -111,5 +121,86 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
         png.display(),
         stats.display()
     );
+    Ok(())
+}
+
+fn bake_scene(
+    path: &std::path::Path,
+    a: &BakeArgs,
+    comm: &forestcl::dist::Comm,
+) -> anyhow::Result<()> {
+    use forestcl::bake::cache::{cache_dir, plan_model};
+    use forestcl::bake::jobs::{Job, JobRunner, LocalRunner};
+    let mut scene = forestcl::scene::Scene::load(path)?;
+    if let Some(n) = a.size {
+        for m in &mut scene.models {
+            m.bake.size = n;
+        }
+    }
+    let cache = cache_dir(a.cache.as_deref());
+    let root = comm.is_root();
+    let t = Instant::now();
+    let ambient = scene.config.lighting.ambient > 0.0;
+    let plans: Vec<_> = scene
+        .models
+        .iter()
+        .map(|m| plan_model(m, ambient, &cache))
+        .collect::<forestcl::error::Result<_>>()?;
+    let jobs: Vec<Job> = plans.iter().filter_map(|p| p.2.clone()).collect();
+    let units: usize = jobs.iter().map(|j| j.units().len()).sum();
+    if root {
+        println!(
+            "{}: {} of {} models to bake ({units} solves) on {} rank(s), cache {}",
+            scene.source,
+            jobs.len(),
+            scene.models.len(),
+            comm.size,
+            cache.display()
+        );
+    }
+    let bar = forestcl::progress::bar_on(root, units.max(1) as u64, "bake");
+    let mut runner: Box<dyn JobRunner + '_> = if comm.size > 1 {
+        Box::new(forestcl::dist::bake::MpiRunner::new(comm))
+    } else {
+        Box::new(LocalRunner::default())
+    };
+    let mut progress = |label: &str, done: usize, total: usize| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(label.to_string());
+    };
+    runner.run(&jobs, &mut progress)?;
+    super::ranks::injected_failure(comm, "bake")?;
+    let (global, reason) = forestcl::global::decide(&scene);
+    let grid = if global {
+        Some(forestcl::global::build(
+            &scene,
+            &cache,
+            runner.as_mut(),
+            &mut progress,
+        )?)
+    } else {
+        None
+    };
+    bar.finish_and_clear();
+    if root {
+        for (m, (_, p, job)) in scene.models.iter().zip(&plans) {
+            println!(
+                "  {}: {} {}",
+                m.name,
+                if job.is_some() { "baked" } else { "cached" },
+                p.display()
+            );
+        }
+        match grid {
+            Some(g) => println!(
+                "  global grid: {} coarse solves run, {} instances ({reason})",
+                g.solves,
+                scene.instances.len()
+            ),
+            None => println!("  global grid: not needed ({reason})"),
+        }
+        println!("done in {:.1} s", t.elapsed().as_secs_f64());
+    }
     Ok(())
 }

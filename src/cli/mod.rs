@@ -5,6 +5,7 @@ mod global;
 mod info;
 mod lattice;
 mod plant;
+mod ranks;
 mod render;
 mod scene;
 mod voxelize;

@@ -6,7 +6,11 @@ use std::time::Instant;
 
 use clap::Args;
 use forestcl::bake::cache::cache_dir;
-use forestcl::render::job::{prepare, tiles, FrameSpec};
+use forestcl::bake::jobs::{JobRunner, LocalRunner};
+use forestcl::dist::bake::MpiRunner;
+use forestcl::dist::tiles::{render_frame, Schedule};
+use forestcl::dist::Comm;
+use forestcl::render::job::{prepare_with, tiles, FrameSpec};
 use forestcl::render::output::{write_exr, write_png};
 use forestcl::scene::{Scene, LAYERS};
 
@@ -45,6 +49,10 @@ pub struct RenderArgs {
     /// Skip the PNG preview.
     #[arg(long)]
     pub no_preview: bool,
+    /// How tiles are shared among MPI ranks: static (interleaved) or dynamic (handed out by
+    /// rank 0). Without mpirun there is one rank.
+    #[arg(long, default_value = "dynamic")]
+    pub schedule: Schedule,
 }
 
 pub fn parse_pair<T: std::str::FromStr>(s: &str) -> Result<(T, T), String> {
@@ -74,7 +82,12 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
 }
 
 pub fn run(a: RenderArgs) -> anyhow::Result<()> {
+    super::ranks::with_ranks(|comm| render(a, comm))
+}
+
+fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     let t_all = Instant::now();
+    let root = comm.is_root();
     let mut scene = match &a.scene {
         Some(p) => Scene::load(p)?,
         None => Scene::builtin()?,
@@ -115,8 +128,9 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| scene.resolve(&scene.config.output.path));
     let cache = cache_dir(a.cache.as_deref());
-    println!(
-        "{}: {} models, {} instances; {}x{} at {} spp, sun azimuth {:.1} elevation {:.1}",
+    if root {
+        println!(
+        "{}: {} models, {} instances; {}x{} at {} spp, sun azimuth {:.1} elevation {:.1}; {} rank(s)",
         scene.source,
         scene.models.len(),
         scene.instances.len(),
@@ -124,11 +138,18 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
         spec.height,
         spec.spp,
         spec.sun_azimuth,
-        spec.sun_elevation
+        spec.sun_elevation,
+        comm.size
     );
-    let bar = forestcl::progress::bar(1, "bake");
+    }
+    let bar = forestcl::progress::bar_on(root, 1, "bake");
     let mut current = String::new();
-    let prep = prepare(scene, &cache, |model, done, total| {
+    let mut runner: Box<dyn JobRunner + '_> = if comm.size > 1 {
+        Box::new(MpiRunner::new(comm))
+    } else {
+        Box::new(LocalRunner::default())
+    };
+    let prep = prepare_with(scene, &cache, runner.as_mut(), &mut |model, done, total| {
         if model != current {
             current = model.to_string();
             bar.set_length(total as u64);
@@ -139,33 +160,41 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
     });
     bar.finish_and_clear();
     let mut prep = prep?;
-    match &prep.global {
-        Some(g) => println!(
-            "  global grid: {}x{}x{} cells of {:.2} m, {} ({:.1} s, {} coarse solves run)",
-            g.grid.dims.nx,
-            g.grid.dims.ny,
-            g.grid.dims.nz,
-            g.grid.cell,
-            prep.global_reason,
-            g.seconds,
-            g.solves
-        ),
-        None => println!("  global grid: off ({})", prep.global_reason),
-    }
-    for (m, b) in prep.scene.models.iter().zip(&prep.bakes) {
-        if let Some(b) = b {
-            println!(
-                "  {}: {} {}",
-                m.name,
-                if b.baked { "baked into" } else { "loaded" },
-                b.path.display()
-            );
+    super::ranks::injected_failure(comm, "render")?;
+    if root {
+        match &prep.global {
+            Some(g) => println!(
+                "  global grid: {}x{}x{} cells of {:.2} m, {} ({:.1} s, {} coarse solves run)",
+                g.grid.dims.nx,
+                g.grid.dims.ny,
+                g.grid.dims.nz,
+                g.grid.cell,
+                prep.global_reason,
+                g.seconds,
+                g.solves
+            ),
+            None => println!("  global grid: off ({})", prep.global_reason),
+        }
+        for (m, b) in prep.scene.models.iter().zip(&prep.bakes) {
+            if let Some(b) = b {
+                println!(
+                    "  {}: {} {}",
+                    m.name,
+                    if b.baked { "baked into" } else { "loaded" },
+                    b.path.display()
+                );
+            }
         }
     }
     let list = tiles(spec.width, spec.height, a.tile);
-    let bar = forestcl::progress::bar(list.len() as u64, "render");
+    let bar = forestcl::progress::bar_on(root, list.len() as u64, "render");
     let t = Instant::now();
-    let (img, timing) = prep.render(&spec, &list, |_| bar.inc(1))?;
+    let Some((img, timing)) = render_frame(comm, &mut prep, &spec, &list, a.schedule, &mut |_| {
+        bar.inc(1)
+    })?
+    else {
+        return Ok(());
+    };
     let frame_s = t.elapsed().as_secs_f64();
     bar.finish_and_clear();
     write_exr(&out, &img, &layers)?;
@@ -182,7 +211,7 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
         .map(|i| prep.scene.models[i.model].geometry.mesh.triangles.len() as u64)
         .sum();
     println!(
-        "timing: build {:.2} s (BLAS {:.2}, TLAS {:.3}), bakes {:.1} s, frame {:.2} s (trace {:.2}, shade {:.2}), {:.2} Mrays/s over {:.1} M instanced triangles; total {:.1} s",
+        "timing: build {:.2} s (BLAS {:.2}, TLAS {:.3}), bakes {:.1} s, frame {:.2} s (rank 0: trace {:.2}, shade {:.2}, {:.2} Mrays/s) over {:.1} M instanced triangles; total {:.1} s",
         prep.build_seconds,
         prep.accel.blas_seconds,
         prep.accel.tlas_seconds,

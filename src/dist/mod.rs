@@ -1,0 +1,166 @@
+//! MPI distribution (rsmpi over Open MPI). Ranks split bake units and image tiles; rank 0
+//! gathers and writes. Without mpirun the binary is one rank and MPI is not initialised at all.
+//!
+//! Rules: every message is bytes with a tag; MPI is called from the main thread only (rayon
+//! and PoCL threads never touch it: `Threading::Funneled`); a failing rank calls MPI_Abort so
+//! no rank waits forever; only rank 0 writes outputs, to a temporary name renamed when complete.
+
+pub mod bake;
+pub mod tiles;
+
+use mpi::topology::{Communicator, SimpleCommunicator};
+use mpi::traits::*;
+
+use crate::error::{Error, Result};
+
+pub const TAG_UNIT: i32 = 11;
+pub const TAG_TILE_REQUEST: i32 = 21;
+pub const TAG_TILE_GRANT: i32 = 22;
+pub const TAG_TILES: i32 = 23;
+
+/// The ranks of this job.
+pub struct Comm {
+    world: Option<SimpleCommunicator>,
+    _universe: Option<mpi::environment::Universe>,
+    pub rank: usize,
+    pub size: usize,
+    /// Rank among the ranks on this node, and how many share it.
+    pub local_rank: usize,
+    pub local_size: usize,
+}
+
+/// True when started by an MPI launcher (mpirun, srun with PMI/PMIx).
+pub fn launched_by_mpi() -> bool {
+    [
+        "OMPI_COMM_WORLD_SIZE",
+        "PMI_SIZE",
+        "PMIX_RANK",
+        "SLURM_PMIX_MAPPING_SERV",
+    ]
+    .iter()
+    .any(|v| std::env::var_os(v).is_some())
+}
+
+impl Comm {
+    /// One rank, no MPI.
+    pub fn single() -> Self {
+        Comm {
+            world: None,
+            _universe: None,
+            rank: 0,
+            size: 1,
+            local_rank: 0,
+            local_size: 1,
+        }
+    }
+
+    /// MPI when launched by mpirun, else a single rank.
+    pub fn from_env() -> Result<Self> {
+        if !launched_by_mpi() {
+            return Ok(Self::single());
+        }
+        let (universe, _) =
+            mpi::initialize_with_threading(mpi::Threading::Funneled).ok_or_else(|| {
+                Error::invalid(
+                    "MPI",
+                    "initialisation",
+                    "MPI was already initialised in this process",
+                )
+            })?;
+        let world = universe.world();
+        let local = world.split_shared(world.rank());
+        Ok(Comm {
+            rank: world.rank() as usize,
+            size: world.size() as usize,
+            local_rank: local.rank() as usize,
+            local_size: local.size() as usize,
+            world: Some(world),
+            _universe: Some(universe),
+        })
+    }
+
+    pub fn is_root(&self) -> bool {
+        self.rank == 0
+    }
+
+    fn w(&self) -> &SimpleCommunicator {
+        self.world
+            .as_ref()
+            .expect("point-to-point calls need more than one rank")
+    }
+
+    pub fn barrier(&self) {
+        if let Some(w) = &self.world {
+            w.barrier();
+        }
+    }
+
+    /// Ends the whole job: every rank stops, mpirun exits non-zero.
+    pub fn abort(&self, code: i32) -> ! {
+        match &self.world {
+            Some(w) if self.size > 1 => w.abort(code),
+            _ => std::process::exit(code),
+        }
+    }
+
+    pub fn send(&self, to: usize, tag: i32, bytes: &[u8]) {
+        self.w()
+            .process_at_rank(to as i32)
+            .send_with_tag(bytes, tag);
+    }
+
+    pub fn recv_any(&self, tag: i32) -> (usize, Vec<u8>) {
+        let (v, st) = self.w().any_process().receive_vec_with_tag::<u8>(tag);
+        (st.source_rank() as usize, v)
+    }
+
+    pub fn recv_from(&self, from: usize, tag: i32) -> Vec<u8> {
+        self.w()
+            .process_at_rank(from as i32)
+            .receive_vec_with_tag::<u8>(tag)
+            .0
+    }
+
+    /// A message with `tag` if one is waiting.
+    pub fn try_recv_any(&self, tag: i32) -> Option<(usize, Vec<u8>)> {
+        self.w().any_process().immediate_probe_with_tag(tag)?;
+        Some(self.recv_any(tag))
+    }
+
+    /// Rank `root`'s bytes on every rank.
+    pub fn broadcast(&self, root: usize, bytes: &mut Vec<u8>) {
+        let Some(w) = &self.world else { return };
+        let r = w.process_at_rank(root as i32);
+        let mut len = bytes.len() as u64;
+        r.broadcast_into(&mut len);
+        bytes.resize(len as usize, 0);
+        if len > 0 {
+            r.broadcast_into(&mut bytes[..]);
+        }
+    }
+}
+
+/// With several OpenCL devices on a node and no FORESTCL_DEVICE, rank k of the node takes
+/// device k modulo their number. Call before the OpenCL runtime is first used.
+pub fn choose_device(comm: &Comm) {
+    if comm.local_size < 2 || std::env::var_os(crate::cl::runtime::DEVICE_ENV).is_some() {
+        return;
+    }
+    if let Ok(devs) = crate::cl::list_devices() {
+        if devs.len() > 1 {
+            std::env::set_var(
+                crate::cl::runtime::DEVICE_ENV,
+                (comm.local_rank % devs.len()).to_string(),
+            );
+        }
+    }
+}
+
+/// MPI_Abort on the world communicator, for panic hooks that hold no [`Comm`].
+///
+/// # Safety
+/// MPI must be initialised.
+pub unsafe fn abort_world(code: i32) -> ! {
+    mpi::ffi::MPI_Abort(mpi::ffi::RSMPI_COMM_WORLD, code);
+    std::process::exit(code)
+}
