@@ -48,6 +48,9 @@ pub fn assign(jobs: &[Job], ranks: usize) -> Vec<Vec<(usize, usize)>> {
     out
 }
 
+/// A solved unit: its field and statistics.
+type Solved = (Vec<f32>, SolveStat);
+
 fn encode(job: usize, unit: usize, field: &[f32], s: &SolveStat) -> Vec<u8> {
     let mut v = Vec::with_capacity(40 + 4 * field.len());
     for x in [
@@ -111,7 +114,7 @@ impl JobRunner for MpiRunner<'_> {
         }
         let plan = assign(jobs, comm.size);
         let total: usize = plan.iter().map(|p| p.len()).sum();
-        let mut results: Vec<Vec<Option<(Vec<f32>, SolveStat)>>> =
+        let mut results: Vec<Vec<Option<Solved>>> =
             jobs.iter().map(|j| vec![None; j.units().len()]).collect();
         let mut done = 0;
         let mut outgoing = Vec::new();

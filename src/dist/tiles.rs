@@ -40,7 +40,7 @@ pub fn render_frame(
     on_tile: &mut dyn FnMut(usize),
 ) -> Result<Option<(Pixels, Timing)>> {
     if comm.size == 1 {
-        return prep.render(f, tiles, |k| on_tile(k)).map(Some);
+        return prep.render(f, tiles, on_tile).map(Some);
     }
     let sun_up = prep.set_frame(f)?;
     let mut timing = Timing::default();
