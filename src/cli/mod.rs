@@ -1,5 +1,6 @@
 //! Command definitions; each subcommand's work lives in its own file.
 
+mod animate;
 mod bake;
 mod global;
 mod info;
@@ -42,6 +43,8 @@ enum Command {
     /// The coarse global grid for plant-plant occlusion: build it, or compare frames with it.
     #[command(subcommand)]
     Global(global::GlobalCommand),
+    /// Render a sun animation along the scene's [animation] path (farm friendly).
+    Animate(animate::AnimateArgs),
     /// Scene files: check and summarise.
     #[command(subcommand)]
     Scene(scene::SceneCommand),
@@ -62,6 +65,7 @@ pub fn run() -> anyhow::Result<()> {
         Command::Plant(a) => plant::run(a),
         Command::Render(a) => render::run(a),
         Command::Scene(c) => scene::run(c),
+        Command::Animate(a) => animate::run(a),
         Command::Global(c) => global::run(c),
         Command::Voxelize(a) => voxelize::run(a),
     }

@@ -32,6 +32,7 @@ pub struct Config {
     pub sky: SkyDef,
     pub lighting: LightingDef,
     pub output: OutputDef,
+    pub animation: AnimationDef,
 }
 
 impl Config {

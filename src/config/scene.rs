@@ -262,6 +262,40 @@ impl Default for LightingDef {
     }
 }
 
+/// `[animation]`: the sun path of `forestcl animate`. Without keyframes, the paper's path:
+/// `frames` positions spanning 90 degrees about the zenith, in the vertical plane through
+/// compass bearing `azimuth` (from 45 degrees above the opposite horizon, over the zenith, to
+/// 45 degrees above `azimuth`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AnimationDef {
+    /// Frames in the animation (numbered from 1). Default 24.
+    pub frames: u32,
+    /// Bearing of the paper's arc. Default 90 (east).
+    pub azimuth: f64,
+    /// Sun keyframes, interpolated linearly in azimuth (the short way) and elevation.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub keyframes: Vec<SunKey>,
+}
+
+impl Default for AnimationDef {
+    fn default() -> Self {
+        AnimationDef {
+            frames: 24,
+            azimuth: 90.0,
+            keyframes: Vec::new(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SunKey {
+    pub frame: u32,
+    pub azimuth: f64,
+    pub elevation: f64,
+}
+
 /// `[output]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

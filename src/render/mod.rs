@@ -1,6 +1,7 @@
 //! The relighting renderer: camera rays, packet tracing on the device, shading with the baked
 //! base solutions, and image output.
 
+pub mod animation;
 pub mod camera;
 pub mod frame;
 pub mod global;

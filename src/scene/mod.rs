@@ -336,6 +336,35 @@ fn validate(c: &Config) -> Result<()> {
             ));
         }
     }
+    let a = &c.animation;
+    if a.frames == 0 {
+        return Err(Error::invalid(
+            "animation.frames",
+            0,
+            "need at least one frame",
+        ));
+    }
+    finite("animation.azimuth", &[a.azimuth])?;
+    for (k, key) in a.keyframes.iter().enumerate() {
+        finite(
+            &format!("animation.keyframes[{k}]"),
+            &[key.azimuth, key.elevation],
+        )?;
+        if !(-90.0..=90.0).contains(&key.elevation) || key.frame == 0 {
+            return Err(Error::invalid(
+                &format!("animation.keyframes[{k}]"),
+                format!("frame {}, elevation {}", key.frame, key.elevation),
+                "frames start at 1 and elevations lie in [-90, 90]",
+            ));
+        }
+        if k > 0 && key.frame <= a.keyframes[k - 1].frame {
+            return Err(Error::invalid(
+                &format!("animation.keyframes[{k}].frame"),
+                key.frame,
+                "keyframes must be in increasing frame order",
+            ));
+        }
+    }
     let o = &c.output;
     if o.size.iter().any(|&v| v == 0 || v > 16384) {
         return Err(Error::invalid(
