@@ -49,9 +49,13 @@ pub struct RenderArgs {
     /// Skip the PNG preview.
     #[arg(long)]
     pub no_preview: bool,
-    /// How tiles are shared among MPI ranks: static (interleaved) or dynamic (handed out by
-    /// rank 0). Without mpirun there is one rank.
-    #[arg(long, default_value = "dynamic")]
+    /// Render the frame this many times and report the median frame time (benchmarks).
+    #[arg(long, default_value_t = 1)]
+    pub repeat: usize,
+    /// How tiles are shared among MPI ranks: static (interleaved; the default, measured faster
+    /// here: docs/distributed.md) or dynamic (handed out by rank 0). Without mpirun there is
+    /// one rank.
+    #[arg(long, default_value = "static")]
     pub schedule: Schedule,
 }
 
@@ -188,14 +192,21 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     }
     let list = tiles(spec.width, spec.height, a.tile);
     let bar = forestcl::progress::bar_on(root, list.len() as u64, "render");
-    let t = Instant::now();
-    let Some((img, timing)) = render_frame(comm, &mut prep, &spec, &list, a.schedule, &mut |_| {
-        bar.inc(1)
-    })?
-    else {
+    // With --repeat K the frame is rendered K times (same image) and the median time reported:
+    // the first render of a process also compiles kernels for new work sizes.
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..a.repeat.max(1) {
+        bar.set_position(0);
+        let t = Instant::now();
+        last = render_frame(comm, &mut prep, &spec, &list, a.schedule, &mut |_| bar.inc(1))?;
+        times.push(t.elapsed().as_secs_f64());
+    }
+    let Some((img, timing)) = last else {
         return Ok(());
     };
-    let frame_s = t.elapsed().as_secs_f64();
+    times.sort_by(|x, y| x.partial_cmp(y).unwrap());
+    let frame_s = times[times.len() / 2];
     bar.finish_and_clear();
     write_exr(&out, &img, &layers)?;
     let mut wrote = vec![out.display().to_string()];
@@ -211,7 +222,7 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
         .map(|i| prep.scene.models[i.model].geometry.mesh.triangles.len() as u64)
         .sum();
     println!(
-        "timing: build {:.2} s (BLAS {:.2}, TLAS {:.3}), bakes {:.1} s, frame {:.2} s (rank 0: trace {:.2}, shade {:.2}, {:.2} Mrays/s) over {:.1} M instanced triangles; total {:.1} s",
+        "timing: build {:.2} s (BLAS {:.2}, TLAS {:.3}), bakes {:.1} s, frame {:.4} s (rank 0: trace {:.2}, shade {:.2}, {:.2} Mrays/s) over {:.1} M instanced triangles; total {:.1} s",
         prep.build_seconds,
         prep.accel.blas_seconds,
         prep.accel.tlas_seconds,
