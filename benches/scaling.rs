@@ -22,13 +22,25 @@ fn mpirun(np: usize, args: &[&str], cache: &Path) -> (f64, String) {
     let mut c = Command::new("mpirun");
     // One core per rank: each rank and all its threads bound to its own core (4 ranks share
     // the 2 cores, overload allowed).
-    c.args(["-np", &np.to_string(), "--map-by", "core", "--bind-to", "core:overload-allowed"]).arg(env!("CARGO_BIN_EXE_forestcl")).args(args);
+    c.args([
+        "-np",
+        &np.to_string(),
+        "--map-by",
+        "core",
+        "--bind-to",
+        "core:overload-allowed",
+    ])
+    .arg(env!("CARGO_BIN_EXE_forestcl"))
+    .args(args);
     for (k, v) in [
         ("OMPI_ALLOW_RUN_AS_ROOT", "1"),
         ("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1"),
         ("OMPI_MCA_rmaps_base_oversubscribe", "1"),
         ("OMPI_MCA_btl_vader_single_copy_mechanism", "none"),
-        ("OMPI_MCA_hwloc_base_binding_policy", "core:overload-allowed"),
+        (
+            "OMPI_MCA_hwloc_base_binding_policy",
+            "core:overload-allowed",
+        ),
         ("POCL_MAX_PTHREAD_COUNT", "1"),
         ("RAYON_NUM_THREADS", "1"),
     ] {
@@ -37,14 +49,26 @@ fn mpirun(np: usize, args: &[&str], cache: &Path) -> (f64, String) {
     c.env("FORESTCL_CACHE", cache);
     let t = Instant::now();
     let o = c.output().expect("mpirun");
-    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-    assert!(o.status.success(), "mpirun -np {np} {args:?} failed:\n{text}");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        o.status.success(),
+        "mpirun -np {np} {args:?} failed:\n{text}"
+    );
     (t.elapsed().as_secs_f64(), text)
 }
 
 fn frame_seconds(out: &str) -> f64 {
     let at = out.find(", frame ").expect("timing line") + 8;
-    out[at..].split_whitespace().next().unwrap().parse().unwrap()
+    out[at..]
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap()
 }
 
 fn main() {
@@ -52,7 +76,8 @@ fn main() {
     let work = std::env::temp_dir().join(format!("forestcl-scaling-{}", std::process::id()));
     std::fs::create_dir_all(&work).unwrap();
     // The canopy with plant lattices of 40, so that the 1-rank bake stays around a minute.
-    let text = std::fs::read_to_string(root.join("scenes/canopy.toml")).unwrap() + "\n[bake]\nsize = 40\n";
+    let text =
+        std::fs::read_to_string(root.join("scenes/canopy.toml")).unwrap() + "\n[bake]\nsize = 40\n";
     let scene = work.join("canopy40.toml");
     std::fs::write(&scene, text).unwrap();
     let scene_s = scene.to_str().unwrap();
@@ -60,7 +85,11 @@ fn main() {
     // Warm-up: PoCL compiles a kernel for every new work-group shape on first launch and caches
     // it on disk; without this the first configuration measured would pay for all of them.
     let warm = work.join("warm");
-    mpirun(1, &["bake", scene_s, "--cache", warm.to_str().unwrap()], &warm);
+    mpirun(
+        1,
+        &["bake", scene_s, "--cache", warm.to_str().unwrap()],
+        &warm,
+    );
     // Two interleaved rounds; each figure is the better (lower) of its two runs, since the
     // machine is shared and noise only ever adds time.
     let mut bake = vec![f64::INFINITY; ranks.len()];
@@ -68,7 +97,11 @@ fn main() {
     for round in 0..2 {
         for (i, &np) in ranks.iter().enumerate() {
             let cache = work.join(format!("bake{np}-{round}"));
-            let (s, _) = mpirun(np, &["bake", scene_s, "--cache", cache.to_str().unwrap()], &cache);
+            let (s, _) = mpirun(
+                np,
+                &["bake", scene_s, "--cache", cache.to_str().unwrap()],
+                &cache,
+            );
             println!("round {round}: bake on {np} rank(s): {s:.1} s");
             bake[i] = bake[i].min(s);
             let _ = std::fs::remove_dir_all(&cache);
@@ -78,7 +111,25 @@ fn main() {
                 let out = work.join(format!("r{np}{sched}.exr"));
                 let (_, text) = mpirun(
                     np,
-                    &["render", scene_s, "--size", "512x512", "--spp", "1", "--tile", "32", "--repeat", "5", "--schedule", sched, "--cache", warm.to_str().unwrap(), "-o", out.to_str().unwrap(), "--no-preview"],
+                    &[
+                        "render",
+                        scene_s,
+                        "--size",
+                        "512x512",
+                        "--spp",
+                        "1",
+                        "--tile",
+                        "32",
+                        "--repeat",
+                        "5",
+                        "--schedule",
+                        sched,
+                        "--cache",
+                        warm.to_str().unwrap(),
+                        "-o",
+                        out.to_str().unwrap(),
+                        "--no-preview",
+                    ],
                     &warm,
                 );
                 render[i][k] = render[i][k].min(frame_seconds(&text));
@@ -86,9 +137,30 @@ fn main() {
             println!("round {round}: render on {np} rank(s): static {:.3} s, dynamic {:.3} s per frame (best so far)", render[i][0], render[i][1]);
         }
     }
-    let note = |np: usize| if np > 2 { " (oversubscribed: 4 ranks on 2 cores)" } else { "" };
-    println!("\nStrong scaling, canopy scene ({} instances), this machine: 2 cores", 42);
-    println!("{:>6} {:>10} {:>8} {:>7} | {:>12} {:>8} {:>7} | {:>12} {:>8} {:>7}", "ranks", "bake s", "speedup", "eff", "static s/fr", "speedup", "eff", "dynamic s/fr", "speedup", "eff");
+    let note = |np: usize| {
+        if np > 2 {
+            " (oversubscribed: 4 ranks on 2 cores)"
+        } else {
+            ""
+        }
+    };
+    println!(
+        "\nStrong scaling, canopy scene ({} instances), this machine: 2 cores",
+        42
+    );
+    println!(
+        "{:>6} {:>10} {:>8} {:>7} | {:>12} {:>8} {:>7} | {:>12} {:>8} {:>7}",
+        "ranks",
+        "bake s",
+        "speedup",
+        "eff",
+        "static s/fr",
+        "speedup",
+        "eff",
+        "dynamic s/fr",
+        "speedup",
+        "eff"
+    );
     let mut csv = String::from("ranks,oversubscribed,bake_s,bake_speedup,bake_eff,static_s,static_speedup,static_eff,dynamic_s,dynamic_speedup,dynamic_eff\n");
     for (i, &np) in ranks.iter().enumerate() {
         let sp = |base: f64, v: f64| (base / v, base / v / np as f64);
@@ -99,22 +171,45 @@ fn main() {
             "{np:>6} {:>10.1} {bs:>8.2} {:>6.0}% | {:>12.3} {ss:>8.2} {:>6.0}% | {:>12.3} {ds:>8.2} {:>6.0}%{}",
             bake[i], be * 100.0, render[i][0], se * 100.0, render[i][1], de * 100.0, note(np)
         );
-        csv += &format!("{np},{},{:.3},{bs:.3},{be:.3},{:.4},{ss:.3},{se:.3},{:.4},{ds:.3},{de:.3}\n", np > 2, bake[i], render[i][0], render[i][1]);
+        csv += &format!(
+            "{np},{},{:.3},{bs:.3},{be:.3},{:.4},{ss:.3},{se:.3},{:.4},{ds:.3},{de:.3}\n",
+            np > 2,
+            bake[i],
+            render[i][0],
+            render[i][1]
+        );
     }
-    let e2 = [bake[0] / bake[1] / 2.0, render[0][0] / render[1][0] / 2.0, render[0][1] / render[1][1] / 2.0];
+    let e2 = [
+        bake[0] / bake[1] / 2.0,
+        render[0][0] / render[1][0] / 2.0,
+        render[0][1] / render[1][1] / 2.0,
+    ];
     println!("efficiency 1 -> 2 ranks: bake {:.0} %, render static {:.0} %, dynamic {:.0} % (target >= 90 %)", e2[0] * 100.0, e2[1] * 100.0, e2[2] * 100.0);
     let dir = root.join("target/bench");
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("scaling.csv"), &csv).unwrap();
-    let series = |label: &'static str, colour: &'static str, v: Vec<f64>| forestcl::io::svg::Series { label, colour, points: ranks.iter().zip(v).map(|(&n, y)| (n as f64, y)).collect() };
+    let series =
+        |label: &'static str, colour: &'static str, v: Vec<f64>| forestcl::io::svg::Series {
+            label,
+            colour,
+            points: ranks.iter().zip(v).map(|(&n, y)| (n as f64, y)).collect(),
+        };
     let svg = forestcl::io::svg::log_plot(
         "canopy strong scaling (4 ranks: oversubscribed on 2 cores)",
         "MPI ranks",
         "seconds",
         &[
             series("bake (s)", "#1b7837", bake.clone()),
-            series("frame, static tiles (s)", "#2166ac", render.iter().map(|r| r[0]).collect()),
-            series("frame, dynamic tiles (s)", "#b2182b", render.iter().map(|r| r[1]).collect()),
+            series(
+                "frame, static tiles (s)",
+                "#2166ac",
+                render.iter().map(|r| r[0]).collect(),
+            ),
+            series(
+                "frame, dynamic tiles (s)",
+                "#b2182b",
+                render.iter().map(|r| r[1]).collect(),
+            ),
         ],
     );
     std::fs::write(dir.join("scaling.svg"), svg).unwrap();

@@ -1,6 +1,9 @@
 //! The command line as a user runs it: outputs, JSON, and clear errors with a non-zero exit
 //! that leave no partial output behind.
 
+mod common;
+use common::text;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -10,14 +13,6 @@ fn forestcl(args: &[&str], dir: &Path) -> Output {
         .current_dir(dir)
         .output()
         .expect("run forestcl")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 #[test]

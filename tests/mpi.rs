@@ -3,12 +3,25 @@
 //! whole job with a message naming it and no output; animate skips existing frames and resumes
 //! after a kill without leaving a half-written frame.
 
+mod common;
+use common::text;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
 const SCENE: &str = "[bake]\nsize = 20\n[[model]]\nname = \"a\"\npreset = \"small\"\n[[model]]\nname = \"b\"\npreset = \"sapling\"\n\
     [[instance]]\nmodel = \"a\"\n[[instance]]\nmodel = \"b\"\nposition = [2.0, 0.0, 0.0]\nyaw = 40\n\
     [camera]\nposition = [1.0, -7.0, 1.6]\nlook_at = [1.0, 0.0, 1.3]\n[output]\nsize = [120, 72]\nspp = 4\n[animation]\nframes = 8\n";
+
+/// A folder holding the test scene as s.toml, or None (with a message) without mpirun.
+fn with_scene() -> Option<tempfile::TempDir> {
+    if !have_mpirun() {
+        return None;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("s.toml"), SCENE).unwrap();
+    Some(dir)
+}
 
 fn have_mpirun() -> bool {
     let ok = Command::new("mpirun")
@@ -47,21 +60,9 @@ fn mpirun(dir: &Path, np: usize, args: &[&str], env: &[(&str, &str)]) -> Output 
     c.output().unwrap()
 }
 
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
 #[test]
 fn one_two_and_three_ranks_give_identical_bakes_and_images() {
-    if !have_mpirun() {
-        return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("s.toml"), SCENE).unwrap();
+    let Some(dir) = with_scene() else { return };
     for np in [1, 2, 3] {
         let cache = format!("c{np}");
         let o = mpirun(dir.path(), np, &["bake", "s.toml", "--cache", &cache], &[]);
@@ -121,11 +122,7 @@ fn one_two_and_three_ranks_give_identical_bakes_and_images() {
 
 #[test]
 fn a_failing_rank_ends_the_job_cleanly() {
-    if !have_mpirun() {
-        return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("s.toml"), SCENE).unwrap();
+    let Some(dir) = with_scene() else { return };
     let t = std::time::Instant::now();
     let o = mpirun(
         dir.path(),

@@ -199,7 +199,9 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     for _ in 0..a.repeat.max(1) {
         bar.set_position(0);
         let t = Instant::now();
-        last = render_frame(comm, &mut prep, &spec, &list, a.schedule, &mut |_| bar.inc(1))?;
+        last = render_frame(comm, &mut prep, &spec, &list, a.schedule, &mut |_| {
+            bar.inc(1)
+        })?;
         times.push(t.elapsed().as_secs_f64());
     }
     let Some((img, timing)) = last else {

@@ -16,48 +16,28 @@ use crate::error::Result;
 
 pub const LANES: usize = 8;
 
-const TRACE_ARGS: [(&str, &str); 9] = [
-    ("rays", "float*"),
-    ("n", "uint"),
-    ("nodes", "RtNode*"),
-    ("tris", "RtTri*"),
-    ("attrs", "RtTriAttr*"),
-    ("mats", "RtMaterial*"),
-    ("texels", "uint*"),
-    ("insts", "RtInstance*"),
-    ("sc", "RtScene*"),
-];
-const CLOSEST: KernelSig = KernelSig {
-    name: "rt_closest",
-    args: &[
-        TRACE_ARGS[0],
-        TRACE_ARGS[1],
-        TRACE_ARGS[2],
-        TRACE_ARGS[3],
-        TRACE_ARGS[4],
-        TRACE_ARGS[5],
-        TRACE_ARGS[6],
-        TRACE_ARGS[7],
-        TRACE_ARGS[8],
-        ("hit_f", "float*"),
-        ("hit_u", "uint*"),
-    ],
-};
-const OCCLUDED: KernelSig = KernelSig {
-    name: "rt_occluded",
-    args: &[
-        TRACE_ARGS[0],
-        TRACE_ARGS[1],
-        TRACE_ARGS[2],
-        TRACE_ARGS[3],
-        TRACE_ARGS[4],
-        TRACE_ARGS[5],
-        TRACE_ARGS[6],
-        TRACE_ARGS[7],
-        TRACE_ARGS[8],
-        ("occluded", "uint*"),
-    ],
-};
+/// A trace kernel's signature: the shared arguments, then its outputs.
+macro_rules! trace_sig {
+    ($name:expr, $($out:expr),+) => {
+        KernelSig {
+            name: $name,
+            args: &[
+                ("rays", "float*"),
+                ("n", "uint"),
+                ("nodes", "RtNode*"),
+                ("tris", "RtTri*"),
+                ("attrs", "RtTriAttr*"),
+                ("mats", "RtMaterial*"),
+                ("texels", "uint*"),
+                ("insts", "RtInstance*"),
+                ("sc", "RtScene*"),
+                $($out),+
+            ],
+        }
+    };
+}
+const CLOSEST: KernelSig = trace_sig!("rt_closest", ("hit_f", "float*"), ("hit_u", "uint*"));
+const OCCLUDED: KernelSig = trace_sig!("rt_occluded", ("occluded", "uint*"));
 
 /// Rays in the kernels' SoA layout: `data[c * n + i]`, c = ox, oy, oz, dx, dy, dz, tmax.
 #[derive(Clone, Debug)]

@@ -46,3 +46,12 @@ pub fn rel_max_diff(a: &[f32], b: &[f32]) -> f64 {
         .fold(0.0f64, |m, (&x, &y)| m.max((x as f64 - y as f64).abs()));
     d / scale.max(f64::MIN_POSITIVE)
 }
+
+/// A finished command's stdout and stderr together.
+pub fn text(o: &std::process::Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
