@@ -6,9 +6,9 @@
 //!
 //! - Bake: plant models at lattice 40 and the global grid, from an empty cache, wall time of
 //!   `mpirun forestcl bake`.
-//! - Render: 512 x 512 at 1 spp, 32-pixel tiles; median frame time of 5 (`render --repeat 5`),
+//! - Render: 512 x 512 at 1 spp, default 64-pixel tiles; median frame time of 5 (`render --repeat 5`),
 //!   static and dynamic tile schedules.
-//! - A warm-up bake first (PoCL's kernel cache), then two interleaved rounds; the better run counts.
+//! - A warm-up bake first (PoCL kernel cache), then three interleaved rounds; the best run counts.
 //!
 //! Output: a table like the paper's Table 1 (seconds, speedup, efficiency), CSV and SVG in
 //! target/bench/. Target: >= 90 % efficiency from 1 to 2 ranks. Run: `cargo bench --bench scaling`
@@ -90,11 +90,11 @@ fn main() {
         &["bake", scene_s, "--cache", warm.to_str().unwrap()],
         &warm,
     );
-    // Two interleaved rounds; each figure is the better (lower) of its two runs, since the
+    // Three interleaved rounds; each figure is the best (lowest) of its runs, since the
     // machine is shared and noise only ever adds time.
     let mut bake = vec![f64::INFINITY; ranks.len()];
     let mut render: Vec<[f64; 2]> = vec![[f64::INFINITY; 2]; ranks.len()];
-    for round in 0..2 {
+    for round in 0..3 {
         for (i, &np) in ranks.iter().enumerate() {
             let cache = work.join(format!("bake{np}-{round}"));
             let (s, _) = mpirun(
@@ -118,8 +118,6 @@ fn main() {
                         "512x512",
                         "--spp",
                         "1",
-                        "--tile",
-                        "32",
                         "--repeat",
                         "5",
                         "--schedule",
