@@ -37,6 +37,7 @@
 pub mod accel;
 pub mod bake;
 pub mod cl;
+pub mod compress;
 pub mod config;
 pub mod dist;
 pub mod error;
