@@ -79,50 +79,86 @@ impl BakeHeader {
 pub fn write(path: &Path, header: &BakeHeader, payload: &[f32]) -> Result<()> {
     assert_eq!(payload.len(), header.payload_floats());
     let json = serde_json::to_vec(header).expect("bake header serialises");
+    let chunks: Vec<&[u8]> = payload.chunks(1 << 16).map(bytemuck::cast_slice).collect();
+    write_container(path, MAGIC, FORMAT_VERSION, &json, &chunks)
+}
+
+pub fn read(path: &Path) -> Result<(BakeHeader, Vec<f32>)> {
+    let (header, payload) = read_container(path, MAGIC, FORMAT_VERSION, "bake", |json| {
+        let h: BakeHeader =
+            serde_json::from_slice(json).map_err(|e| format!("corrupt header: {e}"))?;
+        let n = h.payload_floats() * 4;
+        Ok((h, n))
+    })?;
+    let payload = payload
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    Ok((header, payload))
+}
+
+/// Writes the container every forestcl data file shares: magic, version, a JSON header, the
+/// payload bytes and an xxh3 checksum of everything before it; atomically.
+pub fn write_container(
+    path: &Path,
+    magic: &[u8; 8],
+    version: u32,
+    json: &[u8],
+    payload: &[&[u8]],
+) -> Result<()> {
     write_atomic_with(path, |w| {
         let mut h = Xxh3::new();
         let mut put = |w: &mut dyn std::io::Write, b: &[u8]| -> std::io::Result<()> {
             h.update(b);
             w.write_all(b)
         };
-        put(w, MAGIC)?;
-        put(w, &FORMAT_VERSION.to_le_bytes())?;
+        put(w, magic)?;
+        put(w, &version.to_le_bytes())?;
         put(w, &(json.len() as u32).to_le_bytes())?;
-        put(w, &json)?;
-        for chunk in payload.chunks(1 << 16) {
-            put(w, bytemuck::cast_slice(chunk))?;
+        put(w, json)?;
+        for chunk in payload {
+            put(w, chunk)?;
         }
         w.write_all(&h.digest().to_le_bytes())
     })
 }
 
-pub fn read(path: &Path) -> Result<(BakeHeader, Vec<f32>)> {
+/// Reads a container written by [`write_container`]. `parse` turns the JSON header into the
+/// caller's header and the payload length it implies; truncated, padded, corrupt, foreign and
+/// other-version files are refused with a message naming the file.
+pub fn read_container<H>(
+    path: &Path,
+    magic: &[u8; 8],
+    version: u32,
+    what: &str,
+    parse: impl FnOnce(&[u8]) -> std::result::Result<(H, usize), String>,
+) -> Result<(H, Vec<u8>)> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let bad = |d: String| Error::bad_file(path, d);
-    if bytes.len() < 16 || &bytes[..8] != MAGIC {
-        return Err(bad("not a forestcl bake file (bad magic)".into()));
+    if bytes.len() < 16 || &bytes[..8] != magic {
+        return Err(bad(format!("not a forestcl {what} file (bad magic)")));
     }
-    let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
-    if version != FORMAT_VERSION {
-        return Err(bad(format!("bake format version {version}, this forestcl reads version {FORMAT_VERSION}: bake again")));
+    let v = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
+    if v != version {
+        return Err(bad(format!(
+            "{what} format version {v}, this forestcl reads version {version}: make it again"
+        )));
     }
     let hlen = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
     let json = bytes
         .get(16..16 + hlen)
         .ok_or_else(|| bad("truncated: the header is cut off".into()))?;
-    let header: BakeHeader =
-        serde_json::from_slice(json).map_err(|e| bad(format!("corrupt header: {e}")))?;
+    let (header, len) = parse(json).map_err(bad)?;
     let start = 16 + hlen;
-    let want = header.payload_floats() * 4 + 8;
-    let have = bytes.len() - start;
+    let (want, have) = (len + 8, bytes.len() - start);
     if have != want {
-        let what = if have < want {
+        let kind = if have < want {
             "truncated"
         } else {
             "has trailing bytes"
         };
         return Err(bad(format!(
-            "{what}: expected {want} bytes after the header, found {have}"
+            "{kind}: expected {want} bytes after the header, found {have}"
         )));
     }
     let end = bytes.len() - 8;
@@ -130,9 +166,5 @@ pub fn read(path: &Path) -> Result<(BakeHeader, Vec<f32>)> {
     if xxhash_rust::xxh3::xxh3_64(&bytes[..end]) != stored {
         return Err(bad("checksum mismatch: the file is corrupt".into()));
     }
-    let payload = bytes[start..end]
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect();
-    Ok((header, payload))
+    Ok((header, bytes[start..end].to_vec()))
 }
