@@ -89,15 +89,7 @@ impl CompressedField {
     /// Trilinear sample at lattice coordinates q (node centres at integers), clamped to the
     /// lattice, from the one block holding floor(q).
     pub fn sample(&self, q: [f64; 3]) -> f32 {
-        let d = self.dims.as_array();
-        let mut base = [0usize; 3];
-        let mut t = [0.0f32; 3];
-        for a in 0..3 {
-            let c = q[a].clamp(0.0, (d[a] - 1) as f64);
-            let f = (c.floor() as usize).min(d[a].saturating_sub(2));
-            base[a] = f;
-            t[a] = (c - f as f64) as f32;
-        }
+        let (base, t) = cell(q, self.dims);
         let b = [base[0] / B, base[1] / B, base[2] / B];
         let v = self.block(b[0] + self.blocks[0] * (b[1] + self.blocks[1] * b[2]));
         let l = [base[0] % B, base[1] % B, base[2] % B];
@@ -118,6 +110,18 @@ impl CompressedField {
     }
 }
 
+/// The lattice node below q (clamped so that its +1 neighbours exist) and q's fractions.
+fn cell(q: [f64; 3], dims: Dims) -> ([usize; 3], [f32; 3]) {
+    let d = dims.as_array();
+    let (mut base, mut t) = ([0usize; 3], [0.0f32; 3]);
+    for a in 0..3 {
+        let c = q[a].clamp(0.0, (d[a] - 1) as f64);
+        base[a] = (c.floor() as usize).min(d[a].saturating_sub(2));
+        t[a] = (c - base[a] as f64) as f32;
+    }
+    (base, t)
+}
+
 /// Trilinear interpolation of the 2^3 values `at(dx, dy, dz)` at fractions `t`.
 fn trilinear(at: impl Fn(usize, usize, usize) -> f32, t: [f32; 3]) -> f32 {
     let lerp = |a: f32, b: f32, s: f32| a + (b - a) * s;
@@ -131,14 +135,7 @@ fn trilinear(at: impl Fn(usize, usize, usize) -> f32, t: [f32; 3]) -> f32 {
 /// Trilinear sample of an uncompressed field, clamped (the reference for the tests).
 pub fn sample_plain(f: &[f32], dims: Dims, q: [f64; 3]) -> f32 {
     let d = dims.as_array();
-    let mut i0 = [0usize; 3];
-    let mut t = [0.0f32; 3];
-    for a in 0..3 {
-        let c = q[a].clamp(0.0, (d[a] - 1) as f64);
-        let f0 = (c.floor() as usize).min(d[a].saturating_sub(2));
-        i0[a] = f0;
-        t[a] = (c - f0 as f64) as f32;
-    }
+    let (i0, t) = cell(q, dims);
     trilinear(
         |dx, dy, dz| {
             f[dims.index(

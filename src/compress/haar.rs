@@ -7,44 +7,29 @@ fn idx(x: usize, y: usize, z: usize) -> usize {
     x + N * (y + N * z)
 }
 
-/// One level on the cube of side `s` (4 or 2) at the block's origin, along each axis.
-fn forward_level(v: &mut [f32; 64], s: usize) {
+/// One level on the cube of side `s` (4 or 2) at the block's origin, along each axis (in
+/// reverse axis order when inverting).
+fn level(v: &mut [f32; 64], s: usize, inverse: bool) {
     let h = s / 2;
-    for axis in 0..3 {
+    let axes = if inverse { [2, 1, 0] } else { [0, 1, 2] };
+    for axis in axes {
         let mut out = *v;
         for a in 0..s {
             for b in 0..s {
+                let at = |i: usize| match axis {
+                    0 => idx(i, a, b),
+                    1 => idx(a, i, b),
+                    _ => idx(a, b, i),
+                };
                 for k in 0..h {
-                    let at = |i: usize| match axis {
-                        0 => idx(i, a, b),
-                        1 => idx(a, i, b),
-                        _ => idx(a, b, i),
-                    };
-                    let (p, q) = (v[at(2 * k)], v[at(2 * k + 1)]);
-                    out[at(k)] = 0.5 * (p + q);
-                    out[at(h + k)] = 0.5 * (p - q);
-                }
-            }
-        }
-        *v = out;
-    }
-}
-
-fn inverse_level(v: &mut [f32; 64], s: usize) {
-    let h = s / 2;
-    for axis in (0..3).rev() {
-        let mut out = *v;
-        for a in 0..s {
-            for b in 0..s {
-                for k in 0..h {
-                    let at = |i: usize| match axis {
-                        0 => idx(i, a, b),
-                        1 => idx(a, i, b),
-                        _ => idx(a, b, i),
-                    };
-                    let (m, d) = (v[at(k)], v[at(h + k)]);
-                    out[at(2 * k)] = m + d;
-                    out[at(2 * k + 1)] = m - d;
+                    let (lo, hi, even, odd) = (at(k), at(h + k), at(2 * k), at(2 * k + 1));
+                    if inverse {
+                        out[even] = v[lo] + v[hi];
+                        out[odd] = v[lo] - v[hi];
+                    } else {
+                        out[lo] = 0.5 * (v[even] + v[odd]);
+                        out[hi] = 0.5 * (v[even] - v[odd]);
+                    }
                 }
             }
         }
@@ -54,14 +39,14 @@ fn inverse_level(v: &mut [f32; 64], s: usize) {
 
 /// Values to coefficients (two levels).
 pub fn forward(v: &mut [f32; 64]) {
-    forward_level(v, 4);
-    forward_level(v, 2);
+    level(v, 4, false);
+    level(v, 2, false);
 }
 
 /// Coefficients to values.
 pub fn inverse(v: &mut [f32; 64]) {
-    inverse_level(v, 2);
-    inverse_level(v, 4);
+    level(v, 2, true);
+    level(v, 4, true);
 }
 
 #[cfg(test)]
