@@ -32,8 +32,14 @@ fn main() {
     // Coarse bake from scratch.
     let fresh = tempfile_dir();
     let t = Instant::now();
+    let inputs: Vec<_> = scene
+        .models
+        .iter()
+        .map(|m| forestcl::bake::cache::model_input(m).unwrap())
+        .collect();
     let g = forestcl::global::build(
         &scene,
+        &inputs,
         &fresh,
         &mut forestcl::bake::jobs::LocalRunner::default(),
         &mut |_, _, _| {},

@@ -6,11 +6,10 @@
 use std::path::{Path, PathBuf};
 
 use super::jobs::Job;
-use super::{bake, key, Bake, BakeInput, Quantity, SolveStat};
+use super::{key, Bake, BakeInput, Quantity};
 use crate::config::BakeSettings;
 use crate::error::Result;
 use crate::scene::SceneModel;
-use crate::solve::SteadySolver;
 use crate::voxels::voxelize::voxelize;
 
 /// `explicit`, else $FORESTCL_CACHE, else $XDG_CACHE_HOME/forestcl, else ~/.cache/forestcl,
@@ -64,14 +63,34 @@ pub struct CachedBake {
     pub baked: bool,
 }
 
-/// A model's bake: its input, where it lies in the cache, and a job when it is missing.
-/// Without ambient light (`ambient` false) a cached bake with B_0 still serves; a new one
-/// leaves B_0 out.
-pub fn plan_model(
-    m: &SceneModel,
-    ambient: bool,
-    cache: &Path,
-) -> Result<(BakeInput, PathBuf, Option<Job>)> {
+/// A model's bake as planned: its input, where it lies in the cache, the bake itself when the
+/// cache had it (read once, while checking its key), else the job that makes it.
+pub struct ModelPlan {
+    pub input: BakeInput,
+    pub path: PathBuf,
+    pub cached: Option<Bake>,
+    pub job: Option<Job>,
+}
+
+impl ModelPlan {
+    /// The bake: the one the cache had, or the file the job has written since.
+    pub fn take_bake(&mut self) -> Result<CachedBake> {
+        let baked = self.cached.is_none();
+        let bake = match self.cached.take() {
+            Some(b) => b,
+            None => Bake::load(&self.path)?,
+        };
+        Ok(CachedBake {
+            bake,
+            path: self.path.clone(),
+            baked,
+        })
+    }
+}
+
+/// Plans model `m`'s bake. Without ambient light (`ambient` false) a cached bake with B_0
+/// still serves; a new one leaves B_0 out.
+pub fn plan_model(m: &SceneModel, ambient: bool, cache: &Path) -> Result<ModelPlan> {
     let input = model_input(m)?;
     let full = m.bake.clone();
     let lean = BakeSettings {
@@ -80,8 +99,13 @@ pub fn plan_model(
     };
     for s in [&full, &lean] {
         let path = cache.join(file_name(&input, s));
-        if Bake::load_expecting(&path, &input, s).is_ok() {
-            return Ok((input, path, None));
+        if let Ok(b) = Bake::load_expecting(&path, &input, s) {
+            return Ok(ModelPlan {
+                input,
+                path,
+                cached: Some(b),
+                job: None,
+            });
         }
     }
     let path = cache.join(file_name(&input, &lean));
@@ -92,32 +116,10 @@ pub fn plan_model(
         quantity: Quantity::Scattered,
         path: path.clone(),
     };
-    Ok((input, path, Some(job)))
-}
-
-/// The model's bake from the cache, or baked here and stored.
-pub fn ensure(
-    m: &SceneModel,
-    ambient: bool,
-    cache: &Path,
-    solver: &mut dyn SteadySolver,
-    on_unit: impl FnMut(&SolveStat),
-) -> Result<CachedBake> {
-    let (input, path, job) = plan_model(m, ambient, cache)?;
-    match job {
-        None => Ok(CachedBake {
-            bake: Bake::load(&path)?,
-            path,
-            baked: false,
-        }),
-        Some(job) => {
-            let b = bake(&input, &job.settings, solver, on_unit)?;
-            b.save(&path)?;
-            Ok(CachedBake {
-                bake: b,
-                path,
-                baked: true,
-            })
-        }
-    }
+    Ok(ModelPlan {
+        input,
+        path,
+        cached: None,
+        job: Some(job),
+    })
 }

@@ -146,7 +146,7 @@ fn bake_scene(
         .iter()
         .map(|m| plan_model(m, ambient, &cache))
         .collect::<forestcl::error::Result<_>>()?;
-    let jobs: Vec<Job> = plans.iter().filter_map(|p| p.2.clone()).collect();
+    let jobs: Vec<Job> = plans.iter().filter_map(|p| p.job.clone()).collect();
     let units: usize = jobs.iter().map(|j| j.units().len()).sum();
     if root {
         println!(
@@ -173,8 +173,10 @@ fn bake_scene(
     super::ranks::injected_failure(comm, "bake")?;
     let (global, reason) = forestcl::global::decide(&scene);
     let grid = if global {
+        let inputs: Vec<_> = plans.iter().map(|p| p.input.clone()).collect();
         Some(forestcl::global::build(
             &scene,
+            &inputs,
             &cache,
             runner.as_mut(),
             &mut progress,
@@ -184,12 +186,12 @@ fn bake_scene(
     };
     bar.finish_and_clear();
     if root {
-        for (m, (_, p, job)) in scene.models.iter().zip(&plans) {
+        for (m, p) in scene.models.iter().zip(&plans) {
             println!(
                 "  {}: {} {}",
                 m.name,
-                if job.is_some() { "baked" } else { "cached" },
-                p.display()
+                if p.job.is_some() { "baked" } else { "cached" },
+                p.path.display()
             );
         }
         match grid {

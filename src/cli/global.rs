@@ -71,7 +71,14 @@ fn grid(a: GridArgs) -> anyhow::Result<()> {
     let cache = cache_dir(a.cache.as_deref());
     let bar = forestcl::progress::bar(19 * (1 + scene.instances.len() as u64), "global grid");
     let mut runner = forestcl::bake::jobs::LocalRunner::default();
-    let g = forestcl::global::build(&scene, &cache, &mut runner, &mut |_, _, _| bar.inc(1))?;
+    let inputs = scene
+        .models
+        .iter()
+        .map(forestcl::bake::cache::model_input)
+        .collect::<forestcl::error::Result<Vec<_>>>()?;
+    let g = forestcl::global::build(&scene, &inputs, &cache, &mut runner, &mut |_, _, _| {
+        bar.inc(1)
+    })?;
     bar.finish_and_clear();
     let d = g.grid.dims;
     write_f32(&a.out.join("nu.npy"), &d.as_array(), &g.nu)?;

@@ -20,7 +20,6 @@ use std::time::Instant;
 
 use glam::{DMat4, DVec3};
 
-use crate::bake::cache::model_input;
 use crate::bake::jobs::{Job, JobRunner};
 use crate::bake::{key, Bake, BakeInput, Quantity};
 use crate::config::BakeSettings;
@@ -234,22 +233,21 @@ pub struct Layout {
     pub regions: Vec<Region>,
     /// Coarse problems and their cache paths: forest first, then one per scene instance.
     pub problems: Vec<(BakeInput, BakeSettings, PathBuf)>,
+    /// Per problem, its bake when [`Layout::missing`] found it in the cache.
+    found: Vec<Option<Bake>>,
 }
 
 /// Builds the density of the forest and of every instance alone (cheap: a few splats per
-/// fine node), and names each coarse bake's place in the cache.
-pub fn layout(scene: &Scene, cache: &Path) -> Result<Layout> {
+/// fine node), and names each coarse bake's place in the cache. `inputs` are the models' fine
+/// lattices (bake::cache::model_input), in scene order.
+pub fn layout(scene: &Scene, inputs: &[BakeInput], cache: &Path) -> Result<Layout> {
     let cell = scene
         .config
         .lighting
         .grid_cell
         .unwrap_or_else(|| default_cell(scene));
     let grid = WorldGrid::fit(scene.bounds(), cell)?;
-    let points: Vec<_> = scene
-        .models
-        .iter()
-        .map(|m| model_input(m).map(|i| leaf_points(&i)))
-        .collect::<Result<_>>()?;
+    let points: Vec<_> = inputs.iter().map(leaf_points).collect();
     let mut area = vec![0.0f64; grid.dims.nodes()];
     let whole = grid.whole();
     for i in &scene.instances {
@@ -298,6 +296,7 @@ pub fn layout(scene: &Scene, cache: &Path) -> Result<Layout> {
         grid,
         nu,
         regions,
+        found: problems.iter().map(|_| None).collect(),
         problems,
     })
 }
@@ -309,26 +308,36 @@ fn usable(path: &Path, input: &BakeInput, s: &BakeSettings) -> Option<Bake> {
 }
 
 impl Layout {
-    /// Jobs for the coarse bakes missing from the cache.
-    pub fn missing(&self) -> Vec<Job> {
-        self.problems
-            .iter()
-            .filter(|(i, s, p)| usable(p, i, s).is_none())
-            .map(|(i, s, p)| Job {
-                label: "global grid".into(),
-                input: i.clone(),
-                settings: s.clone(),
-                quantity: Quantity::Total,
-                path: p.clone(),
-            })
-            .collect()
+    /// Jobs for the coarse bakes missing from the cache (those present are kept, read once).
+    pub fn missing(&mut self) -> Vec<Job> {
+        let mut jobs = Vec::new();
+        for ((i, s, p), found) in self.problems.iter().zip(&mut self.found) {
+            *found = usable(p, i, s);
+            if found.is_none() {
+                jobs.push(Job {
+                    label: "global grid".into(),
+                    input: i.clone(),
+                    settings: s.clone(),
+                    quantity: Quantity::Total,
+                    path: p.clone(),
+                });
+            }
+        }
+        jobs
     }
 
-    /// Loads every coarse bake (after the missing ones have been run).
+    /// Every coarse bake: those found by [`Layout::missing`], the rest read from the cache
+    /// (where the missing jobs have written them).
     pub fn load(self, seconds: f64, solves: usize) -> Result<GlobalGrid> {
         let mut bakes = Vec::new();
-        for (i, s, p) in &self.problems {
-            bakes.push(usable(p, i, s).ok_or_else(|| Error::bad_file(p, "coarse bake missing or unusable after baking (is the cache shared by all ranks?)"))?);
+        for ((i, s, p), found) in self.problems.iter().zip(self.found) {
+            let b = match found {
+                Some(b) => b,
+                None => usable(p, i, s).ok_or_else(|| {
+                    Error::bad_file(p, "coarse bake missing or unusable after baking (is the cache shared by all ranks?)")
+                })?,
+            };
+            bakes.push(b);
         }
         let mut bakes = bakes.into_iter();
         let world = bakes.next().expect("the forest's bake");
@@ -344,15 +353,16 @@ impl Layout {
 }
 
 /// Builds the density and bakes (with `runner`) or loads the forest's and every instance's
-/// coarse solutions.
+/// coarse solutions; `inputs` as for [`layout`].
 pub fn build(
     scene: &Scene,
+    inputs: &[BakeInput],
     cache: &Path,
     runner: &mut dyn JobRunner,
     on_unit: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<GlobalGrid> {
     let t = Instant::now();
-    let layout = layout(scene, cache)?;
+    let mut layout = layout(scene, inputs, cache)?;
     let jobs = layout.missing();
     runner.run(&jobs, on_unit)?;
     let solves = jobs.iter().map(|j| j.units().len()).sum();

@@ -13,9 +13,9 @@ use super::global::{coarse_blend, coarse_buffers};
 use super::layout::{RtFrame, FRAME_BAKED, FRAME_GLOBAL};
 use super::lighting::{bake_set, instance_lights, BakeSet};
 use crate::accel::{build, Accel};
-use crate::bake::cache::{plan_model, CachedBake};
+use crate::bake::cache::{plan_model, CachedBake, ModelPlan};
 use crate::bake::jobs::{Job, JobRunner, LocalRunner};
-use crate::bake::Bake;
+use crate::bake::BakeInput;
 use crate::error::Result;
 use crate::global::{self, decide, GlobalGrid};
 use crate::scene::Scene;
@@ -70,26 +70,20 @@ pub fn prepare_with(
     let build_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let mut bakes: Vec<Option<CachedBake>> = scene.models.iter().map(|_| None).collect();
+    let mut inputs: Vec<BakeInput> = Vec::new();
     if needs_bakes(&scene) {
         let ambient = scene.config.lighting.ambient > 0.0;
-        let plans: Vec<_> = scene
+        let mut plans: Vec<ModelPlan> = scene
             .models
             .iter()
             .map(|m| plan_model(m, ambient, cache))
             .collect::<Result<_>>()?;
-        let jobs: Vec<Job> = plans
-            .iter()
-            .filter_map(|p| p.2.as_ref().map(clone_job))
-            .collect();
+        let jobs: Vec<Job> = plans.iter().filter_map(|p| p.job.clone()).collect();
         runner.run(&jobs, on_bake)?;
-        for (k, (_, path, job)) in plans.into_iter().enumerate() {
-            let bake = Bake::load(&path)?;
-            bakes[k] = Some(CachedBake {
-                bake,
-                path,
-                baked: job.is_some(),
-            });
+        for (k, p) in plans.iter_mut().enumerate() {
+            bakes[k] = Some(p.take_bake()?);
         }
+        inputs = plans.into_iter().map(|p| p.input).collect();
     }
     let set = bake_set(
         &bakes
@@ -99,7 +93,7 @@ pub fn prepare_with(
     )?;
     let (wanted, mut global_reason) = decide(&scene);
     let global = if wanted && needs_bakes(&scene) {
-        Some(global::build(&scene, cache, runner, on_bake)?)
+        Some(global::build(&scene, &inputs, cache, runner, on_bake)?)
     } else {
         if wanted {
             global_reason += "; left out: the frame uses no baked light";
@@ -126,16 +120,6 @@ pub fn prepare_with(
         build_seconds,
         bake_seconds,
     })
-}
-
-fn clone_job(j: &Job) -> Job {
-    Job {
-        label: j.label.clone(),
-        input: j.input.clone(),
-        settings: j.settings.clone(),
-        quantity: j.quantity,
-        path: j.path.clone(),
-    }
 }
 
 /// What one frame is: image size, samples, seed and sun.
