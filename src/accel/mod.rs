@@ -46,11 +46,8 @@ pub struct Accel {
     /// Instances in TLAS order; `RtInstance::id` is the scene's instance index.
     pub instances: Vec<RtInstance>,
     pub scene: RtScene,
-    /// Node and triangle offset of each model in the flat buffers.
-    pub model_nodes: Vec<u32>,
+    /// Triangle offset of each model in the flat buffers.
     pub model_tris: Vec<u32>,
-    /// Per model, its first material in `materials`.
-    pub material_base: Vec<u32>,
     pub blas_seconds: f64,
     pub tlas_seconds: f64,
 }
@@ -192,9 +189,7 @@ pub fn build(scene: &Scene) -> Result<Accel> {
             ground: scene.config.ground.enabled as u32,
             _pad: [0; 2],
         },
-        model_nodes,
         model_tris,
-        material_base,
         blas_seconds,
         tlas_seconds,
     })

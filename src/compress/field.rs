@@ -103,11 +103,6 @@ impl CompressedField {
     pub fn bytes(&self) -> usize {
         4 * self.values.len() + 12 * self.mask.len()
     }
-
-    /// Uncompressed bytes over compressed bytes.
-    pub fn ratio(&self) -> f64 {
-        (4 * self.dims.nodes()) as f64 / self.bytes() as f64
-    }
 }
 
 /// The lattice node below q (clamped so that its +1 neighbours exist) and q's fractions.
