@@ -22,4 +22,6 @@ kernel void layout_probe(global uint *out) {
     out[k++] = sizeof(RtLight);
     out[k++] = sizeof(RtBake);
     out[k++] = __builtin_offsetof(RtBake, offset);
+    out[k++] = __builtin_offsetof(RtBake, codec);
+    out[k++] = __builtin_offsetof(RtBake, values);
 }

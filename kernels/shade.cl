@@ -32,21 +32,11 @@ typedef struct {
     float w[4];
 } RtLight;
 
-typedef struct {
-    float4 m2l[3];        /* model space to lattice coordinates (node centres at integers) */
-    uint dims[4];         /* nx, ny, nz, nodes */
-    uint offset;          /* first float of the model's payload [slot][band][node] */
-    uint bands;           /* solved bands: 1 (grey) or 3 */
-    uint rgb_band[3];     /* band of r, g, b */
-    uint pad[3];
-} RtBake;
 
 _Static_assert(sizeof(RtFrame) == RT_FRAME_SIZE, "RtFrame size differs from the host");
 _Static_assert(__builtin_offsetof(RtFrame, gslot) == RT_FRAME_OFFSET_GSLOT, "RtFrame.gslot offset");
 _Static_assert(sizeof(RtCoarse) == RT_COARSE_SIZE, "RtCoarse size differs from the host");
 _Static_assert(sizeof(RtLight) == RT_LIGHT_SIZE, "RtLight size differs from the host");
-_Static_assert(sizeof(RtBake) == RT_BAKE_SIZE, "RtBake size differs from the host");
-_Static_assert(__builtin_offsetof(RtBake, offset) == RT_BAKE_OFFSET_OFFSET, "RtBake.offset offset");
 
 #define RT_SHADE_CHANNELS 15   /* rgb, alpha, direct rgb, indirect rgb, depth, normal xyz, instance + 1 */
 #if RT_SHADE_CHANNELS != RT_SHADE_CHANNELS_HOST
@@ -86,27 +76,6 @@ kernel void rt_shadow_rays(global const float *restrict rays, const uint n, glob
     out[4 * n + i] = l.y;
     out[5 * n + i] = l.z;
     out[6 * n + i] = live ? 1e30f : 0.0f;
-}
-
-/* Trilinear sample of payload slot `slot` at lattice point q, for the r, g, b bands. */
-inline float3 rt_bake_sample(global const RtBake *b, global const float *restrict payload, int slot, float3 q) {
-    if (slot < 0) return (float3)(0.0f);
-    const float3 hi = (float3)((float)b->dims[0] - 1.0f, (float)b->dims[1] - 1.0f, (float)b->dims[2] - 1.0f);
-    q = clamp(q, (float3)(0.0f), hi);
-    const float3 f0 = floor(q), f = q - f0;
-    const uint x0 = (uint)f0.x, y0 = (uint)f0.y, z0 = (uint)f0.z;
-    const uint x1 = min(x0 + 1, b->dims[0] - 1), y1 = min(y0 + 1, b->dims[1] - 1), z1 = min(z0 + 1, b->dims[2] - 1);
-    const uint nx = b->dims[0], nxy = b->dims[0] * b->dims[1];
-    float v[3];
-    for (int c = 0; c < 3; c++) {
-        global const float *g = payload + b->offset + ((uint)slot * b->bands + b->rgb_band[c]) * b->dims[3];
-        const float c00 = mix(g[x0 + nx * y0 + nxy * z0], g[x1 + nx * y0 + nxy * z0], f.x);
-        const float c10 = mix(g[x0 + nx * y1 + nxy * z0], g[x1 + nx * y1 + nxy * z0], f.x);
-        const float c01 = mix(g[x0 + nx * y0 + nxy * z1], g[x1 + nx * y0 + nxy * z1], f.x);
-        const float c11 = mix(g[x0 + nx * y1 + nxy * z1], g[x1 + nx * y1 + nxy * z1], f.x);
-        v[c] = mix(mix(c00, c10, f.y), mix(c01, c11, f.y), f.z);
-    }
-    return (float3)(v[0], v[1], v[2]);
 }
 
 /* Trilinear sample of coarse solution `slot` (one band) of lattice `c` at world point p. */
@@ -150,7 +119,8 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
                      global const RtMaterial *restrict mats, global const uint *restrict texels,
                      global const RtInstance *restrict insts, constant RtFrame *fr,
                      global const RtLight *restrict lights, global const RtBake *restrict bakes,
-                     global const float *restrict payload, global const RtCoarse *restrict coarse,
+                     global const float *restrict payload, global const uint *restrict ctable,
+                     global const uint *restrict cvals, global const RtCoarse *restrict coarse,
                      global const float *restrict gpayload, global float *restrict out) {
     const uint i = get_global_id(0);
     const uint inst = hit_u[i];
@@ -202,10 +172,12 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
             global const RtBake *b = bakes + in->model;
             const float3 po = tri->v0.xyz + u * tri->e1.xyz + v * tri->e2.xyz;
             const float3 q = rt_apply(b->m2l, po, 1.0f);
+            RtCCell cc;
+            if (b->codec != RT_CODEC_PLAIN) cc = rt_ccell(b, ctable, q);
             float3 e = (float3)(0.0f);
             for (int s = 0; s < 3; s++)
-                if (li->w[s] != 0.0f) e += li->w[s] * rt_bake_sample(b, payload, li->slot[s], q);
-            const float3 amb = li->w[3] != 0.0f ? li->w[3] * rt_bake_sample(b, payload, li->slot[3], q) : (float3)(0.0f);
+                if (li->w[s] != 0.0f) e += li->w[s] * rt_bake_rgb(b, payload, ctable, cvals, &cc, li->slot[s], q);
+            const float3 amb = li->w[3] != 0.0f ? li->w[3] * rt_bake_rgb(b, payload, ctable, cvals, &cc, li->slot[3], q) : (float3)(0.0f);
             float2 sc = (float2)(1.0f);
             if (fr->flags & RT_FRAME_GLOBAL) sc = rt_global_scale(fr, coarse, gpayload, inst, o + t * d);
             indirect = (kd + kt) * (sc.x * e * fr->sun_rgb.xyz + sc.y * amb * fr->sky_rgb.xyz);

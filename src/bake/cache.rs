@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use super::jobs::Job;
 use super::{key, Bake, BakeInput, Quantity};
+use crate::compress::CompressedBake;
 use crate::config::BakeSettings;
 use crate::error::Result;
 use crate::scene::SceneModel;
@@ -41,8 +42,9 @@ pub fn model_input(m: &SceneModel) -> Result<BakeInput> {
     })
 }
 
-fn file_name(input: &BakeInput, settings: &BakeSettings) -> String {
-    let name: String = input
+/// The model's name made safe for a file name.
+pub fn file_stem(input: &BakeInput) -> String {
+    input
         .model
         .chars()
         .map(|c| {
@@ -52,12 +54,38 @@ fn file_name(input: &BakeInput, settings: &BakeSettings) -> String {
                 '_'
             }
         })
-        .collect();
-    format!("{name}-{:016x}.bake", key(input, settings))
+        .collect()
+}
+
+fn file_name(input: &BakeInput, settings: &BakeSettings) -> String {
+    format!("{}-{:016x}.bake", file_stem(input), key(input, settings))
+}
+
+/// A model's bake as the renderer holds it.
+pub enum BakeData {
+    Plain(Bake),
+    Compressed(CompressedBake),
+}
+
+impl BakeData {
+    pub fn header(&self) -> &crate::bake::BakeHeader {
+        match self {
+            BakeData::Plain(b) => &b.header,
+            BakeData::Compressed(c) => &c.header,
+        }
+    }
+
+    /// Bytes on the device.
+    pub fn bytes(&self) -> usize {
+        match self {
+            BakeData::Plain(b) => 4 * b.payload.len(),
+            BakeData::Compressed(c) => c.bytes(),
+        }
+    }
 }
 
 pub struct CachedBake {
-    pub bake: Bake,
+    pub bake: BakeData,
     pub path: PathBuf,
     /// True if it was baked by this run, false if it was in the cache.
     pub baked: bool,
@@ -81,7 +109,7 @@ impl ModelPlan {
             None => Bake::load(&self.path)?,
         };
         Ok(CachedBake {
-            bake,
+            bake: BakeData::Plain(bake),
             path: self.path.clone(),
             baked,
         })
@@ -91,12 +119,28 @@ impl ModelPlan {
 /// Plans model `m`'s bake. Without ambient light (`ambient` false) a cached bake with B_0
 /// still serves; a new one leaves B_0 out.
 pub fn plan_model(m: &SceneModel, ambient: bool, cache: &Path) -> Result<ModelPlan> {
-    let input = model_input(m)?;
+    plan_input(m, model_input(m)?, ambient, cache)
+}
+
+/// The settings a cached bake of `m` may have been made with, in the order they are tried:
+/// the model's own, then without B_0 when the scene has no ambient light.
+pub fn candidate_settings(m: &SceneModel, ambient: bool) -> [BakeSettings; 2] {
     let full = m.bake.clone();
     let lean = BakeSettings {
         ambient: full.ambient && ambient,
         ..full.clone()
     };
+    [full, lean]
+}
+
+/// [`plan_model`] with the model already voxelised.
+pub fn plan_input(
+    m: &SceneModel,
+    input: BakeInput,
+    ambient: bool,
+    cache: &Path,
+) -> Result<ModelPlan> {
+    let [full, lean] = candidate_settings(m, ambient);
     for s in [&full, &lean] {
         let path = cache.join(file_name(&input, s));
         if let Ok(b) = Bake::load_expecting(&path, &input, s) {

@@ -35,6 +35,11 @@ impl Job {
 pub trait JobRunner {
     /// Runs `jobs`; `on_unit(label, done, total)` is told as units finish (where they run).
     fn run(&mut self, jobs: &[Job], on_unit: &mut dyn FnMut(&str, usize, usize)) -> Result<()>;
+
+    /// Whether this process writes shared files (under MPI, rank 0 only).
+    fn writes(&self) -> bool {
+        true
+    }
 }
 
 /// Runs every unit here, in order, on one reused OpenCL stepper.

@@ -30,6 +30,7 @@ pub fn prelude() -> String {
     {
         writeln!(s, "#define {name} {value}").unwrap();
     }
+    s.push_str(&crate::compress::haar::kernel_defines());
     s.push_str(&index_defines());
     s.push_str(POS_DEFINE);
     s.push_str(K_UNIFORM);

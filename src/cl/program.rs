@@ -18,6 +18,10 @@ pub const SOURCES: &[(&str, &str)] = &[
     ("lb_step_aa.cl", include_str!("../../kernels/lb_step_aa.cl")),
     ("rt_types.cl", include_str!("../../kernels/rt_types.cl")),
     ("trace.cl", include_str!("../../kernels/trace.cl")),
+    (
+        "bake_sample.cl",
+        include_str!("../../kernels/bake_sample.cl"),
+    ),
     ("shade.cl", include_str!("../../kernels/shade.cl")),
     (
         "layout_probe.cl",

@@ -1,140 +1,107 @@
 //! Compressed bakes on disk: the bake file's container (magic, version, JSON header, payload,
-//! xxh3 checksum; bake::file), with its own magic and version. The header is the bake's header
-//! plus the threshold and each field's block counts; the payload holds, per field, the block
-//! masks (u64), starts (u32) and kept coefficients (f32).
+//! xxh3 checksum; bake::file) with its own magic and version. The header is the bake's header
+//! plus the codec and the counts; the payload is the block index, the entries and the
+//! coefficient words, each little-endian u32.
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::field::CompressedField;
+use super::bake::{dims_of, Codec, CompressedBake, ENTRY_WORDS, NOT_STORED};
+use super::blocks;
 use crate::bake::file::{read_container, write_container};
-use crate::bake::{Bake, BakeHeader};
+use crate::bake::BakeHeader;
 use crate::error::Result;
-use crate::lattice::grid::Dims;
 
 pub const MAGIC: &[u8; 8] = b"FCLHAAR\0";
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Header {
     bake: BakeHeader,
-    /// Absolute threshold used for every field.
-    threshold: f32,
-    /// Per field, in payload order: kept coefficients.
-    values: Vec<usize>,
-}
-
-/// A bake with every field Haar-compressed.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CompressedBake {
-    pub header: BakeHeader,
-    pub threshold: f32,
-    /// [solution][band], as the bake's payload.
-    pub fields: Vec<CompressedField>,
-}
-
-fn blocks(d: Dims) -> usize {
-    use super::field::B;
-    d.nx.div_ceil(B) * d.ny.div_ceil(B) * d.nz.div_ceil(B)
+    codec: Codec,
+    stored_blocks: usize,
+    values: usize,
+    words: usize,
 }
 
 impl CompressedBake {
-    /// Compresses every field of `b`, dropping coefficients below `threshold` (absolute).
-    pub fn new(b: &Bake, threshold: f32) -> Result<Self> {
-        let h = &b.header;
-        let dims = Dims::new(h.dims[0], h.dims[1], h.dims[2])?;
-        let n = dims.nodes();
-        let fields = b
-            .payload
-            .chunks_exact(n)
-            .map(|f| CompressedField::new(f, dims, threshold))
-            .collect();
-        Ok(CompressedBake {
-            header: h.clone(),
-            threshold,
-            fields,
-        })
-    }
-
-    pub fn bytes(&self) -> usize {
-        self.fields.iter().map(|f| f.bytes()).sum()
-    }
-
     pub fn save(&self, path: &Path) -> Result<()> {
         let header = Header {
             bake: self.header.clone(),
-            threshold: self.threshold,
-            values: self.fields.iter().map(|f| f.values.len()).collect(),
+            codec: self.codec,
+            stored_blocks: self.stored_blocks(),
+            values: self.values,
+            words: self.words.len(),
         };
         let json = serde_json::to_vec(&header).expect("header serialises");
-        let mut parts: Vec<&[u8]> = Vec::new();
-        for f in &self.fields {
-            parts.push(bytemuck::cast_slice(&f.mask));
-            parts.push(bytemuck::cast_slice(&f.start));
-            parts.push(bytemuck::cast_slice(&f.values));
-        }
+        let parts: [&[u8]; 3] = [
+            bytemuck::cast_slice(&self.index),
+            bytemuck::cast_slice(&self.entries),
+            bytemuck::cast_slice(&self.words),
+        ];
         write_container(path, MAGIC, FORMAT_VERSION, &json, &parts)
     }
 
     pub fn load(path: &Path) -> Result<Self> {
-        let (header, payload) =
+        let (h, payload) =
             read_container(path, MAGIC, FORMAT_VERSION, "compressed bake", |json| {
                 let h: Header =
                     serde_json::from_slice(json).map_err(|e| format!("corrupt header: {e}"))?;
-                let d = h.bake.dims;
-                let dims = Dims::new(d[0], d[1], d[2]).map_err(|e| e.to_string())?;
+                let dims = dims_of(&h.bake).map_err(|e| e.to_string())?;
                 let fields = h.bake.solutions.len() * h.bake.solved_bands;
-                if h.values.len() != fields {
-                    return Err(format!(
-                        "header lists {} fields, the bake has {fields}",
-                        h.values.len()
-                    ));
+                let per_word = match h.codec.precision {
+                    super::Precision::F32 => 1,
+                    super::Precision::F16 => 2,
+                };
+                if h.words != h.values.div_ceil(per_word) {
+                    return Err(format!("{} words cannot hold {} values", h.words, h.values));
                 }
-                let len = h.values.iter().map(|v| 12 * blocks(dims) + 4 * v).sum();
-                Ok((h, len))
+                let words = blocks::count(dims) + h.stored_blocks * fields * ENTRY_WORDS + h.words;
+                Ok((h, 4 * words))
             })?;
-        let d = header.bake.dims;
-        let dims = Dims::new(d[0], d[1], d[2])?;
-        let nb = blocks(dims);
-        let grid = [
-            dims.nx.div_ceil(super::field::B),
-            dims.ny.div_ceil(super::field::B),
-            dims.nz.div_ceil(super::field::B),
-        ];
-        let mut at = 0;
-        let mut take = |len: usize| {
-            let s = &payload[at..at + len];
-            at += len;
-            s
+        let words: Vec<u32> = payload
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        let dims = dims_of(&h.bake)?;
+        let nb = blocks::count(dims);
+        let fields = h.bake.solutions.len() * h.bake.solved_bands;
+        let (index, rest) = words.split_at(nb);
+        let (entries, coeffs) = rest.split_at(h.stored_blocks * fields * ENTRY_WORDS);
+        let c = CompressedBake {
+            header: h.bake,
+            codec: h.codec,
+            blocks: blocks::grid(dims),
+            index: index.to_vec(),
+            entries: entries.to_vec(),
+            words: coeffs.to_vec(),
+            values: h.values,
         };
-        let mut fields = Vec::new();
-        for &v in &header.values {
-            let mask = take(8 * nb)
-                .chunks_exact(8)
-                .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
-                .collect();
-            let start = take(4 * nb)
-                .chunks_exact(4)
-                .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
-                .collect();
-            let values = take(4 * v)
-                .chunks_exact(4)
-                .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
-                .collect();
-            fields.push(CompressedField {
-                dims,
-                blocks: grid,
-                mask,
-                start,
-                values,
-            });
+        // The checksum catches damage; this catches a writer's bug before a kernel reads
+        // out of bounds.
+        let bad = |what: String| crate::error::Error::bad_file(path, what);
+        let stored = c.index.iter().filter(|&&i| i != NOT_STORED).count();
+        if stored != h.stored_blocks
+            || c.index
+                .iter()
+                .any(|&i| i != NOT_STORED && i as usize >= stored)
+        {
+            return Err(bad(format!(
+                "block index does not match its {} stored blocks",
+                h.stored_blocks
+            )));
         }
-        Ok(CompressedBake {
-            header: header.bake,
-            threshold: header.threshold,
-            fields,
-        })
+        for e in c.entries.chunks_exact(ENTRY_WORDS) {
+            let kept = e[0].count_ones() + e[1].count_ones();
+            if e[2] as usize + kept as usize > c.values {
+                return Err(bad(format!(
+                    "an entry reaches past the {} values",
+                    c.values
+                )));
+            }
+        }
+        Ok(c)
     }
 }

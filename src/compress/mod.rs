@@ -1,14 +1,22 @@
-//! Haar-wavelet compression of baked fields (the paper's section 4.2), groundwork for issue 6:
-//! the block layout, the transform, thresholding, the compressed file (file.rs) and the
-//! plain-Rust reconstruction that a shading kernel will mirror. Not yet used by the renderer.
+//! Haar-wavelet compression of baked fields (the paper's section 4.2), decompressed by the
+//! shading kernel where it samples (kernels/shade.cl, `rt_cbake_sample`).
 //!
-//! Blocks: the lattice is cut into blocks of 3^3 nodes, each stored as 4^3 values: its own 27
-//! and the forward neighbours (x + 3, y + 3, z + 3, clamped at the lattice edge), so the 2^3
-//! neighbourhood of any sample whose floor lies in the block is inside one block. Each block
-//! is transformed by a two-level 3D Haar transform (average and half-difference, exactly
-//! invertible up to rounding); coefficients with magnitude below the threshold are dropped and
-//! the rest stored with a 64-bit mask. Blocks whose 64 values are all zero are not stored.
+//! - blocks.rs: 3^3-node blocks stored as 4^3 values with their forward neighbours, so one
+//!   block serves any trilinear sample whose lower corner it holds;
+//! - haar.rs: the two-level 3D Haar transform of a block and its separable basis;
+//! - access.rs: the blocks a model's triangles can sample (the rest are never stored);
+//! - bake.rs: thresholding and f16/f32 coefficients, and the plain-Rust sampler the kernel
+//!   mirrors;
+//! - file.rs: the compressed file, in the bake file's container;
+//! - budget.rs: which models to compress to fit a memory budget; cache.rs: where compressed
+//!   bakes lie in the bake cache.
 
-pub mod field;
+pub mod access;
+pub mod bake;
+pub mod blocks;
+pub mod budget;
+pub mod cache;
 pub mod file;
 pub mod haar;
+
+pub use bake::{Codec, CompressedBake, Precision};

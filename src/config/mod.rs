@@ -3,6 +3,7 @@
 //! file is an error naming the file, line and column.
 
 mod bake;
+pub mod compression;
 mod scene;
 
 use std::path::Path;
@@ -10,6 +11,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 pub use bake::{BakeSettings, SolverSettings};
+pub use compression::{CompressMode, CompressionDef};
 pub use scene::*;
 
 use crate::error::{Error, Result};
@@ -31,6 +33,7 @@ pub struct Config {
     pub sun: SunDef,
     pub sky: SkyDef,
     pub lighting: LightingDef,
+    pub compression: CompressionDef,
     pub output: OutputDef,
     pub animation: AnimationDef,
 }
@@ -43,10 +46,13 @@ impl Config {
 
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
         let cfg: Config = parse_toml(text, path)?;
-        cfg.bake.validate().map_err(|e| Error::Config {
-            path: path.into(),
-            detail: e.to_string(),
-        })?;
+        cfg.bake
+            .validate()
+            .and_then(|_| cfg.compression.validate())
+            .map_err(|e| Error::Config {
+                path: path.into(),
+                detail: e.to_string(),
+            })?;
         Ok(cfg)
     }
 }

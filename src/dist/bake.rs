@@ -88,6 +88,10 @@ fn decode(v: &[u8]) -> (usize, usize, Vec<f32>, SolveStat) {
 }
 
 impl JobRunner for MpiRunner<'_> {
+    fn writes(&self) -> bool {
+        self.comm.is_root()
+    }
+
     fn run(&mut self, jobs: &[Job], on_unit: &mut dyn FnMut(&str, usize, usize)) -> Result<()> {
         let comm = self.comm;
         // No rank writes before every rank has planned, and all must plan the same jobs.

@@ -47,6 +47,8 @@ const SHADE: KernelSig = KernelSig {
         ("lights", "RtLight*"),
         ("bakes", "RtBake*"),
         ("payload", "float*"),
+        ("ctable", "uint*"),
+        ("cvals", "uint*"),
         ("coarse", "RtCoarse*"),
         ("gpayload", "float*"),
         ("out", "float*"),
@@ -109,6 +111,8 @@ pub struct Renderer {
     shade: Kernel,
     bakes: DeviceBuffer<RtBake>,
     payload: DeviceBuffer<f32>,
+    ctable: DeviceBuffer<u32>,
+    cvals: DeviceBuffer<u32>,
     lights: DeviceBuffer<RtLight>,
     frame: DeviceBuffer<RtFrame>,
     coarse: DeviceBuffer<RtCoarse>,
@@ -129,6 +133,8 @@ impl Renderer {
             shade: checked_kernel(&rt.program, &SHADE)?,
             bakes: DeviceBuffer::from_slice(ctx, q, &set.table)?,
             payload: DeviceBuffer::from_slice(ctx, q, &set.payload)?,
+            ctable: DeviceBuffer::from_slice(ctx, q, &set.ctable)?,
+            cvals: DeviceBuffer::from_slice(ctx, q, &set.cvalues)?,
             lights: DeviceBuffer::new(ctx, accel.instances.len().max(1))?,
             frame: DeviceBuffer::new(ctx, 1)?,
             coarse: DeviceBuffer::from_slice(
@@ -153,6 +159,17 @@ impl Renderer {
         })
     }
 
+    /// Replaces the bakes (same models, e.g. compressed differently).
+    pub fn set_bakes(&mut self, set: &BakeSet) -> Result<()> {
+        let rt = runtime()?;
+        let q = &self.tracer.queue;
+        self.bakes = DeviceBuffer::from_slice(&rt.context, q, &set.table)?;
+        self.payload = DeviceBuffer::from_slice(&rt.context, q, &set.payload)?;
+        self.ctable = DeviceBuffer::from_slice(&rt.context, q, &set.ctable)?;
+        self.cvals = DeviceBuffer::from_slice(&rt.context, q, &set.cvalues)?;
+        Ok(())
+    }
+
     /// Sets the frame's sun, sky and per-instance lighting.
     pub fn set_frame(&mut self, frame: &RtFrame, lights: &[RtLight]) -> Result<()> {
         let q = &self.tracer.queue;
@@ -162,7 +179,6 @@ impl Renderer {
         self.lights.write(q, &l)
     }
 
-    /// Renders `tile` of a `w x h` image at `spp` samples per pixel.
     /// Renders `tile` of frame `f` (sun and lighting as last set by `set_frame`).
     pub fn render_tile(
         &self,
@@ -224,6 +240,8 @@ impl Renderer {
                 .set_arg(self.lights.raw())
                 .set_arg(self.bakes.raw())
                 .set_arg(self.payload.raw())
+                .set_arg(self.ctable.raw())
+                .set_arg(self.cvals.raw())
                 .set_arg(self.coarse.raw())
                 .set_arg(self.gpayload.raw())
                 .set_arg(out.raw())

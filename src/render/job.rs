@@ -7,15 +7,15 @@ use std::time::Instant;
 
 use glam::DVec3;
 
+use super::bakes::frame_bakes;
 use super::camera::{Camera, Tile};
 use super::frame::{Pixels, Renderer, Timing};
 use super::global::{coarse_blend, coarse_buffers};
 use super::layout::{RtFrame, FRAME_BAKED, FRAME_GLOBAL};
 use super::lighting::{bake_set, instance_lights, BakeSet};
 use crate::accel::{build, Accel};
-use crate::bake::cache::{plan_model, CachedBake, ModelPlan};
-use crate::bake::jobs::{Job, JobRunner, LocalRunner};
-use crate::bake::BakeInput;
+use crate::bake::cache::CachedBake;
+use crate::bake::jobs::{JobRunner, LocalRunner};
 use crate::error::Result;
 use crate::global::{self, decide, GlobalGrid};
 use crate::scene::Scene;
@@ -39,6 +39,8 @@ pub struct Prepared {
     pub global_reason: String,
     /// Frames use the global grid when it exists and this is true (default).
     pub global_enabled: bool,
+    /// What compression of the bakes did and why.
+    pub compression: String,
     pub build_seconds: f64,
     pub bake_seconds: f64,
 }
@@ -69,22 +71,17 @@ pub fn prepare_with(
     let accel = build(&scene)?;
     let build_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let mut bakes: Vec<Option<CachedBake>> = scene.models.iter().map(|_| None).collect();
-    let mut inputs: Vec<BakeInput> = Vec::new();
-    if needs_bakes(&scene) {
-        let ambient = scene.config.lighting.ambient > 0.0;
-        let mut plans: Vec<ModelPlan> = scene
-            .models
-            .iter()
-            .map(|m| plan_model(m, ambient, cache))
-            .collect::<Result<_>>()?;
-        let jobs: Vec<Job> = plans.iter().filter_map(|p| p.job.clone()).collect();
-        runner.run(&jobs, on_bake)?;
-        for (k, p) in plans.iter_mut().enumerate() {
-            bakes[k] = Some(p.take_bake()?);
-        }
-        inputs = plans.into_iter().map(|p| p.input).collect();
-    }
+    let (bakes, inputs, compression) = if needs_bakes(&scene) {
+        let f = frame_bakes(&scene, cache, runner, on_bake)?;
+        (f.bakes, f.inputs, f.summary)
+    } else {
+        let none = scene.models.iter().map(|_| None).collect();
+        (
+            none,
+            Vec::new(),
+            "off: the frame uses no baked light".into(),
+        )
+    };
     let set = bake_set(
         &bakes
             .iter()
@@ -117,6 +114,7 @@ pub fn prepare_with(
         global,
         global_reason,
         global_enabled: true,
+        compression,
         build_seconds,
         bake_seconds,
     })

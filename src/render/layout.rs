@@ -44,7 +44,10 @@ pub struct RtLight {
     pub w: [f32; 4],
 }
 
-/// Per model: where its bake lies in the payload buffer and how to index it.
+/// Per model: where its bake lies and how to read it. Plain (codec 0): `offset` is the first
+/// float of [slot][band][node] in the payload buffer. Haar (codec 1: f32, 2: f16
+/// coefficients; src/compress): `offset` is the first word of its block index in the
+/// compressed table, `entries` that of its entries, `values` its first coefficient.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct RtBake {
@@ -53,8 +56,16 @@ pub struct RtBake {
     pub offset: u32,
     pub bands: u32,
     pub rgb_band: [u32; 3],
-    pub _pad: [u32; 3],
+    pub codec: u32,
+    /// Blocks along x, y, z, and fields per block.
+    pub blocks: [u32; 4],
+    pub entries: u32,
+    pub values: u32,
 }
+
+pub const CODEC_PLAIN: u32 = 0;
+pub const CODEC_HAAR32: u32 = 1;
+pub const CODEC_HAAR16: u32 = 2;
 
 /// Channels the shading kernel writes per sample: rgb, alpha, direct rgb, indirect rgb, depth,
 /// normal xyz, and the scene instance index + 1 (0: ground or sky).
@@ -67,8 +78,10 @@ const _: () = {
     assert!(offset_of!(RtFrame, gslot) == 80);
     assert!(size_of::<RtCoarse>() == 80);
     assert!(size_of::<RtLight>() == 32);
-    assert!(size_of::<RtBake>() == 96);
+    assert!(size_of::<RtBake>() == 112);
     assert!(offset_of!(RtBake, offset) == 64);
+    assert!(offset_of!(RtBake, codec) == 84);
+    assert!(offset_of!(RtBake, values) == 108);
 };
 
 pub fn layout_defines() -> Vec<(&'static str, usize)> {
@@ -81,6 +94,11 @@ pub fn layout_defines() -> Vec<(&'static str, usize)> {
         ("RT_LIGHT_SIZE", size_of::<RtLight>()),
         ("RT_BAKE_SIZE", size_of::<RtBake>()),
         ("RT_BAKE_OFFSET_OFFSET", offset_of!(RtBake, offset)),
+        ("RT_BAKE_OFFSET_CODEC", offset_of!(RtBake, codec)),
+        ("RT_BAKE_OFFSET_VALUES", offset_of!(RtBake, values)),
+        ("RT_CODEC_PLAIN", CODEC_PLAIN as usize),
+        ("RT_CODEC_HAAR32", CODEC_HAAR32 as usize),
+        ("RT_CODEC_HAAR16", CODEC_HAAR16 as usize),
         ("RT_SHADE_CHANNELS_HOST", SHADE_CHANNELS),
     ]
 }

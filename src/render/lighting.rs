@@ -4,9 +4,10 @@
 
 use glam::DVec3;
 
-use super::layout::{RtBake, RtLight};
+use super::layout::{RtBake, RtLight, CODEC_HAAR16, CODEC_HAAR32, CODEC_PLAIN};
 use crate::accel::Accel;
-use crate::bake::Bake;
+use crate::bake::cache::BakeData;
+use crate::compress::Precision;
 use crate::config::LightingDef;
 use crate::error::{Error, Result};
 use crate::lattice::basis::select;
@@ -20,28 +21,51 @@ pub const OPEN_SKY: f64 = 18.0;
 
 pub struct BakeSet {
     pub table: Vec<RtBake>,
+    /// Plain bakes' fields, [slot][band][node] per model.
     pub payload: Vec<f32>,
+    /// Compressed bakes' block indices and entries, and their coefficient words.
+    pub ctable: Vec<u32>,
+    pub cvalues: Vec<u32>,
     /// Per model, the base solutions its bake holds (index = payload slot); empty: no bake.
     pub solutions: Vec<Vec<usize>>,
 }
 
-/// Concatenates the models' bakes (None: the model has none) into one payload.
-pub fn bake_set(bakes: &[Option<&Bake>]) -> Result<BakeSet> {
-    let mut table = Vec::new();
-    let mut payload = Vec::new();
-    let mut solutions = Vec::new();
+impl BakeSet {
+    /// Bytes the bakes take on the device.
+    pub fn bytes(&self) -> usize {
+        4 * (self.payload.len() + self.ctable.len() + self.cvalues.len())
+    }
+}
+
+fn too_big(what: &str, n: usize) -> Error {
+    Error::invalid(
+        what,
+        format!("{n} words"),
+        "exceed the 2^32 one device buffer can index; use smaller lattices or compress",
+    )
+}
+
+/// Puts the models' bakes (None: the model has none) into the device's buffers.
+pub fn bake_set(bakes: &[Option<&BakeData>]) -> Result<BakeSet> {
+    let mut set = BakeSet {
+        table: Vec::new(),
+        payload: Vec::new(),
+        ctable: Vec::new(),
+        cvalues: Vec::new(),
+        solutions: Vec::new(),
+    };
     for b in bakes {
         let Some(b) = b else {
-            table.push(RtBake::default());
-            solutions.push(Vec::new());
+            set.table.push(RtBake::default());
+            set.solutions.push(Vec::new());
             continue;
         };
-        let h = &b.header;
-        if payload.len() + b.payload.len() > u32::MAX as usize {
+        let h = b.header();
+        if h.dims.iter().any(|&d| d < 2) {
             return Err(Error::invalid(
-                "bakes",
-                format!("{} floats", payload.len() + b.payload.len()),
-                "exceed the 2^32 floats one payload buffer can index; use smaller lattices",
+                "bake dims",
+                format!("{:?}", h.dims),
+                "need at least 2 nodes per axis",
             ));
         }
         let m = glam::Mat4::from_cols_array(&h.model_to_lattice);
@@ -56,7 +80,7 @@ pub fn bake_set(bakes: &[Option<&Bake>]) -> Result<BakeSet> {
                 .position(|b| b.name == name)
                 .unwrap_or(k.min(h.solved_bands - 1)) as u32
         };
-        table.push(RtBake {
+        let mut t = RtBake {
             m2l: [row(0), row(1), row(2)],
             dims: [
                 h.dims[0] as u32,
@@ -64,22 +88,63 @@ pub fn bake_set(bakes: &[Option<&Bake>]) -> Result<BakeSet> {
                 h.dims[2] as u32,
                 h.nodes() as u32,
             ],
-            offset: payload.len() as u32,
             bands: h.solved_bands as u32,
             rgb_band: [band("red", 0), band("green", 1), band("blue", 2)],
-            _pad: [0; 3],
-        });
-        payload.extend_from_slice(&b.payload);
-        solutions.push(h.solutions.clone());
+            ..RtBake::default()
+        };
+        match b {
+            BakeData::Plain(p) => {
+                if set.payload.len() + p.payload.len() > u32::MAX as usize {
+                    return Err(too_big("plain bakes", set.payload.len() + p.payload.len()));
+                }
+                t.codec = CODEC_PLAIN;
+                t.offset = set.payload.len() as u32;
+                set.payload.extend_from_slice(&p.payload);
+            }
+            BakeData::Compressed(c) => {
+                let n = set.ctable.len() + c.index.len() + c.entries.len();
+                if n > u32::MAX as usize {
+                    return Err(too_big("compressed bake tables", n));
+                }
+                let (per_word, codec) = match c.codec.precision {
+                    Precision::F32 => (1, CODEC_HAAR32),
+                    Precision::F16 => (2, CODEC_HAAR16),
+                };
+                if per_word * (set.cvalues.len() + c.words.len()) > u32::MAX as usize {
+                    return Err(too_big(
+                        "compressed coefficients",
+                        set.cvalues.len() + c.words.len(),
+                    ));
+                }
+                t.codec = codec;
+                t.blocks = [
+                    c.blocks[0] as u32,
+                    c.blocks[1] as u32,
+                    c.blocks[2] as u32,
+                    c.fields() as u32,
+                ];
+                t.offset = set.ctable.len() as u32;
+                set.ctable.extend_from_slice(&c.index);
+                t.entries = set.ctable.len() as u32;
+                set.ctable.extend_from_slice(&c.entries);
+                // Each model's coefficients start on a word, counted in its own units.
+                t.values = (per_word * set.cvalues.len()) as u32;
+                set.cvalues.extend_from_slice(&c.words);
+            }
+        }
+        set.table.push(t);
+        set.solutions.push(h.solutions.clone());
     }
-    if payload.is_empty() {
-        payload.push(0.0);
+    // Device buffers may not be empty.
+    for v in [&mut set.ctable, &mut set.cvalues] {
+        if v.is_empty() {
+            v.push(0);
+        }
     }
-    Ok(BakeSet {
-        table,
-        payload,
-        solutions,
-    })
+    if set.payload.is_empty() {
+        set.payload.push(0.0);
+    }
+    Ok(set)
 }
 
 /// Per instance (TLAS order): blend for photons travelling along `-to_sun`, in each instance's

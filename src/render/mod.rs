@@ -2,6 +2,7 @@
 //! base solutions, and image output.
 
 pub mod animation;
+pub mod bakes;
 pub mod camera;
 pub mod frame;
 pub mod global;
@@ -9,4 +10,5 @@ pub mod job;
 pub mod layout;
 pub mod lighting;
 pub mod output;
+pub mod probe;
 pub mod tracer;

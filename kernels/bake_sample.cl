@@ -1,0 +1,123 @@
+/* Sampling a model's bake at a lattice point: plain trilinear from the payload, or from
+ * Haar-compressed blocks (src/compress), reconstructing only what the sample needs. The
+ * plain-Rust twins are compress::blocks::sample_plain and compress::CompressedBake::sample. */
+
+typedef struct {
+    float4 m2l[3];        /* model space to lattice coordinates (node centres at integers) */
+    uint dims[4];         /* nx, ny, nz, nodes */
+    uint offset;          /* plain: first float of [slot][band][node]; Haar: first word of the block index */
+    uint bands;           /* solved bands: 1 (grey) or 3 */
+    uint rgb_band[3];     /* band of r, g, b */
+    uint codec;           /* RT_CODEC_PLAIN, RT_CODEC_HAAR32 or RT_CODEC_HAAR16 */
+    uint blocks[4];       /* blocks along x, y, z; fields per block */
+    uint entries;         /* first word of the entries (mask lo, mask hi, first value) */
+    uint values;          /* first coefficient */
+} RtBake;
+
+_Static_assert(sizeof(RtBake) == RT_BAKE_SIZE, "RtBake size differs from the host");
+_Static_assert(__builtin_offsetof(RtBake, offset) == RT_BAKE_OFFSET_OFFSET, "RtBake.offset offset");
+_Static_assert(__builtin_offsetof(RtBake, codec) == RT_BAKE_OFFSET_CODEC, "RtBake.codec offset");
+_Static_assert(__builtin_offsetof(RtBake, values) == RT_BAKE_OFFSET_VALUES, "RtBake.values offset");
+
+/* Trilinear sample of field `field` ([slot][band]) of a plain bake at lattice point q. */
+inline float rt_plain_field(global const RtBake *b, global const float *restrict payload, uint field, float3 q) {
+    const float3 hi = (float3)((float)b->dims[0] - 1.0f, (float)b->dims[1] - 1.0f, (float)b->dims[2] - 1.0f);
+    q = clamp(q, (float3)(0.0f), hi);
+    const uint x0 = min((uint)q.x, b->dims[0] - 2), y0 = min((uint)q.y, b->dims[1] - 2), z0 = min((uint)q.z, b->dims[2] - 2);
+    const float3 f = q - (float3)((float)x0, (float)y0, (float)z0);
+    const uint nx = b->dims[0], nxy = b->dims[0] * b->dims[1];
+    global const float *g = payload + b->offset + field * b->dims[3] + x0 + nx * y0 + nxy * z0;
+    const float c00 = mix(g[0], g[1], f.x), c10 = mix(g[nx], g[nx + 1], f.x);
+    const float c01 = mix(g[nxy], g[nxy + 1], f.x), c11 = mix(g[nxy + nx], g[nxy + nx + 1], f.x);
+    return mix(mix(c00, c10, f.y), mix(c01, c11, f.y), f.z);
+}
+
+/* A sample's place in a compressed bake, shared by all the fields it reads: its block's first
+ * entry (stored = 0: the block is not stored), the coefficients whose basis reaches its 2^3
+ * nodes, and per axis the six 1D basis functions lerped at its fraction. */
+typedef struct {
+    uint stored, entry;
+    ulong support;
+    float w[3][RT_HAAR_FUNCS];
+} RtCCell;
+
+/* Level-1 positions along one axis non-zero on nodes l, l + 1 (compress::haar::axis_support). */
+inline uint rt_haar_axis_support(uint l) { return (l <= 1 ? 0x5u : 0u) | (l >= 1 ? 0xAu : 0u); }
+
+inline RtCCell rt_ccell(global const RtBake *b, global const uint *restrict ctable, float3 q) {
+    RtCCell c;
+    const float qa[3] = {q.x, q.y, q.z};
+    uint base[3], l[3];
+    for (int a = 0; a < 3; a++) {
+        const float v = clamp(qa[a], 0.0f, (float)b->dims[a] - 1.0f);
+        base[a] = min((uint)v, b->dims[a] - 2);
+        l[a] = base[a] % 3;
+        const float t = v - (float)base[a];
+        for (int f = 0; f < RT_HAAR_FUNCS; f++)
+            c.w[a][f] = mix(RT_HAAR_AXIS[f * 4 + l[a]], RT_HAAR_AXIS[f * 4 + l[a] + 1], t);
+    }
+    const uint blk = base[0] / 3 + b->blocks[0] * (base[1] / 3 + b->blocks[1] * (base[2] / 3));
+    const uint s = ctable[b->offset + blk];
+    c.stored = s != 0xFFFFFFFFu;
+    c.entry = b->entries + (c.stored ? s : 0u) * b->blocks[3] * 3u;
+    /* compress::haar::support: separable level-1 support, plus the level-2 cube. */
+    const ulong sx = rt_haar_axis_support(l[0]), sy = rt_haar_axis_support(l[1]), sz = rt_haar_axis_support(l[2]);
+    ulong row = 0, zs = 0;
+    for (uint k = 0; k < 4; k++) {
+        if ((sy >> k) & 1) row |= 0xFUL << (4 * k);
+        if ((sz >> k) & 1) zs |= 0xFFFFUL << (16 * k);
+    }
+    c.support = ((sx * 0x1111111111111111UL) & (row * 0x0001000100010001UL) & zs) | RT_HAAR_LEVEL2;
+    return c;
+}
+
+/* Field `field` at the cell: the sum of kept coefficients times their separable basis. */
+inline float rt_cfield(global const RtBake *b, global const uint *restrict ctable, global const uint *restrict cvals,
+                       const RtCCell *c, uint field) {
+    if (!c->stored) return 0.0f;
+    global const uint *e = ctable + c->entry + 3u * field;
+    const ulong mask = (ulong)e[0] | ((ulong)e[1] << 32);
+    ulong m = mask & c->support;
+    const uint start = b->values + e[2];
+    float v = 0.0f;
+    while (m != 0) {
+        const uint i = 63u - (uint)clz(m & (~m + 1UL));  /* lowest set bit */
+        m &= m - 1UL;
+        const uint at = start + (uint)popcount(mask & ((1UL << i) - 1UL));
+        const uint lv = (uint)((RT_HAAR_LEVEL2 >> i) & 1UL) ? 0u : 2u;
+        const float w = c->w[0][lv + (i & 3u)] * c->w[1][lv + ((i >> 2) & 3u)] * c->w[2][lv + (i >> 4)];
+        const float coef = b->codec == RT_CODEC_HAAR16 ? vload_half(at, (global const half *)cvals) : as_float(cvals[at]);
+        v += coef * w;
+    }
+    return v;
+}
+
+/* Slot `slot` (r, g, b bands) of model bake b at lattice point q, plain or compressed; the
+ * compressed cell `c` is computed once per fragment by the caller. */
+inline float3 rt_bake_rgb(global const RtBake *b, global const float *restrict payload, global const uint *restrict ctable,
+                          global const uint *restrict cvals, const RtCCell *c, int slot, float3 q) {
+    if (slot < 0) return (float3)(0.0f);
+    const uint f0 = (uint)slot * b->bands;
+    if (b->codec == RT_CODEC_PLAIN) {
+        return (float3)(rt_plain_field(b, payload, f0 + b->rgb_band[0], q), rt_plain_field(b, payload, f0 + b->rgb_band[1], q),
+                        rt_plain_field(b, payload, f0 + b->rgb_band[2], q));
+    }
+    if (b->bands == 1) return (float3)(rt_cfield(b, ctable, cvals, c, f0));
+    return (float3)(rt_cfield(b, ctable, cvals, c, f0 + b->rgb_band[0]), rt_cfield(b, ctable, cvals, c, f0 + b->rgb_band[1]),
+                    rt_cfield(b, ctable, cvals, c, f0 + b->rgb_band[2]));
+}
+
+/* For tests: field `field` of model `model` at lattice points q (xyz of each float4). */
+kernel void rt_bake_probe(global const RtBake *restrict bakes, const uint model, global const float *restrict payload,
+                          global const uint *restrict ctable, global const uint *restrict cvals,
+                          global const float4 *restrict q, const uint field, global float *restrict out) {
+    const uint i = get_global_id(0);
+    global const RtBake *b = bakes + model;
+    const float3 p = q[i].xyz;
+    if (b->codec == RT_CODEC_PLAIN) {
+        out[i] = rt_plain_field(b, payload, field, p);
+    } else {
+        const RtCCell c = rt_ccell(b, ctable, p);
+        out[i] = rt_cfield(b, ctable, cvals, &c, field);
+    }
+}

@@ -1,0 +1,34 @@
+//! Which blocks shading can read: a fragment samples the bake only at points on the model's
+//! own triangles, so blocks that no triangle reaches (empty space, the lattice's padding) are
+//! never stored. Conservative: every block overlapping a triangle's lattice-space bounding
+//! box, taken through the same clamping as the samplers.
+
+use glam::{DVec3, Mat4};
+
+use super::blocks::{cell, grid, B};
+use crate::lattice::grid::Dims;
+use crate::voxels::mesh::Mesh;
+
+/// Per block (x fastest): whether a sample on some triangle of `mesh` can fall in it.
+/// `m2l` is the model-to-lattice transform the renderer uses (f32, as the kernels).
+pub fn accessed_blocks(mesh: &Mesh, m2l: Mat4, d: Dims) -> Vec<bool> {
+    let g = grid(d);
+    let mut used = vec![false; g[0] * g[1] * g[2]];
+    let m = m2l.as_dmat4();
+    for t in 0..mesh.triangles.len() {
+        let p = mesh.triangle(t).map(|v| m.transform_point3(v));
+        // A little slack covers f32 rounding in the kernel's transform.
+        let lo = p[0].min(p[1]).min(p[2]) - DVec3::splat(1e-3);
+        let hi = p[0].max(p[1]).max(p[2]) + DVec3::splat(1e-3);
+        let (a, _) = cell(lo.as_vec3().to_array(), d);
+        let (b, _) = cell(hi.as_vec3().to_array(), d);
+        for z in a[2] / B..=b[2] / B {
+            for y in a[1] / B..=b[1] / B {
+                for x in a[0] / B..=b[0] / B {
+                    used[x + g[0] * (y + g[1] * z)] = true;
+                }
+            }
+        }
+    }
+    used
+}

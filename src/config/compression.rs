@@ -1,0 +1,88 @@
+//! `[compression]`: Haar compression of the bakes on the device (src/compress).
+
+use serde::{Deserialize, Serialize};
+
+use crate::compress::{Codec, Precision};
+use crate::error::{Error, Result};
+
+/// When the bakes are compressed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CompressMode {
+    /// Only when the scene's bakes would exceed `budget_mb` (the default).
+    #[default]
+    Auto,
+    /// Always.
+    On,
+    /// Never.
+    Off,
+}
+
+impl std::str::FromStr for CompressMode {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "auto" => Ok(CompressMode::Auto),
+            "on" => Ok(CompressMode::On),
+            "off" => Ok(CompressMode::Off),
+            _ => Err(format!("expected auto, on or off, got {s:?}")),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CompressionDef {
+    /// "auto" (default), "on" or "off".
+    pub mode: CompressMode,
+    /// Device memory the scene's bakes may take, MiB. In auto mode the largest bakes are
+    /// compressed, one by one, until the rest fit. Default 1024.
+    pub budget_mb: f64,
+    /// Haar coefficients below this fraction of their field's largest value are dropped
+    /// (src/compress/bake.rs). Default 0.02.
+    pub threshold: f64,
+    /// Kept coefficients as "f16" (default) or "f32".
+    pub precision: Precision,
+}
+
+impl Default for CompressionDef {
+    fn default() -> Self {
+        CompressionDef {
+            mode: CompressMode::Auto,
+            budget_mb: 1024.0,
+            threshold: 0.02,
+            precision: Precision::F16,
+        }
+    }
+}
+
+impl CompressionDef {
+    pub fn validate(&self) -> Result<()> {
+        if !(self.budget_mb >= 0.0 && self.budget_mb.is_finite()) {
+            return Err(Error::invalid(
+                "compression.budget_mb",
+                self.budget_mb,
+                "must be a number >= 0",
+            ));
+        }
+        if !(self.threshold >= 0.0 && self.threshold < 1.0) {
+            return Err(Error::invalid(
+                "compression.threshold",
+                self.threshold,
+                "must be in [0, 1)",
+            ));
+        }
+        Ok(())
+    }
+
+    pub fn codec(&self) -> Codec {
+        Codec {
+            threshold: self.threshold as f32,
+            precision: self.precision,
+        }
+    }
+
+    pub fn budget_bytes(&self) -> usize {
+        (self.budget_mb * 1024.0 * 1024.0) as usize
+    }
+}

@@ -1,0 +1,198 @@
+//! The bakes a frame needs, as the device will hold them: planned from the cache, the missing
+//! ones baked (by a job runner, so over MPI ranks too), then compressed where `[compression]`
+//! asks or the memory budget requires (compress::budget). A model whose compression is cached
+//! is never read uncompressed.
+
+use std::path::Path;
+
+use crate::bake::cache::{model_input, plan_input, BakeData, CachedBake, ModelPlan};
+use crate::bake::jobs::{Job, JobRunner};
+use crate::bake::BakeInput;
+use crate::compress::budget::choose;
+use crate::compress::cache::{compress_into, find, model_blocks};
+use crate::config::CompressMode;
+use crate::error::Result;
+use crate::scene::Scene;
+
+pub struct FrameBakes {
+    /// Per model; None when the frame needs no baked light.
+    pub bakes: Vec<Option<CachedBake>>,
+    /// Per model, its voxelised lattice (empty when there are no bakes).
+    pub inputs: Vec<BakeInput>,
+    /// What compression did and why, for the log.
+    pub summary: String,
+}
+
+const MB: f64 = 1024.0 * 1024.0;
+
+/// Plans, bakes and runs the jobs of models `which`, returning their plain bakes.
+fn plain_bakes(
+    scene: &Scene,
+    inputs: &[BakeInput],
+    which: &[usize],
+    cache: &Path,
+    runner: &mut dyn JobRunner,
+    on_bake: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Vec<(usize, CachedBake)>> {
+    let ambient = scene.config.lighting.ambient > 0.0;
+    let mut plans: Vec<(usize, ModelPlan)> = which
+        .iter()
+        .map(|&k| {
+            Ok((
+                k,
+                plan_input(&scene.models[k], inputs[k].clone(), ambient, cache)?,
+            ))
+        })
+        .collect::<Result<_>>()?;
+    let jobs: Vec<Job> = plans.iter().filter_map(|(_, p)| p.job.clone()).collect();
+    runner.run(&jobs, on_bake)?;
+    plans
+        .iter_mut()
+        .map(|(k, p)| Ok((*k, p.take_bake()?)))
+        .collect()
+}
+
+pub fn frame_bakes(
+    scene: &Scene,
+    cache: &Path,
+    runner: &mut dyn JobRunner,
+    on_bake: &mut dyn FnMut(&str, usize, usize),
+) -> Result<FrameBakes> {
+    let n = scene.models.len();
+    let inputs: Vec<BakeInput> = scene
+        .models
+        .iter()
+        .map(model_input)
+        .collect::<Result<_>>()?;
+    let cfg = &scene.config.compression;
+    let codec = cfg.codec();
+    let ambient = scene.config.lighting.ambient > 0.0;
+    let compressing = cfg.mode != CompressMode::Off;
+    let used: Vec<Vec<bool>> = if compressing {
+        scene
+            .models
+            .iter()
+            .zip(&inputs)
+            .map(|(m, i)| model_blocks(m, i))
+            .collect()
+    } else {
+        vec![Vec::new(); n]
+    };
+    let mut hits: Vec<Option<_>> = (0..n)
+        .map(|k| {
+            compressing
+                .then(|| {
+                    find(
+                        &scene.models[k],
+                        &inputs[k],
+                        ambient,
+                        cache,
+                        &codec,
+                        &used[k],
+                    )
+                })
+                .flatten()
+        })
+        .collect();
+    let need: Vec<usize> = (0..n).filter(|&k| hits[k].is_none()).collect();
+    let mut plain: Vec<Option<CachedBake>> = (0..n).map(|_| None).collect();
+    for (k, b) in plain_bakes(scene, &inputs, &need, cache, runner, on_bake)? {
+        plain[k] = Some(b);
+    }
+    let raw: Vec<usize> = (0..n)
+        .map(|k| match (&hits[k], &plain[k]) {
+            (Some((c, _)), _) => c.raw_bytes(),
+            (None, Some(b)) => b.bake.bytes(),
+            _ => 0,
+        })
+        .collect();
+    let writes = runner.writes();
+    let mut made: Vec<Option<CachedBake>> = (0..n).map(|_| None).collect();
+    let chosen = choose(&raw, cfg.mode, cfg.budget_bytes(), |k| {
+        if let Some((c, p)) = hits[k].take() {
+            let bytes = c.bytes();
+            made[k] = Some(CachedBake {
+                bake: BakeData::Compressed(c),
+                path: p,
+                baked: false,
+            });
+            return Ok(bytes);
+        }
+        let b = plain[k].take().expect("planned above");
+        on_bake(&format!("compress {}", scene.models[k].name), 0, 1);
+        let BakeData::Plain(p) = &b.bake else {
+            unreachable!("plain bakes are planned plain")
+        };
+        let (c, path) = compress_into(cache, &inputs[k], p, &codec, &used[k], writes)?;
+        on_bake(&format!("compress {}", scene.models[k].name), 1, 1);
+        let bytes = c.bytes();
+        made[k] = Some(CachedBake {
+            bake: BakeData::Compressed(c),
+            path,
+            baked: b.baked,
+        });
+        Ok(bytes)
+    })?;
+    // Models with a cached compression that the budget does not need compressed.
+    let late: Vec<usize> = (0..n)
+        .filter(|&k| !chosen[k] && plain[k].is_none())
+        .collect();
+    for (k, b) in plain_bakes(scene, &inputs, &late, cache, runner, on_bake)? {
+        plain[k] = Some(b);
+    }
+    let bakes: Vec<Option<CachedBake>> = (0..n)
+        .map(|k| {
+            if chosen[k] {
+                made[k].take()
+            } else {
+                plain[k].take()
+            }
+        })
+        .collect();
+    let total_raw: usize = raw.iter().sum();
+    let total: usize = bakes.iter().flatten().map(|b| b.bake.bytes()).sum();
+    let names: Vec<&str> = (0..n)
+        .filter(|&k| chosen[k])
+        .map(|k| scene.models[k].name.as_str())
+        .collect();
+    let summary = format!(
+        "{} ({:?}, budget {:.0} MB): bakes {:.1} MB on the device, {:.1} MB uncompressed{}",
+        if names.is_empty() {
+            "off".to_string()
+        } else {
+            format!("{} of {n} models", names.len())
+        },
+        cfg.mode,
+        cfg.budget_mb,
+        total as f64 / MB,
+        total_raw as f64 / MB,
+        if names.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " ({:.1} : 1 for {}; threshold {}, {:?})",
+                ratio(&bakes),
+                names.join(", "),
+                cfg.threshold,
+                cfg.precision
+            )
+        }
+    );
+    Ok(FrameBakes {
+        bakes,
+        inputs,
+        summary,
+    })
+}
+
+/// Compression ratio of the compressed bakes among `bakes`.
+fn ratio(bakes: &[Option<CachedBake>]) -> f64 {
+    let (raw, packed) = bakes
+        .iter()
+        .flatten()
+        .fold((0, 0), |(r, p), b| match &b.bake {
+            BakeData::Compressed(c) => (r + c.raw_bytes(), p + c.bytes()),
+            BakeData::Plain(_) => (r, p),
+        });
+    raw as f64 / packed.max(1) as f64
+}

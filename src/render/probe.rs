@@ -1,0 +1,57 @@
+//! Runs the shading kernel's bake sampler (kernels/bake_sample.cl, `rt_bake_probe`) on given
+//! points, so tests can hold it against its plain-Rust twins.
+
+use opencl3::kernel::ExecuteKernel;
+
+use super::lighting::BakeSet;
+use crate::cl::buffer::DeviceBuffer;
+use crate::cl::kernel::{checked_kernel, KernelSig};
+use crate::cl::{cl_err, runtime};
+use crate::error::Result;
+
+const PROBE: KernelSig = KernelSig {
+    name: "rt_bake_probe",
+    args: &[
+        ("bakes", "RtBake*"),
+        ("model", "uint"),
+        ("payload", "float*"),
+        ("ctable", "uint*"),
+        ("cvals", "uint*"),
+        ("q", "float4*"),
+        ("field", "uint"),
+        ("out", "float*"),
+    ],
+};
+
+/// Field `field` ([slot][band]) of model `model`'s bake at lattice points `q`, as the kernel
+/// samples it.
+pub fn probe_bake(set: &BakeSet, model: usize, field: usize, q: &[[f32; 3]]) -> Result<Vec<f32>> {
+    let rt = runtime()?;
+    let kernel = checked_kernel(&rt.program, &PROBE)?;
+    let queue = rt.queue()?;
+    let ctx = &rt.context;
+    let points: Vec<[f32; 4]> = q.iter().map(|p| [p[0], p[1], p[2], 0.0]).collect();
+    let bakes = DeviceBuffer::from_slice(ctx, &queue, &set.table)?;
+    let payload = DeviceBuffer::from_slice(ctx, &queue, &set.payload)?;
+    let ctable = DeviceBuffer::from_slice(ctx, &queue, &set.ctable)?;
+    let cvals = DeviceBuffer::from_slice(ctx, &queue, &set.cvalues)?;
+    let qb = DeviceBuffer::from_slice(ctx, &queue, &points)?;
+    let out = DeviceBuffer::<f32>::new(ctx, q.len().max(1))?;
+    unsafe {
+        ExecuteKernel::new(&kernel)
+            .set_arg(bakes.raw())
+            .set_arg(&(model as u32))
+            .set_arg(payload.raw())
+            .set_arg(ctable.raw())
+            .set_arg(cvals.raw())
+            .set_arg(qb.raw())
+            .set_arg(&(field as u32))
+            .set_arg(out.raw())
+            .set_global_work_size(q.len().max(1))
+            .enqueue_nd_range(&queue)
+            .map_err(cl_err("enqueueing rt_bake_probe"))?;
+    }
+    let mut v = out.read(&queue)?;
+    v.truncate(q.len());
+    Ok(v)
+}
