@@ -2,6 +2,7 @@
 
 mod animate;
 mod bake;
+mod compress;
 mod global;
 mod info;
 mod lattice;
@@ -45,6 +46,8 @@ enum Command {
     Global(global::GlobalCommand),
     /// Render a sun animation along the scene's [animation] path (farm friendly).
     Animate(animate::AnimateArgs),
+    /// Sweep the bake compression threshold: ratio, field and image RMSE, frame time (CSV, SVG).
+    CompressReport(compress::CompressReportArgs),
     /// Scene files: check and summarise.
     #[command(subcommand)]
     Scene(scene::SceneCommand),
@@ -68,5 +71,6 @@ pub fn run() -> anyhow::Result<()> {
         Command::Animate(a) => animate::run(a),
         Command::Global(c) => global::run(c),
         Command::Voxelize(a) => voxelize::run(a),
+        Command::CompressReport(a) => compress::run(a),
     }
 }

@@ -46,6 +46,10 @@ pub struct RenderArgs {
     /// [lighting] global, else on when instances are close enough to shade each other).
     #[arg(long, value_parser = ["on", "off"])]
     pub global: Option<String>,
+    /// Compress the bakes on the device: auto (when they exceed [compression] budget_mb),
+    /// on or off (default: the scene's [compression] mode, else auto).
+    #[arg(long)]
+    pub compress: Option<forestcl::config::CompressMode>,
     /// Skip the PNG preview.
     #[arg(long)]
     pub no_preview: bool,
@@ -85,6 +89,33 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((p(a)?, p(b)?))
 }
 
+/// The scene's frame with the command line's overrides, checked.
+pub fn frame_spec(
+    scene: &Scene,
+    seed: u64,
+    size: Option<(u32, u32)>,
+    spp: Option<u32>,
+    sun: Option<(f64, f64)>,
+) -> anyhow::Result<FrameSpec> {
+    let mut spec = FrameSpec::from_scene(scene);
+    spec.seed = seed;
+    if let Some((w, h)) = size {
+        (spec.width, spec.height) = (w, h);
+    }
+    if let Some(s) = spp {
+        anyhow::ensure!(matches!(s, 1 | 4), "invalid --spp {s}: must be 1 or 4");
+        spec.spp = s;
+    }
+    if let Some((az, el)) = sun {
+        anyhow::ensure!(
+            az.is_finite() && (-90.0..=90.0).contains(&el),
+            "invalid --sun {az},{el}: elevation must lie in [-90, 90]"
+        );
+        (spec.sun_azimuth, spec.sun_elevation) = (az, el);
+    }
+    Ok(spec)
+}
+
 pub fn run(a: RenderArgs) -> anyhow::Result<()> {
     super::ranks::with_ranks(|comm| render(a, comm))
 }
@@ -99,22 +130,10 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     if let Some(g) = &a.global {
         scene.config.lighting.global = Some(g == "on");
     }
-    let mut spec = FrameSpec::from_scene(&scene);
-    spec.seed = a.seed;
-    if let Some((w, h)) = a.size {
-        (spec.width, spec.height) = (w, h);
+    if let Some(m) = a.compress {
+        scene.config.compression.mode = m;
     }
-    if let Some(s) = a.spp {
-        anyhow::ensure!(matches!(s, 1 | 4), "invalid --spp {s}: must be 1 or 4");
-        spec.spp = s;
-    }
-    if let Some((az, el)) = a.sun {
-        anyhow::ensure!(
-            az.is_finite() && (-90.0..=90.0).contains(&el),
-            "invalid --sun {az},{el}: elevation must lie in [-90, 90]"
-        );
-        (spec.sun_azimuth, spec.sun_elevation) = (az, el);
-    }
+    let spec = frame_spec(&scene, a.seed, a.size, a.spp, a.sun)?;
     anyhow::ensure!(a.tile >= 8, "invalid --tile {}: at least 8 pixels", a.tile);
     let layers = a
         .layers
@@ -179,6 +198,7 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
             ),
             None => println!("  global grid: off ({})", prep.global_reason),
         }
+        println!("  compression: {}", prep.compression);
         for (m, b) in prep.scene.models.iter().zip(&prep.bakes) {
             if let Some(b) = b {
                 println!(

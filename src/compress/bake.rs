@@ -63,9 +63,7 @@ pub struct CompressedBake {
 impl CompressedBake {
     /// Compresses every field of `b`, storing the blocks `mesh`'s triangles can sample.
     pub fn new(b: &Bake, mesh: &Mesh, codec: Codec) -> Result<Self> {
-        let dims = dims_of(&b.header)?;
-        let m2l = glam::Mat4::from_cols_array(&b.header.model_to_lattice);
-        Self::with_blocks(b, &accessed_blocks(mesh, m2l, dims), codec)
+        Self::with_blocks(b, &bake_blocks(b, mesh)?, codec)
     }
 
     /// As [`new`](Self::new), with the stored blocks given.
@@ -235,9 +233,9 @@ impl CompressedBake {
         4 * self.header.payload_floats()
     }
 
-    /// Error of the stored nodes against the bake they came from: RMSE over every field's
-    /// nodes in stored blocks, and the largest magnitude of those nodes.
-    pub fn field_error(&self, b: &Bake) -> (f64, f64) {
+    /// Error of the stored nodes against the bake they came from, over every field's nodes in
+    /// stored blocks.
+    pub fn field_error(&self, b: &Bake) -> FieldError {
         let d = self.dims();
         let n = d.nodes();
         let g = self.blocks;
@@ -279,8 +277,40 @@ impl CompressedBake {
                 || (0.0, 0, 0.0),
                 |a, b| (a.0 + b.0, a.1 + b.1, a.2.max(b.2)),
             );
-        ((sq / count.max(1) as f64).sqrt(), max)
+        FieldError {
+            squares: sq,
+            nodes: count,
+            max,
+        }
     }
+}
+
+/// Squared error summed over `nodes` field values, and their largest magnitude.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FieldError {
+    pub squares: f64,
+    pub nodes: usize,
+    pub max: f64,
+}
+
+impl FieldError {
+    pub fn rmse(&self) -> f64 {
+        (self.squares / self.nodes.max(1) as f64).sqrt()
+    }
+
+    pub fn add(self, o: FieldError) -> FieldError {
+        FieldError {
+            squares: self.squares + o.squares,
+            nodes: self.nodes + o.nodes,
+            max: self.max.max(o.max),
+        }
+    }
+}
+
+/// The blocks of `b`'s lattice that `mesh`'s triangles can sample.
+pub fn bake_blocks(b: &Bake, mesh: &Mesh) -> Result<Vec<bool>> {
+    let m2l = glam::Mat4::from_cols_array(&b.header.model_to_lattice);
+    Ok(accessed_blocks(mesh, m2l, dims_of(&b.header)?))
 }
 
 pub fn dims_of(h: &BakeHeader) -> Result<Dims> {
@@ -398,7 +428,8 @@ mod tests {
                 },
             )
             .unwrap();
-            let (err, max) = c.field_error(&b);
+            let e = c.field_error(&b);
+            let (err, max) = (e.rmse(), e.max);
             assert!(max > 17.0);
             assert!(
                 c.bytes() <= last.0 && err >= last.1,
@@ -418,9 +449,10 @@ mod tests {
             },
         )
         .unwrap();
-        let (err, max) = half.field_error(&b);
+        let e = half.field_error(&b);
+        let (err, max) = (e.rmse(), e.max);
         assert!(err < 1e-3 * max, "f16 rounding: rmse {err} of {max}");
         assert!(half.words.len() == half.values.div_ceil(2));
-        assert!(exact.field_error(&b).0 < 1e-5);
+        assert!(exact.field_error(&b).rmse() < 1e-5);
     }
 }

@@ -194,7 +194,7 @@ impl Prepared {
                 g[2] as f32,
                 c.lighting.ambient as f32,
             ],
-            flags: if self.bakes.iter().any(|b| b.is_some()) {
+            flags: if self.set.solutions.iter().any(|s| !s.is_empty()) {
                 FRAME_BAKED
             } else {
                 0

@@ -4,6 +4,7 @@
 pub mod animation;
 pub mod bakes;
 pub mod camera;
+pub mod compression_report;
 pub mod frame;
 pub mod global;
 pub mod job;

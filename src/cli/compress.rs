@@ -1,0 +1,139 @@
+//! `forestcl compress-report [SCENE] [-o DIR]`: sweeps the compression threshold and writes,
+//! per threshold, the compression ratio, the baked field's RMSE, the image RMSE against the
+//! uncompressed render and the frame time, as CSV with two SVG plots and the frames as PNG.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use forestcl::bake::cache::cache_dir;
+use forestcl::compress::{Codec, Precision};
+use forestcl::config::CompressMode;
+use forestcl::render::compression_report::{sweep, write, PAPER_RMSE};
+use forestcl::render::job::{prepare, tiles};
+use forestcl::render::output::write_png;
+use forestcl::scene::Scene;
+
+#[derive(Args)]
+pub struct CompressReportArgs {
+    /// Scene TOML; default: the built-in default forest.
+    scene: Option<PathBuf>,
+    /// Output folder: compression.csv, compression.svg, compression-time.svg and the frames.
+    #[arg(short, long, default_value = "compress-report")]
+    out: PathBuf,
+    /// Thresholds to sweep, relative to each field's largest value. A first row at 0 with
+    /// f32 coefficients checks exactness.
+    #[arg(long, value_delimiter = ',', default_value = "0,0.0025,0.005,0.01,0.02,0.04,0.08,0.16")]
+    thresholds: Vec<f32>,
+    /// Coefficient precision for the sweep: f16 or f32.
+    #[arg(long, default_value = "f16", value_parser = parse_precision)]
+    precision: Precision,
+    /// Image size, e.g. 512x512 (default: the scene's).
+    #[arg(long, value_parser = super::render::parse_size)]
+    size: Option<(u32, u32)>,
+    /// Sun azimuth and elevation in degrees (default: the scene's).
+    #[arg(long, value_parser = super::render::parse_pair::<f64>)]
+    sun: Option<(f64, f64)>,
+    /// Renders per measurement; the median is reported.
+    #[arg(long, default_value_t = 3)]
+    repeat: usize,
+    /// Bake cache folder (default: $FORESTCL_CACHE, else ~/.cache/forestcl).
+    #[arg(long)]
+    cache: Option<PathBuf>,
+}
+
+fn parse_precision(s: &str) -> Result<Precision, String> {
+    match s {
+        "f16" => Ok(Precision::F16),
+        "f32" => Ok(Precision::F32),
+        _ => Err(format!("expected f16 or f32, got {s:?}")),
+    }
+}
+
+pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
+    let mut scene = match &a.scene {
+        Some(p) => Scene::load(p)?,
+        None => Scene::builtin()?,
+    };
+    for &t in &a.thresholds {
+        anyhow::ensure!(t.is_finite() && (0.0..1.0).contains(&t), "invalid threshold {t}: must lie in [0, 1)");
+    }
+    anyhow::ensure!(a.repeat >= 1, "invalid --repeat 0");
+    // The sweep compresses the plain bakes itself.
+    scene.config.compression.mode = CompressMode::Off;
+    let spec = super::render::frame_spec(&scene, 1, a.size, None, a.sun)?;
+    let cache = cache_dir(a.cache.as_deref());
+    println!(
+        "{}: {} models, {} instances; {}x{} at {} spp; {} renders per measurement",
+        scene.source,
+        scene.models.len(),
+        scene.instances.len(),
+        spec.width,
+        spec.height,
+        spec.spp,
+        a.repeat
+    );
+    let bar = forestcl::progress::bar(0, "bake");
+    let mut prep = prepare(scene, &cache, |model, done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(model.to_string());
+    })?;
+    bar.finish_and_clear();
+    let mut codecs = vec![Codec { threshold: 0.0, precision: Precision::F32 }];
+    codecs.extend(a.thresholds.iter().map(|&t| Codec { threshold: t, precision: a.precision }));
+    std::fs::create_dir_all(&a.out).map_err(|e| anyhow::anyhow!("{}: {e}", a.out.display()))?;
+    let list = tiles(spec.width, spec.height, 64);
+    let bar = forestcl::progress::bar(codecs.len() as u64, "sweep");
+    println!(
+        "{:>9} {:>4} {:>7} {:>9} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}",
+        "threshold", "prec", "ratio", "MB", "field/max", "image", "image 8b", "plants 8b", "frame s", "plain s", "overhead"
+    );
+    let out = a.out.clone();
+    let rows = sweep(&mut prep, &spec, &list, &codecs, a.repeat, |r, img| {
+        bar.suspend(|| {
+            println!(
+                "{:>9} {:>4} {:>7.2} {:>9.1} {:>10.3e} {:>10.3e} {:>10.3e} {:>10.3e} {:>8.4} {:>8.4} {:>+7.1}%",
+                r.codec.threshold,
+                format!("{:?}", r.codec.precision).to_lowercase(),
+                r.ratio(),
+                r.bytes as f64 / 1048576.0,
+                r.field_rmse_rel,
+                r.image_rmse,
+                r.display_rmse,
+                r.plant_display_rmse,
+                r.frame_s,
+                r.plain_frame_s,
+                100.0 * (r.frame_s / r.plain_frame_s - 1.0)
+            )
+        });
+        let name = format!("frame-{}-{:?}.png", r.codec.threshold, r.codec.precision).to_lowercase();
+        if let Err(e) = write_png(&out.join(name), img) {
+            bar.suspend(|| eprintln!("warning: {e}"));
+        }
+        bar.inc(1);
+    })?;
+    bar.finish_and_clear();
+    let csv = a.out.join("compression.csv");
+    write(&csv, &rows, &format!("Bake compression: {}", prep.scene.source))?;
+    let best = rows
+        .iter()
+        .filter(|r| r.worst_rmse() <= PAPER_RMSE)
+        .max_by(|x, y| x.ratio().total_cmp(&y.ratio()));
+    if let Some(b) = best {
+        println!(
+            "highest ratio at image RMSE <= {PAPER_RMSE} (linear and 8-bit): {:.2} : 1 (threshold {}, RMSE {:.2e} linear, {:.2e} 8-bit; image RMS {:.3})",
+            b.ratio(),
+            b.codec.threshold,
+            b.image_rmse,
+            b.display_rmse,
+            b.image_mean
+        );
+    }
+    println!(
+        "wrote {}, {}, {} and the frames",
+        csv.display(),
+        csv.with_extension("svg").display(),
+        a.out.join("compression-time.svg").display()
+    );
+    Ok(())
+}
