@@ -9,7 +9,7 @@ typedef struct {
     uint bands;           /* solved bands: 1 (grey) or 3 */
     uint rgb_band[3];     /* band of r, g, b */
     uint codec;           /* RT_CODEC_PLAIN, RT_CODEC_HAAR32 or RT_CODEC_HAAR16 */
-    uint blocks[4];       /* blocks along x, y, z; fields per block */
+    uint blocks[4];       /* blocks along x, y, z; slots (entries) per stored block */
     uint entries;         /* first word of the entries (mask lo, mask hi, first value) */
     uint values;          /* first coefficient */
 } RtBake;
@@ -71,22 +71,30 @@ inline RtCCell rt_ccell(global const RtBake *b, global const uint *restrict ctab
     return c;
 }
 
-/* Field `field` at the cell: the sum of kept coefficients times their separable basis. */
-inline float rt_cfield(global const RtBake *b, global const uint *restrict ctable, global const uint *restrict cvals,
-                       const RtCCell *c, uint field) {
-    if (!c->stored) return 0.0f;
-    global const uint *e = ctable + c->entry + 3u * field;
+/* Slot `slot` at the cell, in bands `band` (one per channel): per kept coefficient position
+ * whose basis reaches the cell, its separable weight times its value in each band (the bands'
+ * values follow each other). */
+inline float3 rt_cslot(global const RtBake *b, global const uint *restrict ctable, global const uint *restrict cvals,
+                       const RtCCell *c, uint slot, uint br, uint bg, uint bb) {
+    if (!c->stored) return (float3)(0.0f);
+    global const uint *e = ctable + c->entry + 3u * slot;
     const ulong mask = (ulong)e[0] | ((ulong)e[1] << 32);
     ulong m = mask & c->support;
-    const uint start = b->values + e[2];
-    float v = 0.0f;
+    const uint start = b->values + e[2], nb = b->bands;
+    float3 v = (float3)(0.0f);
     while (m != 0) {
         const uint i = 63u - (uint)clz(m & (~m + 1UL));  /* lowest set bit */
         m &= m - 1UL;
-        const uint at = start + (uint)popcount(mask & ((1UL << i) - 1UL));
+        const uint at = start + nb * (uint)popcount(mask & ((1UL << i) - 1UL));
         const uint lv = (uint)((RT_HAAR_LEVEL2 >> i) & 1UL) ? 0u : 2u;
         const float w = c->w[0][lv + (i & 3u)] * c->w[1][lv + ((i >> 2) & 3u)] * c->w[2][lv + (i >> 4)];
-        const float coef = b->codec == RT_CODEC_HAAR16 ? vload_half(at, (global const half *)cvals) : as_float(cvals[at]);
+        float3 coef;
+        if (b->codec == RT_CODEC_HAAR16) {
+            global const half *h = (global const half *)cvals;
+            coef = (float3)(vload_half(at + br, h), vload_half(at + bg, h), vload_half(at + bb, h));
+        } else {
+            coef = (float3)(as_float(cvals[at + br]), as_float(cvals[at + bg]), as_float(cvals[at + bb]));
+        }
         v += coef * w;
     }
     return v;
@@ -97,14 +105,13 @@ inline float rt_cfield(global const RtBake *b, global const uint *restrict ctabl
 inline float3 rt_bake_rgb(global const RtBake *b, global const float *restrict payload, global const uint *restrict ctable,
                           global const uint *restrict cvals, const RtCCell *c, int slot, float3 q) {
     if (slot < 0) return (float3)(0.0f);
-    const uint f0 = (uint)slot * b->bands;
+    const uint3 band = (uint3)(b->rgb_band[0], b->rgb_band[1], b->rgb_band[2]);
     if (b->codec == RT_CODEC_PLAIN) {
-        return (float3)(rt_plain_field(b, payload, f0 + b->rgb_band[0], q), rt_plain_field(b, payload, f0 + b->rgb_band[1], q),
-                        rt_plain_field(b, payload, f0 + b->rgb_band[2], q));
+        const uint f0 = (uint)slot * b->bands;
+        return (float3)(rt_plain_field(b, payload, f0 + band.x, q), rt_plain_field(b, payload, f0 + band.y, q),
+                        rt_plain_field(b, payload, f0 + band.z, q));
     }
-    if (b->bands == 1) return (float3)(rt_cfield(b, ctable, cvals, c, f0));
-    return (float3)(rt_cfield(b, ctable, cvals, c, f0 + b->rgb_band[0]), rt_cfield(b, ctable, cvals, c, f0 + b->rgb_band[1]),
-                    rt_cfield(b, ctable, cvals, c, f0 + b->rgb_band[2]));
+    return rt_cslot(b, ctable, cvals, c, (uint)slot, band.x, band.y, band.z);
 }
 
 /* For tests: field `field` of model `model` at lattice points q (xyz of each float4). */
@@ -118,6 +125,6 @@ kernel void rt_bake_probe(global const RtBake *restrict bakes, const uint model,
         out[i] = rt_plain_field(b, payload, field, p);
     } else {
         const RtCCell c = rt_ccell(b, ctable, p);
-        out[i] = rt_cfield(b, ctable, cvals, &c, field);
+        out[i] = rt_cslot(b, ctable, cvals, &c, field / b->bands, field % b->bands, 0, 0).x;
     }
 }

@@ -22,7 +22,11 @@ pub struct CompressReportArgs {
     out: PathBuf,
     /// Thresholds to sweep, relative to each field's largest value. A first row at 0 with
     /// f32 coefficients checks exactness.
-    #[arg(long, value_delimiter = ',', default_value = "0,0.0025,0.005,0.01,0.02,0.04,0.08,0.16")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0,0.0025,0.005,0.01,0.02,0.04,0.08,0.16"
+    )]
     thresholds: Vec<f32>,
     /// Coefficient precision for the sweep: f16 or f32.
     #[arg(long, default_value = "f16", value_parser = parse_precision)]
@@ -55,7 +59,10 @@ pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
         None => Scene::builtin()?,
     };
     for &t in &a.thresholds {
-        anyhow::ensure!(t.is_finite() && (0.0..1.0).contains(&t), "invalid threshold {t}: must lie in [0, 1)");
+        anyhow::ensure!(
+            t.is_finite() && (0.0..1.0).contains(&t),
+            "invalid threshold {t}: must lie in [0, 1)"
+        );
     }
     anyhow::ensure!(a.repeat >= 1, "invalid --repeat 0");
     // The sweep compresses the plain bakes itself.
@@ -79,14 +86,30 @@ pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
         bar.set_message(model.to_string());
     })?;
     bar.finish_and_clear();
-    let mut codecs = vec![Codec { threshold: 0.0, precision: Precision::F32 }];
-    codecs.extend(a.thresholds.iter().map(|&t| Codec { threshold: t, precision: a.precision }));
+    let mut codecs = vec![Codec {
+        threshold: 0.0,
+        precision: Precision::F32,
+    }];
+    codecs.extend(a.thresholds.iter().map(|&t| Codec {
+        threshold: t,
+        precision: a.precision,
+    }));
     std::fs::create_dir_all(&a.out).map_err(|e| anyhow::anyhow!("{}: {e}", a.out.display()))?;
     let list = tiles(spec.width, spec.height, 64);
     let bar = forestcl::progress::bar(codecs.len() as u64, "sweep");
     println!(
         "{:>9} {:>4} {:>7} {:>9} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}",
-        "threshold", "prec", "ratio", "MB", "field/max", "image", "image 8b", "plants 8b", "frame s", "plain s", "overhead"
+        "threshold",
+        "prec",
+        "ratio",
+        "MB",
+        "field/max",
+        "image",
+        "image 8b",
+        "plants 8b",
+        "frame s",
+        "plain s",
+        "overhead"
     );
     let out = a.out.clone();
     let rows = sweep(&mut prep, &spec, &list, &codecs, a.repeat, |r, img| {
@@ -106,7 +129,8 @@ pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
                 100.0 * (r.frame_s / r.plain_frame_s - 1.0)
             )
         });
-        let name = format!("frame-{}-{:?}.png", r.codec.threshold, r.codec.precision).to_lowercase();
+        let name =
+            format!("frame-{}-{:?}.png", r.codec.threshold, r.codec.precision).to_lowercase();
         if let Err(e) = write_png(&out.join(name), img) {
             bar.suspend(|| eprintln!("warning: {e}"));
         }
@@ -114,7 +138,11 @@ pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
     })?;
     bar.finish_and_clear();
     let csv = a.out.join("compression.csv");
-    write(&csv, &rows, &format!("Bake compression: {}", prep.scene.source))?;
+    write(
+        &csv,
+        &rows,
+        &format!("Bake compression: {}", prep.scene.source),
+    )?;
     let best = rows
         .iter()
         .filter(|r| r.worst_rmse() <= PAPER_RMSE)

@@ -21,7 +21,7 @@ use crate::voxels::mesh::Mesh;
 
 /// Index of a block that is not stored.
 pub const NOT_STORED: u32 = u32::MAX;
-/// Words per (block, field) entry: mask low, mask high, first value.
+/// Words per (block, slot) entry: mask low, mask high, first value.
 pub const ENTRY_WORDS: usize = 3;
 
 /// How kept coefficients are stored.
@@ -51,7 +51,8 @@ pub struct CompressedBake {
     pub blocks: [usize; 3],
     /// Per block (x fastest): its index among the stored blocks, or NOT_STORED.
     pub index: Vec<u32>,
-    /// Per stored block, per field ([solution][band] as the bake's payload): ENTRY_WORDS.
+    /// Per stored block, per slot (the bake's solutions in payload order): ENTRY_WORDS. The
+    /// value of band b at the n-th kept position is value first + n * bands + b.
     pub entries: Vec<u32>,
     /// Kept coefficients: one f32 per word, or two f16 per word (value k in the low half of
     /// word k / 2 when k is even, so that a little-endian device reads value k at byte 2 k).
@@ -89,26 +90,36 @@ impl CompressedBake {
             index[k] = stored.len() as u32;
             stored.push(k);
         }
-        // Per stored block: every field's mask and kept coefficients.
+        let (slots, bands) = (b.header.solutions.len(), b.header.solved_bands);
+        // Per stored block: every slot's mask and kept coefficients (bands interleaved).
         let per_block: Vec<(Vec<u64>, Vec<f32>)> = stored
             .par_iter()
             .map(|&k| {
                 let at = [k % g[0], (k / g[0]) % g[1], k / (g[0] * g[1])];
-                let mut masks = Vec::with_capacity(fields.len());
+                let mut masks = Vec::with_capacity(slots);
                 let mut kept = Vec::new();
-                for (f, &cut) in fields.iter().zip(&cut) {
-                    let mut v = gather(f, dims, at);
-                    haar::forward(&mut v);
+                for s in 0..slots {
+                    let c: Vec<[f32; BLOCK_VALUES]> = (0..bands)
+                        .map(|band| {
+                            let mut v = gather(fields[s * bands + band], dims, at);
+                            haar::forward(&mut v);
+                            v
+                        })
+                        .collect();
                     let mut m = 0u64;
-                    for (i, &c) in v.iter().enumerate() {
+                    for i in 0..BLOCK_VALUES {
                         let weight = if LEVEL2 >> i & 1 == 1 {
                             8f32.sqrt()
                         } else {
                             1.0
                         };
-                        if c != 0.0 && c.abs() * weight >= cut {
+                        let keep = (0..bands).any(|band| {
+                            let v = c[band][i];
+                            v != 0.0 && v.abs() * weight >= cut[s * bands + band]
+                        });
+                        if keep {
                             m |= 1 << i;
-                            kept.push(c);
+                            kept.extend(c.iter().map(|c| c[i]));
                         }
                     }
                     masks.push(m);
@@ -116,13 +127,13 @@ impl CompressedBake {
                 (masks, kept)
             })
             .collect();
-        let mut entries = Vec::with_capacity(stored.len() * fields.len() * ENTRY_WORDS);
+        let mut entries = Vec::with_capacity(stored.len() * slots * ENTRY_WORDS);
         let mut all = Vec::new();
         for (masks, kept) in &per_block {
             let mut at = all.len();
             for m in masks {
                 entries.extend_from_slice(&[*m as u32, (*m >> 32) as u32, at as u32]);
-                at += m.count_ones() as usize;
+                at += bands * m.count_ones() as usize;
             }
             all.extend_from_slice(kept);
         }
@@ -158,12 +169,22 @@ impl CompressedBake {
         dims_of(&self.header).expect("checked when made or loaded")
     }
 
+    /// Base solutions held (entries per stored block).
+    pub fn slots(&self) -> usize {
+        self.header.solutions.len()
+    }
+
+    pub fn bands(&self) -> usize {
+        self.header.solved_bands
+    }
+
+    /// Fields of the uncompressed bake: slots times bands, [slot][band].
     pub fn fields(&self) -> usize {
-        self.header.solutions.len() * self.header.solved_bands
+        self.slots() * self.bands()
     }
 
     pub fn stored_blocks(&self) -> usize {
-        self.entries.len() / (ENTRY_WORDS * self.fields().max(1))
+        self.entries.len() / (ENTRY_WORDS * self.slots().max(1))
     }
 
     /// Kept coefficient `k` as f32.
@@ -176,9 +197,12 @@ impl CompressedBake {
         }
     }
 
+    /// The mask of kept positions of `field`'s slot in a stored block, and the index of
+    /// `field`'s band at its first kept position (later ones follow every `bands` values).
     fn entry(&self, stored: usize, field: usize) -> (u64, usize) {
-        let e = &self.entries[(stored * self.fields() + field) * ENTRY_WORDS..][..ENTRY_WORDS];
-        (e[0] as u64 | (e[1] as u64) << 32, e[2] as usize)
+        let (slot, band) = (field / self.bands(), field % self.bands());
+        let e = &self.entries[(stored * self.slots() + slot) * ENTRY_WORDS..][..ENTRY_WORDS];
+        (e[0] as u64 | (e[1] as u64) << 32, e[2] as usize + band)
     }
 
     /// Trilinear sample of `field` at lattice point q, as the shading kernel computes it: only
@@ -203,7 +227,7 @@ impl CompressedBake {
             let w = ax[0][axis_function(i, 0)]
                 * ax[1][axis_function(i, 1)]
                 * ax[2][axis_function(i, 2)];
-            e += self.value(start + rank) * w;
+            e += self.value(start + rank * self.bands()) * w;
         }
         e
     }
@@ -216,7 +240,7 @@ impl CompressedBake {
         for (i, c) in v.iter_mut().enumerate() {
             if mask >> i & 1 == 1 {
                 *c = self.value(at);
-                at += 1;
+                at += self.bands();
             }
         }
         haar::inverse(&mut v);
@@ -298,7 +322,8 @@ impl FieldError {
         (self.squares / self.nodes.max(1) as f64).sqrt()
     }
 
-    pub fn add(self, o: FieldError) -> FieldError {
+    /// Both errors together.
+    pub fn merged(self, o: FieldError) -> FieldError {
         FieldError {
             squares: self.squares + o.squares,
             nodes: self.nodes + o.nodes,

@@ -1,6 +1,7 @@
 //! Compressed bakes on disk: the bake file's container (magic, version, JSON header, payload,
 //! xxh3 checksum; bake::file) with its own magic and version. The header is the bake's header
-//! plus the codec and the counts; the payload is the block index, the entries and the
+//! plus the codec and the counts; the payload is the block index, the entries (per stored
+//! block and slot) and the
 //! coefficient words, each little-endian u32.
 
 use std::path::Path;
@@ -14,7 +15,7 @@ use crate::bake::BakeHeader;
 use crate::error::Result;
 
 pub const MAGIC: &[u8; 8] = b"FCLHAAR\0";
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -50,7 +51,7 @@ impl CompressedBake {
                 let h: Header =
                     serde_json::from_slice(json).map_err(|e| format!("corrupt header: {e}"))?;
                 let dims = dims_of(&h.bake).map_err(|e| e.to_string())?;
-                let fields = h.bake.solutions.len() * h.bake.solved_bands;
+                let slots = h.bake.solutions.len();
                 let per_word = match h.codec.precision {
                     super::Precision::F32 => 1,
                     super::Precision::F16 => 2,
@@ -58,7 +59,7 @@ impl CompressedBake {
                 if h.words != h.values.div_ceil(per_word) {
                     return Err(format!("{} words cannot hold {} values", h.words, h.values));
                 }
-                let words = blocks::count(dims) + h.stored_blocks * fields * ENTRY_WORDS + h.words;
+                let words = blocks::count(dims) + h.stored_blocks * slots * ENTRY_WORDS + h.words;
                 Ok((h, 4 * words))
             })?;
         let words: Vec<u32> = payload
@@ -67,9 +68,9 @@ impl CompressedBake {
             .collect();
         let dims = dims_of(&h.bake)?;
         let nb = blocks::count(dims);
-        let fields = h.bake.solutions.len() * h.bake.solved_bands;
+        let slots = h.bake.solutions.len();
         let (index, rest) = words.split_at(nb);
-        let (entries, coeffs) = rest.split_at(h.stored_blocks * fields * ENTRY_WORDS);
+        let (entries, coeffs) = rest.split_at(h.stored_blocks * slots * ENTRY_WORDS);
         let c = CompressedBake {
             header: h.bake,
             codec: h.codec,
@@ -94,8 +95,8 @@ impl CompressedBake {
             )));
         }
         for e in c.entries.chunks_exact(ENTRY_WORDS) {
-            let kept = e[0].count_ones() + e[1].count_ones();
-            if e[2] as usize + kept as usize > c.values {
+            let kept = (e[0].count_ones() + e[1].count_ones()) as usize * c.bands();
+            if e[2] as usize + kept > c.values {
                 return Err(bad(format!(
                     "an entry reaches past the {} values",
                     c.values

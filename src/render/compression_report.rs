@@ -148,7 +148,11 @@ fn sweep_with(
                 plain.push(Some(b));
             }
             Some(BakeData::Compressed(_)) => {
-                return Err(Error::invalid("compress-report", "compressed bakes", "needs plain bakes"))
+                return Err(Error::invalid(
+                    "compress-report",
+                    "compressed bakes",
+                    "needs plain bakes",
+                ))
             }
             None => {
                 blocks.push(None);
@@ -157,7 +161,11 @@ fn sweep_with(
         }
     }
     if plain.iter().all(|b| b.is_none()) {
-        return Err(Error::invalid("compress-report", "no bakes", "the scene uses no baked light"));
+        return Err(Error::invalid(
+            "compress-report",
+            "no bakes",
+            "the scene uses no baked light",
+        ));
     }
     // A warm-up: kernels compile for new work sizes on first use.
     timed(p, f, tiles)?;
@@ -174,10 +182,13 @@ fn sweep_with(
         let mut err = FieldError::default();
         for (c, b) in packed.iter().zip(&plain) {
             if let (Some(c), Some(b)) = (c, b) {
-                err = err.add(c.field_error(b));
+                err = err.merged(c.field_error(b));
             }
         }
-        let data: Vec<Option<BakeData>> = packed.into_iter().map(|c| c.map(BakeData::Compressed)).collect();
+        let data: Vec<Option<BakeData>> = packed
+            .into_iter()
+            .map(|c| c.map(BakeData::Compressed))
+            .collect();
         let set = bake_set(&data.iter().map(|d| d.as_ref()).collect::<Vec<_>>())?;
         let ([plain_frame_s, plain_shade_s, frame_s, shade_s], want, got) =
             interleaved(p, &set, f, tiles, repeat)?;
@@ -200,7 +211,11 @@ fn sweep_with(
             shade_s,
             plain_shade_s,
         };
-        let img = super::frame::Pixels { w: f.width, h: f.height, data: got };
+        let img = super::frame::Pixels {
+            w: f.width,
+            h: f.height,
+            data: got,
+        };
         on_row(&row, &img);
         rows.push(row);
     }
@@ -236,7 +251,8 @@ pub fn write(csv: &Path, rows: &[Row], title: &str) -> Result<()> {
         );
     }
     write_atomic(csv, s.as_bytes())?;
-    let by_ratio = |v: &dyn Fn(&Row) -> f64| rows.iter().map(|r| (r.ratio(), v(r))).collect::<Vec<_>>();
+    let by_ratio =
+        |v: &dyn Fn(&Row) -> f64| rows.iter().map(|r| (r.ratio(), v(r))).collect::<Vec<_>>();
     let xmax = rows.iter().map(|r| r.ratio()).fold(1.0, f64::max);
     let err = [
         Series {
@@ -265,7 +281,12 @@ pub fn write(csv: &Path, rows: &[Row], title: &str) -> Result<()> {
             points: vec![(0.0, PAPER_RMSE), (xmax, PAPER_RMSE)],
         },
     ];
-    let svg = log_plot(title, "compression ratio (uncompressed / compressed bytes)", "RMSE", &err);
+    let svg = log_plot(
+        title,
+        "compression ratio (uncompressed / compressed bytes)",
+        "RMSE",
+        &err,
+    );
     write_atomic(&csv.with_extension("svg"), svg.as_bytes())?;
     let time = [
         Series {
@@ -280,6 +301,12 @@ pub fn write(csv: &Path, rows: &[Row], title: &str) -> Result<()> {
         },
     ];
     let svg = log_plot(title, "compression ratio", "frame seconds (median)", &time);
-    let stem = csv.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    write_atomic(&csv.with_file_name(format!("{stem}-time.svg")), svg.as_bytes())
+    let stem = csv
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    write_atomic(
+        &csv.with_file_name(format!("{stem}-time.svg")),
+        svg.as_bytes(),
+    )
 }

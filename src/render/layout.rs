@@ -57,7 +57,7 @@ pub struct RtBake {
     pub bands: u32,
     pub rgb_band: [u32; 3],
     pub codec: u32,
-    /// Blocks along x, y, z, and fields per block.
+    /// Blocks along x, y, z, and slots (entries) per stored block.
     pub blocks: [u32; 4],
     pub entries: u32,
     pub values: u32,

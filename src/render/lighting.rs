@@ -121,7 +121,7 @@ pub fn bake_set(bakes: &[Option<&BakeData>]) -> Result<BakeSet> {
                     c.blocks[0] as u32,
                     c.blocks[1] as u32,
                     c.blocks[2] as u32,
-                    c.fields() as u32,
+                    c.slots() as u32,
                 ];
                 t.offset = set.ctable.len() as u32;
                 set.ctable.extend_from_slice(&c.index);

@@ -1,0 +1,103 @@
+//! Compression benchmark on the canopy scene (scenes/canopy.toml: five models, 42 instances):
+//! for a few thresholds, the compression ratio, the image RMSE against the uncompressed render
+//! and the frame time with compressed bakes against plain ones, medians of interleaved renders
+//! in one run (960 x 540, 1 spp). Targets (issue 6): >= 6.2 : 1 at image RMSE <= 0.00843, goal
+//! 10 : 1; decompression adds <= 20 % to frame time.
+//!
+//! Run: `cargo bench --bench compress`. Plant bakes come from the bake cache (FORESTCL_CACHE
+//! or ~/.cache/forestcl), at lattice 64 unless FORESTCL_BENCH_SIZE says otherwise (the
+//! paper's figures are at 128; a first bake at 128 takes about 10 minutes here). Writes
+//! target/bench/compress.csv and its SVG plots.
+
+mod common;
+
+use std::path::Path;
+
+use common::stream_triad;
+use forestcl::bake::cache::cache_dir;
+use forestcl::compress::{Codec, Precision};
+use forestcl::config::CompressMode;
+use forestcl::render::compression_report::{sweep, write, PAPER_RMSE};
+use forestcl::render::job::{prepare, tiles, FrameSpec};
+use forestcl::scene::Scene;
+
+fn main() {
+    let size: usize = std::env::var("FORESTCL_BENCH_SIZE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(64);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/canopy.toml");
+    let mut s = Scene::load(&path).unwrap();
+    s.config.bake.size = size;
+    for m in &mut s.models {
+        m.bake.size = size;
+    }
+    s.config.compression.mode = CompressMode::Off;
+    let mut p = prepare(s, &cache_dir(None), |_, _, _| {}).unwrap();
+    let spec = FrameSpec {
+        width: 960,
+        height: 540,
+        spp: 1,
+        seed: 1,
+        sun_azimuth: 160.0,
+        sun_elevation: 35.0,
+    };
+    let list = tiles(960, 540, 64);
+    let codecs = [
+        (0.0, Precision::F32),
+        (0.0, Precision::F16),
+        (0.005, Precision::F16),
+        (0.02, Precision::F16),
+        (0.08, Precision::F16),
+    ]
+    .map(|(threshold, precision)| Codec {
+        threshold,
+        precision,
+    });
+    let rows = sweep(&mut p, &spec, &list, &codecs, 7, |_, _| {}).unwrap();
+    println!(
+        "canopy at lattice {size}: {:.0} MB of plain bakes; memory bandwidth (stream triad) {:.1} GB/s",
+        rows[0].raw_bytes as f64 / 1048576.0,
+        stream_triad()
+    );
+    println!("threshold prec   ratio  image RMSE  8-bit RMSE  frame s  plain s  overhead  shade s  plain shade s");
+    for r in &rows {
+        println!(
+            "{:>9} {:>4} {:>7.2} {:>11.3e} {:>11.3e} {:>8.4} {:>8.4} {:>+8.1}% {:>8.4} {:>14.4}",
+            r.codec.threshold,
+            format!("{:?}", r.codec.precision).to_lowercase(),
+            r.ratio(),
+            r.image_rmse,
+            r.display_rmse,
+            r.frame_s,
+            r.plain_frame_s,
+            100.0 * (r.frame_s / r.plain_frame_s - 1.0),
+            r.shade_s,
+            r.plain_shade_s
+        );
+    }
+    let best = rows
+        .iter()
+        .filter(|r| r.worst_rmse() <= PAPER_RMSE)
+        .map(|r| r.ratio())
+        .fold(0.0, f64::max);
+    let worst = rows
+        .iter()
+        .map(|r| r.frame_s / r.plain_frame_s - 1.0)
+        .fold(f64::MIN, f64::max);
+    println!(
+        "best ratio at image RMSE <= {PAPER_RMSE}: {best:.1} : 1 (target 6.2: {}; goal 10: {}); largest frame-time overhead {:+.1} % (target <= 20 %: {})",
+        if best >= 6.2 { "met" } else { "MISSED" },
+        if best >= 10.0 { "met" } else { "missed" },
+        100.0 * worst,
+        if worst <= 0.20 { "met" } else { "MISSED" }
+    );
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
+    std::fs::create_dir_all(&dir).unwrap();
+    write(
+        &dir.join("compress.csv"),
+        &rows,
+        &format!("Canopy, lattice {size}"),
+    )
+    .unwrap();
+}
