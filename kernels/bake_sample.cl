@@ -71,6 +71,14 @@ inline RtCCell rt_ccell(global const RtBake *b, global const uint *restrict ctab
     return c;
 }
 
+/* f16 value k of the words, as an integer decode (faster than vload_half on CPU devices): the
+ * encoder stores only normal numbers and zeros (compress::bake, subnormals flushed). */
+inline float rt_half(global const uint *restrict w, uint k) {
+    const uint h = (w[k >> 1] >> ((k & 1u) << 4)) & 0xFFFFu;
+    const uint e = h & 0x7FFFu;
+    return as_float(((h & 0x8000u) << 16) | (e != 0u ? (e << 13) + 0x38000000u : 0u));
+}
+
 /* Slot `slot` at the cell, in bands `band` (one per channel): per kept coefficient position
  * whose basis reaches the cell, its separable weight times its value in each band (the bands'
  * values follow each other). */
@@ -90,8 +98,7 @@ inline float3 rt_cslot(global const RtBake *b, global const uint *restrict ctabl
         const float w = c->w[0][lv + (i & 3u)] * c->w[1][lv + ((i >> 2) & 3u)] * c->w[2][lv + (i >> 4)];
         float3 coef;
         if (b->codec == RT_CODEC_HAAR16) {
-            global const half *h = (global const half *)cvals;
-            coef = (float3)(vload_half(at + br, h), vload_half(at + bg, h), vload_half(at + bb, h));
+            coef = (float3)(rt_half(cvals, at + br), rt_half(cvals, at + bg), rt_half(cvals, at + bb));
         } else {
             coef = (float3)(as_float(cvals[at + br]), as_float(cvals[at + bg]), as_float(cvals[at + bb]));
         }

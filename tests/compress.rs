@@ -328,3 +328,86 @@ fn the_budget_decides_what_is_compressed() {
         .to_string();
     assert!(e.contains("compression.threshold"), "{e}");
 }
+
+#[test]
+fn compress_report_sweeps_monotonically_and_refuses_bad_thresholds() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("s.toml"), TREE).unwrap();
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
+            .args(args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let o = run(&[
+        "compress-report",
+        "s.toml",
+        "-o",
+        "rep",
+        "--cache",
+        "c",
+        "--size",
+        "40x32",
+        "--repeat",
+        "1",
+        "--thresholds",
+        "0,0.01,0.05,0.2",
+    ]);
+    let t = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("highest ratio at image RMSE"), "{t}");
+    let csv = std::fs::read_to_string(dir.path().join("rep/compression.csv")).unwrap();
+    let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<String>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    assert_eq!(
+        rows.len(),
+        5,
+        "the exactness row and four thresholds: {csv}"
+    );
+    let num = |r: &Vec<String>, c: &str| r[col(c)].parse::<f64>().unwrap();
+    assert!(num(&rows[0], "image_rmse") < 1e-6, "{csv}");
+    // Along the f16 sweep: more threshold, a higher ratio and a larger error.
+    for w in rows[1..].windows(2) {
+        assert!(num(&w[1], "ratio") >= num(&w[0], "ratio"), "{csv}");
+        assert!(
+            num(&w[1], "field_rmse") >= num(&w[0], "field_rmse"),
+            "{csv}"
+        );
+    }
+    assert!(num(&rows[4], "field_rmse") > num(&rows[1], "field_rmse"));
+    for f in [
+        "compression.svg",
+        "compression-time.svg",
+        "frame-0.2-f16.png",
+    ] {
+        assert!(dir.path().join("rep").join(f).exists(), "{f} missing");
+    }
+    let svg = std::fs::read_to_string(dir.path().join("rep/compression.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("0.00843"));
+    let o = run(&[
+        "compress-report",
+        "s.toml",
+        "-o",
+        "bad",
+        "--cache",
+        "c",
+        "--thresholds",
+        "0,1.5",
+    ]);
+    let t = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && t.contains("1.5"), "{t}");
+    assert!(
+        !dir.path().join("bad").exists(),
+        "nothing written for bad input"
+    );
+}

@@ -137,6 +137,15 @@ pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
         bar.inc(1);
     })?;
     bar.finish_and_clear();
+    if let Some(r) = rows.first() {
+        println!(
+            "stored blocks (reached by a triangle): {} of {} ({:.1} %); uncompressed bakes {:.1} MB",
+            r.stored_blocks,
+            r.blocks,
+            100.0 * r.stored_blocks as f64 / r.blocks.max(1) as f64,
+            r.raw_bytes as f64 / 1048576.0
+        );
+    }
     let csv = a.out.join("compression.csv");
     write(
         &csv,

@@ -101,6 +101,7 @@ pub fn run(c: SceneCommand) -> anyhow::Result<()> {
         if s.global_grid { "used" } else { "left out" },
         s.global_reason
     );
+    println!("compression: {}", s.compression_reason);
     if s.warnings.is_empty() {
         println!("no warnings");
     } else {

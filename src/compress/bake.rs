@@ -28,7 +28,8 @@ pub const ENTRY_WORDS: usize = 3;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
-    /// IEEE half: 2 bytes, 11 significant bits (relative error <= 2^-11).
+    /// IEEE half: 2 bytes, 11 significant bits (relative error <= 2^-11); magnitudes below
+    /// 6.1e-5 (subnormal in f16) are stored as 0.
     #[default]
     F16,
     /// IEEE single: exact, for checking.
@@ -146,13 +147,20 @@ impl CompressedBake {
         }
         let words = match codec.precision {
             Precision::F32 => all.iter().map(|v| v.to_bits()).collect(),
-            Precision::F16 => all
-                .chunks(2)
-                .map(|p| {
-                    let h = |v: f32| half::f16::from_f32(v).to_bits() as u32;
-                    h(p[0]) | p.get(1).map_or(0, |&v| h(v) << 16)
-                })
-                .collect(),
+            Precision::F16 => {
+                if let Some(v) = all.iter().find(|v| v.abs() > half::f16::MAX.to_f32()) {
+                    return Err(Error::invalid(
+                        "compression precision",
+                        "f16",
+                        &format!(
+                            "a coefficient ({v}) exceeds the f16 range; use precision = \"f32\""
+                        ),
+                    ));
+                }
+                all.chunks(2)
+                    .map(|p| f16_bits(p[0]) | p.get(1).map_or(0, |&v| f16_bits(v) << 16))
+                    .collect()
+            }
         };
         Ok(CompressedBake {
             header: b.header.clone(),
@@ -330,6 +338,13 @@ impl FieldError {
             max: self.max.max(o.max),
         }
     }
+}
+
+/// `v` as f16 bits, rounded to nearest; subnormal results (|v| < 6.1e-5) are flushed to zero,
+/// so that kernels can decode with integer arithmetic.
+fn f16_bits(v: f32) -> u32 {
+    let h = half::f16::from_f32(v).to_bits();
+    (if h & 0x7C00 == 0 { 0 } else { h }) as u32
 }
 
 /// The blocks of `b`'s lattice that `mesh`'s triangles can sample.

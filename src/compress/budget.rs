@@ -1,8 +1,34 @@
 //! Which bakes to compress. Off: none; on: all. Auto: none if every bake fits the budget
 //! uncompressed, else the largest first, one at a time, until the total fits (or all are).
 
-use crate::config::compression::CompressMode;
+use crate::config::compression::{CompressMode, CompressionDef};
 use crate::error::Result;
+
+/// Whether bakes of `raw` bytes in all will be compressed, and why (for `scene check`).
+pub fn describe(raw: usize, cfg: &CompressionDef) -> (bool, String) {
+    let mb = |b: f64| b / (1024.0 * 1024.0);
+    let how = format!("threshold {}, {:?}", cfg.threshold, cfg.precision).to_lowercase();
+    match cfg.mode {
+        CompressMode::Off => (false, "off: [compression] mode = \"off\"".into()),
+        CompressMode::On => (true, format!("on: [compression] mode = \"on\" ({how})")),
+        CompressMode::Auto if raw as f64 > cfg.budget_mb * 1024.0 * 1024.0 => (
+            true,
+            format!(
+                "auto: {:.1} MB of bakes exceed the {:.0} MB budget; the largest are compressed until the rest fit ({how})",
+                mb(raw as f64),
+                cfg.budget_mb
+            ),
+        ),
+        CompressMode::Auto => (
+            false,
+            format!(
+                "left out: {:.1} MB of bakes fit the {:.0} MB budget",
+                mb(raw as f64),
+                cfg.budget_mb
+            ),
+        ),
+    }
+}
 
 /// Per model (given its uncompressed bytes, 0 for no bake), whether to compress it.
 /// `compress(k)` compresses model k and returns its compressed bytes.

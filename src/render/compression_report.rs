@@ -25,6 +25,9 @@ pub struct Row {
     pub codec: Codec,
     pub bytes: usize,
     pub raw_bytes: usize,
+    /// Blocks stored (reached by some triangle) and all blocks, over the models.
+    pub stored_blocks: usize,
+    pub blocks: usize,
     pub field_rmse: f64,
     /// Field RMSE over the largest field value.
     pub field_rmse_rel: f64,
@@ -192,14 +195,21 @@ fn sweep_with(
         let set = bake_set(&data.iter().map(|d| d.as_ref()).collect::<Vec<_>>())?;
         let ([plain_frame_s, plain_shade_s, frame_s, shade_s], want, got) =
             interleaved(p, &set, f, tiles, repeat)?;
-        let (bytes, raw_bytes) = data.iter().flatten().fold((0, 0), |(a, r), d| match d {
-            BakeData::Compressed(c) => (a + c.bytes(), r + c.raw_bytes()),
-            BakeData::Plain(_) => (a, r),
-        });
+        let (mut bytes, mut raw_bytes, mut stored_blocks, mut all_blocks) = (0, 0, 0, 0);
+        for d in data.iter().flatten() {
+            if let BakeData::Compressed(c) = d {
+                bytes += c.bytes();
+                raw_bytes += c.raw_bytes();
+                stored_blocks += c.stored_blocks();
+                all_blocks += c.index.len();
+            }
+        }
         let row = Row {
             codec: *codec,
             bytes,
             raw_bytes,
+            stored_blocks,
+            blocks: all_blocks,
             field_rmse: err.rmse(),
             field_rmse_rel: err.rmse() / err.max.max(f64::MIN_POSITIVE),
             image_rmse: rgb_rmse(&got, &want, |v| v as f64, false),
@@ -226,17 +236,19 @@ fn sweep_with(
 /// Writes `rows` to `csv`, and beside it `.svg` (error against ratio) and `-time.svg`.
 pub fn write(csv: &Path, rows: &[Row], title: &str) -> Result<()> {
     let mut s = String::from(
-        "threshold,precision,ratio,bytes,raw_bytes,field_rmse,field_rmse_rel,image_rmse,display_rmse,plant_display_rmse,image_rms,frame_s,plain_frame_s,frame_overhead,shade_s,plain_shade_s\n",
+        "threshold,precision,ratio,bytes,raw_bytes,stored_blocks,blocks,field_rmse,field_rmse_rel,image_rmse,display_rmse,plant_display_rmse,image_rms,frame_s,plain_frame_s,frame_overhead,shade_s,plain_shade_s\n",
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{:?},{:.3},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.4},{:.4},{:.4}",
+            "{},{:?},{:.3},{},{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.4},{:.4},{:.4}",
             r.codec.threshold,
             r.codec.precision,
             r.ratio(),
             r.bytes,
             r.raw_bytes,
+            r.stored_blocks,
+            r.blocks,
             r.field_rmse,
             r.field_rmse_rel,
             r.image_rmse,

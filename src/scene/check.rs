@@ -38,6 +38,9 @@ pub struct Summary {
     /// Whether renders use the coarse global grid, and why.
     pub global_grid: bool,
     pub global_reason: String,
+    /// Whether the bakes will be compressed on the device, and why.
+    pub compression: bool,
+    pub compression_reason: String,
     pub warnings: Vec<String>,
 }
 
@@ -153,7 +156,12 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
         }
     }
     let (global_grid, global_reason) = crate::global::decide(scene);
+    let raw: u64 = models.iter().map(|m| m.bake_bytes).sum();
+    let (compression, compression_reason) =
+        crate::compress::budget::describe(raw as usize, &cfg.compression);
     Ok(Summary {
+        compression,
+        compression_reason,
         global_grid,
         global_reason,
         source: scene.source.clone(),
