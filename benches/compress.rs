@@ -1,7 +1,7 @@
 //! Compression benchmark on the canopy scene (scenes/canopy.toml: five models, 42 instances):
 //! for a few thresholds, the compression ratio, the image RMSE against the uncompressed render
-//! and the frame time with compressed bakes against plain ones, medians of interleaved renders
-//! in one run (960 x 540, 1 spp). Targets (issue 6): >= 6.2 : 1 at image RMSE <= 0.00843, goal
+//! and the frame time with compressed bakes against plain ones: medians of 9 interleaved pairs
+//! of renders in one run, and the median of the pairs' ratios (960 x 540, 1 spp). Targets (issue 6): >= 6.2 : 1 at image RMSE <= 0.00843, goal
 //! 10 : 1; decompression adds <= 20 % to frame time.
 //!
 //! Run: `cargo bench --bench compress`. Plant bakes come from the bake cache (FORESTCL_CACHE
@@ -54,7 +54,7 @@ fn main() {
         threshold,
         precision,
     });
-    let rows = sweep(&mut p, &spec, &list, &codecs, 7, |_, _| {}).unwrap();
+    let rows = sweep(&mut p, &spec, &list, &codecs, 9, |_, _| {}).unwrap();
     println!(
         "canopy at lattice {size}: {:.0} MB of plain bakes; memory bandwidth (stream triad) {:.1} GB/s",
         rows[0].raw_bytes as f64 / 1048576.0,
@@ -71,7 +71,7 @@ fn main() {
             r.display_rmse,
             r.frame_s,
             r.plain_frame_s,
-            100.0 * (r.frame_s / r.plain_frame_s - 1.0),
+            100.0 * r.overhead,
             r.shade_s,
             r.plain_shade_s
         );
@@ -81,10 +81,7 @@ fn main() {
         .filter(|r| r.worst_rmse() <= PAPER_RMSE)
         .map(|r| r.ratio())
         .fold(0.0, f64::max);
-    let worst = rows
-        .iter()
-        .map(|r| r.frame_s / r.plain_frame_s - 1.0)
-        .fold(f64::MIN, f64::max);
+    let worst = rows.iter().map(|r| r.overhead).fold(f64::MIN, f64::max);
     println!(
         "best ratio at image RMSE <= {PAPER_RMSE}: {best:.1} : 1 (target 6.2: {}; goal 10: {}); largest frame-time overhead {:+.1} % (target <= 20 %: {})",
         if best >= 6.2 { "met" } else { "MISSED" },

@@ -411,3 +411,38 @@ fn compress_report_sweeps_monotonically_and_refuses_bad_thresholds() {
         "nothing written for bad input"
     );
 }
+
+#[test]
+fn bake_fills_the_cache_with_the_compressed_bakes_renders_will_use() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("s.toml"), with("mode = \"on\"")).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
+        .args(["bake", "s.toml", "--cache", "c"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let t = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        o.status.success() && t.contains("compression: 1 of 1 models"),
+        "{t}"
+    );
+    let packed: Vec<_> = std::fs::read_dir(dir.path().join("c"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().extension().is_some_and(|x| x == "fclz"))
+        .collect();
+    assert_eq!(packed.len(), 1, "{t}");
+    // A render now reads the compressed bake and bakes nothing.
+    let p = prepare(
+        scene(&with("mode = \"on\""), dir.path()),
+        &dir.path().join("c"),
+        |_, _, _| {},
+    )
+    .unwrap();
+    let b = p.bakes[0].as_ref().unwrap();
+    assert!(!b.baked && b.path == packed[0].path());
+}

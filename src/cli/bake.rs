@@ -184,6 +184,24 @@ fn bake_scene(
     } else {
         None
     };
+    // Where the scene's renders will compress its bakes, compress them now, into the cache.
+    let raw: usize = scene
+        .models
+        .iter()
+        .zip(&plans)
+        .map(|(m, p)| {
+            let plan = forestcl::bake::plan(&m.bake);
+            4 * plan.solutions.len() * plan.bands * p.input.dims.nodes()
+        })
+        .sum();
+    let (compress, why) = forestcl::compress::budget::describe(raw, &scene.config.compression);
+    let compressed = if compress {
+        let f =
+            forestcl::render::bakes::frame_bakes(&scene, &cache, runner.as_mut(), &mut progress)?;
+        Some(f.summary)
+    } else {
+        None
+    };
     bar.finish_and_clear();
     if root {
         for (m, p) in scene.models.iter().zip(&plans) {
@@ -201,6 +219,10 @@ fn bake_scene(
                 scene.instances.len()
             ),
             None => println!("  global grid: not needed ({reason})"),
+        }
+        match compressed {
+            Some(s) => println!("  compression: {s}"),
+            None => println!("  compression: {why}"),
         }
         println!("done in {:.1} s", t.elapsed().as_secs_f64());
     }

@@ -126,7 +126,7 @@ pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
                 r.plant_display_rmse,
                 r.frame_s,
                 r.plain_frame_s,
-                100.0 * (r.frame_s / r.plain_frame_s - 1.0)
+                100.0 * r.overhead
             )
         });
         let name =

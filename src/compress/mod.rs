@@ -1,5 +1,5 @@
 //! Haar-wavelet compression of baked fields (the paper's section 4.2), decompressed by the
-//! shading kernel where it samples (kernels/shade.cl, `rt_cbake_sample`).
+//! shading kernel where it samples (kernels/bake_sample.cl, `rt_ccell` and `rt_cslot`).
 //!
 //! - blocks.rs: 3^3-node blocks stored as 4^3 values with their forward neighbours, so one
 //!   block serves any trilinear sample whose lower corner it holds;

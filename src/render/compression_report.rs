@@ -44,6 +44,9 @@ pub struct Row {
     pub plain_frame_s: f64,
     pub shade_s: f64,
     pub plain_shade_s: f64,
+    /// Median over the interleaved pairs of compressed over plain frame time, minus 1: the
+    /// cost of decompression, less exposed to the machine's drift than a ratio of medians.
+    pub overhead: f64,
 }
 
 impl Row {
@@ -70,15 +73,16 @@ fn timed(p: &mut Prepared, f: &FrameSpec, tiles: &[Tile]) -> Result<(f64, f64, V
 }
 
 /// Renders `repeat` times with the plain and the compressed bakes alternately (so the
-/// machine's drift falls on both alike); median seconds (frame, shade) of each, and images.
+/// machine's drift falls on both alike); median seconds (plain frame and shade, compressed
+/// frame and shade, and the per-pair frame ratio), and the images.
 fn interleaved(
     p: &mut Prepared,
     set: &super::lighting::BakeSet,
     f: &FrameSpec,
     tiles: &[Tile],
     repeat: usize,
-) -> Result<([f64; 4], Vec<f32>, Vec<f32>)> {
-    let mut t: [Vec<f64>; 4] = Default::default();
+) -> Result<([f64; 5], Vec<f32>, Vec<f32>)> {
+    let mut t: [Vec<f64>; 5] = Default::default();
     let (mut want, mut got) = (Vec::new(), Vec::new());
     for _ in 0..repeat.max(1) {
         p.renderer.set_bakes(&p.set)?;
@@ -90,6 +94,7 @@ fn interleaved(
         let (frame, shade, img) = timed(p, f, tiles)?;
         t[2].push(frame);
         t[3].push(shade);
+        t[4].push(frame / t[0].last().unwrap() - 1.0);
         got = img;
     }
     Ok((t.map(median), want, got))
@@ -193,7 +198,7 @@ fn sweep_with(
             .map(|c| c.map(BakeData::Compressed))
             .collect();
         let set = bake_set(&data.iter().map(|d| d.as_ref()).collect::<Vec<_>>())?;
-        let ([plain_frame_s, plain_shade_s, frame_s, shade_s], want, got) =
+        let ([plain_frame_s, plain_shade_s, frame_s, shade_s, overhead], want, got) =
             interleaved(p, &set, f, tiles, repeat)?;
         let (mut bytes, mut raw_bytes, mut stored_blocks, mut all_blocks) = (0, 0, 0, 0);
         for d in data.iter().flatten() {
@@ -220,6 +225,7 @@ fn sweep_with(
             plain_frame_s,
             shade_s,
             plain_shade_s,
+            overhead,
         };
         let img = super::frame::Pixels {
             w: f.width,
@@ -257,7 +263,7 @@ pub fn write(csv: &Path, rows: &[Row], title: &str) -> Result<()> {
             r.image_mean,
             r.frame_s,
             r.plain_frame_s,
-            r.frame_s / r.plain_frame_s - 1.0,
+            r.overhead,
             r.shade_s,
             r.plain_shade_s
         );

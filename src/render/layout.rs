@@ -1,4 +1,5 @@
-//! Structs the shading kernels read (kernels/shade.cl), asserted like accel/layout.rs.
+//! Structs the shading kernels read (kernels/shade.cl, bake_sample.cl), asserted like
+//! accel/layout.rs.
 
 use bytemuck::{Pod, Zeroable};
 use std::mem::{offset_of, size_of};
