@@ -18,31 +18,17 @@ use forestcl::bake::cache::cache_dir;
 use forestcl::compress::{Codec, Precision};
 use forestcl::config::CompressMode;
 use forestcl::render::compression_report::{sweep, write, PAPER_RMSE};
-use forestcl::render::job::{prepare, tiles, FrameSpec};
-use forestcl::scene::Scene;
+use forestcl::render::job::prepare;
 
 fn main() {
     let size: usize = std::env::var("FORESTCL_BENCH_SIZE")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(64);
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/canopy.toml");
-    let mut s = Scene::load(&path).unwrap();
-    s.config.bake.size = size;
-    for m in &mut s.models {
-        m.bake.size = size;
-    }
+    let mut s = common::canopy(size);
     s.config.compression.mode = CompressMode::Off;
     let mut p = prepare(s, &cache_dir(None), |_, _, _| {}).unwrap();
-    let spec = FrameSpec {
-        width: 960,
-        height: 540,
-        spp: 1,
-        seed: 1,
-        sun_azimuth: 160.0,
-        sun_elevation: 35.0,
-    };
-    let list = tiles(960, 540, 64);
+    let (spec, list) = common::canopy_frame();
     let codecs = [
         (0.0, Precision::F32),
         (0.0, Precision::F16),

@@ -14,17 +14,11 @@ use std::time::Instant;
 
 use common::median;
 use forestcl::bake::cache::cache_dir;
-use forestcl::render::job::{prepare, tiles, FrameSpec};
-use forestcl::scene::Scene;
+use forestcl::render::job::prepare;
 
 fn main() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/canopy.toml");
     let load = || {
-        let mut s = Scene::load(&path).unwrap();
-        s.config.bake.size = 64;
-        for m in &mut s.models {
-            m.bake.size = 64;
-        }
+        let mut s = common::canopy(64);
         s.config.lighting.global = Some(true);
         s
     };
@@ -54,15 +48,7 @@ fn main() {
     );
     let _ = std::fs::remove_dir_all(&fresh);
     let mut p = prepare(load(), &cache_dir(None), |_, _, _| {}).unwrap();
-    let spec = FrameSpec {
-        width: 960,
-        height: 540,
-        spp: 1,
-        seed: 1,
-        sun_azimuth: 160.0,
-        sun_elevation: 35.0,
-    };
-    let list = tiles(960, 540, 64);
+    let (spec, list) = common::canopy_frame();
     p.render(&spec, &list, |_| {}).unwrap();
     let (mut on, mut off) = (Vec::new(), Vec::new());
     for _ in 0..5 {

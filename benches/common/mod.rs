@@ -32,3 +32,30 @@ pub fn stream_triad() -> f64 {
     }
     3.0 * 4.0 * n as f64 / median(t) / 1e9
 }
+
+/// The canopy scene (scenes/canopy.toml) with every plant bake at lattice `size`.
+pub fn canopy(size: usize) -> forestcl::scene::Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/canopy.toml");
+    let mut s = forestcl::scene::Scene::load(&path).unwrap();
+    s.config.bake.size = size;
+    for m in &mut s.models {
+        m.bake.size = size;
+    }
+    s
+}
+
+/// The canopy benchmarks' frame: 960 x 540 at 1 spp, the scene's sun, 64-pixel tiles.
+pub fn canopy_frame() -> (
+    forestcl::render::job::FrameSpec,
+    Vec<forestcl::render::camera::Tile>,
+) {
+    let spec = forestcl::render::job::FrameSpec {
+        width: 960,
+        height: 540,
+        spp: 1,
+        seed: 1,
+        sun_azimuth: 160.0,
+        sun_elevation: 35.0,
+    };
+    (spec, forestcl::render::job::tiles(960, 540, 64))
+}

@@ -70,13 +70,8 @@ pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
     let spec = super::render::frame_spec(&scene, 1, a.size, None, a.sun)?;
     let cache = cache_dir(a.cache.as_deref());
     println!(
-        "{}: {} models, {} instances; {}x{} at {} spp; {} renders per measurement",
-        scene.source,
-        scene.models.len(),
-        scene.instances.len(),
-        spec.width,
-        spec.height,
-        spec.spp,
+        "{}; {} renders per measurement",
+        super::render::frame_line(&scene, &spec),
         a.repeat
     );
     let bar = forestcl::progress::bar(0, "bake");

@@ -116,6 +116,21 @@ pub fn frame_spec(
     Ok(spec)
 }
 
+/// "SCENE: M models, I instances; WxH at S spp, sun azimuth A elevation E".
+pub fn frame_line(scene: &Scene, spec: &FrameSpec) -> String {
+    format!(
+        "{}: {} models, {} instances; {}x{} at {} spp, sun azimuth {:.1} elevation {:.1}",
+        scene.source,
+        scene.models.len(),
+        scene.instances.len(),
+        spec.width,
+        spec.height,
+        spec.spp,
+        spec.sun_azimuth,
+        spec.sun_elevation
+    )
+}
+
 pub fn run(a: RenderArgs) -> anyhow::Result<()> {
     super::ranks::with_ranks(|comm| render(a, comm))
 }
@@ -152,18 +167,7 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
         .unwrap_or_else(|| scene.resolve(&scene.config.output.path));
     let cache = cache_dir(a.cache.as_deref());
     if root {
-        println!(
-        "{}: {} models, {} instances; {}x{} at {} spp, sun azimuth {:.1} elevation {:.1}; {} rank(s)",
-        scene.source,
-        scene.models.len(),
-        scene.instances.len(),
-        spec.width,
-        spec.height,
-        spec.spp,
-        spec.sun_azimuth,
-        spec.sun_elevation,
-        comm.size
-    );
+        println!("{}; {} rank(s)", frame_line(&scene, &spec), comm.size);
     }
     let bar = forestcl::progress::bar_on(root, 1, "bake");
     let mut current = String::new();

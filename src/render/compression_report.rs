@@ -269,56 +269,32 @@ pub fn write(csv: &Path, rows: &[Row], title: &str) -> Result<()> {
         );
     }
     write_atomic(csv, s.as_bytes())?;
-    let by_ratio =
-        |v: &dyn Fn(&Row) -> f64| rows.iter().map(|r| (r.ratio(), v(r))).collect::<Vec<_>>();
+    // One curve per quantity, against the compression ratio.
+    let curve = |label: &'static str, colour: &'static str, v: fn(&Row) -> f64| Series {
+        label,
+        colour,
+        points: rows.iter().map(|r| (r.ratio(), v(r))).collect(),
+    };
     let xmax = rows.iter().map(|r| r.ratio()).fold(1.0, f64::max);
     let err = [
-        Series {
-            label: "image RMSE (linear)",
-            colour: "#c0392b",
-            points: by_ratio(&|r| r.image_rmse),
-        },
-        Series {
-            label: "image RMSE (8-bit sRGB)",
-            colour: "#e67e22",
-            points: by_ratio(&|r| r.display_rmse),
-        },
-        Series {
-            label: "8-bit, plant pixels",
-            colour: "#8e44ad",
-            points: by_ratio(&|r| r.plant_display_rmse),
-        },
-        Series {
-            label: "field RMSE / max",
-            colour: "#2471a3",
-            points: by_ratio(&|r| r.field_rmse_rel),
-        },
+        curve("image RMSE (linear)", "#c0392b", |r| r.image_rmse),
+        curve("image RMSE (8-bit sRGB)", "#e67e22", |r| r.display_rmse),
+        curve("8-bit, plant pixels", "#8e44ad", |r| r.plant_display_rmse),
+        curve("field RMSE / max", "#2471a3", |r| r.field_rmse_rel),
         Series {
             label: "paper: 0.00843",
             colour: "#7f8c8d",
             points: vec![(0.0, PAPER_RMSE), (xmax, PAPER_RMSE)],
         },
     ];
-    let svg = log_plot(
-        title,
-        "compression ratio (uncompressed / compressed bytes)",
-        "RMSE",
-        &err,
-    );
+    let xlabel = "compression ratio (uncompressed / compressed bytes)";
+    let svg = log_plot(title, xlabel, "RMSE", &err);
     write_atomic(&csv.with_extension("svg"), svg.as_bytes())?;
     let time = [
-        Series {
-            label: "compressed",
-            colour: "#c0392b",
-            points: by_ratio(&|r| r.frame_s),
-        },
-        Series {
-            label: "uncompressed",
-            colour: "#2471a3",
-            points: by_ratio(&|r| r.plain_frame_s),
-        },
+        curve("compressed", "#c0392b", |r| r.frame_s),
+        curve("uncompressed", "#2471a3", |r| r.plain_frame_s),
     ];
-    let svg = log_plot(title, "compression ratio", "frame seconds (median)", &time);
+    let svg = log_plot(title, xlabel, "frame seconds (median)", &time);
     let stem = csv
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
