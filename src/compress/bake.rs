@@ -63,12 +63,8 @@ pub struct CompressedBake {
 }
 
 impl CompressedBake {
-    /// Compresses every field of `b`, storing the blocks `mesh`'s triangles can sample.
-    pub fn new(b: &Bake, mesh: &Mesh, codec: Codec) -> Result<Self> {
-        Self::with_blocks(b, &bake_blocks(b, mesh)?, codec)
-    }
-
-    /// As [`new`](Self::new), with the stored blocks given.
+    /// Compresses every field of `b`, storing the blocks marked `used` (access.rs says which
+    /// a model's triangles can sample).
     pub fn with_blocks(b: &Bake, used: &[bool], codec: Codec) -> Result<Self> {
         if !(codec.threshold >= 0.0 && codec.threshold.is_finite()) {
             return Err(Error::invalid(
