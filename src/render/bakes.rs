@@ -155,29 +155,29 @@ pub fn frame_bakes(
         .filter(|&k| chosen[k])
         .map(|k| scene.models[k].name.as_str())
         .collect();
-    let summary = format!(
-        "{} ({:?}, budget {:.0} MB): bakes {:.1} MB on the device, {:.1} MB uncompressed{}",
-        if names.is_empty() {
-            "off".to_string()
-        } else {
-            format!("{} of {n} models", names.len())
-        },
-        cfg.mode,
-        cfg.budget_mb,
-        total as f64 / MB,
-        total_raw as f64 / MB,
-        if names.is_empty() {
-            String::new()
-        } else {
-            format!(
-                " ({:.1} : 1 for {}; threshold {}, {:?})",
-                ratio(&bakes),
-                names.join(", "),
-                cfg.threshold,
-                cfg.precision
-            )
-        }
-    );
+    let mode = format!("{:?}", cfg.mode).to_lowercase();
+    let summary = if names.is_empty() {
+        let why = match cfg.mode {
+            CompressMode::Off => "[compression] mode = off".to_string(),
+            _ => format!("they fit the {:.0} MB budget", cfg.budget_mb),
+        };
+        format!(
+            "off ({why}): bakes {:.1} MB on the device",
+            total as f64 / MB
+        )
+    } else {
+        format!(
+            "{} of {n} models ({mode}, budget {:.0} MB): bakes {:.1} MB on the device, {:.1} MB uncompressed ({:.1} : 1 for {}; threshold {}, {})",
+            names.len(),
+            cfg.budget_mb,
+            total as f64 / MB,
+            total_raw as f64 / MB,
+            ratio(&bakes),
+            names.join(", "),
+            cfg.threshold,
+            format!("{:?}", cfg.precision).to_lowercase()
+        )
+    };
     Ok(FrameBakes {
         bakes,
         inputs,
