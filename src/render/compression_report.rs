@@ -77,6 +77,7 @@ fn timed(p: &mut Prepared, f: &FrameSpec, tiles: &[Tile]) -> Result<(f64, f64, V
 /// frame and shade, and the per-pair frame ratio), and the images.
 fn interleaved(
     p: &mut Prepared,
+    plain: &super::lighting::BakeSet,
     set: &super::lighting::BakeSet,
     f: &FrameSpec,
     tiles: &[Tile],
@@ -85,7 +86,7 @@ fn interleaved(
     let mut t: [Vec<f64>; 5] = Default::default();
     let (mut want, mut got) = (Vec::new(), Vec::new());
     for _ in 0..repeat.max(1) {
-        p.renderer.set_bakes(&p.set)?;
+        p.renderer.set_bakes(plain)?;
         let (frame, shade, img) = timed(p, f, tiles)?;
         t[0].push(frame);
         t[1].push(shade);
@@ -175,6 +176,12 @@ fn sweep_with(
             "the scene uses no baked light",
         ));
     }
+    let plain_set = bake_set(
+        &bakes
+            .iter()
+            .map(|b| b.as_ref().map(|c| &c.bake))
+            .collect::<Vec<_>>(),
+    )?;
     // A warm-up: kernels compile for new work sizes on first use.
     timed(p, f, tiles)?;
     let mut rows = Vec::new();
@@ -199,7 +206,7 @@ fn sweep_with(
             .collect();
         let set = bake_set(&data.iter().map(|d| d.as_ref()).collect::<Vec<_>>())?;
         let ([plain_frame_s, plain_shade_s, frame_s, shade_s, overhead], want, got) =
-            interleaved(p, &set, f, tiles, repeat)?;
+            interleaved(p, &plain_set, &set, f, tiles, repeat)?;
         let (mut bytes, mut raw_bytes, mut stored_blocks, mut all_blocks) = (0, 0, 0, 0);
         for d in data.iter().flatten() {
             if let BakeData::Compressed(c) = d {
@@ -235,7 +242,7 @@ fn sweep_with(
         on_row(&row, &img);
         rows.push(row);
     }
-    p.renderer.set_bakes(&p.set)?;
+    p.renderer.set_bakes(&plain_set)?;
     Ok(rows)
 }
 

@@ -103,6 +103,8 @@ pub fn prepare_with(
         .map(|g| coarse_buffers(g, &accel))
         .unwrap_or_default();
     let renderer = Renderer::new(&accel, &set, (&coarse.0, &coarse.1))?;
+    // The device holds the bake data now; the host keeps only the tables.
+    let set = set.tables_only();
     let camera = Camera::for_scene(&scene);
     Ok(Prepared {
         scene,

@@ -21,7 +21,7 @@ pub const OPEN_SKY: f64 = 18.0;
 
 pub struct BakeSet {
     pub table: Vec<RtBake>,
-    /// Plain bakes' fields, [slot][band][node] per model.
+    /// Plain bakes' fields, [slot][band][node] per model (empty after `tables_only`).
     pub payload: Vec<f32>,
     /// Compressed bakes' block indices and entries, and their coefficient words.
     pub ctable: Vec<u32>,
@@ -31,6 +31,16 @@ pub struct BakeSet {
 }
 
 impl BakeSet {
+    /// The set without its data (payload and coefficients), once the device holds them.
+    pub fn tables_only(self) -> BakeSet {
+        BakeSet {
+            payload: Vec::new(),
+            ctable: Vec::new(),
+            cvalues: Vec::new(),
+            ..self
+        }
+    }
+
     /// Bytes the bakes take on the device.
     pub fn bytes(&self) -> usize {
         4 * (self.payload.len() + self.ctable.len() + self.cvalues.len())
