@@ -7,17 +7,9 @@ use forestcl::bake::{bake, plan, Bake, BakeInput};
 use forestcl::config::BakeSettings;
 use forestcl::scene::optics::Band;
 use forestcl::solve::{Backend, TimeStepping};
-use forestcl::voxels::builtin::builtin_crown;
 
 fn small(size: usize) -> (BakeInput, BakeSettings) {
-    let (dims, nu) = builtin_crown(size);
-    let input = BakeInput {
-        model: "builtin:crown".into(),
-        dims,
-        nu,
-        wood_share: None,
-        model_to_lattice: glam::Mat4::IDENTITY,
-    };
+    let input = BakeInput::crown(size);
     let settings = BakeSettings {
         size,
         ..BakeSettings::default()

@@ -17,17 +17,9 @@ use forestcl::render::lighting::bake_set;
 use forestcl::render::probe::probe_bake;
 use forestcl::scene::Scene;
 use forestcl::solve::{Backend, TimeStepping};
-use forestcl::voxels::builtin::builtin_crown;
 
 fn small_bake() -> Bake {
-    let (dims, nu) = builtin_crown(14);
-    let input = BakeInput {
-        model: "builtin:crown".into(),
-        dims,
-        nu,
-        wood_share: None,
-        model_to_lattice: glam::Mat4::IDENTITY,
-    };
+    let input = BakeInput::crown(14);
     let s = BakeSettings {
         size: 14,
         ..BakeSettings::default()
@@ -187,8 +179,8 @@ fn stored_blocks_cover_every_point_of_every_triangle() {
             let q = m2l
                 .transform_point3(a + u * (b - a) + v * (c - a))
                 .to_array();
-            let (base, _) = forestcl::compress::blocks::cell(q, input.dims);
-            let k = base[0] / 3 + g[0] * (base[1] / 3 + g[1] * (base[2] / 3));
+            use forestcl::compress::blocks::{cell, index, of_node};
+            let k = index(of_node(cell(q, input.dims).0), g);
             assert!(
                 used[k],
                 "triangle {t} samples block {k}, which is not stored"

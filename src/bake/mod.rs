@@ -48,6 +48,18 @@ pub struct BakeInput {
 }
 
 impl BakeInput {
+    /// The built-in test crown (voxels::builtin) on an n^3 lattice.
+    pub fn crown(n: usize) -> Self {
+        let (dims, nu) = crate::voxels::builtin::builtin_crown(n);
+        BakeInput {
+            model: "builtin:crown".into(),
+            dims,
+            nu,
+            wood_share: None,
+            model_to_lattice: Mat4::IDENTITY,
+        }
+    }
+
     pub fn content_hash(&self) -> u64 {
         let mut h = xxhash_rust::xxh3::Xxh3::new();
         for v in self.dims.as_array() {

@@ -10,7 +10,6 @@ use forestcl::bake::{bake, plan, preview::write_preview, BakeInput};
 use forestcl::cl::runtime;
 use forestcl::config::Config;
 use forestcl::solve::{Backend, TimeStepping};
-use forestcl::voxels::builtin::builtin_crown;
 
 #[derive(Args)]
 pub struct BakeArgs {
@@ -46,14 +45,7 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     }
     let settings = cfg.bake;
     settings.validate()?;
-    let (dims, nu) = builtin_crown(settings.size);
-    let input = BakeInput {
-        model: "builtin:crown".into(),
-        dims,
-        nu,
-        wood_share: None,
-        model_to_lattice: glam::Mat4::IDENTITY,
-    };
+    let input = BakeInput::crown(settings.size);
     let p = plan(&settings);
     let units = p.solutions.len() * p.bands;
     let backend = if a.reference {
@@ -111,7 +103,7 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
         "{units} solves in {total:.1} s: mean {:.0} steps and {:.2} s per base solution per band, {:.1} MLUPs/s; {}",
         steps as f64 / units as f64,
         solve_s / units as f64,
-        (steps * dims.nodes()) as f64 / solve_s / 1e6,
+        (steps * input.dims.nodes()) as f64 / solve_s / 1e6,
         if unconverged == 0 { "all converged".to_string() } else { format!("{unconverged} hit the step cap") }
     );
     println!(

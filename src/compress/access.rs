@@ -5,7 +5,7 @@
 
 use glam::{DVec3, Mat4};
 
-use super::blocks::{cell, grid, B};
+use super::blocks::{cell, grid, index, of_node};
 use crate::lattice::grid::Dims;
 use crate::voxels::mesh::Mesh;
 
@@ -20,12 +20,12 @@ pub fn accessed_blocks(mesh: &Mesh, m2l: Mat4, d: Dims) -> Vec<bool> {
         // A little slack covers f32 rounding in the kernel's transform.
         let lo = p[0].min(p[1]).min(p[2]) - DVec3::splat(1e-3);
         let hi = p[0].max(p[1]).max(p[2]) + DVec3::splat(1e-3);
-        let (a, _) = cell(lo.as_vec3().to_array(), d);
-        let (b, _) = cell(hi.as_vec3().to_array(), d);
-        for z in a[2] / B..=b[2] / B {
-            for y in a[1] / B..=b[1] / B {
-                for x in a[0] / B..=b[0] / B {
-                    used[x + g[0] * (y + g[1] * z)] = true;
+        let a = of_node(cell(lo.as_vec3().to_array(), d).0);
+        let b = of_node(cell(hi.as_vec3().to_array(), d).0);
+        for z in a[2]..=b[2] {
+            for y in a[1]..=b[1] {
+                for x in a[0]..=b[0] {
+                    used[index([x, y, z], g)] = true;
                 }
             }
         }

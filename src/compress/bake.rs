@@ -36,6 +36,16 @@ pub enum Precision {
     F32,
 }
 
+impl Precision {
+    /// Coefficients per 32-bit word.
+    pub fn per_word(self) -> usize {
+        match self {
+            Precision::F16 => 2,
+            Precision::F32 => 1,
+        }
+    }
+}
+
 /// The lossy part of compression: what is dropped and how the rest is rounded.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -92,7 +102,7 @@ impl CompressedBake {
         let per_block: Vec<(Vec<u64>, Vec<f32>)> = stored
             .par_iter()
             .map(|&k| {
-                let at = [k % g[0], (k / g[0]) % g[1], k / (g[0] * g[1])];
+                let at = blocks::coords(k, g);
                 let mut masks = Vec::with_capacity(slots);
                 let mut kept = Vec::new();
                 for s in 0..slots {
@@ -214,8 +224,7 @@ impl CompressedBake {
     /// the product of its three 1D basis lerps. 0 in a block that is not stored.
     pub fn sample(&self, field: usize, q: [f32; 3]) -> f32 {
         let (base, t) = cell(q, self.dims());
-        let b = base.map(|v| v / blocks::B);
-        let s = self.index[b[0] + self.blocks[0] * (b[1] + self.blocks[1] * b[2])];
+        let s = self.index[blocks::index(blocks::of_node(base), self.blocks)];
         if s == NOT_STORED {
             return 0.0;
         }
@@ -273,7 +282,7 @@ impl CompressedBake {
         let (sq, count, max) = stored
             .par_iter()
             .map(|&k| {
-                let at = [k % g[0], (k / g[0]) % g[1], k / (g[0] * g[1])];
+                let at = blocks::coords(k, g);
                 let s = self.index[k] as usize;
                 let (mut sq, mut count, mut max) = (0.0f64, 0usize, 0.0f64);
                 for f in 0..self.fields() {

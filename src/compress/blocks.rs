@@ -19,6 +19,21 @@ pub fn count(d: Dims) -> usize {
     grid(d).iter().product()
 }
 
+/// Index (x fastest) of the block at `b` in a grid of `g` blocks.
+pub fn index(b: [usize; 3], g: [usize; 3]) -> usize {
+    b[0] + g[0] * (b[1] + g[1] * b[2])
+}
+
+/// Position of block `k` in a grid of `g` blocks.
+pub fn coords(k: usize, g: [usize; 3]) -> [usize; 3] {
+    [k % g[0], (k / g[0]) % g[1], k / (g[0] * g[1])]
+}
+
+/// The block holding lattice node `base` (a sample's lower corner, from [`cell`]).
+pub fn of_node(base: [usize; 3]) -> [usize; 3] {
+    base.map(|v| v / B)
+}
+
 /// The 64 values of block (bx, by, bz) of field `f`, at x + 4 y + 16 z.
 pub fn gather(f: &[f32], d: Dims, b: [usize; 3]) -> [f32; BLOCK_VALUES] {
     let mut v = [0.0f32; BLOCK_VALUES];

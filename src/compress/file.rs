@@ -52,11 +52,7 @@ impl CompressedBake {
                     serde_json::from_slice(json).map_err(|e| format!("corrupt header: {e}"))?;
                 let dims = dims_of(&h.bake).map_err(|e| e.to_string())?;
                 let slots = h.bake.solutions.len();
-                let per_word = match h.codec.precision {
-                    super::Precision::F32 => 1,
-                    super::Precision::F16 => 2,
-                };
-                if h.words != h.values.div_ceil(per_word) {
+                if h.words != h.values.div_ceil(h.codec.precision.per_word()) {
                     return Err(format!("{} words cannot hold {} values", h.words, h.values));
                 }
                 let words = blocks::count(dims) + h.stored_blocks * slots * ENTRY_WORDS + h.words;

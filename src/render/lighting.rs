@@ -116,9 +116,10 @@ pub fn bake_set(bakes: &[Option<&BakeData>]) -> Result<BakeSet> {
                 if n > u32::MAX as usize {
                     return Err(too_big("compressed bake tables", n));
                 }
-                let (per_word, codec) = match c.codec.precision {
-                    Precision::F32 => (1, CODEC_HAAR32),
-                    Precision::F16 => (2, CODEC_HAAR16),
+                let per_word = c.codec.precision.per_word();
+                let codec = match c.codec.precision {
+                    Precision::F32 => CODEC_HAAR32,
+                    Precision::F16 => CODEC_HAAR16,
                 };
                 if per_word * (set.cvalues.len() + c.words.len()) > u32::MAX as usize {
                     return Err(too_big(
