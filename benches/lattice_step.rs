@@ -62,7 +62,7 @@ fn main() {
     let gbs = stream_triad();
     let nodes = (N * N * N) as f64;
     let floor_ms = BYTES_PER_NODE * nodes / (gbs * 1e9) * 1e3;
-    let rt = forestcl::cl::runtime().expect("OpenCL device");
+    let rt = forestcl::kernels::runtime().expect("OpenCL device");
     let crown = builtin_crown(N);
     println!(
         "device: {} ({} compute units)",

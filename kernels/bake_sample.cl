@@ -1,23 +1,8 @@
 /* Sampling a model's bake at a lattice point: plain trilinear from the payload, or from
  * Haar-compressed blocks (src/compress), reconstructing only what the sample needs. The
- * plain-Rust twins are compress::blocks::sample_plain and compress::CompressedBake::sample. */
-
-typedef struct {
-    float4 m2l[3];        /* model space to lattice coordinates (node centres at integers) */
-    uint dims[4];         /* nx, ny, nz, nodes */
-    uint offset;          /* plain: first float of [slot][band][node]; Haar: first word of the block index */
-    uint bands;           /* solved bands: 1 (grey) or 3 */
-    uint rgb_band[3];     /* band of r, g, b */
-    uint codec;           /* RT_CODEC_PLAIN, RT_CODEC_HAAR32 or RT_CODEC_HAAR16 */
-    uint blocks[4];       /* blocks along x, y, z; slots (entries) per stored block */
-    uint entries;         /* first word of the entries (mask lo, mask hi, first value) */
-    uint values;          /* first coefficient */
-} RtBake;
-
-_Static_assert(sizeof(RtBake) == RT_BAKE_SIZE, "RtBake size differs from the host");
-_Static_assert(__builtin_offsetof(RtBake, offset) == RT_BAKE_OFFSET_OFFSET, "RtBake.offset offset");
-_Static_assert(__builtin_offsetof(RtBake, codec) == RT_BAKE_OFFSET_CODEC, "RtBake.codec offset");
-_Static_assert(__builtin_offsetof(RtBake, values) == RT_BAKE_OFFSET_VALUES, "RtBake.values offset");
+ * plain-Rust twins are compress::blocks::sample_plain and compress::CompressedBake::sample.
+ * RtBake and the RT_CODEC_*, RT_BLOCK_EDGE, RT_NOT_STORED, RT_ENTRY_WORDS and RT_HAAR_*
+ * constants come from the generated prelude (src/render/layout.rs, src/compress/mod.rs). */
 
 /* Trilinear sample of field `field` ([slot][band]) of a plain bake at lattice point q. */
 inline float rt_plain_field(global const RtBake *b, global const float *restrict payload, uint field, float3 q) {
@@ -51,15 +36,15 @@ inline RtCCell rt_ccell(global const RtBake *b, global const uint *restrict ctab
     for (int a = 0; a < 3; a++) {
         const float v = clamp(qa[a], 0.0f, (float)b->dims[a] - 1.0f);
         base[a] = min((uint)v, b->dims[a] - 2);
-        l[a] = base[a] % 3;
+        l[a] = base[a] % RT_BLOCK_EDGE;
         const float t = v - (float)base[a];
         for (int f = 0; f < RT_HAAR_FUNCS; f++)
             c.w[a][f] = mix(RT_HAAR_AXIS[f * 4 + l[a]], RT_HAAR_AXIS[f * 4 + l[a] + 1], t);
     }
-    const uint blk = base[0] / 3 + b->blocks[0] * (base[1] / 3 + b->blocks[1] * (base[2] / 3));
+    const uint blk = base[0] / RT_BLOCK_EDGE + b->blocks[0] * (base[1] / RT_BLOCK_EDGE + b->blocks[1] * (base[2] / RT_BLOCK_EDGE));
     const uint s = ctable[b->offset + blk];
-    c.stored = s != 0xFFFFFFFFu;
-    c.entry = b->entries + (c.stored ? s : 0u) * b->blocks[3] * 3u;
+    c.stored = s != RT_NOT_STORED;
+    c.entry = b->entries + (c.stored ? s : 0u) * b->blocks[3] * RT_ENTRY_WORDS;
     /* compress::haar::support: separable level-1 support, plus the level-2 cube. */
     const ulong sx = rt_haar_axis_support(l[0]), sy = rt_haar_axis_support(l[1]), sz = rt_haar_axis_support(l[2]);
     ulong row = 0, zs = 0;
@@ -85,7 +70,7 @@ inline float rt_half(global const uint *restrict w, uint k) {
 inline float3 rt_cslot(global const RtBake *b, global const uint *restrict ctable, global const uint *restrict cvals,
                        const RtCCell *c, uint slot, uint br, uint bg, uint bb) {
     if (!c->stored) return (float3)(0.0f);
-    global const uint *e = ctable + c->entry + 3u * slot;
+    global const uint *e = ctable + c->entry + RT_ENTRY_WORDS * slot;
     const ulong mask = (ulong)e[0] | ((ulong)e[1] << 32);
     ulong m = mask & c->support;
     const uint start = b->values + e[2], nb = b->bands;

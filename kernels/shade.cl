@@ -5,43 +5,13 @@
  *              behind transmits kt |n.l| sun instead
  *   indirect = (kd + kt) (sun sum_k w_k B_jk(x) + sky w_0 B_0(x))
  * The host folds into w_k the blend weights, 1/|c_j| (an edge beam of unit density carries
- * sqrt 2 the flux of an axial one: notes, defect 4) and 5/18, the irradiance on a plane of an
+ * sqrt 2 the flux of an axial one: docs/lighting-model.md) and 5/18, the irradiance on a plane of an
  * isotropic lattice field per unit density; w_0 = ambient scale / 18 (1 under open sky).
  * kt is 0 for bark. The ground is lit by the sun (with shadows) and the sky. With the global
  * grid (src/global), the two indirect terms are scaled by forest-over-alone coarse ratios, and
- * the ground's sky by the coarse B_0 over open sky. */
-
-typedef struct {
-    float4 sun_dir;       /* toward the sun; w = 1 if above the horizon */
-    float4 sun_rgb;       /* colour times intensity */
-    float4 sky_rgb;
-    float4 ground_rgb;    /* albedo; w = ambient scale (ground) */
-    uint flags, pad0, pad1, pad2;   /* RT_FRAME_BAKED | RT_FRAME_GLOBAL */
-    int gslot[4];         /* global grid: the sun's three coarse solutions and B_0 */
-    float gw[4];
-} RtFrame;
-
-typedef struct {
-    float4 w2l[3];        /* world to lattice coordinates */
-    uint dims[4];         /* nx, ny, nz, nodes */
-    uint offset, pad0, pad1, pad2;
-} RtCoarse;
-
-typedef struct {
-    int slot[4];          /* payload slots of the 3 blended solutions and of B_0; -1: none */
-    float w[4];
-} RtLight;
-
-
-_Static_assert(sizeof(RtFrame) == RT_FRAME_SIZE, "RtFrame size differs from the host");
-_Static_assert(__builtin_offsetof(RtFrame, gslot) == RT_FRAME_OFFSET_GSLOT, "RtFrame.gslot offset");
-_Static_assert(sizeof(RtCoarse) == RT_COARSE_SIZE, "RtCoarse size differs from the host");
-_Static_assert(sizeof(RtLight) == RT_LIGHT_SIZE, "RtLight size differs from the host");
-
-#define RT_SHADE_CHANNELS 15   /* rgb, alpha, direct rgb, indirect rgb, depth, normal xyz, instance + 1 */
-#if RT_SHADE_CHANNELS != RT_SHADE_CHANNELS_HOST
-#error "shade channel count differs from the host"
-#endif
+ * the ground's sky by the coarse B_0 over open sky. RtFrame, RtCoarse, RtLight, the RT_CH_*
+ * output channels and the other RT_* constants come from the generated prelude
+ * (src/render/layout.rs). */
 
 inline float3 rt_ray_o(global const float *r, uint n, uint i) { return (float3)(r[i], r[n + i], r[2 * n + i]); }
 inline float3 rt_ray_d(global const float *r, uint n, uint i) { return (float3)(r[3 * n + i], r[4 * n + i], r[5 * n + i]); }
@@ -107,10 +77,10 @@ inline float rt_coarse_light(constant RtFrame *fr, global const RtCoarse *c, glo
  * the instance alone, on the same coarse cells (src/global/mod.rs). */
 inline float2 rt_global_scale(constant RtFrame *fr, global const RtCoarse *coarse, global const float *restrict g,
                               uint k, float3 p) {
-    const float eps_sun = 1e-3f, eps_sky = 18e-3f;
     const float fs = rt_coarse_light(fr, coarse, g, 0, p), as = rt_coarse_light(fr, coarse + 1 + k, g, 0, p);
     const float fa = rt_coarse_light(fr, coarse, g, 1, p), aa = rt_coarse_light(fr, coarse + 1 + k, g, 1, p);
-    return clamp((float2)((fs + eps_sun) / (as + eps_sun), (fa + eps_sky) / (aa + eps_sky)), 0.0f, 2.0f);
+    return clamp((float2)((fs + RT_SCALE_EPS_SUN) / (as + RT_SCALE_EPS_SUN), (fa + RT_SCALE_EPS_SKY) / (aa + RT_SCALE_EPS_SKY)),
+                 0.0f, RT_SCALE_MAX);
 }
 
 kernel void rt_shade(global const float *restrict rays, const uint n, global const float *restrict hit_f,
@@ -140,7 +110,7 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
             /* Sky seen from the ground under the forest: coarse B_0 half a cell up, over open sky. */
             const float3 p = o + t * d;
             const float up = 0.5f / length(coarse->w2l[0].xyz);
-            sky = clamp(rt_coarse_light(fr, coarse, gpayload, 1, p + (float3)(0.0f, 0.0f, up)) / 18.0f, 0.0f, 1.0f);
+            sky = clamp(rt_coarse_light(fr, coarse, gpayload, 1, p + (float3)(0.0f, 0.0f, up)) / RT_OPEN_SKY, 0.0f, 1.0f);
         }
         indirect = kd * fr->ground_rgb.w * fr->sky_rgb.xyz * sky;
     } else if (inst != RT_MISS) {
@@ -189,7 +159,20 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
         alpha = 1.0f;
         depth = t * length(d);
     }
-    const float vals[RT_SHADE_CHANNELS] = {colour.x, colour.y, colour.z, alpha, direct.x, direct.y, direct.z,
-                                           indirect.x, indirect.y, indirect.z, depth, nw.x, nw.y, nw.z, id};
-    for (int c = 0; c < RT_SHADE_CHANNELS; c++) out[c * n + i] = vals[c];
+    global float *res = out + i;
+    res[(RT_CH_RGB + 0) * n] = colour.x;
+    res[(RT_CH_RGB + 1) * n] = colour.y;
+    res[(RT_CH_RGB + 2) * n] = colour.z;
+    res[RT_CH_ALPHA * n] = alpha;
+    res[(RT_CH_DIRECT + 0) * n] = direct.x;
+    res[(RT_CH_DIRECT + 1) * n] = direct.y;
+    res[(RT_CH_DIRECT + 2) * n] = direct.z;
+    res[(RT_CH_INDIRECT + 0) * n] = indirect.x;
+    res[(RT_CH_INDIRECT + 1) * n] = indirect.y;
+    res[(RT_CH_INDIRECT + 2) * n] = indirect.z;
+    res[RT_CH_DEPTH * n] = depth;
+    res[(RT_CH_NORMAL + 0) * n] = nw.x;
+    res[(RT_CH_NORMAL + 1) * n] = nw.y;
+    res[(RT_CH_NORMAL + 2) * n] = nw.z;
+    res[RT_CH_INSTANCE * n] = id;
 }

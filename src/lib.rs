@@ -43,6 +43,7 @@ pub mod dist;
 pub mod error;
 pub mod global;
 pub mod io;
+pub mod kernels;
 pub mod lattice;
 pub mod progress;
 pub mod random;

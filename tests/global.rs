@@ -11,7 +11,7 @@ use forestcl::global::{density, luminance_band, WorldGrid};
 use forestcl::lattice::grid::Dims;
 use forestcl::render::frame::Pixels;
 use forestcl::render::job::{prepare, tiles, FrameSpec, Prepared};
-use forestcl::render::layout::{INSTANCE_CHANNEL, SHADE_CHANNELS};
+use forestcl::render::layout::{CH_INSTANCE, SHADE_CHANNELS};
 use forestcl::scene::Scene;
 use forestcl::solve::{Backend, TimeStepping};
 
@@ -98,7 +98,7 @@ fn frame(p: &mut Prepared, az: f64, global: bool) -> Pixels {
 fn indirect(px: &Pixels, n: usize) -> Vec<f64> {
     let (mut s, mut c) = (vec![0.0; n], vec![0usize; n]);
     for p in px.data.chunks(SHADE_CHANNELS) {
-        let id = p[INSTANCE_CHANNEL] as usize;
+        let id = p[CH_INSTANCE] as usize;
         if id > 0 {
             s[id - 1] += 0.2126 * p[7] as f64 + 0.7152 * p[8] as f64 + 0.0722 * p[9] as f64;
             c[id - 1] += 1;
@@ -132,7 +132,7 @@ fn an_isolated_instance_renders_the_same_with_the_grid_on_and_off() {
         .chunks(SHADE_CHANNELS)
         .zip(off.data.chunks(SHADE_CHANNELS))
     {
-        if a[INSTANCE_CHANNEL] > 0.0 {
+        if a[CH_INSTANCE] > 0.0 {
             n += 1;
             worst = (0..3).map(|c| (a[c] - b[c]).abs()).fold(worst, f32::max);
         }

@@ -1,10 +1,11 @@
 //! The OpenCL layer: one build per process, build logs that name the file, checked kernel
-//! signatures, and the shared struct layout.
+//! signatures and launches, and the shared struct layouts.
 
-use forestcl::cl::kernel::{checked_kernel, KernelSig};
-use forestcl::cl::layout::LbParams;
-use forestcl::cl::program::{build_source, full_source};
-use forestcl::cl::runtime;
+use forestcl::cl::buffer::DeviceBuffer;
+use forestcl::cl::kernel::{checked_kernel, KernelSig, Launch};
+use forestcl::cl::program::build_source;
+use forestcl::kernels::{full_source, runtime};
+use forestcl::solve::layout::LbParams;
 use forestcl::Error;
 
 #[test]
@@ -15,6 +16,7 @@ fn runtime_is_shared_and_layout_was_checked() {
     assert_eq!(std::mem::size_of::<LbParams>(), 128);
     let src = full_source();
     assert!(src.contains("#line 1 \"lb_step.cl\"") && src.contains("#define LB_Q 19"));
+    assert!(src.contains("} LbParams;") && src.contains("kernel void layout_probe"));
 }
 
 #[test]
@@ -34,10 +36,20 @@ fn build_failure_returns_the_log_naming_the_file() {
     }
 }
 
+const DENSITY: KernelSig = KernelSig {
+    name: "lb_density",
+    args: &[
+        ("f", "float*"),
+        ("rho", "float*"),
+        ("p", "LbParams*"),
+        ("first", "uint"),
+    ],
+};
+
 #[test]
 fn kernel_signatures_are_checked() {
     let rt = runtime().unwrap();
-    let wrong_type = KernelSig {
+    const WRONG_TYPE: KernelSig = KernelSig {
         name: "lb_density",
         args: &[
             ("f", "float*"),
@@ -46,23 +58,59 @@ fn kernel_signatures_are_checked() {
             ("first", "uint"),
         ],
     };
-    let e = checked_kernel(&rt.program, &wrong_type)
+    let e = checked_kernel(&rt.program, &WRONG_TYPE)
         .err()
         .unwrap()
         .to_string();
     assert!(e.contains("argument 1") && e.contains("int*"), "{e}");
-    let wrong_count = KernelSig {
+    const WRONG_COUNT: KernelSig = KernelSig {
         name: "lb_density",
         args: &[("f", "float*")],
     };
-    assert!(checked_kernel(&rt.program, &wrong_count)
+    assert!(checked_kernel(&rt.program, &WRONG_COUNT)
         .err()
         .unwrap()
         .to_string()
         .contains("4 arguments"));
-    let missing = KernelSig {
+    const MISSING: KernelSig = KernelSig {
         name: "no_such_kernel",
         args: &[],
     };
-    assert!(checked_kernel(&rt.program, &missing).is_err());
+    assert!(checked_kernel(&rt.program, &MISSING).is_err());
+    assert!(checked_kernel(&rt.program, &DENSITY).is_ok());
+}
+
+#[test]
+fn launches_must_set_the_signature_in_order() {
+    let rt = runtime().unwrap();
+    let k = checked_kernel(&rt.program, &DENSITY).unwrap();
+    let q = rt.queue().unwrap();
+    let f = DeviceBuffer::<f32>::new(&rt.context, 4).unwrap();
+    let p = DeviceBuffer::<LbParams>::new(&rt.context, 1).unwrap();
+    let swapped = Launch::new(&k)
+        .buf("rho", &f)
+        .buf("f", &f)
+        .buf("p", &p)
+        .scalar("first", &0u32)
+        .run(&q, &[1]);
+    let e = swapped.err().unwrap().to_string();
+    assert!(e.contains("lb_density") && e.contains("`rho`"), "{e}");
+    let short = Launch::new(&k).buf("f", &f).run(&q, &[1]);
+    assert!(short
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("1 of 4 arguments"));
+    let long = Launch::new(&k)
+        .buf("f", &f)
+        .buf("rho", &f)
+        .buf("p", &p)
+        .scalar("first", &0u32)
+        .scalar("extra", &0u32)
+        .run(&q, &[1]);
+    assert!(long
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("no more arguments"));
 }

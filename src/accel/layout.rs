@@ -1,9 +1,12 @@
-//! Structs the ray-tracing and shading kernels read (kernels/rt_types.cl). Same rules as
-//! cl/layout.rs: `#[repr(C)]`, Pod, no `float3`; sizes and offsets asserted here, in the kernel
-//! (`_Static_assert` against the prelude's values) and by the start-up probe.
+//! Structs the ray-tracing and shading kernels read, each described once with
+//! `kernel_struct!` (cl/layout.rs): the C typedefs, their asserts and the start-up probe come
+//! from here. Rules: `#[repr(C)]`, Pod, no `float3`.
 
 use bytemuck::{Pod, Zeroable};
-use std::mem::{offset_of, size_of};
+
+use super::reference::{GROUND, MISS};
+use crate::cl::prelude::Parts;
+use crate::kernel_struct;
 
 /// A BVH2 node, exactly obvhs's `Bvh2Node` (48 bytes): bounds as two float4 (w unused), then
 /// `prim_count` (0: inner node) and `first_index` (first child, or first primitive of a leaf),
@@ -71,38 +74,41 @@ pub struct RtScene {
     pub _pad: [u32; 2],
 }
 
-const _: () = {
-    assert!(size_of::<RtNode>() == 48);
-    assert!(size_of::<RtTri>() == 48);
-    assert!(size_of::<RtTriAttr>() == 32);
-    assert!(offset_of!(RtTriAttr, material) == 24);
-    assert!(size_of::<RtMaterial>() == 64);
-    assert!(offset_of!(RtMaterial, tex_offset) == 48);
-    assert!(size_of::<RtInstance>() == 112);
-    assert!(offset_of!(RtInstance, node_offset) == 96);
-    assert!(size_of::<RtScene>() == 16);
-};
+kernel_struct!(RtNode as "RtNode" {
+    "float4 min" => aabb.min, "float4 max" => aabb.max,
+    "uint prim_count" => prim_count, "uint first_index" => first_index,
+});
+kernel_struct!(RtTri as "RtTri" { "float4 v0" => v0, "float4 e1" => e1, "float4 e2" => e2 });
+kernel_struct!(RtTriAttr as "RtTriAttr" { "float2 uv[3]" => uv, "uint material" => material });
+kernel_struct!(RtMaterial as "RtMaterial" {
+    "float4 kd" => kd, "float4 ks" => ks, "float4 kt" => kt,
+    "uint tex_offset" => tex_offset, "uint tex_w" => tex_w, "uint tex_h" => tex_h,
+    "uint flags" => flags,
+});
+kernel_struct!(RtInstance as "RtInstance" {
+    "float4 w2o[3]" => world_to_object, "float4 o2w[3]" => object_to_world,
+    "uint node_offset" => node_offset, "uint tri_offset" => tri_offset,
+    "uint model" => model, "uint id" => id,
+});
+kernel_struct!(RtScene as "RtScene" { "uint tlas_root" => tlas_root, "uint ground" => ground });
 
-/// `(name, value)` pairs for the prelude's `#define`s and the probe.
-pub fn layout_defines() -> Vec<(&'static str, usize)> {
-    vec![
-        ("RT_NODE_SIZE", size_of::<RtNode>()),
-        ("RT_TRI_SIZE", size_of::<RtTri>()),
-        ("RT_TRI_ATTR_SIZE", size_of::<RtTriAttr>()),
-        (
-            "RT_TRI_ATTR_OFFSET_MATERIAL",
-            offset_of!(RtTriAttr, material),
-        ),
-        ("RT_MATERIAL_SIZE", size_of::<RtMaterial>()),
-        ("RT_MATERIAL_OFFSET_TEX", offset_of!(RtMaterial, tex_offset)),
-        ("RT_INSTANCE_SIZE", size_of::<RtInstance>()),
-        (
-            "RT_INSTANCE_OFFSET_NODE",
-            offset_of!(RtInstance, node_offset),
-        ),
-        ("RT_SCENE_SIZE", size_of::<RtScene>()),
-        ("RT_MAT_LEAF", MAT_LEAF as usize),
-        ("RT_MAT_ALPHA_TEST", MAT_ALPHA_TEST as usize),
-        ("RT_MAT_TEXTURE", MAT_TEXTURE as usize),
-    ]
+// obvhs's node must keep the size the kernels index by.
+const _: () = assert!(std::mem::size_of::<RtNode>() == 48);
+
+/// The ray-tracing layer's share of the program.
+pub fn kernel_parts() -> Parts {
+    Parts::default()
+        .shared::<RtNode>()
+        .shared::<RtTri>()
+        .shared::<RtTriAttr>()
+        .shared::<RtMaterial>()
+        .shared::<RtInstance>()
+        .shared::<RtScene>()
+        .define("RT_MAT_LEAF", format!("{MAT_LEAF}u"))
+        .define("RT_MAT_ALPHA_TEST", format!("{MAT_ALPHA_TEST}u"))
+        .define("RT_MAT_TEXTURE", format!("{MAT_TEXTURE}u"))
+        .define("RT_GROUND", format!("0x{GROUND:08X}u"))
+        .define("RT_MISS", format!("0x{MISS:08X}u"))
+        .source("rt_types.cl", include_str!("../../kernels/rt_types.cl"))
+        .source("trace.cl", include_str!("../../kernels/trace.cl"))
 }

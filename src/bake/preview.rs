@@ -6,17 +6,7 @@ use std::path::Path;
 use super::Bake;
 use crate::error::Result;
 use crate::io::png::write_png;
-
-/// sRGB encoding of a linear value in [0, 1].
-pub fn srgb(v: f32) -> u8 {
-    let v = v.clamp(0.0, 1.0);
-    let e = if v <= 0.003_130_8 {
-        12.92 * v
-    } else {
-        1.055 * v.powf(1.0 / 2.4) - 0.055
-    };
-    (e * 255.0 + 0.5) as u8
-}
+use crate::io::srgb::srgb;
 
 pub fn write_preview(bake: &Bake, path: &Path) -> Result<()> {
     let [nx, ny, nz] = bake.header.dims;

@@ -1,9 +1,13 @@
-//! Kernel creation with the argument list checked against what the host will pass, using the
-//! names and types `-cl-kernel-arg-info` exposes.
+//! Kernels with their argument lists checked twice: at creation against what the compiler
+//! reports (`-cl-kernel-arg-info` names and types), and at every launch against the names the
+//! host passes, in order, so a signature and its `set_arg` sequence cannot drift apart.
 
+use opencl3::command_queue::CommandQueue;
 use opencl3::kernel::Kernel;
 use opencl3::program::Program;
 
+use super::buffer::DeviceBuffer;
+use super::cl_err;
 use crate::error::{Error, Result};
 
 /// A kernel's expected signature: `(argument name, OpenCL C type name)` in order. Pointer
@@ -13,7 +17,13 @@ pub struct KernelSig {
     pub args: &'static [(&'static str, &'static str)],
 }
 
-pub fn checked_kernel(program: &Program, sig: &KernelSig) -> Result<Kernel> {
+/// A kernel whose signature was checked.
+pub struct CheckedKernel {
+    pub kernel: Kernel,
+    pub sig: &'static KernelSig,
+}
+
+pub fn checked_kernel(program: &Program, sig: &'static KernelSig) -> Result<CheckedKernel> {
     let kernel = Kernel::create(program, sig.name).map_err(|e| Error::KernelMismatch {
         kernel: sig.name.into(),
         detail: format!("cannot create the kernel ({e}); is it defined in kernels/*.cl?"),
@@ -43,5 +53,107 @@ pub fn checked_kernel(program: &Program, sig: &KernelSig) -> Result<Kernel> {
             )));
         }
     }
-    Ok(kernel)
+    Ok(CheckedKernel { kernel, sig })
+}
+
+/// One launch: arguments set by name in signature order, then enqueued. A name out of order,
+/// a missing or an extra argument is an error naming the kernel, before anything runs.
+pub struct Launch<'a> {
+    kernel: &'a Kernel,
+    sig: &'static KernelSig,
+    next: usize,
+    wrong: Option<String>,
+}
+
+impl<'a> Launch<'a> {
+    pub fn new(k: &'a CheckedKernel) -> Self {
+        Launch {
+            kernel: &k.kernel,
+            sig: k.sig,
+            next: 0,
+            wrong: None,
+        }
+    }
+
+    /// Sets argument `name`, the next of the signature, to the bytes of `v`.
+    fn set<T>(mut self, name: &str, v: &T) -> Self {
+        let index = self.next;
+        let want = self.sig.args.get(index).map(|a| a.0);
+        self.next += 1;
+        if self.wrong.is_some() {
+            return self;
+        }
+        if want != Some(name) {
+            self.wrong = Some(format!(
+                "argument {index} set as `{name}`, the signature has {}",
+                want.map_or("no more arguments".into(), |w| format!("`{w}`"))
+            ));
+            return self;
+        }
+        // SAFETY: the signature (checked against the kernel at creation) says argument
+        // `index` is `name`; buffers pass their cl_mem handle, scalars their value.
+        if let Err(e) = unsafe { self.kernel.set_arg(index as u32, v) } {
+            self.wrong = Some(format!("setting argument {index} `{name}`: {e}"));
+        }
+        self
+    }
+
+    /// A buffer argument.
+    pub fn buf<T: bytemuck::Pod>(self, name: &str, b: &DeviceBuffer<T>) -> Self {
+        self.set(name, b.raw())
+    }
+
+    /// A scalar argument (`uint`, `float`, ...).
+    pub fn scalar<T: bytemuck::Pod>(self, name: &str, v: &T) -> Self {
+        self.set(name, v)
+    }
+
+    /// Enqueues over `global` work-items (1 to 3 dimensions; local size left to the runtime).
+    pub fn run(self, queue: &CommandQueue, global: &[usize]) -> Result<()> {
+        self.run_local(queue, global, &[])
+    }
+
+    /// Enqueues over `global` work-items in groups of `local` (empty: the runtime's choice).
+    pub fn run_local(self, queue: &CommandQueue, global: &[usize], local: &[usize]) -> Result<()> {
+        let name = self.sig.name;
+        let mut wrong = self.wrong;
+        if wrong.is_none() && self.next != self.sig.args.len() {
+            wrong = Some(format!(
+                "{} of {} arguments set",
+                self.next,
+                self.sig.args.len()
+            ));
+        }
+        if wrong.is_none() && !(1..=3).contains(&global.len()) {
+            wrong = Some(format!("{} work dimensions", global.len()));
+        }
+        if wrong.is_none() && !local.is_empty() && local.len() != global.len() {
+            wrong = Some("local and global work sizes differ in dimensions".into());
+        }
+        if let Some(detail) = wrong {
+            return Err(Error::KernelMismatch {
+                kernel: name.into(),
+                detail,
+            });
+        }
+        let local_ptr = if local.is_empty() {
+            std::ptr::null()
+        } else {
+            local.as_ptr()
+        };
+        // SAFETY: every argument is set, by name and in order (checked above), and the sizes
+        // point at `global.len()` values.
+        unsafe {
+            queue.enqueue_nd_range_kernel(
+                self.kernel.get(),
+                global.len() as u32,
+                std::ptr::null(),
+                global.as_ptr(),
+                local_ptr,
+                &[],
+            )
+        }
+        .map_err(cl_err(format!("enqueueing {name}")))?;
+        Ok(())
+    }
 }

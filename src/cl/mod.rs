@@ -1,5 +1,7 @@
-//! OpenCL plumbing: device discovery and choice, the once-per-process program build with its
-//! generated prelude, checked kernel creation, and the host/kernel struct layouts.
+//! OpenCL plumbing: device discovery and choice, the once-per-process program build from the
+//! parts other layers register (crate::kernels), the generated prelude and struct typedefs,
+//! and kernels whose signatures and launches are checked. Nothing here knows what a kernel
+//! computes.
 
 pub mod buffer;
 pub mod kernel;
@@ -8,7 +10,7 @@ pub mod prelude;
 pub mod program;
 pub mod runtime;
 
-pub use runtime::{list_devices, runtime, DeviceInfo, Runtime};
+pub use runtime::{list_devices, DeviceInfo, Runtime};
 
 use crate::error::Error;
 

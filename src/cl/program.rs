@@ -1,58 +1,63 @@
-//! The one OpenCL program: prelude plus every kernels/*.cl file, embedded at compile time and
-//! built once per process.
+//! The one OpenCL program: the prelude and kernel sources every layer registers ([`Parts`]),
+//! plus the generated layout probe, built once per process.
 
 use opencl3::context::Context;
 use opencl3::device::Device;
 use opencl3::program::Program;
 
 use super::buffer::DeviceBuffer;
-use super::kernel::{checked_kernel, KernelSig};
-use super::layout::expected_probe;
-use super::prelude::prelude;
+use super::kernel::{checked_kernel, KernelSig, Launch};
+use super::layout::{expected_probe, probe_source, StructLayout};
+use super::prelude::{prelude, Parts};
 use super::runtime::Runtime;
 use crate::error::{Error, Result};
 
-/// Kernel sources in build order, by file name.
-pub const SOURCES: &[(&str, &str)] = &[
-    ("lb_step.cl", include_str!("../../kernels/lb_step.cl")),
-    ("lb_step_aa.cl", include_str!("../../kernels/lb_step_aa.cl")),
-    ("rt_types.cl", include_str!("../../kernels/rt_types.cl")),
-    ("trace.cl", include_str!("../../kernels/trace.cl")),
-    (
-        "bake_sample.cl",
-        include_str!("../../kernels/bake_sample.cl"),
-    ),
-    ("shade.cl", include_str!("../../kernels/shade.cl")),
-    (
-        "layout_probe.cl",
-        include_str!("../../kernels/layout_probe.cl"),
-    ),
-];
-
-/// Options: argument info for the signature checks; `a*b+c` contraction (notes/platform.md).
+/// Options: argument info for the signature checks; `a*b+c` contraction (faster on PoCL,
+/// docs/platform.md).
 pub const BUILD_OPTIONS: &str = "-cl-std=CL1.2 -cl-kernel-arg-info -cl-mad-enable";
 
-/// The full source with `#line` markers, so compiler messages name the file and line.
-pub fn full_source() -> String {
-    let mut src = prelude();
-    for (name, text) in SOURCES {
-        src.push_str(&format!("#line 1 \"{name}\"\n"));
-        src.push_str(text);
-        src.push('\n');
+/// Every layer's parts, in build order.
+pub struct ProgramSpec {
+    pub parts: Vec<Parts>,
+}
+
+impl ProgramSpec {
+    pub fn structs(&self) -> Vec<StructLayout> {
+        self.parts.iter().flat_map(|p| p.structs.clone()).collect()
     }
-    src
-}
 
-pub fn build_program(context: &Context, device: &Device) -> Result<Program> {
-    build_source(context, device, &full_source(), &source_names())
-}
+    /// The full source with `#line` markers, so compiler messages name the file and line.
+    pub fn source(&self) -> String {
+        let mut src = prelude(&self.parts);
+        for (name, text) in self.parts.iter().flat_map(|p| &p.sources) {
+            src.push_str(&format!("#line 1 \"{name}\"\n"));
+            src.push_str(text);
+            src.push('\n');
+        }
+        src.push_str("#line 1 \"layout_probe (generated)\"\n");
+        src.push_str(&probe_source(&self.structs()));
+        src
+    }
 
-fn source_names() -> String {
-    SOURCES
-        .iter()
-        .map(|(n, _)| format!("kernels/{n}"))
-        .collect::<Vec<_>>()
-        .join(", ")
+    pub fn file_names(&self) -> String {
+        self.parts
+            .iter()
+            .flat_map(|p| &p.sources)
+            .map(|(n, _)| format!("kernels/{n}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// Checks every struct description against its Rust type.
+    pub fn check(&self) -> Result<()> {
+        for l in self.structs() {
+            l.check().map_err(|detail| Error::KernelMismatch {
+                kernel: l.name.into(),
+                detail,
+            })?;
+        }
+        Ok(())
+    }
 }
 
 /// Builds `src`; a failure returns the compiler's log.
@@ -77,19 +82,13 @@ const PROBE: KernelSig = KernelSig {
     args: &[("out", "uint*")],
 };
 
-/// Runs `layout_probe` and compares the device compiler's struct layout with the host's.
-pub fn check_layouts(rt: &Runtime) -> Result<()> {
+/// Runs `layout_probe` and compares the device compiler's struct layouts with the host's.
+pub fn check_layouts(rt: &Runtime, structs: &[StructLayout]) -> Result<()> {
     let kernel = checked_kernel(&rt.program, &PROBE)?;
     let queue = rt.queue()?;
-    let want = expected_probe();
+    let want = expected_probe(structs);
     let out = DeviceBuffer::<u32>::new(&rt.context, want.len())?;
-    unsafe {
-        opencl3::kernel::ExecuteKernel::new(&kernel)
-            .set_arg(out.raw())
-            .set_global_work_size(1)
-            .enqueue_nd_range(&queue)
-            .map_err(super::cl_err("running layout_probe"))?;
-    }
+    Launch::new(&kernel).buf("out", &out).run(&queue, &[1])?;
     let got = out.read(&queue)?;
     if got != want {
         return Err(Error::KernelMismatch {

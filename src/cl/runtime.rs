@@ -13,7 +13,7 @@ use opencl3::platform::get_platforms;
 use opencl3::program::Program;
 
 use super::cl_err;
-use super::program::build_program;
+use super::program::{build_source, check_layouts, ProgramSpec};
 use crate::error::{Error, Result};
 
 /// Environment variable naming the device selector.
@@ -118,12 +118,13 @@ pub struct Runtime {
 
 static RUNTIME: OnceLock<std::result::Result<Runtime, String>> = OnceLock::new();
 
-/// The process-wide runtime, created on first use from `FORESTCL_DEVICE`.
-pub fn runtime() -> Result<&'static Runtime> {
+/// The process-wide runtime, created on first use from `FORESTCL_DEVICE` with the program
+/// `spec` describes (crate::kernels registers every layer's parts); later calls return it.
+pub fn shared(spec: impl FnOnce() -> ProgramSpec) -> Result<&'static Runtime> {
     RUNTIME
         .get_or_init(|| {
             let sel = std::env::var(DEVICE_ENV).ok();
-            Runtime::create(sel.as_deref()).map_err(|e| e.to_string())
+            Runtime::create(sel.as_deref(), &spec()).map_err(|e| e.to_string())
         })
         .as_ref()
         .map_err(|detail| Error::NoDevice {
@@ -133,15 +134,16 @@ pub fn runtime() -> Result<&'static Runtime> {
 
 impl Runtime {
     /// The selected device, or without a selector the first device that builds the program.
-    fn create(selector: Option<&str>) -> Result<Runtime> {
+    fn create(selector: Option<&str>, spec: &ProgramSpec) -> Result<Runtime> {
+        spec.check()?;
         let devices = list_devices()?;
         if selector.is_some_and(|s| !s.trim().is_empty()) {
-            return Self::on(choose(&devices, selector)?);
+            return Self::on(choose(&devices, selector)?, spec);
         }
         let mut failures = Vec::new();
         for info in devices {
             let name = info.name.clone();
-            match Self::on(info) {
+            match Self::on(info, spec) {
                 Ok(rt) => return Ok(rt),
                 Err(e) => failures.push(format!("{name}: {e}")),
             }
@@ -151,18 +153,18 @@ impl Runtime {
         })
     }
 
-    fn on(info: DeviceInfo) -> Result<Runtime> {
+    fn on(info: DeviceInfo, spec: &ProgramSpec) -> Result<Runtime> {
         let device = Device::new(info.id as _);
         let context = Context::from_device(&device)
             .map_err(cl_err(format!("creating a context on {}", info.name)))?;
-        let program = build_program(&context, &device)?;
+        let program = build_source(&context, &device, &spec.source(), &spec.file_names())?;
         let rt = Runtime {
             info,
             device,
             context,
             program,
         };
-        super::program::check_layouts(&rt)?;
+        check_layouts(&rt, &spec.structs())?;
         Ok(rt)
     }
 

@@ -7,8 +7,8 @@ use std::time::Instant;
 
 use clap::Args;
 use forestcl::bake::{bake, plan, preview::write_preview, BakeInput};
-use forestcl::cl::runtime;
 use forestcl::config::Config;
+use forestcl::kernels::runtime;
 use forestcl::solve::{Backend, TimeStepping};
 
 #[derive(Args)]

@@ -8,8 +8,9 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand};
 use forestcl::bake::cache::cache_dir;
 use forestcl::io::npy::write_f32;
+use forestcl::io::srgb::luminance;
 use forestcl::render::job::{prepare, tiles, FrameSpec};
-use forestcl::render::layout::{INSTANCE_CHANNEL, SHADE_CHANNELS};
+use forestcl::render::layout::{CH_INDIRECT, CH_INSTANCE, SHADE_CHANNELS};
 use forestcl::render::output::{to_png, write_exr};
 use forestcl::scene::Scene;
 
@@ -157,14 +158,14 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
     // Mean indirect light (luminance) per instance, over the pixels showing it.
     let n = prep.scene.instances.len();
     let (mut sl, mut sg, mut count) = (vec![0.0f64; n], vec![0.0f64; n], vec![0usize; n]);
-    let lum = |p: &[f32]| 0.2126 * p[7] as f64 + 0.7152 * p[8] as f64 + 0.0722 * p[9] as f64;
+    let lum = |p: &[f32]| luminance(&p[CH_INDIRECT..CH_INDIRECT + 3]);
     for (p, q) in local
         .data
         .chunks(SHADE_CHANNELS)
         .zip(global.data.chunks(SHADE_CHANNELS))
     {
-        let id = p[INSTANCE_CHANNEL] as usize;
-        if id > 0 && q[INSTANCE_CHANNEL] as usize == id {
+        let id = p[CH_INSTANCE] as usize;
+        if id > 0 && q[CH_INSTANCE] as usize == id {
             sl[id - 1] += lum(p);
             sg[id - 1] += lum(q);
             count[id - 1] += 1;

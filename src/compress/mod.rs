@@ -20,3 +20,14 @@ pub mod file;
 pub mod haar;
 
 pub use bake::{Codec, CompressedBake, Precision};
+
+use crate::cl::prelude::Parts;
+
+/// The compressed sampler's constants and basis tables, for kernels/bake_sample.cl.
+pub fn kernel_parts() -> Parts {
+    Parts::default()
+        .define("RT_BLOCK_EDGE", format!("{}u", blocks::B))
+        .define("RT_NOT_STORED", format!("0x{:08X}u", bake::NOT_STORED))
+        .define("RT_ENTRY_WORDS", format!("{}u", bake::ENTRY_WORDS))
+        .code(haar::kernel_defines())
+}

@@ -44,6 +44,16 @@ pub struct Region {
     pub dims: Dims,
 }
 
+/// Regularisers of the scale factor S, in coarse density: they keep S finite where the instance
+/// alone is dark. The sky's is 18 times the sun's because B_0 under open sky has density 18
+/// (every moving direction at 1) where a unit sun beam has about 1.
+pub const SCALE_EPS_SUN: f32 = 1e-3;
+pub const SCALE_EPS_SKY: f32 = 18e-3;
+/// S is clamped to [0, SCALE_MAX]: neighbours may brighten a fragment (light they scatter
+/// towards it) but never by more than this factor, which bounds the damage of a coarse cell
+/// that sees a neighbour's leaves as its own.
+pub const SCALE_MAX: f32 = 2.0;
+
 /// Empty nodes around matter: trilinear splats reach one node out, and boundary nodes hold no
 /// matter.
 const PAD: usize = 2;

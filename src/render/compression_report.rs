@@ -104,10 +104,10 @@ fn interleaved(
 /// RMSE of RGB between two images, of `map`ped values, over all pixels or (`plants`) those
 /// showing a plant in `b`.
 fn rgb_rmse(a: &[f32], b: &[f32], map: impl Fn(f32) -> f64, plants: bool) -> f64 {
-    use super::layout::{INSTANCE_CHANNEL, SHADE_CHANNELS};
+    use super::layout::{CH_INSTANCE, SHADE_CHANNELS};
     let (mut s, mut n) = (0.0f64, 0usize);
     for (x, y) in a.chunks(SHADE_CHANNELS).zip(b.chunks(SHADE_CHANNELS)) {
-        if plants && y[INSTANCE_CHANNEL] == 0.0 {
+        if plants && y[CH_INSTANCE] == 0.0 {
             continue;
         }
         for c in 0..3 {
@@ -119,7 +119,7 @@ fn rgb_rmse(a: &[f32], b: &[f32], map: impl Fn(f32) -> f64, plants: bool) -> f64
 }
 
 fn display(v: f32) -> f64 {
-    crate::bake::preview::srgb(v) as f64 / 255.0
+    crate::io::srgb::srgb(v) as f64 / 255.0
 }
 
 /// Sweeps `codecs` on `p`, whose bakes must be plain (prepared with compression off).

@@ -4,18 +4,19 @@
 
 use std::time::Instant;
 
-use opencl3::kernel::{ExecuteKernel, Kernel};
-
 use super::camera::{primary_rays, Camera, Tile};
 use super::job::FrameSpec;
-use super::layout::{RtBake, RtCoarse, RtFrame, RtLight, INSTANCE_CHANNEL, SHADE_CHANNELS};
+use super::layout::{
+    RtBake, RtCoarse, RtFrame, RtLight, CH_DEPTH, CH_INSTANCE, CH_NORMAL, SHADE_CHANNELS,
+};
 use super::lighting::BakeSet;
 use super::tracer::Tracer;
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
-use crate::cl::kernel::{checked_kernel, KernelSig};
-use crate::cl::{cl_err, runtime};
+use crate::cl::cl_err;
+use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
 use crate::error::Result;
+use crate::kernels::runtime;
 
 const SHADOW: KernelSig = KernelSig {
     name: "rt_shadow_rays",
@@ -107,8 +108,8 @@ impl std::ops::AddAssign for Timing {
 
 pub struct Renderer {
     pub tracer: Tracer,
-    shadow: Kernel,
-    shade: Kernel,
+    shadow: CheckedKernel,
+    shade: CheckedKernel,
     bakes: DeviceBuffer<RtBake>,
     payload: DeviceBuffer<f32>,
     ctable: DeviceBuffer<u32>,
@@ -201,20 +202,16 @@ impl Renderer {
         let mut traced = n as u64;
         if sun_up {
             let shadow_rays = DeviceBuffer::<f32>::new(ctx, 7 * n)?;
-            unsafe {
-                ExecuteKernel::new(&self.shadow)
-                    .set_arg(rb.raw())
-                    .set_arg(&(n as u32))
-                    .set_arg(hit_f.raw())
-                    .set_arg(hit_u.raw())
-                    .set_arg(self.tracer.tris.raw())
-                    .set_arg(self.tracer.insts.raw())
-                    .set_arg(self.frame.raw())
-                    .set_arg(shadow_rays.raw())
-                    .set_global_work_size(n)
-                    .enqueue_nd_range(q)
-                    .map_err(cl_err("enqueueing rt_shadow_rays"))?;
-            }
+            Launch::new(&self.shadow)
+                .buf("rays", &rb)
+                .scalar("n", &(n as u32))
+                .buf("hit_f", &hit_f)
+                .buf("hit_u", &hit_u)
+                .buf("tris", &self.tracer.tris)
+                .buf("insts", &self.tracer.insts)
+                .buf("fr", &self.frame)
+                .buf("out", &shadow_rays)
+                .run(q, &[n])?;
             self.tracer.enqueue_occluded(&shadow_rays, n, &occluded)?;
             traced += n as u64;
         } else {
@@ -224,31 +221,27 @@ impl Renderer {
         let trace = t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
         let out = DeviceBuffer::<f32>::new(ctx, SHADE_CHANNELS * n)?;
-        unsafe {
-            ExecuteKernel::new(&self.shade)
-                .set_arg(rb.raw())
-                .set_arg(&(n as u32))
-                .set_arg(hit_f.raw())
-                .set_arg(hit_u.raw())
-                .set_arg(occluded.raw())
-                .set_arg(self.tracer.tris.raw())
-                .set_arg(self.tracer.attrs.raw())
-                .set_arg(self.tracer.mats.raw())
-                .set_arg(self.tracer.texels.raw())
-                .set_arg(self.tracer.insts.raw())
-                .set_arg(self.frame.raw())
-                .set_arg(self.lights.raw())
-                .set_arg(self.bakes.raw())
-                .set_arg(self.payload.raw())
-                .set_arg(self.ctable.raw())
-                .set_arg(self.cvals.raw())
-                .set_arg(self.coarse.raw())
-                .set_arg(self.gpayload.raw())
-                .set_arg(out.raw())
-                .set_global_work_size(n)
-                .enqueue_nd_range(q)
-                .map_err(cl_err("enqueueing rt_shade"))?;
-        }
+        Launch::new(&self.shade)
+            .buf("rays", &rb)
+            .scalar("n", &(n as u32))
+            .buf("hit_f", &hit_f)
+            .buf("hit_u", &hit_u)
+            .buf("occluded", &occluded)
+            .buf("tris", &self.tracer.tris)
+            .buf("attrs", &self.tracer.attrs)
+            .buf("mats", &self.tracer.mats)
+            .buf("texels", &self.tracer.texels)
+            .buf("insts", &self.tracer.insts)
+            .buf("fr", &self.frame)
+            .buf("lights", &self.lights)
+            .buf("bakes", &self.bakes)
+            .buf("payload", &self.payload)
+            .buf("ctable", &self.ctable)
+            .buf("cvals", &self.cvals)
+            .buf("coarse", &self.coarse)
+            .buf("gpayload", &self.gpayload)
+            .buf("out", &out)
+            .run(q, &[n])?;
         let samples = out.read(q)?;
         let mut px = Pixels::new(tile.w, tile.h);
         let mut depth = vec![f32::INFINITY; (tile.w * tile.h) as usize];
@@ -258,19 +251,20 @@ impl Renderer {
             let dst = &mut px.data[p as usize * SHADE_CHANNELS..][..SHADE_CHANNELS];
             for (c, d) in dst.iter_mut().enumerate() {
                 match c {
-                    10 => {}
-                    INSTANCE_CHANNEL => *d = samples[c * n + i],
+                    CH_DEPTH => {}
+                    CH_INSTANCE => *d = samples[c * n + i],
                     _ => *d += samples[c * n + i] * inv,
                 }
             }
-            depth[p as usize] = depth[p as usize].min(samples[10 * n + i]);
+            depth[p as usize] = depth[p as usize].min(samples[CH_DEPTH * n + i]);
         }
         for (k, d) in depth.into_iter().enumerate() {
             let p = &mut px.data[k * SHADE_CHANNELS..][..SHADE_CHANNELS];
-            p[10] = d;
-            let l = (p[11] * p[11] + p[12] * p[12] + p[13] * p[13]).sqrt();
+            p[CH_DEPTH] = d;
+            let normal = &mut p[CH_NORMAL..CH_NORMAL + 3];
+            let l = normal.iter().map(|v| v * v).sum::<f32>().sqrt();
             if l > 0.0 {
-                p[11..14].iter_mut().for_each(|v| *v /= l);
+                normal.iter_mut().for_each(|v| *v /= l);
             }
         }
         let shade = t1.elapsed().as_secs_f64();

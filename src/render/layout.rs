@@ -1,8 +1,10 @@
-//! Structs the shading kernels read (kernels/shade.cl, bake_sample.cl), asserted like
-//! accel/layout.rs.
+//! Structs and constants the shading kernels read (kernels/shade.cl, bake_sample.cl), each
+//! described once like accel/layout.rs.
 
 use bytemuck::{Pod, Zeroable};
-use std::mem::{offset_of, size_of};
+
+use crate::cl::prelude::Parts;
+use crate::kernel_struct;
 
 /// Per frame: sun (direction toward it, w = 1 above the horizon), sun colour times intensity,
 /// sky colour, ground albedo (w = ambient scale on the ground), and whether bakes take part.
@@ -68,38 +70,64 @@ pub const CODEC_PLAIN: u32 = 0;
 pub const CODEC_HAAR32: u32 = 1;
 pub const CODEC_HAAR16: u32 = 2;
 
-/// Channels the shading kernel writes per sample: rgb, alpha, direct rgb, indirect rgb, depth,
-/// normal xyz, and the scene instance index + 1 (0: ground or sky).
-pub const SHADE_CHANNELS: usize = 15;
+/// Channels the shading kernel writes per sample, first channel of each quantity: rgb, alpha,
+/// direct rgb, indirect rgb, depth, normal xyz, and the scene instance index + 1 (0: ground or
+/// sky).
+pub const CH_RGB: usize = 0;
+pub const CH_ALPHA: usize = 3;
+pub const CH_DIRECT: usize = 4;
+pub const CH_INDIRECT: usize = 7;
+pub const CH_DEPTH: usize = 10;
+pub const CH_NORMAL: usize = 11;
 /// The instance channel: taken from one sample, not averaged.
-pub const INSTANCE_CHANNEL: usize = 14;
+pub const CH_INSTANCE: usize = 14;
+pub const SHADE_CHANNELS: usize = 15;
 
-const _: () = {
-    assert!(size_of::<RtFrame>() == 112);
-    assert!(offset_of!(RtFrame, gslot) == 80);
-    assert!(size_of::<RtCoarse>() == 80);
-    assert!(size_of::<RtLight>() == 32);
-    assert!(size_of::<RtBake>() == 112);
-    assert!(offset_of!(RtBake, offset) == 64);
-    assert!(offset_of!(RtBake, codec) == 84);
-    assert!(offset_of!(RtBake, values) == 108);
-};
+kernel_struct!(RtFrame as "RtFrame" {
+    "float4 sun_dir" => sun_dir, "float4 sun_rgb" => sun_rgb, "float4 sky_rgb" => sky_rgb,
+    "float4 ground_rgb" => ground_rgb, "uint flags" => flags,
+    "int gslot[4]" => gslot, "float gw[4]" => gw,
+});
+kernel_struct!(RtCoarse as "RtCoarse" {
+    "float4 w2l[3]" => w2l, "uint dims[4]" => dims, "uint offset" => offset,
+});
+kernel_struct!(RtLight as "RtLight" { "int slot[4]" => slot, "float w[4]" => w });
+kernel_struct!(RtBake as "RtBake" {
+    "float4 m2l[3]" => m2l, "uint dims[4]" => dims, "uint offset" => offset,
+    "uint bands" => bands, "uint rgb_band[3]" => rgb_band, "uint codec" => codec,
+    "uint blocks[4]" => blocks, "uint entries" => entries, "uint values" => values,
+});
 
-pub fn layout_defines() -> Vec<(&'static str, usize)> {
-    vec![
-        ("RT_FRAME_SIZE", size_of::<RtFrame>()),
-        ("RT_FRAME_OFFSET_GSLOT", offset_of!(RtFrame, gslot)),
-        ("RT_COARSE_SIZE", size_of::<RtCoarse>()),
-        ("RT_FRAME_BAKED", FRAME_BAKED as usize),
-        ("RT_FRAME_GLOBAL", FRAME_GLOBAL as usize),
-        ("RT_LIGHT_SIZE", size_of::<RtLight>()),
-        ("RT_BAKE_SIZE", size_of::<RtBake>()),
-        ("RT_BAKE_OFFSET_OFFSET", offset_of!(RtBake, offset)),
-        ("RT_BAKE_OFFSET_CODEC", offset_of!(RtBake, codec)),
-        ("RT_BAKE_OFFSET_VALUES", offset_of!(RtBake, values)),
-        ("RT_CODEC_PLAIN", CODEC_PLAIN as usize),
-        ("RT_CODEC_HAAR32", CODEC_HAAR32 as usize),
-        ("RT_CODEC_HAAR16", CODEC_HAAR16 as usize),
-        ("RT_SHADE_CHANNELS_HOST", SHADE_CHANNELS),
-    ]
+/// The shading layer's share of the program (the compressed-bake constants come from
+/// compress::kernel_parts).
+pub fn kernel_parts() -> Parts {
+    use crate::global::{SCALE_EPS_SKY, SCALE_EPS_SUN, SCALE_MAX};
+    use crate::render::lighting::OPEN_SKY;
+    Parts::default()
+        .shared::<RtFrame>()
+        .shared::<RtCoarse>()
+        .shared::<RtLight>()
+        .shared::<RtBake>()
+        .define("RT_FRAME_BAKED", format!("{FRAME_BAKED}u"))
+        .define("RT_FRAME_GLOBAL", format!("{FRAME_GLOBAL}u"))
+        .define("RT_CODEC_PLAIN", format!("{CODEC_PLAIN}u"))
+        .define("RT_CODEC_HAAR32", format!("{CODEC_HAAR32}u"))
+        .define("RT_CODEC_HAAR16", format!("{CODEC_HAAR16}u"))
+        .define("RT_CH_RGB", CH_RGB)
+        .define("RT_CH_ALPHA", CH_ALPHA)
+        .define("RT_CH_DIRECT", CH_DIRECT)
+        .define("RT_CH_INDIRECT", CH_INDIRECT)
+        .define("RT_CH_DEPTH", CH_DEPTH)
+        .define("RT_CH_NORMAL", CH_NORMAL)
+        .define("RT_CH_INSTANCE", CH_INSTANCE)
+        .define("RT_SHADE_CHANNELS", SHADE_CHANNELS)
+        .define_f32("RT_OPEN_SKY", OPEN_SKY as f32)
+        .define_f32("RT_SCALE_EPS_SUN", SCALE_EPS_SUN)
+        .define_f32("RT_SCALE_EPS_SKY", SCALE_EPS_SKY)
+        .define_f32("RT_SCALE_MAX", SCALE_MAX)
+        .source(
+            "bake_sample.cl",
+            include_str!("../../kernels/bake_sample.cl"),
+        )
+        .source("shade.cl", include_str!("../../kernels/shade.cl"))
 }

@@ -7,26 +7,24 @@ use std::path::Path;
 use exr::prelude::*;
 
 use super::frame::Pixels;
-use crate::bake::preview::srgb;
+use super::layout::{CH_DEPTH, CH_DIRECT, CH_INDIRECT, CH_NORMAL, SHADE_CHANNELS};
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
+use crate::io::srgb::srgb;
 
 /// (layer, channel names, first pixel channel, half precision).
 const LAYERS: [(&str, [&str; 3], usize, bool); 4] = [
-    ("direct", ["R", "G", "B"], 4, true),
-    ("indirect", ["R", "G", "B"], 7, true),
-    ("depth", ["Z", "", ""], 10, false),
-    ("normal", ["X", "Y", "Z"], 11, false),
+    ("direct", ["R", "G", "B"], CH_DIRECT, true),
+    ("indirect", ["R", "G", "B"], CH_INDIRECT, true),
+    ("depth", ["Z", "", ""], CH_DEPTH, false),
+    ("normal", ["X", "Y", "Z"], CH_NORMAL, false),
 ];
 
 pub fn write_exr(path: &Path, px: &Pixels, layers: &[String]) -> Result<()> {
     let size = Vec2(px.w as usize, px.h as usize);
     let n = size.area();
-    let plane = |c: usize| -> Vec<f32> {
-        (0..n)
-            .map(|k| px.data[k * super::layout::SHADE_CHANNELS + c])
-            .collect()
-    };
+    let plane =
+        |c: usize| -> Vec<f32> { (0..n).map(|k| px.data[k * SHADE_CHANNELS + c]).collect() };
     let half = |c: usize| FlatSamples::F16(plane(c).into_iter().map(f16::from_f32).collect());
     let mut channels: Vec<AnyChannel<FlatSamples>> = ["R", "G", "B", "A"]
         .iter()

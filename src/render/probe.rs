@@ -1,13 +1,11 @@
 //! Runs the shading kernel's bake sampler (kernels/bake_sample.cl, `rt_bake_probe`) on given
 //! points, so tests can hold it against its plain-Rust twins.
 
-use opencl3::kernel::ExecuteKernel;
-
 use super::lighting::BakeSet;
 use crate::cl::buffer::DeviceBuffer;
-use crate::cl::kernel::{checked_kernel, KernelSig};
-use crate::cl::{cl_err, runtime};
+use crate::cl::kernel::{checked_kernel, KernelSig, Launch};
 use crate::error::Result;
+use crate::kernels::runtime;
 
 const PROBE: KernelSig = KernelSig {
     name: "rt_bake_probe",
@@ -37,20 +35,16 @@ pub fn probe_bake(set: &BakeSet, model: usize, field: usize, q: &[[f32; 3]]) -> 
     let cvals = DeviceBuffer::from_slice(ctx, &queue, &set.cvalues)?;
     let qb = DeviceBuffer::from_slice(ctx, &queue, &points)?;
     let out = DeviceBuffer::<f32>::new(ctx, q.len().max(1))?;
-    unsafe {
-        ExecuteKernel::new(&kernel)
-            .set_arg(bakes.raw())
-            .set_arg(&(model as u32))
-            .set_arg(payload.raw())
-            .set_arg(ctable.raw())
-            .set_arg(cvals.raw())
-            .set_arg(qb.raw())
-            .set_arg(&(field as u32))
-            .set_arg(out.raw())
-            .set_global_work_size(q.len().max(1))
-            .enqueue_nd_range(&queue)
-            .map_err(cl_err("enqueueing rt_bake_probe"))?;
-    }
+    Launch::new(&kernel)
+        .buf("bakes", &bakes)
+        .scalar("model", &(model as u32))
+        .buf("payload", &payload)
+        .buf("ctable", &ctable)
+        .buf("cvals", &cvals)
+        .buf("q", &qb)
+        .scalar("field", &(field as u32))
+        .buf("out", &out)
+        .run(&queue, &[q.len().max(1)])?;
     let mut v = out.read(&queue)?;
     v.truncate(q.len());
     Ok(v)

@@ -5,14 +5,13 @@
 
 use glam::Vec3A;
 use opencl3::command_queue::CommandQueue;
-use opencl3::kernel::{ExecuteKernel, Kernel};
 
 use crate::accel::layout::*;
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
-use crate::cl::kernel::{checked_kernel, KernelSig};
-use crate::cl::{cl_err, runtime};
+use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
 use crate::error::Result;
+use crate::kernels::runtime;
 
 pub const LANES: usize = 8;
 
@@ -88,8 +87,8 @@ pub struct Hits {
 
 pub struct Tracer {
     pub queue: CommandQueue,
-    closest: Kernel,
-    occluded: Kernel,
+    closest: CheckedKernel,
+    occluded: CheckedKernel,
     pub nodes: DeviceBuffer<RtNode>,
     pub tris: DeviceBuffer<RtTri>,
     pub attrs: DeviceBuffer<RtTriAttr>,
@@ -125,35 +124,30 @@ impl Tracer {
 
     fn launch(
         &self,
-        kernel: &Kernel,
+        kernel: &CheckedKernel,
         rays: &DeviceBuffer<f32>,
         n: usize,
-        outs: &[&DeviceBuffer<f32>],
-        outs_u: &[&DeviceBuffer<u32>],
+        outs: &[(&str, &DeviceBuffer<f32>)],
+        outs_u: &[(&str, &DeviceBuffer<u32>)],
     ) -> Result<()> {
         let n32 = n as u32;
-        unsafe {
-            let mut k = ExecuteKernel::new(kernel);
-            k.set_arg(rays.raw())
-                .set_arg(&n32)
-                .set_arg(self.nodes.raw())
-                .set_arg(self.tris.raw())
-                .set_arg(self.attrs.raw())
-                .set_arg(self.mats.raw())
-                .set_arg(self.texels.raw())
-                .set_arg(self.insts.raw())
-                .set_arg(self.scene.raw());
-            for o in outs {
-                k.set_arg(o.raw());
-            }
-            for o in outs_u {
-                k.set_arg(o.raw());
-            }
-            k.set_global_work_size(n / LANES)
-                .enqueue_nd_range(&self.queue)
-                .map_err(cl_err("enqueueing a trace kernel"))?;
+        let mut k = Launch::new(kernel)
+            .buf("rays", rays)
+            .scalar("n", &n32)
+            .buf("nodes", &self.nodes)
+            .buf("tris", &self.tris)
+            .buf("attrs", &self.attrs)
+            .buf("mats", &self.mats)
+            .buf("texels", &self.texels)
+            .buf("insts", &self.insts)
+            .buf("sc", &self.scene);
+        for (name, o) in outs {
+            k = k.buf(name, o);
         }
-        Ok(())
+        for (name, o) in outs_u {
+            k = k.buf(name, o);
+        }
+        k.run(&self.queue, &[n / LANES])
     }
 
     /// Enqueues closest-hit tracing of `n` device rays into device hit buffers (3 n floats,
@@ -165,7 +159,13 @@ impl Tracer {
         hit_f: &DeviceBuffer<f32>,
         hit_u: &DeviceBuffer<u32>,
     ) -> Result<()> {
-        self.launch(&self.closest, rays, n, &[hit_f], &[hit_u])
+        self.launch(
+            &self.closest,
+            rays,
+            n,
+            &[("hit_f", hit_f)],
+            &[("hit_u", hit_u)],
+        )
     }
 
     /// Enqueues any-hit tracing of `n` device rays into `occluded` (n uints, 1 = blocked).
@@ -175,7 +175,7 @@ impl Tracer {
         n: usize,
         occluded: &DeviceBuffer<u32>,
     ) -> Result<()> {
-        self.launch(&self.occluded, rays, n, &[], &[occluded])
+        self.launch(&self.occluded, rays, n, &[], &[("occluded", occluded)])
     }
 
     /// Closest hits of a host batch (blocking).

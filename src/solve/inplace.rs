@@ -3,16 +3,16 @@
 //! lanes and ghost padding as the push back-end ([`super::opencl::ClStepper`]).
 
 use opencl3::command_queue::CommandQueue;
-use opencl3::kernel::{ExecuteKernel, Kernel};
 
+use super::layout::LbParams;
 use super::opencl::{default_local, enqueue_faces, lane_range, lattice_blocks, lb_params, DENSITY};
 use super::problem::Problem;
 use super::stepper::Stepper;
 use crate::cl::buffer::DeviceBuffer;
-use crate::cl::kernel::{checked_kernel, KernelSig};
-use crate::cl::layout::LbParams;
-use crate::cl::{cl_err, runtime};
+use crate::cl::cl_err;
+use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
 use crate::error::{Error, Result};
+use crate::kernels::runtime;
 use crate::lattice::collision::{Coefficients, COUNT};
 use crate::lattice::d3q19::{C, OPP, Q};
 use crate::lattice::grid::{for_each_boundary_node, Boundary, Dims};
@@ -66,11 +66,11 @@ const DENSITY_ODD: KernelSig = KernelSig {
 
 pub struct InPlaceStepper {
     queue: CommandQueue,
-    even: Kernel,
-    odd: Kernel,
-    hold: Kernel,
-    density_even: Kernel,
-    density_odd: Kernel,
+    even: CheckedKernel,
+    odd: CheckedKernel,
+    hold: CheckedKernel,
+    density_even: CheckedKernel,
+    density_odd: CheckedKernel,
     dims: Dims,
     bc: [f32; Q],
     a: DeviceBuffer<f32>,
@@ -121,13 +121,13 @@ impl InPlaceStepper {
             false => None,
         };
         let (even, odd) = if mixed {
-            (EVEN_MIXED, ODD_MIXED)
+            (&EVEN_MIXED, &ODD_MIXED)
         } else {
-            (EVEN, ODD)
+            (&EVEN, &ODD)
         };
         let mut st = InPlaceStepper {
-            even: checked_kernel(&rt.program, &even)?,
-            odd: checked_kernel(&rt.program, &odd)?,
+            even: checked_kernel(&rt.program, even)?,
+            odd: checked_kernel(&rt.program, odd)?,
             hold: checked_kernel(&rt.program, &HOLD)?,
             density_even: checked_kernel(&rt.program, &DENSITY)?,
             density_odd: checked_kernel(&rt.program, &DENSITY_ODD)?,
@@ -174,21 +174,17 @@ impl InPlaceStepper {
         let (global, local) = lane_range(self.dims, self.local);
         let odd = self.steps % 2 == 1;
         let rho_first = sample.map(|f| f as u32).unwrap_or(u32::MAX);
-        unsafe {
-            let mut run = ExecuteKernel::new(if odd { &self.odd } else { &self.even });
-            run.set_arg(self.a.raw()).set_arg(self.nu.raw());
-            if let Some(share) = &self.share {
-                run.set_arg(share.raw());
-            }
-            run.set_arg(self.coef.raw())
-                .set_arg(self.params.raw())
-                .set_arg(self.rho_padded.raw())
-                .set_arg(&rho_first)
-                .set_global_work_sizes(&global)
-                .set_local_work_sizes(&local)
-                .enqueue_nd_range(&self.queue)
-                .map_err(cl_err("enqueueing lb_aa step"))?;
+        let mut run = Launch::new(if odd { &self.odd } else { &self.even })
+            .buf("a", &self.a)
+            .buf("nu", &self.nu);
+        if let Some(share) = &self.share {
+            run = run.buf("wood_share", share);
         }
+        run.buf("k", &self.coef)
+            .buf("p", &self.params)
+            .buf("rho", &self.rho_padded)
+            .scalar("rho_first", &rho_first)
+            .run_local(&self.queue, &global, &local)?;
         if odd {
             enqueue_faces(&self.queue, &self.hold, &self.a, &self.params, self.dims)?;
         }
@@ -234,16 +230,12 @@ impl Stepper for InPlaceStepper {
             &self.density_even
         };
         let first = first as u32;
-        unsafe {
-            ExecuteKernel::new(kernel)
-                .set_arg(self.a.raw())
-                .set_arg(self.rho.raw())
-                .set_arg(self.params.raw())
-                .set_arg(&first)
-                .set_global_work_sizes(&d.as_array())
-                .enqueue_nd_range(&self.queue)
-                .map_err(cl_err("enqueueing the density kernel"))?;
-        }
+        Launch::new(kernel)
+            .buf(kernel.sig.args[0].0, &self.a)
+            .buf("rho", &self.rho)
+            .buf("p", &self.params)
+            .scalar("first", &first)
+            .run(&self.queue, &d.as_array())?;
         self.rho.read(&self.queue)
     }
 

@@ -3,6 +3,7 @@
 //! and the error-against-run-time report.
 
 pub mod inplace;
+pub mod layout;
 pub mod opencl;
 pub mod problem;
 pub mod reference;

@@ -3,15 +3,15 @@
 //! the in-place back-end (solve/inplace.rs), which every bake uses, is benchmarked against.
 
 use opencl3::command_queue::CommandQueue;
-use opencl3::kernel::{ExecuteKernel, Kernel};
 
+use super::layout::LbParams;
 use super::problem::Problem;
 use super::stepper::Stepper;
 use crate::cl::buffer::{Blocks, DeviceBuffer};
-use crate::cl::kernel::{checked_kernel, KernelSig};
-use crate::cl::layout::LbParams;
-use crate::cl::{cl_err, runtime};
+use crate::cl::cl_err;
+use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
 use crate::error::Result;
+use crate::kernels::runtime;
 use crate::lattice::collision::Coefficients;
 use crate::lattice::d3q19::Q;
 use crate::lattice::grid::{Boundary, Dims, GHOST, LANES};
@@ -60,10 +60,10 @@ pub(crate) const DENSITY: KernelSig = KernelSig {
 
 pub struct ClStepper {
     queue: CommandQueue,
-    step_kernel: Kernel,
-    density_kernel: Kernel,
+    step_kernel: CheckedKernel,
+    density_kernel: CheckedKernel,
     /// Restores the held boundary after each step; None for a periodic lattice.
-    hold_kernel: Option<Kernel>,
+    hold_kernel: Option<CheckedKernel>,
     dims: Dims,
     bufs: [DeviceBuffer<f32>; 2],
     nu: DeviceBuffer<f32>,
@@ -203,7 +203,7 @@ impl ClStepper {
 /// Runs a boundary kernel `(buffer, params, axis)` over the three pairs of lattice faces.
 pub(crate) fn enqueue_faces(
     queue: &CommandQueue,
-    kernel: &Kernel,
+    kernel: &CheckedKernel,
     buf: &DeviceBuffer<f32>,
     params: &DeviceBuffer<LbParams>,
     d: Dims,
@@ -213,15 +213,12 @@ pub(crate) fn enqueue_faces(
         .enumerate()
     {
         let axis = axis as u32;
-        unsafe {
-            ExecuteKernel::new(kernel)
-                .set_arg(buf.raw())
-                .set_arg(params.raw())
-                .set_arg(&axis)
-                .set_global_work_sizes(face)
-                .enqueue_nd_range(queue)
-                .map_err(cl_err("enqueueing a boundary-face kernel"))?;
-        }
+        let first = kernel.sig.args[0].0;
+        Launch::new(kernel)
+            .buf(first, buf)
+            .buf("p", params)
+            .scalar("axis", &axis)
+            .run(queue, face)?;
     }
     Ok(())
 }
@@ -286,18 +283,13 @@ impl ClStepper {
         let (global, local) = self.step_range();
         let k = self.steps % 2;
         let (src, dst) = (&self.bufs[k], &self.bufs[1 - k]);
-        unsafe {
-            ExecuteKernel::new(&self.step_kernel)
-                .set_arg(src.raw())
-                .set_arg(dst.raw())
-                .set_arg(self.nu.raw())
-                .set_arg(self.coef.raw())
-                .set_arg(self.params.raw())
-                .set_global_work_sizes(&global)
-                .set_local_work_sizes(&local)
-                .enqueue_nd_range(&self.queue)
-                .map_err(cl_err("enqueueing lb_step"))?;
-        }
+        Launch::new(&self.step_kernel)
+            .buf("f", src)
+            .buf("g", dst)
+            .buf("nu", &self.nu)
+            .buf("k", &self.coef)
+            .buf("p", &self.params)
+            .run_local(&self.queue, &global, &local)?;
         if let Some(hold) = &self.hold_kernel {
             enqueue_faces(&self.queue, hold, dst, &self.params, self.dims)?;
         }
@@ -319,17 +311,12 @@ impl Stepper for ClStepper {
     fn density(&mut self, first: usize) -> Result<Vec<f32>> {
         let src = &self.bufs[self.steps % 2];
         let first = first as u32;
-        unsafe {
-            ExecuteKernel::new(&self.density_kernel)
-                .set_arg(src.raw())
-                .set_arg(self.rho.raw())
-                .set_arg(self.params.raw())
-                .set_arg(&first)
-                .set_global_work_sizes(&self.global())
-                .set_local_work_sizes(&self.local)
-                .enqueue_nd_range(&self.queue)
-                .map_err(cl_err("enqueueing lb_density"))?;
-        }
+        Launch::new(&self.density_kernel)
+            .buf("f", src)
+            .buf("rho", &self.rho)
+            .buf("p", &self.params)
+            .scalar("first", &first)
+            .run_local(&self.queue, &self.global(), &self.local)?;
         self.rho.read(&self.queue)
     }
 

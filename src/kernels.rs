@@ -1,0 +1,75 @@
+//! The process's one OpenCL program: every layer registers what its kernels share with the
+//! host (structs, constants, generated code) and its sources, in build order; `cl` builds it
+//! once per process and checks the layouts.
+
+use crate::cl::program::ProgramSpec;
+use crate::cl::runtime::shared;
+use crate::cl::Runtime;
+use crate::error::Result;
+
+/// Lattice update, ray tracing, compressed-bake constants, shading: later layers use what
+/// earlier ones define.
+pub fn program() -> ProgramSpec {
+    ProgramSpec {
+        parts: vec![
+            crate::solve::layout::kernel_parts(),
+            crate::accel::layout::kernel_parts(),
+            crate::compress::kernel_parts(),
+            crate::render::layout::kernel_parts(),
+        ],
+    }
+}
+
+/// The device, its context and the built program, created on first use.
+pub fn runtime() -> Result<&'static Runtime> {
+    shared(program)
+}
+
+/// The program's whole source, prelude included (for tests and inspection).
+pub fn full_source() -> String {
+    program().source()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_shared_struct_is_generated_with_an_assert_per_field() {
+        let spec = super::program();
+        spec.check().unwrap();
+        let src = spec.source();
+        let structs = spec.structs();
+        for name in [
+            "LbParams",
+            "RtNode",
+            "RtTri",
+            "RtTriAttr",
+            "RtMaterial",
+            "RtInstance",
+            "RtScene",
+            "RtFrame",
+            "RtCoarse",
+            "RtLight",
+            "RtBake",
+        ] {
+            let l = structs.iter().find(|l| l.name == name).unwrap();
+            assert!(src.contains(&format!("}} {name};")), "no typedef of {name}");
+            for f in &l.fields {
+                let a = format!("__builtin_offsetof({name}, {}) == {}", f.name(), f.offset);
+                assert!(src.contains(&a), "no assert {a}");
+            }
+        }
+        // Every field of the structs the issue named is described, so none can be swapped
+        // unseen.
+        let fields = |n: &str| {
+            let l = structs.iter().find(|l| l.name == n).unwrap();
+            l.fields.iter().map(|f| f.name()).collect::<Vec<_>>()
+        };
+        assert_eq!(fields("RtLight"), ["slot", "w"]);
+        assert!(fields("RtBake").ends_with(&["blocks", "entries", "values"]));
+        assert!(fields("RtFrame").contains(&"gw"));
+        assert!(src.contains("#define LB_Q 19"));
+        assert!(src.contains("LB_CX[LB_Q] = {0, 1, -1, 0, 0, 0, 0, 1, 1, -1, -1"));
+        assert!(src.contains("#define RT_MISS 0xFFFFFFFFu"));
+        assert!(src.contains("#define RT_NOT_STORED 0xFFFFFFFFu"));
+    }
+}
