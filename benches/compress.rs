@@ -14,7 +14,6 @@ mod common;
 use std::path::Path;
 
 use common::stream_triad;
-use forestcl::bake::cache::cache_dir;
 use forestcl::compress::{Codec, Precision};
 use forestcl::config::CompressMode;
 use forestcl::render::compression_report::{sweep, write, PAPER_RMSE};
@@ -27,7 +26,12 @@ fn main() {
         .unwrap_or(64);
     let mut s = common::canopy(size);
     s.config.compression.mode = CompressMode::Off;
-    let mut p = prepare(s, &cache_dir(None), |_, _, _| {}).unwrap();
+    let mut p = prepare(
+        s,
+        &forestcl::pipeline::Cache::locate(None).dir,
+        |_, _, _| {},
+    )
+    .unwrap();
     let (spec, list) = common::canopy_frame();
     let codecs = [
         (0.0, Precision::F32),

@@ -13,7 +13,6 @@ use std::path::Path;
 use std::time::Instant;
 
 use common::median;
-use forestcl::bake::cache::cache_dir;
 use forestcl::render::job::prepare;
 
 fn main() {
@@ -29,12 +28,12 @@ fn main() {
     let inputs: Vec<_> = scene
         .models
         .iter()
-        .map(|m| forestcl::bake::cache::model_input(m).unwrap())
+        .map(|m| forestcl::pipeline::plain::model_input(m).unwrap())
         .collect();
-    let g = forestcl::global::build(
+    let g = forestcl::pipeline::coarse::build(
         &scene,
         &inputs,
-        &fresh,
+        &forestcl::pipeline::Cache::at(&fresh),
         &mut forestcl::bake::jobs::LocalRunner::default(),
         &mut |_, _, _| {},
     )
@@ -47,13 +46,18 @@ fn main() {
         scene.instances.len(), d.nx, d.ny, d.nz, g.grid.cell, window_nodes, g.solves, coarse_s / g.solves as f64 * 1e3
     );
     let _ = std::fs::remove_dir_all(&fresh);
-    let mut p = prepare(load(), &cache_dir(None), |_, _, _| {}).unwrap();
+    let mut p = prepare(
+        load(),
+        &forestcl::pipeline::Cache::locate(None).dir,
+        |_, _, _| {},
+    )
+    .unwrap();
     let (spec, list) = common::canopy_frame();
     p.render(&spec, &list, |_| {}).unwrap();
     let (mut on, mut off) = (Vec::new(), Vec::new());
     for _ in 0..5 {
         for (flag, v) in [(true, &mut on), (false, &mut off)] {
-            p.global_enabled = flag;
+            p.set_global_enabled(flag);
             let t = Instant::now();
             p.render(&spec, &list, |_| {}).unwrap();
             v.push(t.elapsed().as_secs_f64());

@@ -14,7 +14,6 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use common::{median, stream_triad};
-use forestcl::bake::cache::cache_dir;
 use forestcl::config::Config;
 use forestcl::render::camera::{primary_rays, Tile};
 use forestcl::render::job::{prepare, tiles, FrameSpec};
@@ -138,8 +137,13 @@ fn main() {
         Path::new("."),
     )
     .unwrap();
-    let mut prep = prepare(scene, &cache_dir(None), |_, _, _| {}).unwrap();
-    let tris = prep.scene.models[0].geometry.mesh.triangles.len();
+    let mut prep = prepare(
+        scene,
+        &forestcl::pipeline::Cache::locate(None).dir,
+        |_, _, _| {},
+    )
+    .unwrap();
+    let tris = prep.scene().models[0].geometry.mesh.triangles.len();
     println!(
         "single catalpa: {tris} triangles; device {}; machine: triad {:.1} GB/s, 2 cores (FP32 peak ~220 GFLOP/s with the 256-bit vectors PoCL emits, notes/platform.md)",
         forestcl::kernels::runtime().unwrap().info.name,
@@ -177,7 +181,7 @@ fn main() {
     }
     // obvhs native traversal of the same camera rays (1 spp), BVH2 and CWBVH.
     let (batch, _) = primary_rays(
-        &prep.camera,
+        prep.camera(),
         Tile {
             x0: 0,
             y0: 0,
@@ -195,7 +199,7 @@ fn main() {
             Ray::new(o, d, 0.0, t)
         })
         .collect();
-    let m = &prep.scene.models[0].geometry.mesh;
+    let m = &prep.scene().models[0].geometry.mesh;
     let otris: Vec<obvhs::triangle::Triangle> = (0..m.triangles.len())
         .map(|t| {
             let [a, b, c] = m.triangle(t).map(|p| p.as_vec3().into());

@@ -5,13 +5,13 @@
 
 use std::path::Path;
 
-use forestcl::bake::cache::{model_input, BakeData};
 use forestcl::bake::{bake, Bake, BakeInput};
 use forestcl::compress::blocks::{count, sample_plain};
-use forestcl::compress::cache::model_blocks;
 use forestcl::compress::{Codec, CompressedBake, Precision};
 use forestcl::config::{BakeSettings, Config};
 use forestcl::lattice::grid::Dims;
+use forestcl::pipeline::compressed::model_blocks;
+use forestcl::pipeline::{plain::model_input, BakeData};
 use forestcl::render::job::{prepare, tiles, FrameSpec, Prepared};
 use forestcl::render::lighting::bake_set;
 use forestcl::render::probe::probe_bake;
@@ -220,9 +220,9 @@ fn compressed_renders_equal_the_uncompressed_at_threshold_zero_and_stay_close_wh
     )
     .unwrap();
     assert!(
-        plain.compression.starts_with("off"),
+        plain.compression().starts_with("off"),
         "{}",
-        plain.compression
+        plain.compression()
     );
     let want = render(&mut plain);
     let mut exact = prepare(
@@ -235,7 +235,7 @@ fn compressed_renders_equal_the_uncompressed_at_threshold_zero_and_stay_close_wh
     )
     .unwrap();
     assert!(matches!(
-        exact.bakes[0].as_ref().unwrap().bake,
+        exact.bakes()[0].as_ref().unwrap().bake,
         BakeData::Compressed(_)
     ));
     let got = render(&mut exact);
@@ -250,7 +250,7 @@ fn compressed_renders_equal_the_uncompressed_at_threshold_zero_and_stay_close_wh
         |_, _, _| {},
     )
     .unwrap();
-    let BakeData::Compressed(c) = &lossy.bakes[0].as_ref().unwrap().bake else {
+    let BakeData::Compressed(c) = &lossy.bakes()[0].as_ref().unwrap().bake else {
         panic!("not compressed")
     };
     assert!(
@@ -275,7 +275,7 @@ fn compressed_renders_equal_the_uncompressed_at_threshold_zero_and_stay_close_wh
         |_, _, _| {},
     )
     .unwrap();
-    let b = again.bakes[0].as_ref().unwrap();
+    let b = again.bakes()[0].as_ref().unwrap();
     assert!(b.path.extension().unwrap() == "fclz" && !b.baked);
 }
 
@@ -284,25 +284,25 @@ fn the_budget_decides_what_is_compressed() {
     let dir = tempfile::tempdir().unwrap();
     let cache = dir.path().join("cache");
     let is_packed =
-        |p: &Prepared| matches!(p.bakes[0].as_ref().unwrap().bake, BakeData::Compressed(_));
+        |p: &Prepared| matches!(p.bakes()[0].as_ref().unwrap().bake, BakeData::Compressed(_));
     let roomy = prepare(
         scene(&with("budget_mb = 64.0"), dir.path()),
         &cache,
         |_, _, _| {},
     )
     .unwrap();
-    assert!(!is_packed(&roomy), "{}", roomy.compression);
+    assert!(!is_packed(&roomy), "{}", roomy.compression());
     let tight = prepare(
         scene(&with("budget_mb = 0.01"), dir.path()),
         &cache,
         |_, _, _| {},
     )
     .unwrap();
-    assert!(is_packed(&tight), "{}", tight.compression);
+    assert!(is_packed(&tight), "{}", tight.compression());
     assert!(
-        tight.compression.contains("1 of 1 models"),
+        tight.compression().contains("1 of 1 models"),
         "{}",
-        tight.compression
+        tight.compression()
     );
     let off = prepare(
         scene(&with("budget_mb = 0.0\nmode = \"off\""), dir.path()),
@@ -435,6 +435,6 @@ fn bake_fills_the_cache_with_the_compressed_bakes_renders_will_use() {
         |_, _, _| {},
     )
     .unwrap();
-    let b = p.bakes[0].as_ref().unwrap();
+    let b = p.bakes()[0].as_ref().unwrap();
     assert!(!b.baked && b.path == packed[0].path());
 }

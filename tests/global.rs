@@ -60,7 +60,7 @@ fn resampling_conserves_leaf_area() {
         Path::new("."),
     )
     .unwrap();
-    let pts = density::leaf_points(&forestcl::bake::cache::model_input(&s.models[0]).unwrap());
+    let pts = density::leaf_points(&forestcl::pipeline::plain::model_input(&s.models[0]).unwrap());
     let grid = WorldGrid::fit(s.bounds(), 0.5).unwrap();
     let mut acc = vec![0.0; grid.dims.nodes()];
     for i in &s.instances {
@@ -82,7 +82,7 @@ fn prep(text: &str, dir: &Path) -> Prepared {
 }
 
 fn frame(p: &mut Prepared, az: f64, global: bool) -> Pixels {
-    p.global_enabled = global;
+    p.set_global_enabled(global);
     let spec = FrameSpec {
         width: 160,
         height: 80,
@@ -121,7 +121,7 @@ fn an_isolated_instance_renders_the_same_with_the_grid_on_and_off() {
     let text = format!("{TREES}[[instance]]\nmodel = \"t\"\nyaw = 30\n[camera]\nposition = [0, -9, 1.6]\nlook_at = [0, 0, 1.6]\nfov = 40.0\n");
     let text = text.replace("ambient = 0.0", "ambient = 0.4");
     let mut p = prep(&text, dir.path());
-    assert!(p.global.is_some());
+    assert!(p.global().is_some());
     let (on, off) = (frame(&mut p, 100.0, true), frame(&mut p, 100.0, false));
     // Forest and alone are the same lattice here: the scale factor is 1 to rounding. (The
     // ground does change: the grid darkens the sky it sees under the tree.)

@@ -70,7 +70,7 @@ fn a_sunlit_plane_is_exactly_kd_n_dot_l() {
         }
     }
     // No bakes were needed: ambient and indirect scales are 0.
-    assert!(p.bakes.iter().all(|b| b.is_none()));
+    assert!(p.bakes().iter().all(|b| b.is_none()));
     assert!(!dir.path().join("cache").exists());
 }
 
@@ -146,7 +146,7 @@ fn tiles_do_not_change_the_image_and_bakes_are_cached() {
     let dir = tempfile::tempdir().unwrap();
     let text = tree(20.0, ([2.0, -6.0, 1.5], [0.0, 0.0, 1.0]));
     let mut p = prep(&text, dir.path());
-    assert!(p.bakes[0].as_ref().unwrap().baked);
+    assert!(p.bakes()[0].as_ref().unwrap().baked);
     let (a, b) = (
         frame(&mut p, 50, 30, 4, 120.0, 30.0, 16),
         frame(&mut p, 50, 30, 4, 120.0, 30.0, 64),
@@ -155,7 +155,7 @@ fn tiles_do_not_change_the_image_and_bakes_are_cached() {
     assert!(a.data.iter().all(|v| !v.is_nan()));
     let again = prep(&text, dir.path());
     assert!(
-        !again.bakes[0].as_ref().unwrap().baked,
+        !again.bakes()[0].as_ref().unwrap().baked,
         "second run should load the cached bake"
     );
     // Sun below the horizon: no direct light anywhere.

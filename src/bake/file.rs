@@ -12,6 +12,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use xxhash_rust::xxh3::Xxh3;
 
+use super::{Hash64, Quantity};
 use crate::config::SolverSettings;
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic_with;
@@ -47,11 +48,11 @@ impl PartialEq for SolveStat {
 pub struct BakeHeader {
     /// What the model is (a file name or `builtin:crown`).
     pub model: String,
-    /// xxh3-64 of the model's lattice input (dims, density, transform), hex.
-    pub content_hash: String,
-    /// xxh3-64 of everything that determines the result (content hash and settings), hex:
-    /// the cache key.
-    pub key: String,
+    /// xxh3-64 of the model's lattice input (dims, density, transform).
+    pub content_hash: Hash64,
+    /// xxh3-64 of everything that determines the result (content hash and settings): the
+    /// cache key.
+    pub key: Hash64,
     pub dims: [usize; 3],
     /// Model-to-lattice transform, column-major 4x4 (lattice units: node centres at integers).
     pub model_to_lattice: [f32; 16],
@@ -62,7 +63,7 @@ pub struct BakeHeader {
     /// Base solution indices stored, in payload order (0 = ambient).
     pub solutions: Vec<usize>,
     /// What each field holds (see bake/mod.rs).
-    pub quantity: String,
+    pub quantity: Quantity,
     pub stats: Vec<SolveStat>,
 }
 

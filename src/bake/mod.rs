@@ -13,7 +13,6 @@
 //! Left out when not needed: B_0 when `[bake] ambient = false`; all but one band when the optics
 //! are grey.
 
-pub mod cache;
 pub mod file;
 pub mod jobs;
 pub mod preview;
@@ -22,7 +21,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use glam::Mat4;
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 pub use file::{BakeHeader, SolveStat};
 
@@ -60,7 +59,7 @@ impl BakeInput {
         }
     }
 
-    pub fn content_hash(&self) -> u64 {
+    pub fn content_hash(&self) -> Hash64 {
         let mut h = xxhash_rust::xxh3::Xxh3::new();
         for v in self.dims.as_array() {
             h.update(&(v as u64).to_le_bytes());
@@ -71,7 +70,7 @@ impl BakeInput {
             h.update(bytemuck::cast_slice(w));
         }
         h.update(bytemuck::cast_slice(&self.model_to_lattice.to_cols_array()));
-        h.digest()
+        Hash64(h.digest())
     }
 }
 
@@ -95,8 +94,36 @@ pub fn plan(settings: &BakeSettings) -> Plan {
     }
 }
 
+/// A 64-bit content hash (xxh3), written as 16 hex digits in file names and headers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Hash64(pub u64);
+
+/// The cache key of a bake.
+pub type BakeKey = Hash64;
+
+impl std::fmt::Display for Hash64 {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "{:016x}", self.0)
+    }
+}
+
+impl Serialize for Hash64 {
+    fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(&self.to_string())
+    }
+}
+
+impl<'de> Deserialize<'de> for Hash64 {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        u64::from_str_radix(&s, 16)
+            .map(Hash64)
+            .map_err(|_| serde::de::Error::custom(format!("{s:?} is not a 64-bit hex hash")))
+    }
+}
+
 /// The cache key: everything that determines a bake's contents.
-pub fn key(input: &BakeInput, settings: &BakeSettings) -> u64 {
+pub fn key(input: &BakeInput, settings: &BakeSettings) -> BakeKey {
     #[derive(Serialize)]
     struct K<'a> {
         content: u64,
@@ -104,12 +131,12 @@ pub fn key(input: &BakeInput, settings: &BakeSettings) -> u64 {
         version: u32,
     }
     let json = serde_json::to_vec(&K {
-        content: input.content_hash(),
+        content: input.content_hash().0,
         settings,
         version: file::FORMAT_VERSION,
     })
     .unwrap();
-    xxhash_rust::xxh3::xxh3_64(&json)
+    Hash64(xxhash_rust::xxh3::xxh3_64(&json))
 }
 
 /// A baked model in memory.
@@ -140,7 +167,7 @@ impl Bake {
     /// Loads a bake and refuses it unless it was made from this input with these settings.
     pub fn load_expecting(path: &Path, input: &BakeInput, settings: &BakeSettings) -> Result<Self> {
         let bake = Self::load(path)?;
-        let want = format!("{:016x}", key(input, settings));
+        let want = key(input, settings);
         if bake.header.key != want {
             return Err(Error::bad_file(
                 path,
@@ -154,13 +181,15 @@ impl Bake {
     }
 }
 
-/// What a bake stores per base solution.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// What a bake stores per base solution (written in the header as a sentence).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Quantity {
     /// B_0 whole, B_j minus the uncollided beam: what plant bakes store for shading.
+    #[serde(rename = "scattered density: B_0 total, B_j minus the uncollided beam")]
     Scattered,
     /// The whole sampled density: what the coarse global grid stores (its ratios scale both
     /// the beam and the light scattered from it).
+    #[serde(rename = "total density")]
     Total,
 }
 
@@ -265,19 +294,15 @@ pub fn assemble(
     }
     let header = BakeHeader {
         model: input.model.clone(),
-        content_hash: format!("{:016x}", input.content_hash()),
-        key: format!("{:016x}", key(input, settings)),
+        content_hash: input.content_hash(),
+        key: key(input, settings),
         dims: input.dims.as_array(),
         model_to_lattice: input.model_to_lattice.to_cols_array(),
         solver: settings.solver.clone(),
         bands: settings.bands.clone(),
         solved_bands: plan.bands,
         solutions: plan.solutions,
-        quantity: match quantity {
-            Quantity::Scattered => "scattered density: B_0 total, B_j minus the uncollided beam",
-            Quantity::Total => "total density",
-        }
-        .into(),
+        quantity,
         stats,
     };
     if payload.len() != header.payload_floats() {

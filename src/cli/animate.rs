@@ -8,10 +8,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Args;
-use forestcl::bake::cache::cache_dir;
-use forestcl::bake::jobs::{JobRunner, LocalRunner};
-use forestcl::dist::bake::MpiRunner;
+use forestcl::dist::bake::runner;
 use forestcl::dist::Comm;
+use forestcl::pipeline::Cache;
 use forestcl::render::animation::{frame_path, parse_frames, sun_at};
 use forestcl::render::job::{prepare_with, tiles, FrameSpec};
 use forestcl::render::output::{write_exr, write_png};
@@ -119,14 +118,9 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
     if let Some((w, h)) = a.size {
         (spec.width, spec.height) = (w, h);
     }
-    let cache = cache_dir(a.cache.as_deref());
+    let cache = Cache::locate(a.cache.as_deref());
     let bar = forestcl::progress::bar_on(root, 1, "bake");
-    let mut runner: Box<dyn JobRunner + '_> = if comm.size > 1 {
-        Box::new(MpiRunner::new(comm))
-    } else {
-        Box::new(LocalRunner::default())
-    };
-    let prep = prepare_with(scene, &cache, runner.as_mut(), &mut |m, d, t| {
+    let prep = prepare_with(scene, &cache, runner(comm).as_mut(), &mut |m, d, t| {
         bar.set_length(t as u64);
         bar.set_position(d as u64);
         bar.set_message(m.to_string());
@@ -151,7 +145,7 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
         let path = PathBuf::from(frame_path(&a.out, *n)?);
         clear_stale(&path);
         write_png(&path.with_extension("png"), &img)?;
-        write_exr(&path, &img, &prep.scene.config.output.layers)?;
+        write_exr(&path, &img, &prep.scene().config.output.layers)?;
         bar.inc(1);
         if !root || !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
             println!(

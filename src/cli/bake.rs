@@ -9,6 +9,7 @@ use clap::Args;
 use forestcl::bake::{bake, plan, preview::write_preview, BakeInput};
 use forestcl::config::Config;
 use forestcl::kernels::runtime;
+use forestcl::pipeline::{scene_bakes, Cache};
 use forestcl::solve::{Backend, TimeStepping};
 
 #[derive(Args)]
@@ -121,101 +122,52 @@ fn bake_scene(
     a: &BakeArgs,
     comm: &forestcl::dist::Comm,
 ) -> anyhow::Result<()> {
-    use forestcl::bake::cache::{cache_dir, plan_model};
-    use forestcl::bake::jobs::{Job, JobRunner, LocalRunner};
     let mut scene = forestcl::scene::Scene::load(path)?;
     if let Some(n) = a.size {
         for m in &mut scene.models {
             m.bake.size = n;
         }
     }
-    let cache = cache_dir(a.cache.as_deref());
+    let cache = Cache::locate(a.cache.as_deref());
     let root = comm.is_root();
     let t = Instant::now();
-    let ambient = scene.config.lighting.ambient > 0.0;
-    let plans: Vec<_> = scene
-        .models
-        .iter()
-        .map(|m| plan_model(m, ambient, &cache))
-        .collect::<forestcl::error::Result<_>>()?;
-    let jobs: Vec<Job> = plans.iter().filter_map(|p| p.job.clone()).collect();
-    let units: usize = jobs.iter().map(|j| j.units().len()).sum();
     if root {
         println!(
-            "{}: {} of {} models to bake ({units} solves) on {} rank(s), cache {}",
+            "{}: {} models, {} instances; baking what the cache lacks on {} rank(s), cache {}",
             scene.source,
-            jobs.len(),
             scene.models.len(),
+            scene.instances.len(),
             comm.size,
-            cache.display()
+            cache.dir.display()
         );
     }
-    let bar = forestcl::progress::bar_on(root, units.max(1) as u64, "bake");
-    let mut runner: Box<dyn JobRunner + '_> = if comm.size > 1 {
-        Box::new(forestcl::dist::bake::MpiRunner::new(comm))
-    } else {
-        Box::new(LocalRunner::default())
-    };
+    let bar = forestcl::progress::bar_on(root, 1, "bake");
     let mut progress = |label: &str, done: usize, total: usize| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
         bar.set_message(label.to_string());
     };
-    runner.run(&jobs, &mut progress)?;
+    let mut runner = forestcl::dist::bake::runner(comm);
+    let baked = scene_bakes(&scene, &cache, runner.as_mut(), &mut progress)?;
     super::ranks::injected_failure(comm, "bake")?;
-    let (global, reason) = forestcl::global::decide(&scene);
-    let grid = if global {
-        let inputs: Vec<_> = plans.iter().map(|p| p.input.clone()).collect();
-        Some(forestcl::global::build(
-            &scene,
-            &inputs,
-            &cache,
-            runner.as_mut(),
-            &mut progress,
-        )?)
-    } else {
-        None
-    };
-    // Where the scene's renders will compress its bakes, compress them now, into the cache.
-    let raw: usize = scene
-        .models
-        .iter()
-        .zip(&plans)
-        .map(|(m, p)| {
-            let plan = forestcl::bake::plan(&m.bake);
-            4 * plan.solutions.len() * plan.bands * p.input.dims.nodes()
-        })
-        .sum();
-    let (compress, why) = forestcl::compress::budget::describe(raw, &scene.config.compression);
-    let compressed = if compress {
-        let f =
-            forestcl::render::bakes::frame_bakes(&scene, &cache, runner.as_mut(), &mut progress)?;
-        Some(f.summary)
-    } else {
-        None
-    };
     bar.finish_and_clear();
     if root {
-        for (m, p) in scene.models.iter().zip(&plans) {
-            println!(
-                "  {}: {} {}",
-                m.name,
-                if p.job.is_some() { "baked" } else { "cached" },
-                p.path.display()
-            );
+        for (m, b) in scene.models.iter().zip(&baked.bakes) {
+            if let Some(b) = b {
+                let how = if b.baked { "baked" } else { "cached" };
+                println!("  {}: {how} {}", m.name, b.path.display());
+            }
         }
-        match grid {
+        match &baked.global {
             Some(g) => println!(
-                "  global grid: {} coarse solves run, {} instances ({reason})",
+                "  global grid: {} coarse solves run, {} instances ({})",
                 g.solves,
-                scene.instances.len()
+                scene.instances.len(),
+                baked.global_decision
             ),
-            None => println!("  global grid: not needed ({reason})"),
+            None => println!("  global grid: not needed ({})", baked.global_decision),
         }
-        match compressed {
-            Some(s) => println!("  compression: {s}"),
-            None => println!("  compression: {why}"),
-        }
+        println!("  compression: {}", baked.compression);
         println!("done in {:.1} s", t.elapsed().as_secs_f64());
     }
     Ok(())

@@ -5,7 +5,6 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use forestcl::bake::cache::cache_dir;
 use forestcl::compress::{Codec, Precision};
 use forestcl::config::CompressMode;
 use forestcl::render::compression_report::{sweep, write, PAPER_RMSE};
@@ -68,14 +67,14 @@ pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
     // The sweep compresses the plain bakes itself.
     scene.config.compression.mode = CompressMode::Off;
     let spec = super::render::frame_spec(&scene, 1, a.size, None, a.sun)?;
-    let cache = cache_dir(a.cache.as_deref());
+    let cache = forestcl::pipeline::Cache::locate(a.cache.as_deref());
     println!(
         "{}; {} renders per measurement",
         super::render::frame_line(&scene, &spec),
         a.repeat
     );
     let bar = forestcl::progress::bar(0, "bake");
-    let mut prep = prepare(scene, &cache, |model, done, total| {
+    let mut prep = prepare(scene, &cache.dir, |model, done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
         bar.set_message(model.to_string());
@@ -145,7 +144,7 @@ pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
     write(
         &csv,
         &rows,
-        &format!("Bake compression: {}", prep.scene.source),
+        &format!("Bake compression: {}", prep.scene().source),
     )?;
     let best = rows
         .iter()

@@ -6,9 +6,9 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
-use forestcl::bake::cache::cache_dir;
 use forestcl::io::npy::write_f32;
 use forestcl::io::srgb::luminance;
+use forestcl::pipeline::Cache;
 use forestcl::render::job::{prepare, tiles, FrameSpec};
 use forestcl::render::layout::{CH_INDIRECT, CH_INSTANCE, SHADE_CHANNELS};
 use forestcl::render::output::{to_png, write_exr};
@@ -69,17 +69,18 @@ pub fn run(c: GlobalCommand) -> anyhow::Result<()> {
 
 fn grid(a: GridArgs) -> anyhow::Result<()> {
     let scene = load(&a.scene)?;
-    let cache = cache_dir(a.cache.as_deref());
+    let cache = Cache::locate(a.cache.as_deref());
     let bar = forestcl::progress::bar(19 * (1 + scene.instances.len() as u64), "global grid");
     let mut runner = forestcl::bake::jobs::LocalRunner::default();
     let inputs = scene
         .models
         .iter()
-        .map(forestcl::bake::cache::model_input)
+        .map(forestcl::pipeline::plain::model_input)
         .collect::<forestcl::error::Result<Vec<_>>>()?;
-    let g = forestcl::global::build(&scene, &inputs, &cache, &mut runner, &mut |_, _, _| {
-        bar.inc(1)
-    })?;
+    let g =
+        forestcl::pipeline::coarse::build(&scene, &inputs, &cache, &mut runner, &mut |_, _, _| {
+            bar.inc(1)
+        })?;
     bar.finish_and_clear();
     let d = g.grid.dims;
     write_f32(&a.out.join("nu.npy"), &d.as_array(), &g.nu)?;
@@ -121,9 +122,9 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
     if let Some((az, el)) = a.sun {
         (spec.sun_azimuth, spec.sun_elevation) = (az, el);
     }
-    let cache = cache_dir(a.cache.as_deref());
+    let cache = Cache::locate(a.cache.as_deref());
     let bar = forestcl::progress::bar(1, "bake");
-    let prep = prepare(scene, &cache, |m, done, total| {
+    let prep = prepare(scene, &cache.dir, |m, done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
         bar.set_message(m.to_string());
@@ -131,14 +132,14 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let mut prep = prep?;
     anyhow::ensure!(
-        prep.global.is_some(),
+        prep.global().is_some(),
         "the global grid was not built: {}",
-        prep.global_reason
+        prep.global_decision()
     );
     let list = tiles(spec.width, spec.height, 64);
-    prep.global_enabled = false;
+    prep.set_global_enabled(false);
     let (local, _) = prep.render(&spec, &list, |_| {})?;
-    prep.global_enabled = true;
+    prep.set_global_enabled(true);
     let (global, _) = prep.render(&spec, &list, |_| {})?;
     let (l, g) = (to_png(&local), to_png(&global));
     let mut pair = image::RgbImage::new(2 * spec.width + 8, spec.height);
@@ -156,7 +157,7 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
         &["indirect".into()],
     )?;
     // Mean indirect light (luminance) per instance, over the pixels showing it.
-    let n = prep.scene.instances.len();
+    let n = prep.scene().instances.len();
     let (mut sl, mut sg, mut count) = (vec![0.0f64; n], vec![0.0f64; n], vec![0usize; n]);
     let lum = |p: &[f32]| luminance(&p[CH_INDIRECT..CH_INDIRECT + 3]);
     for (p, q) in local
@@ -175,7 +176,7 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
     println!("mean indirect light, global / local, per instance in view:");
     for k in (0..n).filter(|&k| count[k] > 0) {
         let r = sg[k] / sl[k].max(1e-12);
-        let origin = &prep.scene.instances[k].origin;
+        let origin = &prep.scene().instances[k].origin;
         println!("  {origin}: {r:.3} over {} px", count[k]);
         csv += &format!(
             "{k},\"{origin}\",{},{:.6},{:.6},{r:.4}\n",

@@ -5,11 +5,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use forestcl::bake::cache::cache_dir;
-use forestcl::bake::jobs::{JobRunner, LocalRunner};
-use forestcl::dist::bake::MpiRunner;
+use forestcl::dist::bake::runner;
 use forestcl::dist::tiles::{render_frame, Schedule};
 use forestcl::dist::Comm;
+use forestcl::pipeline::Cache;
 use forestcl::render::job::{prepare_with, tiles, FrameSpec};
 use forestcl::render::output::{write_exr, write_png};
 use forestcl::scene::{Scene, LAYERS};
@@ -165,45 +164,45 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| scene.resolve(&scene.config.output.path));
-    let cache = cache_dir(a.cache.as_deref());
+    let cache = Cache::locate(a.cache.as_deref());
     if root {
         println!("{}; {} rank(s)", frame_line(&scene, &spec), comm.size);
     }
     let bar = forestcl::progress::bar_on(root, 1, "bake");
     let mut current = String::new();
-    let mut runner: Box<dyn JobRunner + '_> = if comm.size > 1 {
-        Box::new(MpiRunner::new(comm))
-    } else {
-        Box::new(LocalRunner::default())
-    };
-    let prep = prepare_with(scene, &cache, runner.as_mut(), &mut |model, done, total| {
-        if model != current {
-            current = model.to_string();
-            bar.set_length(total as u64);
-            bar.set_position(0);
-        }
-        bar.set_position(done as u64);
-        bar.set_message(format!("{model}: solve {done}/{total}"));
-    });
+    let prep = prepare_with(
+        scene,
+        &cache,
+        runner(comm).as_mut(),
+        &mut |model, done, total| {
+            if model != current {
+                current = model.to_string();
+                bar.set_length(total as u64);
+                bar.set_position(0);
+            }
+            bar.set_position(done as u64);
+            bar.set_message(format!("{model}: solve {done}/{total}"));
+        },
+    );
     bar.finish_and_clear();
     let mut prep = prep?;
     super::ranks::injected_failure(comm, "render")?;
     if root {
-        match &prep.global {
+        match prep.global() {
             Some(g) => println!(
                 "  global grid: {}x{}x{} cells of {:.2} m, {} ({:.1} s, {} coarse solves run)",
                 g.grid.dims.nx,
                 g.grid.dims.ny,
                 g.grid.dims.nz,
                 g.grid.cell,
-                prep.global_reason,
+                prep.global_decision(),
                 g.seconds,
                 g.solves
             ),
-            None => println!("  global grid: off ({})", prep.global_reason),
+            None => println!("  global grid: off ({})", prep.global_decision()),
         }
-        println!("  compression: {}", prep.compression);
-        for (m, b) in prep.scene.models.iter().zip(&prep.bakes) {
+        println!("  compression: {}", prep.compression());
+        for (m, b) in prep.scene().models.iter().zip(prep.bakes()) {
             if let Some(b) = b {
                 println!(
                     "  {}: {} {}",
@@ -241,18 +240,14 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
         write_png(&png, &img)?;
         wrote.push(png.display().to_string());
     }
-    let tris: u64 = prep
-        .scene
-        .instances
-        .iter()
-        .map(|i| prep.scene.models[i.model].geometry.mesh.triangles.len() as u64)
-        .sum();
+    let tris = prep.instanced_triangles();
+    let (build_s, bake_s) = prep.seconds();
     println!(
         "timing: build {:.2} s (BLAS {:.2}, TLAS {:.3}), bakes {:.1} s, frame {:.4} s (rank 0: trace {:.2}, shade {:.2}, {:.2} Mrays/s) over {:.1} M instanced triangles; total {:.1} s",
-        prep.build_seconds,
-        prep.accel.blas_seconds,
-        prep.accel.tlas_seconds,
-        prep.bake_seconds,
+        build_s,
+        prep.accel().blas_seconds,
+        prep.accel().tlas_seconds,
+        bake_s,
         frame_s,
         timing.trace,
         timing.shade,

@@ -383,15 +383,15 @@ mod tests {
             .collect();
         let header = BakeHeader {
             model: "test".into(),
-            content_hash: String::new(),
-            key: "0".into(),
+            content_hash: Default::default(),
+            key: Default::default(),
             dims: d.as_array(),
             model_to_lattice: glam::Mat4::IDENTITY.to_cols_array(),
             solver: Default::default(),
             bands: crate::scene::optics::default_bands(),
             solved_bands: 1,
             solutions: vec![0, 1],
-            quantity: String::new(),
+            quantity: crate::bake::Quantity::Scattered,
             stats: Vec::new(),
         };
         Bake { header, payload }

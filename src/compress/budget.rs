@@ -1,32 +1,66 @@
 //! Which bakes to compress. Off: none; on: all. Auto: none if every bake fits the budget
 //! uncompressed, else the largest first, one at a time, until the total fits (or all are).
 
+use std::fmt;
+
+use crate::compress::Codec;
 use crate::config::compression::{CompressMode, CompressionDef};
+use crate::decision::Decision;
 use crate::error::Result;
 
+/// Why bakes are or are not compressed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CompressReason {
+    /// `[compression] mode = "off"`.
+    Off,
+    /// `[compression] mode = "on"`.
+    On(Codec),
+    /// Auto: the bakes (MB) exceed the budget (MB).
+    OverBudget {
+        mb: f64,
+        budget_mb: f64,
+        codec: Codec,
+    },
+    /// Auto: they fit.
+    FitsBudget { mb: f64, budget_mb: f64 },
+}
+
+impl fmt::Display for CompressReason {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        let how =
+            |c: &Codec| format!("threshold {}, {:?}", c.threshold, c.precision).to_lowercase();
+        match self {
+            CompressReason::Off => write!(f, "off: [compression] mode = \"off\""),
+            CompressReason::On(c) => write!(f, "on: [compression] mode = \"on\" ({})", how(c)),
+            CompressReason::OverBudget { mb, budget_mb, codec } => write!(
+                f,
+                "auto: {mb:.1} MB of bakes exceed the {budget_mb:.0} MB budget; the largest are compressed until the rest fit ({})",
+                how(codec)
+            ),
+            CompressReason::FitsBudget { mb, budget_mb } => write!(
+                f,
+                "left out: {mb:.1} MB of bakes fit the {budget_mb:.0} MB budget"
+            ),
+        }
+    }
+}
+
 /// Whether bakes of `raw` bytes in all will be compressed, and why (for `scene check`).
-pub fn describe(raw: usize, cfg: &CompressionDef) -> (bool, String) {
-    let mb = |b: f64| b / (1024.0 * 1024.0);
-    let how = format!("threshold {}, {:?}", cfg.threshold, cfg.precision).to_lowercase();
+pub fn describe(raw: usize, cfg: &CompressionDef) -> Decision<CompressReason> {
+    let mb = raw as f64 / (1024.0 * 1024.0);
+    let budget_mb = cfg.budget_mb;
     match cfg.mode {
-        CompressMode::Off => (false, "off: [compression] mode = \"off\"".into()),
-        CompressMode::On => (true, format!("on: [compression] mode = \"on\" ({how})")),
-        CompressMode::Auto if raw as f64 > cfg.budget_mb * 1024.0 * 1024.0 => (
+        CompressMode::Off => Decision::new(false, CompressReason::Off),
+        CompressMode::On => Decision::new(true, CompressReason::On(cfg.codec())),
+        CompressMode::Auto if raw as f64 > budget_mb * 1024.0 * 1024.0 => Decision::new(
             true,
-            format!(
-                "auto: {:.1} MB of bakes exceed the {:.0} MB budget; the largest are compressed until the rest fit ({how})",
-                mb(raw as f64),
-                cfg.budget_mb
-            ),
+            CompressReason::OverBudget {
+                mb,
+                budget_mb,
+                codec: cfg.codec(),
+            },
         ),
-        CompressMode::Auto => (
-            false,
-            format!(
-                "left out: {:.1} MB of bakes fit the {:.0} MB budget",
-                mb(raw as f64),
-                cfg.budget_mb
-            ),
-        ),
+        CompressMode::Auto => Decision::new(false, CompressReason::FitsBudget { mb, budget_mb }),
     }
 }
 

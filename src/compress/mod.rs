@@ -8,14 +8,13 @@
 //! - bake.rs: thresholding and f16/f32 coefficients, and the plain-Rust sampler the kernel
 //!   mirrors;
 //! - file.rs: the compressed file, in the bake file's container;
-//! - budget.rs: which models to compress to fit a memory budget; cache.rs: where compressed
-//!   bakes lie in the bake cache.
+//! - budget.rs: which models to compress to fit a memory budget (where compressed bakes lie
+//!   in the cache is pipeline::cache's business).
 
 pub mod access;
 pub mod bake;
 pub mod blocks;
 pub mod budget;
-pub mod cache;
 pub mod file;
 pub mod haar;
 

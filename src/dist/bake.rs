@@ -24,6 +24,15 @@ impl<'a> MpiRunner<'a> {
     }
 }
 
+/// The runner for this job: over the ranks under mpirun, else here on one stepper.
+pub fn runner(comm: &Comm) -> Box<dyn JobRunner + '_> {
+    if comm.size > 1 {
+        Box::new(MpiRunner::new(comm))
+    } else {
+        Box::new(crate::bake::jobs::LocalRunner::default())
+    }
+}
+
 /// `(job, unit)` pairs per rank, longest first onto the least-loaded rank.
 pub fn assign(jobs: &[Job], ranks: usize) -> Vec<Vec<(usize, usize)>> {
     let mut all: Vec<(f64, usize, usize)> = jobs

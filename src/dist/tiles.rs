@@ -46,9 +46,7 @@ pub fn render_frame(
     let mut timing = Timing::default();
     let mut mine: Vec<(u32, Pixels)> = Vec::new();
     let render = |k: usize, timing: &mut Timing| -> Result<Pixels> {
-        let (px, tm) = prep
-            .renderer
-            .render_tile(&prep.camera, tiles[k], f, sun_up)?;
+        let (px, tm) = prep.render_tile(f, tiles[k], sun_up)?;
         *timing += tm;
         Ok(px)
     };

@@ -15,14 +15,11 @@
 
 pub mod density;
 
-use std::path::{Path, PathBuf};
-use std::time::Instant;
-
 use glam::{DMat4, DVec3};
 
-use crate::bake::jobs::{Job, JobRunner};
-use crate::bake::{key, Bake, BakeInput, Quantity};
+use crate::bake::{Bake, BakeInput};
 use crate::config::BakeSettings;
+use crate::decision::Decision;
 use crate::error::{Error, Result};
 use crate::lattice::grid::Dims;
 use crate::scene::optics::Band;
@@ -168,16 +165,51 @@ pub fn default_cell(scene: &Scene) -> f64 {
     (h[h.len() / 2] / 8.0).max((hi - lo).max_element() / 256.0)
 }
 
+/// Why the grid is or is not used.
+#[derive(Clone, Debug, PartialEq)]
+pub enum GlobalReason {
+    /// `[lighting] global` says so.
+    Configured(bool),
+    SingleInstance,
+    FarApart {
+        instances: usize,
+    },
+    Close {
+        pairs: usize,
+    },
+    /// Wanted for the first reason, but the frames use no baked light for it to scale.
+    NoBakedLight(Box<GlobalReason>),
+}
+
+impl std::fmt::Display for GlobalReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            GlobalReason::Configured(on) => write!(f, "[lighting] global = {on}"),
+            GlobalReason::SingleInstance => {
+                write!(f, "a single instance: nothing else to occlude it")
+            }
+            GlobalReason::FarApart { instances } => write!(
+                f,
+                "{instances} instances, all too far apart to shade each other"
+            ),
+            GlobalReason::Close { pairs } => write!(
+                f,
+                "{pairs} pair(s) of instances close enough to shade each other"
+            ),
+            GlobalReason::NoBakedLight(first) => {
+                write!(f, "{first}; left out: the frame uses no baked light")
+            }
+        }
+    }
+}
+
 /// Whether a scene needs the grid, and why.
-pub fn decide(scene: &Scene) -> (bool, String) {
+pub fn decide(scene: &Scene) -> Decision<GlobalReason> {
     if let Some(on) = scene.config.lighting.global {
-        return (on, format!("[lighting] global = {on}"));
+        return Decision::new(on, GlobalReason::Configured(on));
     }
     if scene.instances.len() < 2 {
-        return (
-            false,
-            "a single instance: nothing else to occlude it".into(),
-        );
+        return Decision::new(false, GlobalReason::SingleInstance);
     }
     // Two instances can shade each other when the gap between their footprints is less than
     // the taller one's height (a shadow at 45 degrees of elevation reaches that far).
@@ -200,18 +232,14 @@ pub fn decide(scene: &Scene) -> (bool, String) {
         }
     }
     if pairs == 0 {
-        (
+        Decision::new(
             false,
-            format!(
-                "{} instances, all too far apart to shade each other",
-                fp.len()
-            ),
+            GlobalReason::FarApart {
+                instances: fp.len(),
+            },
         )
     } else {
-        (
-            true,
-            format!("{pairs} pair(s) of instances close enough to shade each other"),
-        )
+        Decision::new(true, GlobalReason::Close { pairs })
     }
 }
 
@@ -241,16 +269,14 @@ pub struct Layout {
     pub grid: WorldGrid,
     pub nu: Vec<f32>,
     pub regions: Vec<Region>,
-    /// Coarse problems and their cache paths: forest first, then one per scene instance.
-    pub problems: Vec<(BakeInput, BakeSettings, PathBuf)>,
-    /// Per problem, its bake when [`Layout::missing`] found it in the cache.
-    found: Vec<Option<Bake>>,
+    /// Coarse problems: forest first, then one per scene instance.
+    pub problems: Vec<(BakeInput, BakeSettings)>,
 }
 
 /// Builds the density of the forest and of every instance alone (cheap: a few splats per
-/// fine node), and names each coarse bake's place in the cache. `inputs` are the models' fine
-/// lattices (bake::cache::model_input), in scene order.
-pub fn layout(scene: &Scene, inputs: &[BakeInput], cache: &Path) -> Result<Layout> {
+/// fine node). `inputs` are the models' fine lattices (pipeline::plain::model_input), in
+/// scene order.
+pub fn layout(scene: &Scene, inputs: &[BakeInput]) -> Result<Layout> {
     let cell = scene
         .config
         .lighting
@@ -280,8 +306,7 @@ pub fn layout(scene: &Scene, inputs: &[BakeInput], cache: &Path) -> Result<Layou
             model_to_lattice: m.as_mat4(),
         };
         let s = coarse_settings(scene, dims);
-        let path = cache.join(format!("coarse-total-{:016x}.bake", key(&input, &s)));
-        (input, s, path)
+        (input, s)
     };
     let mut problems = vec![problem(
         "coarse:forest".into(),
@@ -306,75 +331,6 @@ pub fn layout(scene: &Scene, inputs: &[BakeInput], cache: &Path) -> Result<Layou
         grid,
         nu,
         regions,
-        found: problems.iter().map(|_| None).collect(),
         problems,
     })
-}
-
-fn usable(path: &Path, input: &BakeInput, s: &BakeSettings) -> Option<Bake> {
-    Bake::load_expecting(path, input, s)
-        .ok()
-        .filter(|b| b.header.quantity == "total density")
-}
-
-impl Layout {
-    /// Jobs for the coarse bakes missing from the cache (those present are kept, read once).
-    pub fn missing(&mut self) -> Vec<Job> {
-        let mut jobs = Vec::new();
-        for ((i, s, p), found) in self.problems.iter().zip(&mut self.found) {
-            *found = usable(p, i, s);
-            if found.is_none() {
-                jobs.push(Job {
-                    label: "global grid".into(),
-                    input: i.clone(),
-                    settings: s.clone(),
-                    quantity: Quantity::Total,
-                    path: p.clone(),
-                });
-            }
-        }
-        jobs
-    }
-
-    /// Every coarse bake: those found by [`Layout::missing`], the rest read from the cache
-    /// (where the missing jobs have written them).
-    pub fn load(self, seconds: f64, solves: usize) -> Result<GlobalGrid> {
-        let mut bakes = Vec::new();
-        for ((i, s, p), found) in self.problems.iter().zip(self.found) {
-            let b = match found {
-                Some(b) => b,
-                None => usable(p, i, s).ok_or_else(|| {
-                    Error::bad_file(p, "coarse bake missing or unusable after baking (is the cache shared by all ranks?)")
-                })?,
-            };
-            bakes.push(b);
-        }
-        let mut bakes = bakes.into_iter();
-        let world = bakes.next().expect("the forest's bake");
-        Ok(GlobalGrid {
-            grid: self.grid,
-            nu: self.nu,
-            world,
-            alone: self.regions.into_iter().zip(bakes).collect(),
-            seconds,
-            solves,
-        })
-    }
-}
-
-/// Builds the density and bakes (with `runner`) or loads the forest's and every instance's
-/// coarse solutions; `inputs` as for [`layout`].
-pub fn build(
-    scene: &Scene,
-    inputs: &[BakeInput],
-    cache: &Path,
-    runner: &mut dyn JobRunner,
-    on_unit: &mut dyn FnMut(&str, usize, usize),
-) -> Result<GlobalGrid> {
-    let t = Instant::now();
-    let mut layout = layout(scene, inputs, cache)?;
-    let jobs = layout.missing();
-    runner.run(&jobs, on_unit)?;
-    let solves = jobs.iter().map(|j| j.units().len()).sum();
-    layout.load(t.elapsed().as_secs_f64(), solves)
 }

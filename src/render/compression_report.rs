@@ -10,12 +10,12 @@ use std::time::Instant;
 use super::camera::Tile;
 use super::job::{FrameSpec, Prepared};
 use super::lighting::bake_set;
-use crate::bake::cache::BakeData;
 use crate::compress::bake::{bake_blocks, FieldError};
 use crate::compress::{Codec, CompressedBake};
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
 use crate::io::svg::{log_plot, Series};
+use crate::pipeline::BakeData;
 
 /// The paper's image RMSE at 6.2 : 1.
 pub const PAPER_RMSE: f64 = 0.00843;
@@ -86,12 +86,12 @@ fn interleaved(
     let mut t: [Vec<f64>; 5] = Default::default();
     let (mut want, mut got) = (Vec::new(), Vec::new());
     for _ in 0..repeat.max(1) {
-        p.renderer.set_bakes(plain)?;
+        p.upload_bakes(plain)?;
         let (frame, shade, img) = timed(p, f, tiles)?;
         t[0].push(frame);
         t[1].push(shade);
         want = img;
-        p.renderer.set_bakes(set)?;
+        p.upload_bakes(set)?;
         let (frame, shade, img) = timed(p, f, tiles)?;
         t[2].push(frame);
         t[3].push(shade);
@@ -133,15 +133,15 @@ pub fn sweep(
     mut on_row: impl FnMut(&Row, &super::frame::Pixels),
 ) -> Result<Vec<Row>> {
     // Held aside while frames render (set_frame reads the bake set, not these).
-    let bakes = std::mem::take(&mut p.bakes);
+    let bakes = p.take_bakes();
     let rows = sweep_with(p, &bakes, f, tiles, codecs, repeat, &mut on_row);
-    p.bakes = bakes;
+    p.restore_bakes(bakes);
     rows
 }
 
 fn sweep_with(
     p: &mut Prepared,
-    bakes: &[Option<crate::bake::cache::CachedBake>],
+    bakes: &[Option<crate::pipeline::CachedBake>],
     f: &FrameSpec,
     tiles: &[Tile],
     codecs: &[Codec],
@@ -153,7 +153,7 @@ fn sweep_with(
     for (k, b) in bakes.iter().enumerate() {
         match b.as_ref().map(|c| &c.bake) {
             Some(BakeData::Plain(b)) => {
-                blocks.push(Some(bake_blocks(b, &p.scene.models[k].geometry.mesh)?));
+                blocks.push(Some(bake_blocks(b, &p.scene().models[k].geometry.mesh)?));
                 plain.push(Some(b));
             }
             Some(BakeData::Compressed(_)) => {
@@ -242,7 +242,7 @@ fn sweep_with(
         on_row(&row, &img);
         rows.push(row);
     }
-    p.renderer.set_bakes(&plain_set)?;
+    p.upload_bakes(&plain_set)?;
     Ok(rows)
 }
 

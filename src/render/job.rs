@@ -7,17 +7,17 @@ use std::time::Instant;
 
 use glam::DVec3;
 
-use super::bakes::frame_bakes;
 use super::camera::{Camera, Tile};
 use super::frame::{Pixels, Renderer, Timing};
 use super::global::{coarse_blend, coarse_buffers};
 use super::layout::{RtFrame, FRAME_BAKED, FRAME_GLOBAL};
 use super::lighting::{bake_set, instance_lights, BakeSet};
 use crate::accel::{build, Accel};
-use crate::bake::cache::CachedBake;
 use crate::bake::jobs::{JobRunner, LocalRunner};
+use crate::decision::Decision;
 use crate::error::Result;
-use crate::global::{self, decide, GlobalGrid};
+use crate::global::{GlobalGrid, GlobalReason};
+use crate::pipeline::{scene_bakes, Cache, CachedBake, SceneBakes};
 use crate::scene::Scene;
 
 /// Unit vector toward the sun at compass azimuth `az` and elevation `el`, degrees.
@@ -26,28 +26,17 @@ pub fn sun_direction(az: f64, el: f64) -> DVec3 {
     DVec3::new(a.sin() * e.cos(), a.cos() * e.cos(), e.sin())
 }
 
+/// A scene ready to render: acceleration structures and bakes on the device.
 pub struct Prepared {
-    pub scene: Scene,
-    pub accel: Accel,
-    /// Per model, its bake; None when the frame needs no baked light.
-    pub bakes: Vec<Option<CachedBake>>,
-    pub set: BakeSet,
-    pub renderer: Renderer,
-    pub camera: Camera,
-    /// The coarse global grid, when used, and why it is or is not.
-    pub global: Option<GlobalGrid>,
-    pub global_reason: String,
+    scene: Scene,
+    accel: Accel,
+    baked: SceneBakes,
+    set: BakeSet,
+    renderer: Renderer,
+    camera: Camera,
     /// Frames use the global grid when it exists and this is true (default).
-    pub global_enabled: bool,
-    /// What compression of the bakes did and why.
-    pub compression: String,
-    pub build_seconds: f64,
-    pub bake_seconds: f64,
-}
-
-/// Whether the scene's frames use baked light at all.
-pub fn needs_bakes(scene: &Scene) -> bool {
-    scene.config.lighting.ambient > 0.0 || scene.config.lighting.indirect > 0.0
+    global_enabled: bool,
+    build_seconds: f64,
 }
 
 /// Builds everything a frame needs, baking what is missing on this process.
@@ -57,48 +46,34 @@ pub fn prepare(
     cache: &Path,
     mut on_bake: impl FnMut(&str, usize, usize),
 ) -> Result<Prepared> {
-    prepare_with(scene, cache, &mut LocalRunner::default(), &mut on_bake)
+    prepare_with(
+        scene,
+        &Cache::at(cache),
+        &mut LocalRunner::default(),
+        &mut on_bake,
+    )
 }
 
 /// [`prepare`] with the missing bakes run by `runner` (e.g. spread over MPI ranks).
 pub fn prepare_with(
     scene: Scene,
-    cache: &Path,
+    cache: &Cache,
     runner: &mut dyn JobRunner,
     on_bake: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Prepared> {
     let t = Instant::now();
     let accel = build(&scene)?;
     let build_seconds = t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let (bakes, inputs, compression) = if needs_bakes(&scene) {
-        let f = frame_bakes(&scene, cache, runner, on_bake)?;
-        (f.bakes, f.inputs, f.summary)
-    } else {
-        let none = scene.models.iter().map(|_| None).collect();
-        (
-            none,
-            Vec::new(),
-            "off: the frame uses no baked light".into(),
-        )
-    };
+    let baked = scene_bakes(&scene, cache, runner, on_bake)?;
     let set = bake_set(
-        &bakes
+        &baked
+            .bakes
             .iter()
             .map(|b| b.as_ref().map(|c| &c.bake))
             .collect::<Vec<_>>(),
     )?;
-    let (wanted, mut global_reason) = decide(&scene);
-    let global = if wanted && needs_bakes(&scene) {
-        Some(global::build(&scene, &inputs, cache, runner, on_bake)?)
-    } else {
-        if wanted {
-            global_reason += "; left out: the frame uses no baked light";
-        }
-        None
-    };
-    let bake_seconds = t.elapsed().as_secs_f64();
-    let coarse = global
+    let coarse = baked
+        .global
         .as_ref()
         .map(|g| coarse_buffers(g, &accel))
         .unwrap_or_default();
@@ -109,16 +84,12 @@ pub fn prepare_with(
     Ok(Prepared {
         scene,
         accel,
-        bakes,
+        baked,
         set,
         renderer,
         camera,
-        global,
-        global_reason,
         global_enabled: true,
-        compression,
         build_seconds,
-        bake_seconds,
     })
 }
 
@@ -164,6 +135,78 @@ pub fn tiles(w: u32, h: u32, tile: u32) -> Vec<Tile> {
 }
 
 impl Prepared {
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    pub fn accel(&self) -> &Accel {
+        &self.accel
+    }
+
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// Per model, its bake; None when the frames need no baked light.
+    pub fn bakes(&self) -> &[Option<CachedBake>] {
+        &self.baked.bakes
+    }
+
+    /// The coarse global grid, when used.
+    pub fn global(&self) -> Option<&GlobalGrid> {
+        self.baked.global.as_ref()
+    }
+
+    /// Whether the scene uses the global grid, and why.
+    pub fn global_decision(&self) -> &Decision<GlobalReason> {
+        &self.baked.global_decision
+    }
+
+    /// Frames use the global grid (when it exists) unless this is set false.
+    pub fn set_global_enabled(&mut self, on: bool) {
+        self.global_enabled = on;
+    }
+
+    /// What compression of the bakes did and why.
+    pub fn compression(&self) -> &str {
+        &self.baked.compression
+    }
+
+    /// Seconds spent building the acceleration structures, and finding or baking the bakes.
+    pub fn seconds(&self) -> (f64, f64) {
+        (self.build_seconds, self.baked.seconds)
+    }
+
+    /// Replaces the bakes on the device (same models, e.g. compressed differently); frames
+    /// read the device's, so the host's stay as they are.
+    pub fn upload_bakes(&mut self, set: &BakeSet) -> Result<()> {
+        self.renderer.set_bakes(set)
+    }
+
+    /// The bakes, held aside (e.g. while a report renders variants of them); give them back
+    /// with [`Prepared::restore_bakes`].
+    pub(crate) fn take_bakes(&mut self) -> Vec<Option<CachedBake>> {
+        std::mem::take(&mut self.baked.bakes)
+    }
+
+    pub(crate) fn restore_bakes(&mut self, bakes: Vec<Option<CachedBake>>) {
+        self.baked.bakes = bakes;
+    }
+
+    /// Instanced triangles in the scene.
+    pub fn instanced_triangles(&self) -> u64 {
+        self.scene
+            .instances
+            .iter()
+            .map(|i| self.scene.models[i.model].geometry.mesh.triangles.len() as u64)
+            .sum()
+    }
+
+    /// Renders one tile of the frame last set by [`Prepared::set_frame`].
+    pub fn render_tile(&self, f: &FrameSpec, tile: Tile, sun_up: bool) -> Result<(Pixels, Timing)> {
+        self.renderer.render_tile(&self.camera, tile, f, sun_up)
+    }
+
     /// Loads the frame's sun and per-instance lighting.
     pub fn set_frame(&mut self, f: &FrameSpec) -> Result<bool> {
         let c = &self.scene.config;
@@ -200,7 +243,7 @@ impl Prepared {
                 FRAME_BAKED
             } else {
                 0
-            } | if self.global.is_some() && self.global_enabled {
+            } | if self.baked.global.is_some() && self.global_enabled {
                 FRAME_GLOBAL
             } else {
                 0
@@ -225,7 +268,7 @@ impl Prepared {
         let mut img = Pixels::new(f.width, f.height);
         let mut timing = Timing::default();
         for (k, t) in tiles.iter().enumerate() {
-            let (px, tm) = self.renderer.render_tile(&self.camera, *t, f, sun_up)?;
+            let (px, tm) = self.render_tile(f, *t, sun_up)?;
             img.paste(*t, &px);
             timing += tm;
             on_tile(k);

@@ -6,12 +6,12 @@ use glam::DVec3;
 
 use super::layout::{RtBake, RtLight, CODEC_HAAR16, CODEC_HAAR32, CODEC_PLAIN};
 use crate::accel::Accel;
-use crate::bake::cache::BakeData;
 use crate::compress::Precision;
 use crate::config::LightingDef;
 use crate::error::{Error, Result};
 use crate::lattice::basis::select;
 use crate::lattice::d3q19::is_axial;
+use crate::pipeline::BakeData;
 
 /// Irradiance on a plane per unit density of an isotropic D3Q19 field: of 18 equal f_i, the
 /// 5 that cross a plane from one side carry 5/18 of the density across it at unit normal speed.

@@ -2,7 +2,6 @@
 //! base solutions, and image output.
 
 pub mod animation;
-pub mod bakes;
 pub mod camera;
 pub mod compression_report;
 pub mod frame;

@@ -155,15 +155,14 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
             warnings.push(format!("the camera is inside the bounds of {}", i.origin));
         }
     }
-    let (global_grid, global_reason) = crate::global::decide(scene);
+    let global = crate::global::decide(scene);
     let raw: u64 = models.iter().map(|m| m.bake_bytes).sum();
-    let (compression, compression_reason) =
-        crate::compress::budget::describe(raw as usize, &cfg.compression);
+    let compression = crate::compress::budget::describe(raw as usize, &cfg.compression);
     Ok(Summary {
-        compression,
-        compression_reason,
-        global_grid,
-        global_reason,
+        compression: compression.used,
+        compression_reason: compression.to_string(),
+        global_grid: global.used,
+        global_reason: global.to_string(),
         source: scene.source.clone(),
         models,
         instances: scene.instances.len(),

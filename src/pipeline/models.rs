@@ -1,24 +1,21 @@
-//! The bakes a frame needs, as the device will hold them: planned from the cache, the missing
-//! ones baked (by a job runner, so over MPI ranks too), then compressed where `[compression]`
-//! asks or the memory budget requires (compress::budget). A model whose compression is cached
-//! is never read uncompressed.
+//! The models' bakes as the device will hold them: planned from the cache, the missing ones
+//! baked (by a job runner, so over MPI ranks too), then compressed where `[compression]` asks
+//! or the memory budget requires (compress::budget). A model whose compression is cached is
+//! never read uncompressed.
 
-use std::path::Path;
-
-use crate::bake::cache::{model_input, plan_input, BakeData, CachedBake, ModelPlan};
+use super::cache::Cache;
+use super::compressed::{compress_into, find, model_blocks};
+use super::plain::{plan_model, BakeData, CachedBake, ModelPlan};
 use crate::bake::jobs::{Job, JobRunner};
 use crate::bake::BakeInput;
 use crate::compress::budget::choose;
-use crate::compress::cache::{compress_into, find, model_blocks};
 use crate::config::CompressMode;
 use crate::error::Result;
 use crate::scene::Scene;
 
-pub struct FrameBakes {
-    /// Per model; None when the frame needs no baked light.
+pub struct ModelBakes {
+    /// Per model.
     pub bakes: Vec<Option<CachedBake>>,
-    /// Per model, its voxelised lattice (empty when there are no bakes).
-    pub inputs: Vec<BakeInput>,
     /// What compression did and why, for the log.
     pub summary: String,
 }
@@ -30,20 +27,15 @@ fn plain_bakes(
     scene: &Scene,
     inputs: &[BakeInput],
     which: &[usize],
-    cache: &Path,
+    cache: &Cache,
     runner: &mut dyn JobRunner,
     on_bake: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Vec<(usize, CachedBake)>> {
     let ambient = scene.config.lighting.ambient > 0.0;
     let mut plans: Vec<(usize, ModelPlan)> = which
         .iter()
-        .map(|&k| {
-            Ok((
-                k,
-                plan_input(&scene.models[k], inputs[k].clone(), ambient, cache)?,
-            ))
-        })
-        .collect::<Result<_>>()?;
+        .map(|&k| (k, plan_model(&scene.models[k], &inputs[k], ambient, cache)))
+        .collect();
     let jobs: Vec<Job> = plans.iter().filter_map(|(_, p)| p.job.clone()).collect();
     runner.run(&jobs, on_bake)?;
     plans
@@ -52,18 +44,15 @@ fn plain_bakes(
         .collect()
 }
 
-pub fn frame_bakes(
+/// Every model's bake, on the models' voxelised `inputs`.
+pub fn model_bakes(
     scene: &Scene,
-    cache: &Path,
+    inputs: &[BakeInput],
+    cache: &Cache,
     runner: &mut dyn JobRunner,
     on_bake: &mut dyn FnMut(&str, usize, usize),
-) -> Result<FrameBakes> {
+) -> Result<ModelBakes> {
     let n = scene.models.len();
-    let inputs: Vec<BakeInput> = scene
-        .models
-        .iter()
-        .map(model_input)
-        .collect::<Result<_>>()?;
     let cfg = &scene.config.compression;
     let codec = cfg.codec();
     let ambient = scene.config.lighting.ambient > 0.0;
@@ -72,7 +61,7 @@ pub fn frame_bakes(
         scene
             .models
             .iter()
-            .zip(&inputs)
+            .zip(inputs)
             .map(|(m, i)| model_blocks(m, i))
             .collect()
     } else {
@@ -96,7 +85,7 @@ pub fn frame_bakes(
         .collect();
     let need: Vec<usize> = (0..n).filter(|&k| hits[k].is_none()).collect();
     let mut plain: Vec<Option<CachedBake>> = (0..n).map(|_| None).collect();
-    for (k, b) in plain_bakes(scene, &inputs, &need, cache, runner, on_bake)? {
+    for (k, b) in plain_bakes(scene, inputs, &need, cache, runner, on_bake)? {
         plain[k] = Some(b);
     }
     let raw: Vec<usize> = (0..n)
@@ -137,7 +126,7 @@ pub fn frame_bakes(
     let late: Vec<usize> = (0..n)
         .filter(|&k| !chosen[k] && plain[k].is_none())
         .collect();
-    for (k, b) in plain_bakes(scene, &inputs, &late, cache, runner, on_bake)? {
+    for (k, b) in plain_bakes(scene, inputs, &late, cache, runner, on_bake)? {
         plain[k] = Some(b);
     }
     let bakes: Vec<Option<CachedBake>> = (0..n)
@@ -178,11 +167,7 @@ pub fn frame_bakes(
             format!("{:?}", cfg.precision).to_lowercase()
         )
     };
-    Ok(FrameBakes {
-        bakes,
-        inputs,
-        summary,
-    })
+    Ok(ModelBakes { bakes, summary })
 }
 
 /// Compression ratio of the compressed bakes among `bakes`.

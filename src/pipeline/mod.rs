@@ -1,0 +1,92 @@
+//! What a scene needs before its first frame, in one place: each model voxelised once, its
+//! bake found in the cache or baked (by a job runner: here, or over MPI ranks), compressed
+//! where the budget says so, and the coarse global grid when instances shade each other.
+//! `render`, `animate`, `bake SCENE` and the reports all call [`scene_bakes`].
+//!
+//! - cache.rs: the cache folder and the names of everything in it;
+//! - plain.rs: voxelising a model and planning its plain bake;
+//! - compressed.rs: compressed bakes in the cache;
+//! - models.rs: every model's bake under the memory budget;
+//! - coarse.rs: the global grid's coarse bakes.
+
+pub mod cache;
+pub mod coarse;
+pub mod compressed;
+pub mod models;
+pub mod plain;
+
+use std::time::Instant;
+
+use crate::bake::jobs::JobRunner;
+use crate::bake::BakeInput;
+use crate::decision::Decision;
+use crate::error::Result;
+use crate::global::{decide, GlobalGrid, GlobalReason};
+use crate::scene::Scene;
+pub use cache::Cache;
+pub use plain::{BakeData, CachedBake};
+
+/// Everything baked that a scene's frames read.
+pub struct SceneBakes {
+    /// Per model, its voxelised lattice (empty when the frames use no baked light).
+    pub inputs: Vec<BakeInput>,
+    /// Per model, its bake; None when the frames use no baked light.
+    pub bakes: Vec<Option<CachedBake>>,
+    /// What compression did and why.
+    pub compression: String,
+    pub global: Option<GlobalGrid>,
+    pub global_decision: Decision<GlobalReason>,
+    pub seconds: f64,
+}
+
+/// Whether the scene's frames use baked light at all.
+pub fn needs_bakes(scene: &Scene) -> bool {
+    scene.config.lighting.ambient > 0.0 || scene.config.lighting.indirect > 0.0
+}
+
+/// Finds or bakes (with `runner`) what the scene's frames need; `on_unit(label, done, total)`
+/// reports progress ("global grid" for the coarse solves, "compress NAME").
+pub fn scene_bakes(
+    scene: &Scene,
+    cache: &Cache,
+    runner: &mut dyn JobRunner,
+    on_unit: &mut dyn FnMut(&str, usize, usize),
+) -> Result<SceneBakes> {
+    let t = Instant::now();
+    let mut global_decision = decide(scene);
+    if !needs_bakes(scene) {
+        if global_decision.used {
+            global_decision = Decision::new(
+                false,
+                GlobalReason::NoBakedLight(Box::new(global_decision.reason)),
+            );
+        }
+        return Ok(SceneBakes {
+            inputs: Vec::new(),
+            bakes: scene.models.iter().map(|_| None).collect(),
+            compression: "off: the frame uses no baked light".into(),
+            global: None,
+            global_decision,
+            seconds: t.elapsed().as_secs_f64(),
+        });
+    }
+    let inputs: Vec<BakeInput> = scene
+        .models
+        .iter()
+        .map(plain::model_input)
+        .collect::<Result<_>>()?;
+    let m = models::model_bakes(scene, &inputs, cache, runner, on_unit)?;
+    let global = if global_decision.used {
+        Some(coarse::build(scene, &inputs, cache, runner, on_unit)?)
+    } else {
+        None
+    };
+    Ok(SceneBakes {
+        inputs,
+        bakes: m.bakes,
+        compression: m.summary,
+        global,
+        global_decision,
+        seconds: t.elapsed().as_secs_f64(),
+    })
+}
