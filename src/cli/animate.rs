@@ -12,8 +12,9 @@ use forestcl::dist::bake::runner;
 use forestcl::dist::Comm;
 use forestcl::pipeline::Cache;
 use forestcl::render::animation::{frame_path, parse_frames, sun_at};
-use forestcl::render::job::{prepare_with, tiles, FrameSpec};
+use forestcl::render::job::{prepare_with, tiles};
 use forestcl::render::output::{write_exr, write_png};
+use forestcl::render::request::{AnimationRequest, FrameRequest};
 use forestcl::scene::Scene;
 
 #[derive(Args)]
@@ -71,21 +72,18 @@ fn clear_stale(frame: &Path) {
 
 fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
     let root = comm.is_root();
-    let scene = match &a.scene {
-        Some(p) => Scene::load(p)?,
-        None => Scene::builtin()?,
-    };
+    let scene = Scene::load_or_builtin(a.scene.as_deref())?;
     let anim = scene.config.animation.clone();
-    let (first, last) = a
-        .frame
-        .map(|n| (n, n))
-        .or(a.frames)
-        .unwrap_or((1, anim.frames));
-    anyhow::ensure!(
-        last <= anim.frames,
-        "frame {last} is past the animation's {} frames ([animation] frames)",
-        anim.frames
-    );
+    let (first, last) = AnimationRequest {
+        frames: a.frames,
+        frame: a.frame,
+    }
+    .resolve(&anim)?;
+    let mut spec = FrameRequest {
+        size: a.size,
+        ..Default::default()
+    }
+    .resolve(&scene)?;
     frame_path(&a.out, first)?;
     let all: Vec<u32> = (first..=last).collect();
     if a.sheet_only {
@@ -113,10 +111,6 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
             write_sheet(&a, &all)?;
         }
         return Ok(());
-    }
-    let mut spec = FrameSpec::from_scene(&scene);
-    if let Some((w, h)) = a.size {
-        (spec.width, spec.height) = (w, h);
     }
     let cache = Cache::locate(a.cache.as_deref());
     let bar = forestcl::progress::bar_on(root, 1, "bake");

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use clap::Args;
 use forestcl::bake::{bake, plan, preview::write_preview, BakeInput};
-use forestcl::config::Config;
+use forestcl::config::BakeSettings;
 use forestcl::kernels::runtime;
 use forestcl::pipeline::{scene_bakes, Cache};
 use forestcl::solve::{Backend, TimeStepping};
@@ -37,15 +37,7 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     if let Some(scene) = a.scene.clone() {
         return super::ranks::with_ranks(|comm| bake_scene(&scene, &a, comm));
     }
-    let mut cfg = match &a.config {
-        Some(p) => Config::load(p)?,
-        None => Config::default(),
-    };
-    if let Some(n) = a.size {
-        cfg.bake.size = n;
-    }
-    let settings = cfg.bake;
-    settings.validate()?;
+    let settings = BakeSettings::requested(a.config.as_deref(), a.size)?;
     let input = BakeInput::crown(settings.size);
     let p = plan(&settings);
     let units = p.solutions.len() * p.bands;

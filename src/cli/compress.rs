@@ -10,6 +10,7 @@ use forestcl::config::CompressMode;
 use forestcl::render::compression_report::{sweep, write, PAPER_RMSE};
 use forestcl::render::job::{prepare, tiles};
 use forestcl::render::output::write_png;
+use forestcl::render::request::FrameRequest;
 use forestcl::scene::Scene;
 
 #[derive(Args)]
@@ -28,7 +29,7 @@ pub struct CompressReportArgs {
     )]
     thresholds: Vec<f32>,
     /// Coefficient precision for the sweep: f16 or f32.
-    #[arg(long, default_value = "f16", value_parser = parse_precision)]
+    #[arg(long, value_enum, default_value = "f16")]
     precision: Precision,
     /// Image size, e.g. 512x512 (default: the scene's).
     #[arg(long, value_parser = super::render::parse_size)]
@@ -44,19 +45,8 @@ pub struct CompressReportArgs {
     cache: Option<PathBuf>,
 }
 
-fn parse_precision(s: &str) -> Result<Precision, String> {
-    match s {
-        "f16" => Ok(Precision::F16),
-        "f32" => Ok(Precision::F32),
-        _ => Err(format!("expected f16 or f32, got {s:?}")),
-    }
-}
-
 pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
-    let mut scene = match &a.scene {
-        Some(p) => Scene::load(p)?,
-        None => Scene::builtin()?,
-    };
+    let mut scene = Scene::load_or_builtin(a.scene.as_deref())?;
     for &t in &a.thresholds {
         anyhow::ensure!(
             t.is_finite() && (0.0..1.0).contains(&t),
@@ -66,7 +56,12 @@ pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
     anyhow::ensure!(a.repeat >= 1, "invalid --repeat 0");
     // The sweep compresses the plain bakes itself.
     scene.config.compression.mode = CompressMode::Off;
-    let spec = super::render::frame_spec(&scene, 1, a.size, None, a.sun)?;
+    let spec = FrameRequest {
+        size: a.size,
+        sun: a.sun,
+        ..Default::default()
+    }
+    .resolve(&scene)?;
     let cache = forestcl::pipeline::Cache::locate(a.cache.as_deref());
     println!(
         "{}; {} renders per measurement",

@@ -9,9 +9,10 @@ use clap::{Args, Subcommand};
 use forestcl::io::npy::write_f32;
 use forestcl::io::srgb::luminance;
 use forestcl::pipeline::Cache;
-use forestcl::render::job::{prepare, tiles, FrameSpec};
+use forestcl::render::job::{prepare, tiles};
 use forestcl::render::layout::{CH_INDIRECT, CH_INSTANCE, SHADE_CHANNELS};
 use forestcl::render::output::{to_png, write_exr};
+use forestcl::render::request::FrameRequest;
 use forestcl::scene::Scene;
 
 #[derive(Subcommand)]
@@ -51,11 +52,9 @@ pub struct CompareArgs {
     cache: Option<PathBuf>,
 }
 
+/// The scene, with the global grid on whatever its `[lighting]` says.
 fn load(p: &Option<PathBuf>) -> anyhow::Result<Scene> {
-    let mut s = match p {
-        Some(p) => Scene::load(p)?,
-        None => Scene::builtin()?,
-    };
+    let mut s = Scene::load_or_builtin(p.as_deref())?;
     s.config.lighting.global = Some(true);
     Ok(s)
 }
@@ -115,13 +114,12 @@ fn grid(a: GridArgs) -> anyhow::Result<()> {
 
 fn compare(a: CompareArgs) -> anyhow::Result<()> {
     let scene = load(&a.scene)?;
-    let mut spec = FrameSpec::from_scene(&scene);
-    if let Some((w, h)) = a.size {
-        (spec.width, spec.height) = (w, h);
+    let spec = FrameRequest {
+        size: a.size,
+        sun: a.sun,
+        ..Default::default()
     }
-    if let Some((az, el)) = a.sun {
-        (spec.sun_azimuth, spec.sun_elevation) = (az, el);
-    }
+    .resolve(&scene)?;
     let cache = Cache::locate(a.cache.as_deref());
     let bar = forestcl::progress::bar(1, "bake");
     let prep = prepare(scene, &cache.dir, |m, done, total| {
@@ -149,12 +147,12 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
     write_exr(
         &a.out.with_extension("local.exr"),
         &local,
-        &["indirect".into()],
+        &[forestcl::config::Layer::Indirect],
     )?;
     write_exr(
         &a.out.with_extension("global.exr"),
         &global,
-        &["indirect".into()],
+        &[forestcl::config::Layer::Indirect],
     )?;
     // Mean indirect light (luminance) per instance, over the pixels showing it.
     let n = prep.scene().instances.len();

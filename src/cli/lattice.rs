@@ -29,12 +29,6 @@ enum BoundaryKind {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
-enum BackendKind {
-    Opencl,
-    Reference,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
 enum Start {
     /// Nothing inside the lattice at t = 0 (the literal time evolution).
     Zero,
@@ -58,7 +52,7 @@ pub struct RunArgs {
     /// Uniform density nu in [0, 1].
     #[arg(long, default_value_t = 1.0)]
     nu: f64,
-    #[arg(long, default_value = "absorbing", value_parser = parse_transport)]
+    #[arg(long, value_enum, default_value = "absorbing")]
     transport: Transport,
     /// point (f_i = w_i at the centre), ambient (boundary all ones) or beam:J (boundary
     /// f_i = delta_iJ, J = 1..18).
@@ -80,7 +74,7 @@ pub struct RunArgs {
     #[arg(long, value_enum, default_value = "zero")]
     start: Start,
     #[arg(long, value_enum, default_value = "opencl")]
-    backend: BackendKind,
+    backend: Backend,
     /// Total density rho = sum of all 19 f_i, float32 .npy of shape (N, N, N) indexed [x, y, z].
     #[arg(long)]
     out: Option<PathBuf>,
@@ -88,10 +82,6 @@ pub struct RunArgs {
     /// an SVG plot beside it).
     #[arg(long)]
     report: Option<PathBuf>,
-}
-
-fn parse_transport(s: &str) -> Result<Transport, String> {
-    s.parse().map_err(|e: forestcl::Error| e.to_string())
 }
 
 #[derive(Args)]
@@ -172,10 +162,7 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
     if let (Start::Uncollided, Some(bc)) = (a.start, boundary.values()) {
         initial = uncollided_start(dims, &nu, medium.sigma_t(), bc);
     }
-    let backend = match a.backend {
-        BackendKind::Opencl => Backend::OpenCl,
-        BackendKind::Reference => Backend::Reference,
-    };
+    let backend = a.backend;
     let problem = Problem::new(dims, nu, omega, boundary, initial);
 
     if let Some(csv) = &a.report {

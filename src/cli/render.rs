@@ -5,13 +5,15 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
+use forestcl::config::Layer;
 use forestcl::dist::bake::runner;
 use forestcl::dist::tiles::{render_frame, Schedule};
 use forestcl::dist::Comm;
 use forestcl::pipeline::Cache;
 use forestcl::render::job::{prepare_with, tiles, FrameSpec};
 use forestcl::render::output::{write_exr, write_png};
-use forestcl::scene::{Scene, LAYERS};
+use forestcl::render::request::FrameRequest;
+use forestcl::scene::Scene;
 
 #[derive(Args)]
 pub struct RenderArgs {
@@ -30,8 +32,8 @@ pub struct RenderArgs {
     #[arg(short, long)]
     pub out: Option<PathBuf>,
     /// Extra EXR layers, comma-separated: direct, indirect, depth, normal.
-    #[arg(long, value_delimiter = ',')]
-    pub layers: Option<Vec<String>>,
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub layers: Option<Vec<Layer>>,
     /// Bake cache folder (default: $FORESTCL_CACHE, else ~/.cache/forestcl).
     #[arg(long)]
     pub cache: Option<PathBuf>,
@@ -43,11 +45,11 @@ pub struct RenderArgs {
     pub seed: u64,
     /// The coarse global grid for plant-plant occlusion: on or off (default: the scene's
     /// [lighting] global, else on when instances are close enough to shade each other).
-    #[arg(long, value_parser = ["on", "off"])]
-    pub global: Option<String>,
+    #[arg(long, value_enum)]
+    pub global: Option<OnOff>,
     /// Compress the bakes on the device: auto (when they exceed [compression] budget_mb),
     /// on or off (default: the scene's [compression] mode, else auto).
-    #[arg(long)]
+    #[arg(long, value_enum)]
     pub compress: Option<forestcl::config::CompressMode>,
     /// Skip the PNG preview.
     #[arg(long)]
@@ -58,8 +60,15 @@ pub struct RenderArgs {
     /// How tiles are shared among MPI ranks: static (interleaved; the default, measured faster
     /// here: docs/distributed.md) or dynamic (handed out by rank 0). Without mpirun there is
     /// one rank.
-    #[arg(long, default_value = "static")]
+    #[arg(long, value_enum, default_value = "static")]
     pub schedule: Schedule,
+}
+
+/// A switch on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
 }
 
 pub fn parse_pair<T: std::str::FromStr>(s: &str) -> Result<(T, T), String> {
@@ -81,38 +90,9 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let p = |v: &str| {
         v.trim()
             .parse::<u32>()
-            .ok()
-            .filter(|&n| (1..=16384).contains(&n))
-            .ok_or_else(|| format!("{v:?} is not a size in 1..16384"))
+            .map_err(|_| format!("{v:?} is not a whole number of pixels"))
     };
     Ok((p(a)?, p(b)?))
-}
-
-/// The scene's frame with the command line's overrides, checked.
-pub fn frame_spec(
-    scene: &Scene,
-    seed: u64,
-    size: Option<(u32, u32)>,
-    spp: Option<u32>,
-    sun: Option<(f64, f64)>,
-) -> anyhow::Result<FrameSpec> {
-    let mut spec = FrameSpec::from_scene(scene);
-    spec.seed = seed;
-    if let Some((w, h)) = size {
-        (spec.width, spec.height) = (w, h);
-    }
-    if let Some(s) = spp {
-        anyhow::ensure!(matches!(s, 1 | 4), "invalid --spp {s}: must be 1 or 4");
-        spec.spp = s;
-    }
-    if let Some((az, el)) = sun {
-        anyhow::ensure!(
-            az.is_finite() && (-90.0..=90.0).contains(&el),
-            "invalid --sun {az},{el}: elevation must lie in [-90, 90]"
-        );
-        (spec.sun_azimuth, spec.sun_elevation) = (az, el);
-    }
-    Ok(spec)
 }
 
 /// "SCENE: M models, I instances; WxH at S spp, sun azimuth A elevation E".
@@ -137,29 +117,27 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
 fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     let t_all = Instant::now();
     let root = comm.is_root();
-    let mut scene = match &a.scene {
-        Some(p) => Scene::load(p)?,
-        None => Scene::builtin()?,
-    };
-    if let Some(g) = &a.global {
-        scene.config.lighting.global = Some(g == "on");
+    let mut scene = Scene::load_or_builtin(a.scene.as_deref())?;
+    if let Some(g) = a.global {
+        scene.config.lighting.global = Some(g == OnOff::On);
     }
     if let Some(m) = a.compress {
         scene.config.compression.mode = m;
     }
-    let spec = frame_spec(&scene, a.seed, a.size, a.spp, a.sun)?;
-    anyhow::ensure!(a.tile >= 8, "invalid --tile {}: at least 8 pixels", a.tile);
+    let request = FrameRequest {
+        size: a.size,
+        spp: a.spp,
+        sun: a.sun,
+        seed: Some(a.seed),
+        tile: Some(a.tile),
+    };
+    let spec = request.resolve(&scene)?;
+    let tile = request.tile()?;
+    anyhow::ensure!(a.repeat >= 1, "invalid --repeat 0: at least 1");
     let layers = a
         .layers
         .clone()
         .unwrap_or_else(|| scene.config.output.layers.clone());
-    for l in &layers {
-        anyhow::ensure!(
-            LAYERS.contains(&l.as_str()),
-            "unknown layer {l:?}: known layers are {}",
-            LAYERS.join(", ")
-        );
-    }
     let out = a
         .out
         .clone()
@@ -213,13 +191,13 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
             }
         }
     }
-    let list = tiles(spec.width, spec.height, a.tile);
+    let list = tiles(spec.width, spec.height, tile);
     let bar = forestcl::progress::bar_on(root, list.len() as u64, "render");
     // With --repeat K the frame is rendered K times (same image) and the median time reported:
     // the first render of a process also compiles kernels for new work sizes.
     let mut times = Vec::new();
     let mut last = None;
-    for _ in 0..a.repeat.max(1) {
+    for _ in 0..a.repeat {
         bar.set_position(0);
         let t = Instant::now();
         last = render_frame(comm, &mut prep, &spec, &list, a.schedule, &mut |_| {

@@ -25,10 +25,7 @@ pub struct CheckArgs {
 pub fn run(c: SceneCommand) -> anyhow::Result<()> {
     let SceneCommand::Check(a) = c;
     let t = std::time::Instant::now();
-    let scene = match &a.file {
-        Some(p) => Scene::load(p)?,
-        None => Scene::builtin()?,
-    };
+    let scene = Scene::load_or_builtin(a.file.as_deref())?;
     let load_s = t.elapsed().as_secs_f64();
     let s = summarize(&scene)?;
     if a.json {

@@ -3,19 +3,13 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 use forestcl::config::ModelDef;
 use forestcl::io::{atomic::write_atomic, npy::write_f32};
 use forestcl::scene::model::load_model;
 use forestcl::scene::obj::UpAxis;
 use forestcl::scene::optics::{default_bands, mix};
 use forestcl::voxels::voxelize::voxelize;
-
-#[derive(Clone, Copy, ValueEnum)]
-enum Up {
-    Y,
-    Z,
-}
 
 #[derive(Args)]
 pub struct VoxelizeArgs {
@@ -33,7 +27,7 @@ pub struct VoxelizeArgs {
     size: usize,
     /// The model's up axis.
     #[arg(long, value_enum, default_value = "y")]
-    up: Up,
+    up: UpAxis,
     /// Model units to metres.
     #[arg(long, default_value_t = 1.0)]
     scale: f64,
@@ -47,10 +41,7 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
     if !(a.scale > 0.0 && a.scale.is_finite()) {
         anyhow::bail!("invalid --scale {}: must be a positive number", a.scale);
     }
-    let up = match a.up {
-        Up::Y => UpAxis::Y,
-        Up::Z => UpAxis::Z,
-    };
+    let up = a.up;
     let def = ModelDef {
         name: "model".into(),
         obj: a.model.clone(),

@@ -25,7 +25,7 @@ pub const NOT_STORED: u32 = u32::MAX;
 pub const ENTRY_WORDS: usize = 3;
 
 /// How kept coefficients are stored.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
     /// IEEE half: 2 bytes, 11 significant bits (relative error <= 2^-11); magnitudes below

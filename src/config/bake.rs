@@ -85,6 +85,20 @@ impl Default for BakeSettings {
 }
 
 impl BakeSettings {
+    /// What `forestcl bake` asks for: the `[bake]` table of `config` (defaults without one)
+    /// with the lattice size overridden by `size`, checked.
+    pub fn requested(config: Option<&std::path::Path>, size: Option<usize>) -> Result<Self> {
+        let mut s = match config {
+            Some(p) => super::Config::load(p)?.bake,
+            None => BakeSettings::default(),
+        };
+        if let Some(n) = size {
+            s.size = n;
+        }
+        s.validate()?;
+        Ok(s)
+    }
+
     pub fn validate(&self) -> Result<()> {
         Dims::cube(self.size)?;
         if self.bands.is_empty() {

@@ -6,7 +6,7 @@ use crate::compress::{Codec, Precision};
 use crate::error::{Error, Result};
 
 /// When the bakes are compressed.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum CompressMode {
     /// Only when the scene's bakes would exceed `budget_mb` (the default).
@@ -16,18 +16,6 @@ pub enum CompressMode {
     On,
     /// Never.
     Off,
-}
-
-impl std::str::FromStr for CompressMode {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "auto" => Ok(CompressMode::Auto),
-            "on" => Ok(CompressMode::On),
-            "off" => Ok(CompressMode::Off),
-            _ => Err(format!("expected auto, on or off, got {s:?}")),
-        }
-    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

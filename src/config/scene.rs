@@ -307,7 +307,21 @@ pub struct OutputDef {
     /// EXR path, relative to the scene file. Default "forestcl.exr".
     pub path: PathBuf,
     /// Extra EXR layers: direct, indirect, depth, normal. Default none.
-    pub layers: Vec<String>,
+    pub layers: Vec<Layer>,
+}
+
+/// An extra EXR layer beside the beauty RGBA.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Layer {
+    /// Sunlight at the first hit (`direct.RGB`, half).
+    Direct,
+    /// Baked indirect light (`indirect.RGB`, half).
+    Indirect,
+    /// Distance along the ray (`depth.Z`, f32).
+    Depth,
+    /// World-space normal (`normal.XYZ`, f32).
+    Normal,
 }
 
 impl Default for OutputDef {

@@ -10,21 +10,13 @@ use crate::render::camera::Tile;
 use crate::render::frame::{Pixels, Timing};
 use crate::render::job::{FrameSpec, Prepared};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How tiles are shared among ranks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Schedule {
+    /// Interleaved, fixed ahead.
     Static,
+    /// Handed out by rank 0.
     Dynamic,
-}
-
-impl std::str::FromStr for Schedule {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "static" => Ok(Schedule::Static),
-            "dynamic" => Ok(Schedule::Dynamic),
-            _ => Err(format!("unknown schedule {s:?}: static or dynamic")),
-        }
-    }
 }
 
 const DONE: u32 = u32::MAX;

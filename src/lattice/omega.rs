@@ -8,7 +8,9 @@ use super::d3q19::{cosine, OPP, Q, W};
 use crate::error::{Error, Result};
 
 /// How the rest direction `f_0` treats absorbed photons.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Transport {
     /// Literal to the paper: `Omega_i0 = w_i`, so what `f_0` absorbed is re-emitted

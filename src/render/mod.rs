@@ -11,4 +11,5 @@ pub mod layout;
 pub mod lighting;
 pub mod output;
 pub mod probe;
+pub mod request;
 pub mod tracer;

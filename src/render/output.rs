@@ -8,19 +8,32 @@ use exr::prelude::*;
 
 use super::frame::Pixels;
 use super::layout::{CH_DEPTH, CH_DIRECT, CH_INDIRECT, CH_NORMAL, SHADE_CHANNELS};
+use crate::config::Layer as OutLayer;
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
 use crate::io::srgb::srgb;
 
-/// (layer, channel names, first pixel channel, half precision).
-const LAYERS: [(&str, [&str; 3], usize, bool); 4] = [
-    ("direct", ["R", "G", "B"], CH_DIRECT, true),
-    ("indirect", ["R", "G", "B"], CH_INDIRECT, true),
-    ("depth", ["Z", "", ""], CH_DEPTH, false),
-    ("normal", ["X", "Y", "Z"], CH_NORMAL, false),
+/// (layer, its name, channel names, first pixel channel, half precision).
+const LAYERS: [(OutLayer, &str, [&str; 3], usize, bool); 4] = [
+    (OutLayer::Direct, "direct", ["R", "G", "B"], CH_DIRECT, true),
+    (
+        OutLayer::Indirect,
+        "indirect",
+        ["R", "G", "B"],
+        CH_INDIRECT,
+        true,
+    ),
+    (OutLayer::Depth, "depth", ["Z", "", ""], CH_DEPTH, false),
+    (
+        OutLayer::Normal,
+        "normal",
+        ["X", "Y", "Z"],
+        CH_NORMAL,
+        false,
+    ),
 ];
 
-pub fn write_exr(path: &Path, px: &Pixels, layers: &[String]) -> Result<()> {
+pub fn write_exr(path: &Path, px: &Pixels, layers: &[OutLayer]) -> Result<()> {
     let size = Vec2(px.w as usize, px.h as usize);
     let n = size.area();
     let plane =
@@ -31,8 +44,8 @@ pub fn write_exr(path: &Path, px: &Pixels, layers: &[String]) -> Result<()> {
         .enumerate()
         .map(|(c, name)| AnyChannel::new(*name, half(c)))
         .collect();
-    for (layer, names, first, is_half) in LAYERS {
-        if !layers.iter().any(|l| l == layer) {
+    for (l, layer, names, first, is_half) in LAYERS {
+        if !layers.contains(&l) {
             continue;
         }
         for (k, name) in names.iter().enumerate().filter(|(_, n)| !n.is_empty()) {

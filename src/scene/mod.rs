@@ -24,9 +24,6 @@ use optics::{area_weighted, with_leaf_optics};
 /// no scene is given.
 pub const BUILTIN: &str = include_str!("../../scenes/default.toml");
 
-/// Extra EXR layers a scene may ask for.
-pub const LAYERS: [&str; 4] = ["direct", "indirect", "depth", "normal"];
-
 /// One placed copy of a model.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Placement {
@@ -85,6 +82,15 @@ impl Scene {
         let path = Path::new("<built-in default scene>");
         let config = Config::parse(BUILTIN, path)?;
         Self::from_config(config, "built-in default", Path::new(".")).map_err(|e| in_file(path, e))
+    }
+
+    /// The scene at `path`, or the built-in default without one: what every command that
+    /// takes an optional SCENE loads.
+    pub fn load_or_builtin(path: Option<&Path>) -> Result<Self> {
+        match path {
+            Some(p) => Self::load(p),
+            None => Self::builtin(),
+        }
     }
 
     pub fn from_config(config: Config, source: &str, dir: &Path) -> Result<Self> {
@@ -375,15 +381,6 @@ fn validate(c: &Config) -> Result<()> {
     }
     if !matches!(o.spp, 1 | 4) {
         return Err(Error::invalid("output.spp", o.spp, "must be 1 or 4"));
-    }
-    for l in &o.layers {
-        if !LAYERS.contains(&l.as_str()) {
-            return Err(Error::invalid(
-                "output.layers",
-                format!("{l:?}"),
-                &format!("known layers: {}", LAYERS.join(", ")),
-            ));
-        }
     }
     Ok(())
 }

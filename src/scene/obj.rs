@@ -18,7 +18,9 @@ use crate::error::{Error, Result};
 use crate::voxels::mesh::Mesh;
 
 /// Which model axis points up; lattices and scenes are z-up.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum UpAxis {
     Y,

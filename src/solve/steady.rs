@@ -57,9 +57,12 @@ pub trait SteadySolver {
 }
 
 /// Which stepper runs the update.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Backend {
+    /// The OpenCL kernels.
+    #[value(name = "opencl")]
     OpenCl,
+    /// The plain-Rust reference (slow; for checking).
     Reference,
 }
 
