@@ -16,8 +16,8 @@ use std::path::Path;
 use common::stream_triad;
 use forestcl::compress::{Codec, Precision};
 use forestcl::config::CompressMode;
-use forestcl::render::compression_report::{sweep, write, PAPER_RMSE};
 use forestcl::render::job::prepare;
+use forestcl::report::compression::{sweep, write, PAPER_RMSE};
 
 fn main() {
     let size: usize = std::env::var("FORESTCL_BENCH_SIZE")

@@ -145,7 +145,7 @@ fn main() {
     .unwrap();
     let tris = prep.scene().models[0].geometry.mesh.triangles.len();
     println!(
-        "single catalpa: {tris} triangles; device {}; machine: triad {:.1} GB/s, 2 cores (FP32 peak ~220 GFLOP/s with the 256-bit vectors PoCL emits, notes/platform.md)",
+        "single catalpa: {tris} triangles; device {}; machine: triad {:.1} GB/s, 2 cores (FP32 peak ~220 GFLOP/s with the 256-bit vectors PoCL emits, docs/platform.md)",
         forestcl::kernels::runtime().unwrap().info.name,
         stream_triad()
     );

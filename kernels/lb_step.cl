@@ -28,7 +28,7 @@ inline __attribute__((always_inline)) void lb_emit_wrapped(global float *restric
 }
 
 /* Fixed boundary: one work-item updates LB_LANES consecutive nodes along x as float8, so the
- * code is vector code whatever PoCL's work-item vectoriser decides (notes/platform.md). Rows are
+ * code is vector code whatever PoCL's work-item vectoriser decides (docs/platform.md). Rows are
  * padded to whole groups of lanes; padding lanes hold nu = 0 and push only into the ghost
  * shell or onto the boundary face x = nx - 1, which lb_hold_faces() rewrites. */
 #if LB_LANES != 8

@@ -1,6 +1,6 @@
 /* Packet ray tracing: each work-item traces 8 rays as float8 lanes through the TLAS and the
  * instances' BLASes (BVH2, obvhs layout), so traversal is vector code whatever PoCL's
- * work-item vectoriser does with loops (notes/platform.md). A node is entered when any active
+ * work-item vectoriser does with loops (docs/platform.md). A node is entered when any active
  * lane hits its box; the packet descends into the child nearer to the first active lane.
  *
  * Rays (SoA, n a multiple of 8): rays[c * n + i] for c = ox, oy, oz, dx, dy, dz, tmax; a ray with

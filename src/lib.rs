@@ -50,6 +50,7 @@ pub mod pipeline;
 pub mod progress;
 pub mod random;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod solve;
 pub mod voxels;

@@ -2,18 +2,9 @@
 //! that leave no partial output behind.
 
 mod common;
-use common::text;
+use common::{forestcl, text};
 
-use std::path::Path;
-use std::process::{Command, Output};
-
-fn forestcl(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_forestcl"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run forestcl")
-}
+use std::process::Command;
 
 #[test]
 fn info_lists_the_pocl_device() {

@@ -3,6 +3,9 @@
 //! renderer at threshold 0 equals the uncompressed render, a lossy one stays close; and the
 //! memory budget decides what is compressed.
 
+mod common;
+use common::{forestcl, text};
+
 use std::path::Path;
 
 use forestcl::bake::{bake, Bake, BakeInput};
@@ -325,13 +328,7 @@ fn the_budget_decides_what_is_compressed() {
 fn compress_report_sweeps_monotonically_and_refuses_bad_thresholds() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("s.toml"), TREE).unwrap();
-    let run = |args: &[&str]| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
-            .args(args)
-            .current_dir(dir.path())
-            .output()
-            .unwrap()
-    };
+    let run = |args: &[&str]| forestcl(args, dir.path());
     let o = run(&[
         "compress-report",
         "s.toml",
@@ -346,11 +343,7 @@ fn compress_report_sweeps_monotonically_and_refuses_bad_thresholds() {
         "--thresholds",
         "0,0.01,0.05,0.2",
     ]);
-    let t = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let t = text(&o);
     assert!(o.status.success(), "{t}");
     assert!(t.contains("highest ratio at image RMSE"), "{t}");
     let csv = std::fs::read_to_string(dir.path().join("rep/compression.csv")).unwrap();
@@ -408,16 +401,8 @@ fn compress_report_sweeps_monotonically_and_refuses_bad_thresholds() {
 fn bake_fills_the_cache_with_the_compressed_bakes_renders_will_use() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("s.toml"), with("mode = \"on\"")).unwrap();
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
-        .args(["bake", "s.toml", "--cache", "c"])
-        .current_dir(dir.path())
-        .output()
-        .unwrap();
-    let t = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let o = forestcl(&["bake", "s.toml", "--cache", "c"], dir.path());
+    let t = text(&o);
     assert!(
         o.status.success() && t.contains("compression: 1 of 1 models"),
         "{t}"

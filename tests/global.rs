@@ -3,6 +3,9 @@
 //! off, a tree on the far side of a neighbour from the sun loses indirect light (but keeps
 //! some), and moving the sun to the other side moves the loss to the other tree.
 
+mod common;
+use common::{forestcl, text};
+
 use std::path::Path;
 
 use forestcl::bake::{bake_quantity, BakeInput, Quantity};
@@ -179,19 +182,11 @@ fn a_neighbour_between_tree_and_sun_takes_indirect_light_and_follows_the_sun() {
 #[test]
 fn global_commands_write_the_pair_the_ratios_and_the_density() {
     let dir = tempfile::tempdir().unwrap();
-    let text = format!("{TREES}[[instance]]\nmodel = \"t\"\n[[instance]]\nmodel = \"t\"\nposition = [2.4, 0, 0]\n[camera]\nposition = [1.2, -10, 1.8]\nlook_at = [1.2, 0, 1.6]\nfov = 40.0\n[output]\nsize = [64, 40]\n");
-    std::fs::write(dir.path().join("s.toml"), text).unwrap();
+    let scene_text = format!("{TREES}[[instance]]\nmodel = \"t\"\n[[instance]]\nmodel = \"t\"\nposition = [2.4, 0, 0]\n[camera]\nposition = [1.2, -10, 1.8]\nlook_at = [1.2, 0, 1.6]\nfov = 40.0\n[output]\nsize = [64, 40]\n");
+    std::fs::write(dir.path().join("s.toml"), scene_text).unwrap();
     let run = |args: &[&str]| {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
-            .args(args)
-            .current_dir(dir.path())
-            .output()
-            .unwrap();
-        let t = format!(
-            "{}{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        );
+        let o = forestcl(args, dir.path());
+        let t = text(&o);
         assert!(o.status.success(), "{args:?}: {t}");
         t
     };

@@ -1,5 +1,5 @@
 #![allow(clippy::needless_range_loop)]
-//! The solver against exact answers (notes/lb-lighting.md), on PoCL.
+//! The solver against exact answers (docs/lighting-model.md), on PoCL.
 
 mod common;
 
@@ -24,7 +24,7 @@ fn msd(rho: &[f32], d: Dims) -> f64 {
 }
 
 /// Eq. (6): with g = 0, the seed variant and nu = 1, a point source spreads with
-/// D = (2/sigma_t - 1) / (4 (1 + sigma_a)). Exact MSDs after 100 steps on 129^3 from the notes.
+/// D = (2/sigma_t - 1) / (4 (1 + sigma_a)). Exact MSDs after 100 steps on 129^3 (docs/lighting-model.md).
 #[test]
 fn diffusion_limit_matches_eq6() {
     let d = Dims::cube(129).unwrap();
@@ -59,7 +59,7 @@ fn diffusion_limit_matches_eq6() {
     }
 }
 
-/// The true-sink variant spreads with D = (2 - sigma_a - sigma_t) / (4 sigma_s) (notes).
+/// The true-sink variant spreads with D = (2 - sigma_a - sigma_t) / (4 sigma_s) (docs/lighting-model.md).
 #[test]
 fn absorbing_variant_diffusion_constant() {
     let d = Dims::cube(97).unwrap();
@@ -172,7 +172,7 @@ fn empty_lattice_under_uniform_sky_is_uniform() {
 
 /// With no scattering, the absorbing variant's steady state is exactly the uncollided march:
 /// Beer-Lambert through a slab, for an axial and an oblique beam (oblique steps attenuate like
-/// axial ones: notes, defect 3).
+/// axial ones: docs/lighting-model.md, defect 3).
 #[test]
 fn beer_lambert_through_a_slab_matches_the_march() {
     let d = Dims::cube(16).unwrap();

@@ -2,6 +2,9 @@
 //! black without ambient light; rotating instance, sun and camera together changes nothing),
 //! tiling independence, the bake cache, and the command line with its EXR and PNG outputs.
 
+mod common;
+use common::{forestcl, text};
+
 use std::path::Path;
 
 use forestcl::config::Config;
@@ -174,8 +177,8 @@ fn render_command_writes_exr_layers_and_png() {
         tree(0.0, ([2.0, -6.0, 1.5], [0.0, 0.0, 1.0])),
     )
     .unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
-        .args([
+    let out = forestcl(
+        &[
             "render",
             "s.toml",
             "--size",
@@ -190,15 +193,10 @@ fn render_command_writes_exr_layers_and_png() {
             "depth,normal,indirect",
             "--cache",
             "c",
-        ])
-        .current_dir(dir.path())
-        .output()
-        .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
+        ],
+        dir.path(),
     );
+    let text = text(&out);
     assert!(out.status.success(), "{text}");
     assert!(
         text.contains("Mrays/s") && text.contains("trace") && text.contains("shade"),
@@ -236,13 +234,12 @@ fn render_command_writes_exr_layers_and_png() {
         .collect();
     assert_eq!(leftovers.len(), 2, "{leftovers:?}");
     // Bad input: a clear error and nothing written.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
-        .args([
+    let out = forestcl(
+        &[
             "render", "s.toml", "--spp", "3", "-o", "bad.exr", "--cache", "c",
-        ])
-        .current_dir(dir.path())
-        .output()
-        .unwrap();
+        ],
+        dir.path(),
+    );
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--spp"));
     assert!(!dir.path().join("bad.exr").exists());
 }

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use forestcl::config::Config;
-use forestcl::scene::check::summarize;
+use forestcl::report::scene_check::summarize;
 use forestcl::scene::Scene;
 use glam::DVec3;
 

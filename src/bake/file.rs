@@ -75,6 +75,11 @@ impl BakeHeader {
     pub fn payload_floats(&self) -> usize {
         self.solutions.len() * self.solved_bands * self.nodes()
     }
+
+    /// Bytes of the uncompressed payload.
+    pub fn payload_bytes(&self) -> usize {
+        4 * self.payload_floats()
+    }
 }
 
 pub fn write(path: &Path, header: &BakeHeader, payload: &[f32]) -> Result<()> {

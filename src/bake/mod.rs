@@ -4,7 +4,7 @@
 //! Stored quantity ("scattered density"): for B_j (j = 1..18), the sampled density (sum of the
 //! moving f_i, plus f_0 under `seed`) minus the uncollided beam along c_j. The renderer adds
 //! direct sunlight itself with shadow rays, so keeping the unscattered beam here would count it
-//! twice (notes, defect 5). For B_0 (ambient) the whole density is kept: no other term carries
+//! twice (docs/lighting-model.md, defect 5). For B_0 (ambient) the whole density is kept: no other term carries
 //! skylight. Tiny negative differences from f32 rounding are clamped to 0.
 //!
 //! Cells holding leaves and wood: each interaction meets wood with the node's wood share and
@@ -79,6 +79,18 @@ impl BakeInput {
 pub struct Plan {
     pub solutions: Vec<usize>,
     pub bands: usize,
+}
+
+impl Plan {
+    /// Stored fields: base solutions times solved bands.
+    pub fn fields(&self) -> usize {
+        self.solutions.len() * self.bands
+    }
+
+    /// Bytes of the bake on a lattice of `nodes` (f32 fields): the one bake-size formula.
+    pub fn bytes(&self, nodes: usize) -> usize {
+        4 * self.fields() * nodes
+    }
 }
 
 pub fn plan(settings: &BakeSettings) -> Plan {

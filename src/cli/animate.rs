@@ -125,12 +125,7 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
     let list = tiles(spec.width, spec.height, 64);
     let bar = forestcl::progress::bar_on(root, todo.len() as u64, "frames");
     let t = Instant::now();
-    let mine: Vec<u32> = todo
-        .iter()
-        .copied()
-        .skip(comm.rank)
-        .step_by(comm.size)
-        .collect();
+    let mine = forestcl::dist::frames::mine(&todo, comm);
     for n in &mine {
         let (az, el) = sun_at(&anim, *n);
         spec.sun_azimuth = az;

@@ -40,7 +40,7 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     let settings = BakeSettings::requested(a.config.as_deref(), a.size)?;
     let input = BakeInput::crown(settings.size);
     let p = plan(&settings);
-    let units = p.solutions.len() * p.bands;
+    let units = p.fields();
     let backend = if a.reference {
         Backend::Reference
     } else {

@@ -7,10 +7,10 @@ use std::path::PathBuf;
 use clap::Args;
 use forestcl::compress::{Codec, Precision};
 use forestcl::config::CompressMode;
-use forestcl::render::compression_report::{sweep, write, PAPER_RMSE};
 use forestcl::render::job::{prepare, tiles};
 use forestcl::render::output::write_png;
 use forestcl::render::request::FrameRequest;
+use forestcl::report::compression::{sweep, write, PAPER_RMSE};
 use forestcl::scene::Scene;
 
 #[derive(Args)]

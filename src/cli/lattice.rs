@@ -11,8 +11,9 @@ use forestcl::lattice::basis::select;
 use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{point_source, uniform, Boundary, Dims};
 use forestcl::lattice::omega::{Medium, Omega, Transport};
+use forestcl::report::convergence as report;
 use forestcl::solve::steady::{new_stepper, run_to_steady, Backend};
-use forestcl::solve::{report, uncollided::uncollided_start, Problem};
+use forestcl::solve::{uncollided::uncollided_start, Problem};
 
 #[derive(Subcommand)]
 pub enum LatticeCommand {

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
-use forestcl::scene::check::summarize;
+use forestcl::report::scene_check::summarize;
 use forestcl::scene::Scene;
 
 #[derive(Subcommand)]

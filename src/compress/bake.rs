@@ -267,7 +267,7 @@ impl CompressedBake {
 
     /// Bytes of the uncompressed bake.
     pub fn raw_bytes(&self) -> usize {
-        4 * self.header.payload_floats()
+        self.header.payload_bytes()
     }
 
     /// Error of the stored nodes against the bake they came from, over every field's nodes in

@@ -3,9 +3,17 @@
 //!
 //! Rules: every message is bytes with a tag; MPI is called from the main thread only (rayon
 //! and PoCL threads never touch it: `Threading::Funneled`); a failing rank calls MPI_Abort so
-//! no rank waits forever; only rank 0 writes outputs, to a temporary name renamed when complete.
+//! no rank waits forever. Who writes: a file every rank would write alike (a bake in the
+//! cache, a frame's image, a contact sheet) is written by rank 0 alone; animation frames are
+//! written by the rank that rendered them, each its own files. Every output goes to a
+//! temporary name and is renamed when complete.
+//!
+//! - bake.rs: bake units over ranks, assembled on rank 0 (and the runner choice);
+//! - tiles.rs: a frame's tiles over ranks, gathered on rank 0;
+//! - frames.rs: an animation's frames over ranks.
 
 pub mod bake;
+pub mod frames;
 pub mod tiles;
 
 use mpi::topology::{Communicator, SimpleCommunicator};

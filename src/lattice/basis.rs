@@ -55,7 +55,7 @@ pub struct Basis {
     pub weights: [f64; 3],
 }
 
-/// O(1) closed form (notes, "Base solutions and the basis polyhedron"). Equals the barycentric
+/// O(1) closed form (docs/lighting-model.md, "Base solutions and the basis polyhedron"). Equals the barycentric
 /// coordinates of the ray-face hit, normalised to sum 1.
 pub fn select(dir: [f64; 3]) -> Result<Basis> {
     if !dir.iter().all(|v| v.is_finite()) || dir.iter().all(|&v| v == 0.0) {

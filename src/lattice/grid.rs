@@ -4,7 +4,7 @@
 //! Compact layout (host side, .npy files): node `(x, y, z)` at `x + nx (y + ny z)`, x fastest.
 //! Direction fields are SoA: `f[i * nodes + n]`.
 //! Storage layout (device): one ghost node on every side, so that every real node reaches its 18
-//! neighbours by a constant linear offset with no bounds checks (notes/platform.md: this is
+//! neighbours by a constant linear offset with no bounds checks (docs/platform.md: this is
 //! what lets PoCL emit vector loads).
 
 use super::d3q19::{Q, W};
@@ -130,7 +130,7 @@ impl Boundary {
     }
 }
 
-/// Point source at the centre node: `f_i = w_i` (i = 1..18), `f_0 = 0` (notes, diffusion limit).
+/// Point source at the centre node: `f_i = w_i` (i = 1..18), `f_0 = 0` (docs/lighting-model.md, diffusion limit).
 pub fn point_source(dims: Dims) -> Vec<f32> {
     let n = dims.nodes();
     let mut f = vec![0.0f32; Q * n];

@@ -14,7 +14,7 @@ use crate::error::{Error, Result};
 #[serde(rename_all = "lowercase")]
 pub enum Transport {
     /// Literal to the paper: `Omega_i0 = w_i`, so what `f_0` absorbed is re-emitted
-    /// isotropically at the next step. Conserves photons even with `sigma_a > 0` (notes, defect 1).
+    /// isotropically at the next step. Conserves photons even with `sigma_a > 0` (docs/lighting-model.md, defect 1).
     Seed,
     /// A true sink: `Omega_i0 = 0`; `f_0` only records what was absorbed in the last step, and
     /// moving photons decay by `(1 - nu sigma_a)` per step. Leaves absorb 70-95 % of light.
@@ -151,7 +151,7 @@ impl Omega {
     }
 
     /// `I + nu Omega` has no negative entry iff `nu (sigma_t - sigma_s w_i pn_ii) <= 1` for all i
-    /// (notes, defect 2); off-diagonal entries are never negative.
+    /// (docs/lighting-model.md, defect 2); off-diagonal entries are never negative.
     pub fn check_positivity(&self, nu_max: f64) -> Result<()> {
         for i in 0..Q {
             let loss = -nu_max * self.m[i][i];
@@ -239,7 +239,7 @@ mod tests {
     }
 
     #[test]
-    fn discrete_mean_cosine_matches_the_notes() {
+    fn discrete_mean_cosine_matches_the_documented_values() {
         // Notes: g = 0.5 gives 0.585 (axial) / 0.500 (edge); g = 0.8: 0.959 / 0.917.
         for (g, ax, ed) in [
             (0.3, 0.321, 0.296),

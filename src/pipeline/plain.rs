@@ -41,7 +41,7 @@ impl BakeData {
     /// Bytes on the device.
     pub fn bytes(&self) -> usize {
         match self {
-            BakeData::Plain(b) => 4 * b.payload.len(),
+            BakeData::Plain(b) => b.header.payload_bytes(),
             BakeData::Compressed(c) => c.bytes(),
         }
     }

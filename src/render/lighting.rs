@@ -40,11 +40,6 @@ impl BakeSet {
             ..self
         }
     }
-
-    /// Bytes the bakes take on the device.
-    pub fn bytes(&self) -> usize {
-        4 * (self.payload.len() + self.ctable.len() + self.cvalues.len())
-    }
 }
 
 fn too_big(what: &str, n: usize) -> Error {

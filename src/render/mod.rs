@@ -3,7 +3,6 @@
 
 pub mod animation;
 pub mod camera;
-pub mod compression_report;
 pub mod frame;
 pub mod global;
 pub mod job;

@@ -2,7 +2,6 @@
 //! with ground, camera, sun and sky. A scene file is TOML (config::Config); [`Scene`] is the
 //! checked, resolved form the commands use.
 
-pub mod check;
 pub mod forest;
 pub mod model;
 pub mod obj;
@@ -143,15 +142,6 @@ impl Scene {
             models,
             instances,
         })
-    }
-
-    /// Unit vector toward the sun (compass azimuth, elevation above the horizon).
-    pub fn sun_direction(&self) -> DVec3 {
-        let (az, el) = (
-            self.config.sun.azimuth.to_radians(),
-            self.config.sun.elevation.to_radians(),
-        );
-        DVec3::new(az.sin() * el.cos(), az.cos() * el.cos(), el.sin())
     }
 
     /// World-space bounds of instance `i`.

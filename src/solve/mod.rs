@@ -1,13 +1,13 @@
 //! Lattice solves: the problem, the stepping back-ends (OpenCL kernel and plain-Rust
-//! reference), steady state behind the [`steady::SteadySolver`] interface, the uncollided beam
-//! and the error-against-run-time report.
+//! reference), steady state behind the [`steady::SteadySolver`] interface, the uncollided beam,
+//! and what the lattice kernels share with the host (layout.rs). The error-against-run-time
+//! report is in crate::report::convergence.
 
 pub mod inplace;
 pub mod layout;
 pub mod opencl;
 pub mod problem;
 pub mod reference;
-pub mod report;
 pub mod steady;
 pub mod stepper;
 pub mod uncollided;

@@ -232,7 +232,7 @@ pub(crate) fn lane_range(d: Dims, local: [usize; 3]) -> ([usize; 3], [usize; 3])
 }
 
 /// Work-group shape: a row of up to 256 nodes along x, then rows along y up to 512 work-items
-/// (notes/platform.md: 128-512 fastest; the benchmark measured 128 x 2 and 128 x 4 best at
+/// (docs/platform.md: 128-512 fastest; the benchmark measured 128 x 2 and 128 x 4 best at
 /// 128^3, docs/solver.md).
 pub(crate) fn default_local(nx: usize, ny: usize, max_wg: usize) -> [usize; 2] {
     let cap = max_wg.clamp(1, 512);

@@ -3,7 +3,7 @@
 //! scattering and re-emission switched off, found here in one march instead of a solve.
 //!
 //! Uses: the warm start of every base solution, and the part a bake subtracts so that the
-//! renderer's direct light (shadow rays toward the sun) is not counted twice (notes, defect 5).
+//! renderer's direct light (shadow rays toward the sun) is not counted twice (docs/lighting-model.md, defect 5).
 
 use crate::lattice::d3q19::{C, Q};
 use crate::lattice::grid::Dims;

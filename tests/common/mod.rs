@@ -47,6 +47,15 @@ pub fn rel_max_diff(a: &[f32], b: &[f32]) -> f64 {
     d / scale.max(f64::MIN_POSITIVE)
 }
 
+/// Runs the built `forestcl` in `dir` and waits for it.
+pub fn forestcl(args: &[&str], dir: &std::path::Path) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run forestcl")
+}
+
 /// A finished command's stdout and stderr together.
 pub fn text(o: &std::process::Output) -> String {
     format!(

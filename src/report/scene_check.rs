@@ -3,9 +3,9 @@
 
 use serde::Serialize;
 
-use super::Scene;
 use crate::bake::plan;
 use crate::lattice::d3q19::Q;
+use crate::scene::Scene;
 use crate::voxels::voxelize::LatticeFrame;
 
 #[derive(Clone, Debug, Serialize)]
@@ -84,7 +84,7 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
                 names.join(", ")
             ));
         }
-        let bake_bytes = (p.solutions.len() * p.bands * d.nodes() * 4) as u64;
+        let bake_bytes = p.bytes(d.nodes()) as u64;
         if bake_bytes > 2 << 30 {
             warnings.push(format!(
                 "model {:?}: its bake needs {:.1} GB; a smaller lattice (model.lattice) or compression would help",

@@ -5,12 +5,12 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use super::problem::Problem;
-use super::steady::{new_stepper, run_to_steady, Backend, SteadyState, TraceRow};
 use crate::config::SolverSettings;
 use crate::error::Result;
 use crate::io::atomic::write_atomic;
 use crate::io::svg::{log_plot, Series};
+use crate::solve::problem::Problem;
+use crate::solve::steady::{new_stepper, run_to_steady, Backend, SteadyState, TraceRow};
 
 /// The reference run's settings: 1000 x tighter tolerance, 4 x the step cap.
 pub fn reference_settings(s: &SolverSettings, problem: &Problem) -> SolverSettings {

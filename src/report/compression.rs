@@ -7,15 +7,15 @@ use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
 
-use super::camera::Tile;
-use super::job::{FrameSpec, Prepared};
-use super::lighting::bake_set;
 use crate::compress::bake::{bake_blocks, FieldError};
 use crate::compress::{Codec, CompressedBake};
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
 use crate::io::svg::{log_plot, Series};
 use crate::pipeline::BakeData;
+use crate::render::camera::Tile;
+use crate::render::job::{FrameSpec, Prepared};
+use crate::render::lighting::bake_set;
 
 /// The paper's image RMSE at 6.2 : 1.
 pub const PAPER_RMSE: f64 = 0.00843;
@@ -77,8 +77,8 @@ fn timed(p: &mut Prepared, f: &FrameSpec, tiles: &[Tile]) -> Result<(f64, f64, V
 /// frame and shade, and the per-pair frame ratio), and the images.
 fn interleaved(
     p: &mut Prepared,
-    plain: &super::lighting::BakeSet,
-    set: &super::lighting::BakeSet,
+    plain: &crate::render::lighting::BakeSet,
+    set: &crate::render::lighting::BakeSet,
     f: &FrameSpec,
     tiles: &[Tile],
     repeat: usize,
@@ -104,7 +104,7 @@ fn interleaved(
 /// RMSE of RGB between two images, of `map`ped values, over all pixels or (`plants`) those
 /// showing a plant in `b`.
 fn rgb_rmse(a: &[f32], b: &[f32], map: impl Fn(f32) -> f64, plants: bool) -> f64 {
-    use super::layout::{CH_INSTANCE, SHADE_CHANNELS};
+    use crate::render::layout::{CH_INSTANCE, SHADE_CHANNELS};
     let (mut s, mut n) = (0.0f64, 0usize);
     for (x, y) in a.chunks(SHADE_CHANNELS).zip(b.chunks(SHADE_CHANNELS)) {
         if plants && y[CH_INSTANCE] == 0.0 {
@@ -130,7 +130,7 @@ pub fn sweep(
     tiles: &[Tile],
     codecs: &[Codec],
     repeat: usize,
-    mut on_row: impl FnMut(&Row, &super::frame::Pixels),
+    mut on_row: impl FnMut(&Row, &crate::render::frame::Pixels),
 ) -> Result<Vec<Row>> {
     // Held aside while frames render (set_frame reads the bake set, not these).
     let bakes = p.take_bakes();
@@ -146,7 +146,7 @@ fn sweep_with(
     tiles: &[Tile],
     codecs: &[Codec],
     repeat: usize,
-    on_row: &mut dyn FnMut(&Row, &super::frame::Pixels),
+    on_row: &mut dyn FnMut(&Row, &crate::render::frame::Pixels),
 ) -> Result<Vec<Row>> {
     let mut plain = Vec::new();
     let mut blocks = Vec::new();
@@ -234,7 +234,7 @@ fn sweep_with(
             plain_shade_s,
             overhead,
         };
-        let img = super::frame::Pixels {
+        let img = crate::render::frame::Pixels {
             w: f.width,
             h: f.height,
             data: got,
