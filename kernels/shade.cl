@@ -13,6 +13,13 @@
  * output channels and the other RT_* constants come from the generated prelude
  * (src/render/layout.rs). */
 
+/* Output channels c, c + 1, c + 2 of a sample (channel-major, n samples per channel). */
+inline void rt_put3(global float *res, uint n, uint c, float3 v) {
+    res[c * n] = v.x;
+    res[(c + 1) * n] = v.y;
+    res[(c + 2) * n] = v.z;
+}
+
 inline float3 rt_ray_o(global const float *r, uint n, uint i) { return (float3)(r[i], r[n + i], r[2 * n + i]); }
 inline float3 rt_ray_d(global const float *r, uint n, uint i) { return (float3)(r[3 * n + i], r[4 * n + i], r[5 * n + i]); }
 
@@ -160,19 +167,11 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
         depth = t * length(d);
     }
     global float *res = out + i;
-    res[(RT_CH_RGB + 0) * n] = colour.x;
-    res[(RT_CH_RGB + 1) * n] = colour.y;
-    res[(RT_CH_RGB + 2) * n] = colour.z;
+    rt_put3(res, n, RT_CH_RGB, colour);
     res[RT_CH_ALPHA * n] = alpha;
-    res[(RT_CH_DIRECT + 0) * n] = direct.x;
-    res[(RT_CH_DIRECT + 1) * n] = direct.y;
-    res[(RT_CH_DIRECT + 2) * n] = direct.z;
-    res[(RT_CH_INDIRECT + 0) * n] = indirect.x;
-    res[(RT_CH_INDIRECT + 1) * n] = indirect.y;
-    res[(RT_CH_INDIRECT + 2) * n] = indirect.z;
+    rt_put3(res, n, RT_CH_DIRECT, direct);
+    rt_put3(res, n, RT_CH_INDIRECT, indirect);
     res[RT_CH_DEPTH * n] = depth;
-    res[(RT_CH_NORMAL + 0) * n] = nw.x;
-    res[(RT_CH_NORMAL + 1) * n] = nw.y;
-    res[(RT_CH_NORMAL + 2) * n] = nw.z;
+    rt_put3(res, n, RT_CH_NORMAL, nw);
     res[RT_CH_INSTANCE * n] = id;
 }

@@ -3,8 +3,10 @@
 //! forestcl: relighting forest scenes with lattice-Boltzmann global illumination, after
 //! J. E. Steele and R. Geist, "Relighting Forest Ecosystems", ISVC 2009.
 //!
-//! Pipeline, one module each: scene -> voxels -> lattice (model) -> solve -> bake, with OpenCL
-//! plumbing in `cl` and file formats in `io`.
+//! Pipeline, one module each: scene -> voxels -> lattice (model) -> solve -> bake (compress,
+//! global) -> pipeline (what a scene needs, cached) -> accel -> render -> report, with OpenCL
+//! plumbing in `cl` (the layers register their kernels in `kernels`), MPI in `dist` and file
+//! formats in `io`. docs/architecture.md draws it.
 //!
 //! Relighting blends three base solutions per sun direction. Which three, and with what
 //! weights, for sunlight travelling down and a little towards +x (the direction photons

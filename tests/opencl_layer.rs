@@ -36,15 +36,7 @@ fn build_failure_returns_the_log_naming_the_file() {
     }
 }
 
-const DENSITY: KernelSig = KernelSig {
-    name: "lb_density",
-    args: &[
-        ("f", "float*"),
-        ("rho", "float*"),
-        ("p", "LbParams*"),
-        ("first", "uint"),
-    ],
-};
+use forestcl::solve::opencl::DENSITY;
 
 #[test]
 fn kernel_signatures_are_checked() {

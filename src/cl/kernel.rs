@@ -17,6 +17,12 @@ pub struct KernelSig {
     pub args: &'static [(&'static str, &'static str)],
 }
 
+impl KernelSig {
+    pub const fn new(name: &'static str, args: &'static [(&'static str, &'static str)]) -> Self {
+        KernelSig { name, args }
+    }
+}
+
 /// A kernel whose signature was checked.
 pub struct CheckedKernel {
     pub kernel: Kernel,

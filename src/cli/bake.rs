@@ -125,10 +125,8 @@ fn bake_scene(
     let t = Instant::now();
     if root {
         println!(
-            "{}: {} models, {} instances; baking what the cache lacks on {} rank(s), cache {}",
-            scene.source,
-            scene.models.len(),
-            scene.instances.len(),
+            "{}; baking what the cache lacks on {} rank(s), cache {}",
+            scene.headline(),
             comm.size,
             cache.dir.display()
         );

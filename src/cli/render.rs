@@ -98,10 +98,8 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
 /// "SCENE: M models, I instances; WxH at S spp, sun azimuth A elevation E".
 pub fn frame_line(scene: &Scene, spec: &FrameSpec) -> String {
     format!(
-        "{}: {} models, {} instances; {}x{} at {} spp, sun azimuth {:.1} elevation {:.1}",
-        scene.source,
-        scene.models.len(),
-        scene.instances.len(),
+        "{}; {}x{} at {} spp, sun azimuth {:.1} elevation {:.1}",
+        scene.headline(),
         spec.width,
         spec.height,
         spec.spp,

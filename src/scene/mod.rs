@@ -83,6 +83,16 @@ impl Scene {
         Self::from_config(config, "built-in default", Path::new(".")).map_err(|e| in_file(path, e))
     }
 
+    /// "SOURCE: M models, I instances", for the commands' first line.
+    pub fn headline(&self) -> String {
+        format!(
+            "{}: {} models, {} instances",
+            self.source,
+            self.models.len(),
+            self.instances.len()
+        )
+    }
+
     /// The scene at `path`, or the built-in default without one: what every command that
     /// takes an optional SCENE loads.
     pub fn load_or_builtin(path: Option<&Path>) -> Result<Self> {

@@ -34,22 +34,10 @@ const MIXED_ARGS: &[(&str, &str)] = &[
     ("rho", "float*"),
     ("rho_first", "uint"),
 ];
-const EVEN: KernelSig = KernelSig {
-    name: "lb_aa_even",
-    args: STEP_ARGS,
-};
-const ODD: KernelSig = KernelSig {
-    name: "lb_aa_odd",
-    args: STEP_ARGS,
-};
-const EVEN_MIXED: KernelSig = KernelSig {
-    name: "lb_aa_even_mixed",
-    args: MIXED_ARGS,
-};
-const ODD_MIXED: KernelSig = KernelSig {
-    name: "lb_aa_odd_mixed",
-    args: MIXED_ARGS,
-};
+const EVEN: KernelSig = KernelSig::new("lb_aa_even", STEP_ARGS);
+const ODD: KernelSig = KernelSig::new("lb_aa_odd", STEP_ARGS);
+const EVEN_MIXED: KernelSig = KernelSig::new("lb_aa_even_mixed", MIXED_ARGS);
+const ODD_MIXED: KernelSig = KernelSig::new("lb_aa_odd_mixed", MIXED_ARGS);
 const HOLD: KernelSig = KernelSig {
     name: "lb_aa_hold",
     args: &[("a", "float*"), ("p", "LbParams*"), ("axis", "uint")],

@@ -23,18 +23,9 @@ const STEP_ARGS: &[(&str, &str)] = &[
     ("k", "float*"),
     ("p", "LbParams*"),
 ];
-const STEP_FIXED: KernelSig = KernelSig {
-    name: "lb_step_fixed",
-    args: STEP_ARGS,
-};
-const STEP_PERIODIC: KernelSig = KernelSig {
-    name: "lb_step_periodic",
-    args: STEP_ARGS,
-};
-const STEP_DENSE_FIXED: KernelSig = KernelSig {
-    name: "lb_step_dense_fixed",
-    args: STEP_ARGS,
-};
+const STEP_FIXED: KernelSig = KernelSig::new("lb_step_fixed", STEP_ARGS);
+const STEP_PERIODIC: KernelSig = KernelSig::new("lb_step_periodic", STEP_ARGS);
+const STEP_DENSE_FIXED: KernelSig = KernelSig::new("lb_step_dense_fixed", STEP_ARGS);
 
 /// How the kernel applies Omega.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -48,7 +39,7 @@ pub(crate) const HOLD: KernelSig = KernelSig {
     name: "lb_hold_faces",
     args: &[("g", "float*"), ("p", "LbParams*"), ("axis", "uint")],
 };
-pub(crate) const DENSITY: KernelSig = KernelSig {
+pub const DENSITY: KernelSig = KernelSig {
     name: "lb_density",
     args: &[
         ("f", "float*"),
