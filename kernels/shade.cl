@@ -30,6 +30,43 @@ inline float3 rt_normal(global const RtTri *tri, global const RtInstance *in) {
     return normalize(nw);
 }
 
+/* A fragment's material at a hit: diffuse and leaf-transmitted colour (textured; kt = 0 for
+ * bark), the specular lobe, whether it is a leaf, and the geometric normal turned toward the
+ * viewer (leaves are two-sided). Shared by rendering and the reference path tracer. */
+typedef struct {
+    float3 kd, kt, nw;
+    float4 ks;            /* specular rgb, w = Phong exponent */
+    int leaf;
+} RtSurface;
+
+inline RtSurface rt_surface(global const RtTri *tri, global const RtTriAttr *at, global const RtMaterial *mats,
+                            global const uint *texels, global const RtInstance *in, float u, float v, float3 d) {
+    RtSurface s;
+    global const RtMaterial *m = mats + at->material;
+    const float w = 1.0f - u - v;
+    const float2 uv = w * at->uv[0] + u * at->uv[1] + v * at->uv[2];
+    const float4 tex = (m->flags & RT_MAT_TEXTURE) ? rt_texel(m, texels, uv.x, uv.y) : (float4)(1.0f);
+    s.kd = m->kd.xyz * tex.xyz;
+    s.leaf = (m->flags & RT_MAT_LEAF) != 0;
+    s.kt = s.leaf ? m->kt.xyz * tex.xyz : (float3)(0.0f);
+    s.ks = m->ks;
+    s.nw = rt_normal(tri, in);
+    if (dot(s.nw, d) > 0.0f) s.nw = -s.nw;
+    return s;
+}
+
+/* Sunlight `sun` from direction l reflected toward -d, the direct layer's definition:
+ * kd (n.l) + ks (v.r)^s lit from the front, kt |n.l| through a leaf lit from behind. */
+inline float3 rt_sun_direct(const RtSurface *s, float3 l, float3 d, float3 sun) {
+    const float ndl = dot(s->nw, l);
+    if (ndl > 0.0f) {
+        const float3 r = 2.0f * ndl * s->nw - l;
+        const float spec = pow(max(dot(-d, r), 0.0f), s->ks.w);
+        return (s->kd * ndl + s->ks.xyz * spec) * sun;
+    }
+    return s->leaf ? s->kt * (-ndl) * sun : (float3)(0.0f);
+}
+
 /* Shadow rays toward the sun from each hit, offset off the surface on the sun's side. */
 kernel void rt_shadow_rays(global const float *restrict rays, const uint n, global const float *restrict hit_f,
                            global const uint *restrict hit_u, global const RtTri *restrict tris,
@@ -123,27 +160,12 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
     } else if (inst != RT_MISS) {
         const uint k = hit_u[n + i];
         global const RtTri *tri = tris + k;
-        global const RtTriAttr *at = attrs + k;
-        global const RtMaterial *m = mats + at->material;
         global const RtInstance *in = insts + inst;
-        const float u = hit_f[n + i], v = hit_f[2 * n + i], w = 1.0f - u - v;
-        const float2 uv = w * at->uv[0] + u * at->uv[1] + v * at->uv[2];
-        const float4 tex = (m->flags & RT_MAT_TEXTURE) ? rt_texel(m, texels, uv.x, uv.y) : (float4)(1.0f);
-        const float3 kd = m->kd.xyz * tex.xyz;
-        const int leaf = (m->flags & RT_MAT_LEAF) != 0;
-        const float3 kt = leaf ? m->kt.xyz * tex.xyz : (float3)(0.0f);
-        nw = rt_normal(tri, in);
-        if (dot(nw, d) > 0.0f) nw = -nw;  /* face the viewer: leaves are two-sided */
-        const float ndl = dot(nw, l);
-        if (sun) {
-            if (ndl > 0.0f) {
-                const float3 r = 2.0f * ndl * nw - l;
-                const float spec = pow(max(dot(-d, r), 0.0f), m->ks.w);
-                direct = (kd * ndl + m->ks.xyz * spec) * fr->sun_rgb.xyz;
-            } else if (leaf) {
-                direct = kt * (-ndl) * fr->sun_rgb.xyz;
-            }
-        }
+        const float u = hit_f[n + i], v = hit_f[2 * n + i];
+        const RtSurface sf = rt_surface(tri, attrs + k, mats, texels, in, u, v, d);
+        const float3 kd = sf.kd, kt = sf.kt;
+        nw = sf.nw;
+        if (sun) direct = rt_sun_direct(&sf, l, d, fr->sun_rgb.xyz);
         if (fr->flags & RT_FRAME_BAKED) {
             global const RtLight *li = lights + inst;
             global const RtBake *b = bakes + in->model;
