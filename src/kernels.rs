@@ -7,8 +7,8 @@ use crate::cl::runtime::shared;
 use crate::cl::Runtime;
 use crate::error::Result;
 
-/// Lattice update, ray tracing, compressed-bake constants, shading: later layers use what
-/// earlier ones define.
+/// Lattice update, ray tracing, compressed-bake constants, shading, reference path tracing:
+/// later layers use what earlier ones define.
 pub fn program() -> ProgramSpec {
     ProgramSpec {
         parts: vec![
@@ -16,6 +16,7 @@ pub fn program() -> ProgramSpec {
             crate::accel::layout::kernel_parts(),
             crate::compress::kernel_parts(),
             crate::render::layout::kernel_parts(),
+            crate::pathtrace::layout::kernel_parts(),
         ],
     }
 }

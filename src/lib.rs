@@ -48,6 +48,7 @@ pub mod global;
 pub mod io;
 pub mod kernels;
 pub mod lattice;
+pub mod pathtrace;
 pub mod pipeline;
 pub mod progress;
 pub mod random;

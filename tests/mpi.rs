@@ -121,6 +121,36 @@ fn one_two_and_three_ranks_give_identical_bakes_and_images() {
 }
 
 #[test]
+fn the_reference_is_the_same_on_one_and_two_ranks() {
+    let Some(dir) = with_scene() else { return };
+    for np in [1, 2] {
+        let out = format!("ref{np}.exr");
+        let args = [
+            "reference",
+            "s.toml",
+            "--spp",
+            "4",
+            "--checkpoint",
+            "2",
+            "--size",
+            "40x24",
+            "--tile",
+            "16",
+            "-o",
+            &out,
+        ];
+        let o = mpirun(dir.path(), np, &args, &[]);
+        assert!(o.status.success(), "reference on {np}: {}", text(&o));
+    }
+    let read = |p: &str| std::fs::read(dir.path().join(p)).unwrap();
+    assert!(
+        read("ref1.exr") == read("ref2.exr"),
+        "2 ranks differ from 1"
+    );
+    assert!(read("ref1.exr.state") == read("ref2.exr.state"));
+}
+
+#[test]
 fn a_failing_rank_ends_the_job_cleanly() {
     let Some(dir) = with_scene() else { return };
     let t = std::time::Instant::now();

@@ -8,6 +8,7 @@ mod info;
 mod lattice;
 mod plant;
 mod ranks;
+mod reference;
 mod render;
 mod scene;
 mod voxelize;
@@ -46,6 +47,9 @@ enum Command {
     Global(global::GlobalCommand),
     /// Render a sun animation along the scene's [animation] path (farm friendly).
     Animate(animate::AnimateArgs),
+    /// Reference path tracing of a scene: ground truth for the lattice lighting (EXR with
+    /// direct, indirect and standard-error layers; progressive and resumable).
+    Reference(reference::ReferenceArgs),
     /// Sweep the bake compression threshold: ratio, field and image RMSE, frame time (CSV, SVG).
     CompressReport(compress::CompressReportArgs),
     /// Scene files: check and summarise.
@@ -72,5 +76,6 @@ pub fn run() -> anyhow::Result<()> {
         Command::Global(c) => global::run(c),
         Command::Voxelize(a) => voxelize::run(a),
         Command::CompressReport(a) => compress::run(a),
+        Command::Reference(a) => reference::run_command(a),
     }
 }

@@ -26,6 +26,28 @@ pub fn sun_direction(az: f64, el: f64) -> DVec3 {
     DVec3::new(a.sin() * e.cos(), a.cos() * e.cos(), e.sin())
 }
 
+/// The frame's sun (direction toward it, w = 1 above the horizon; colour times intensity), sky
+/// colour and ground albedo (w = the ambient scale), without baked light or the global grid.
+pub fn frame_lights(scene: &Scene, f: &FrameSpec) -> RtFrame {
+    let c = &scene.config;
+    let to_sun = sun_direction(f.sun_azimuth, f.sun_elevation);
+    let sun_up = f.sun_elevation > 0.0;
+    let sun_rgb = c.sun.colour.map(|v| (v * c.sun.intensity) as f32);
+    let g = if c.ground.enabled {
+        c.ground.albedo
+    } else {
+        [0.0; 3]
+    };
+    let rgb = |v: [f64; 3], w: f32| [v[0] as f32, v[1] as f32, v[2] as f32, w];
+    RtFrame {
+        sun_dir: rgb(to_sun.to_array(), sun_up as u32 as f32),
+        sun_rgb: [sun_rgb[0], sun_rgb[1], sun_rgb[2], 0.0],
+        sky_rgb: rgb(c.sky.colour, 0.0),
+        ground_rgb: rgb(g, c.lighting.ambient as f32),
+        ..Default::default()
+    }
+}
+
 /// A scene ready to render: acceleration structures and bakes on the device.
 pub struct Prepared {
     scene: Scene,
@@ -212,33 +234,8 @@ impl Prepared {
         let c = &self.scene.config;
         let to_sun = sun_direction(f.sun_azimuth, f.sun_elevation);
         let sun_up = f.sun_elevation > 0.0;
-        let sun_rgb = c.sun.colour.map(|v| (v * c.sun.intensity) as f32);
-        let g = if c.ground.enabled {
-            c.ground.albedo
-        } else {
-            [0.0; 3]
-        };
         let (gslot, gw) = coarse_blend(to_sun, sun_up)?;
         let frame = RtFrame {
-            sun_dir: [
-                to_sun.x as f32,
-                to_sun.y as f32,
-                to_sun.z as f32,
-                sun_up as u32 as f32,
-            ],
-            sun_rgb: [sun_rgb[0], sun_rgb[1], sun_rgb[2], 0.0],
-            sky_rgb: [
-                c.sky.colour[0] as f32,
-                c.sky.colour[1] as f32,
-                c.sky.colour[2] as f32,
-                0.0,
-            ],
-            ground_rgb: [
-                g[0] as f32,
-                g[1] as f32,
-                g[2] as f32,
-                c.lighting.ambient as f32,
-            ],
             flags: if self.set.solutions.iter().any(|s| !s.is_empty()) {
                 FRAME_BAKED
             } else {
@@ -248,9 +245,9 @@ impl Prepared {
             } else {
                 0
             },
-            _pad: [0; 3],
             gslot,
             gw,
+            ..frame_lights(&self.scene, f)
         };
         let lights = instance_lights(&self.accel, &self.set, to_sun, sun_up, &c.lighting)?;
         self.renderer.set_frame(&frame, &lights)?;

@@ -34,6 +34,22 @@ const LAYERS: [(OutLayer, &str, [&str; 3], usize, bool); 4] = [
 ];
 
 pub fn write_exr(path: &Path, px: &Pixels, layers: &[OutLayer]) -> Result<()> {
+    write_exr_with(path, px, layers, &[])
+}
+
+/// A data layer beside the pixels' own: `name.CHANNEL` in f32, one plane per channel.
+pub struct ExtraLayer<'a> {
+    pub name: &'a str,
+    pub channels: Vec<(&'a str, Vec<f32>)>,
+}
+
+/// [`write_exr`] with extra f32 layers (e.g. the reference's standard error).
+pub fn write_exr_with(
+    path: &Path,
+    px: &Pixels,
+    layers: &[OutLayer],
+    extra: &[ExtraLayer],
+) -> Result<()> {
     let size = Vec2(px.w as usize, px.h as usize);
     let n = size.area();
     let plane =
@@ -60,6 +76,15 @@ pub fn write_exr(path: &Path, px: &Pixels, layers: &[OutLayer]) -> Result<()> {
                 )
             };
             channels.push(AnyChannel::new(format!("{layer}.{name}").as_str(), samples));
+        }
+    }
+    for e in extra {
+        for (name, plane) in &e.channels {
+            assert_eq!(plane.len(), n, "extra layer {}.{name}", e.name);
+            channels.push(AnyChannel::new(
+                format!("{}.{name}", e.name).as_str(),
+                FlatSamples::F32(plane.clone()),
+            ));
         }
     }
     let encoding = Encoding {

@@ -1,0 +1,165 @@
+//! `forestcl reference [SCENE] --spp N [--max-depth D] [--time SECONDS] -o ref.exr`: the
+//! reference path tracer (src/pathtrace), progressive and resumable, over MPI ranks under
+//! mpirun. It needs no bakes.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use forestcl::dist::Comm;
+use forestcl::pathtrace::accum::RunKey;
+use forestcl::pathtrace::progressive::{run, state_path, RunPlan};
+use forestcl::pathtrace::{scene_hash, PathSettings, PathTracer};
+use forestcl::render::camera::Camera;
+use forestcl::render::job::frame_lights;
+use forestcl::render::request::FrameRequest;
+use forestcl::scene::Scene;
+
+#[derive(Args)]
+#[command(allow_negative_numbers = true)]
+pub struct ReferenceArgs {
+    /// Scene TOML; default: the built-in default forest.
+    scene: Option<PathBuf>,
+    /// Samples (paths) per pixel.
+    #[arg(long, default_value_t = 64)]
+    spp: u32,
+    /// Bounces before a path ends (Russian roulette ends most sooner).
+    #[arg(long, default_value_t = 12)]
+    max_depth: u32,
+    /// Time budget in seconds: stop before the batch that would pass it.
+    #[arg(long)]
+    time: Option<f64>,
+    /// Output EXR (beauty, direct, indirect, stderr layers); a PNG and the resumable state
+    /// (NAME.state) go beside it.
+    #[arg(short, long, default_value = "reference.exr")]
+    out: PathBuf,
+    /// Image size, e.g. 512x512 (default: the scene's).
+    #[arg(long, value_parser = super::render::parse_size)]
+    size: Option<(u32, u32)>,
+    /// Sun azimuth and elevation in degrees (default: the scene's).
+    #[arg(long, value_parser = super::render::parse_pair::<f64>)]
+    sun: Option<(f64, f64)>,
+    /// Sampling seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Samples per pixel between checkpoints (state, EXR and PNG written).
+    #[arg(long, default_value_t = 16)]
+    checkpoint: u32,
+    /// Tile edge in pixels.
+    #[arg(long, default_value_t = 64)]
+    tile: u32,
+    /// Start afresh even if a state of the same run exists.
+    #[arg(long)]
+    restart: bool,
+}
+
+pub fn run_command(a: ReferenceArgs) -> anyhow::Result<()> {
+    super::ranks::with_ranks(|comm| reference(a, comm))
+}
+
+fn reference(a: ReferenceArgs, comm: &Comm) -> anyhow::Result<()> {
+    let t = Instant::now();
+    anyhow::ensure!(
+        (1..=1 << 20).contains(&a.spp),
+        "invalid --spp {}: 1 to 1048576",
+        a.spp
+    );
+    anyhow::ensure!(
+        (1..=64).contains(&a.max_depth),
+        "invalid --max-depth {}: 1 to 64",
+        a.max_depth
+    );
+    anyhow::ensure!(
+        a.time.is_none_or(|s| s.is_finite() && s > 0.0),
+        "invalid --time {:?}: a positive number of seconds",
+        a.time
+    );
+    anyhow::ensure!(a.checkpoint >= 1, "invalid --checkpoint 0: at least 1");
+    let scene = Scene::load_or_builtin(a.scene.as_deref())?;
+    let request = FrameRequest {
+        size: a.size,
+        sun: a.sun,
+        seed: Some(a.seed),
+        tile: Some(a.tile),
+        ..Default::default()
+    };
+    let spec = request.resolve(&scene)?;
+    let tile = request.tile()?;
+    let accel = forestcl::accel::build(&scene)?;
+    let l = &scene.config.lighting;
+    let settings = PathSettings {
+        max_depth: a.max_depth,
+        sky_scale: l.ambient as f32,
+        sun_scale: l.indirect as f32,
+        seed: a.seed,
+    };
+    let key = RunKey {
+        scene: scene_hash(&scene, &accel),
+        width: spec.width,
+        height: spec.height,
+        seed: a.seed,
+        max_depth: a.max_depth,
+        sun_bits: [spec.sun_azimuth.to_bits(), spec.sun_elevation.to_bits()],
+    };
+    let root = comm.is_root();
+    if root {
+        println!(
+            "{}; reference path tracing: {} spp, at most {} bounces, {} rank(s)",
+            super::render::frame_line(&scene, &spec),
+            a.spp,
+            a.max_depth,
+            comm.size
+        );
+    }
+    let mut pt = PathTracer::new(&accel, &frame_lights(&scene, &spec))?;
+    let cam = Camera::for_scene(&scene);
+    let plan = RunPlan {
+        spp: a.spp,
+        checkpoint: a.checkpoint,
+        time_budget: a.time,
+        tile,
+        restart: a.restart,
+    };
+    let bar = forestcl::progress::bar_on(root, a.spp as u64, "reference spp");
+    let done = run(
+        comm,
+        &mut pt,
+        &cam,
+        key,
+        &settings,
+        &plan,
+        &a.out,
+        &mut |d, _| {
+            bar.set_position(d as u64);
+            if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+                eprintln!("reference: {d}/{} spp", a.spp);
+            }
+        },
+    )?;
+    bar.finish_and_clear();
+    let Some(acc) = done else { return Ok(()) };
+    let (px, se) = acc.image();
+    let (mut mean, mut err, mut count) = (0.0f64, 0.0f64, 0usize);
+    let ch = forestcl::render::layout::SHADE_CHANNELS;
+    for (k, p) in px.data.chunks(ch).enumerate() {
+        if p[forestcl::render::layout::CH_INSTANCE] > 0.0 {
+            mean += forestcl::io::srgb::luminance(&p[..3]);
+            err += forestcl::io::srgb::luminance(&[se[0][k], se[1][k], se[2][k]]);
+            count += 1;
+        }
+    }
+    println!(
+        "{} spp in {:.1} s; plant pixels: {count}, mean luminance {:.4}, mean standard error {:.2} %",
+        acc.passes,
+        t.elapsed().as_secs_f64(),
+        mean / count.max(1) as f64,
+        100.0 * err / mean.max(1e-12)
+    );
+    println!(
+        "wrote {}, {}, {}",
+        a.out.display(),
+        a.out.with_extension("png").display(),
+        state_path(&a.out).display()
+    );
+    Ok(())
+}

@@ -1,0 +1,396 @@
+//! The reference path tracer against exact answers: a diffuse plane under a uniform sky has
+//! radiance albedo x sky; a sunlit plane equals the renderer's direct term; a thin
+//! bi-Lambertian sheet reflects r and transmits t; the noise falls as 1/sqrt(spp); the image
+//! does not depend on tiling or on being resumed; the bounce kernel matches its plain-Rust twin.
+
+mod common;
+use common::{forestcl, text};
+
+use std::path::Path;
+
+use forestcl::config::Config;
+use forestcl::dist::Comm;
+use forestcl::pathtrace::accum::{Accum, RunKey};
+use forestcl::pathtrace::layout::PtParams;
+use forestcl::pathtrace::progressive::{run, RunPlan};
+use forestcl::pathtrace::twin::{bounce, Bounce};
+use forestcl::pathtrace::{scene_hash, PathSettings, PathTracer, RR_DEPTH};
+use forestcl::render::camera::{primary_rays, Camera, Tile};
+use forestcl::render::frame::Pixels;
+use forestcl::render::job::{frame_lights, prepare, tiles, FrameSpec};
+use forestcl::render::layout::{CH_DIRECT, CH_INSTANCE, SHADE_CHANNELS};
+use forestcl::scene::Scene;
+
+fn load(text: &str, dir: &Path) -> Scene {
+    Scene::from_config(Config::parse(text, &dir.join("t.toml")).unwrap(), "t", dir).unwrap()
+}
+
+/// A 10 x 10 m quad at z = 1 of material `mat` (Kd 0.5, no specular).
+fn quad(dir: &Path, mat: &str) {
+    std::fs::write(
+        dir.join("q.mtl"),
+        format!("newmtl {mat}\nKd 0.5 0.5 0.5\nKs 0 0 0\n"),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("q.obj"),
+        format!("mtllib q.mtl\nv -5 -5 1\nv 5 -5 1\nv 5 5 1\nv -5 5 1\nusemtl {mat}\nf 1 2 3\nf 1 3 4\n"),
+    )
+    .unwrap();
+}
+
+const QUAD: &str =
+    "[[model]]\nname = \"q\"\nobj = \"q.obj\"\nup = \"z\"\n[[instance]]\nmodel = \"q\"\n";
+
+fn camera(z: f64, look_z: f64) -> String {
+    format!("[camera]\nposition = [0.0, 0.0, {z}]\nlook_at = [0.0, 0.0, {look_z}]\nup = [0.0, 1.0, 0.0]\nfov = 20.0\n")
+}
+
+fn spec(w: u32, h: u32, el: f64) -> FrameSpec {
+    FrameSpec {
+        width: w,
+        height: h,
+        spp: 1,
+        seed: 1,
+        sun_azimuth: 30.0,
+        sun_elevation: el,
+    }
+}
+
+/// The reference of `scene` at `f`: its sums after `spp` passes in tiles of `tile`.
+fn reference(scene: &Scene, f: &FrameSpec, spp: u32, tile: u32, out: &Path) -> Accum {
+    reference_plan(scene, f, spp, spp, tile, out, true)
+}
+
+fn reference_plan(
+    scene: &Scene,
+    f: &FrameSpec,
+    spp: u32,
+    checkpoint: u32,
+    tile: u32,
+    out: &Path,
+    restart: bool,
+) -> Accum {
+    let accel = forestcl::accel::build(scene).unwrap();
+    let l = &scene.config.lighting;
+    let s = PathSettings {
+        max_depth: 12,
+        sky_scale: l.ambient as f32,
+        sun_scale: l.indirect as f32,
+        seed: f.seed,
+    };
+    let key = RunKey {
+        scene: scene_hash(scene, &accel),
+        width: f.width,
+        height: f.height,
+        seed: f.seed,
+        max_depth: s.max_depth,
+        sun_bits: [f.sun_azimuth.to_bits(), f.sun_elevation.to_bits()],
+    };
+    let mut pt = PathTracer::new(&accel, &frame_lights(scene, f)).unwrap();
+    let plan = RunPlan {
+        spp,
+        checkpoint,
+        time_budget: None,
+        tile,
+        restart,
+    };
+    let cam = Camera::for_scene(scene);
+    run(
+        &Comm::single(),
+        &mut pt,
+        &cam,
+        key,
+        &s,
+        &plan,
+        out,
+        &mut |_, _| {},
+    )
+    .unwrap()
+    .unwrap()
+}
+
+fn mean_and_error(a: &Accum, c: usize) -> (f64, f64) {
+    let (px, se) = a.image();
+    let n = (px.w * px.h) as usize;
+    let mean = (0..n)
+        .map(|k| px.data[k * SHADE_CHANNELS + c] as f64)
+        .sum::<f64>()
+        / n as f64;
+    let var: f64 = se[c].iter().map(|e| (*e as f64).powi(2)).sum();
+    (mean, var.sqrt() / n as f64)
+}
+
+#[test]
+fn a_diffuse_plane_under_a_uniform_sky_has_radiance_albedo_times_sky() {
+    let dir = tempfile::tempdir().unwrap();
+    quad(dir.path(), "slab");
+    let text = format!(
+        "{QUAD}[ground]\nenabled = false\n[lighting]\nambient = 1.0\n[sky]\ncolour = [0.6, 0.4, 0.2]\n{}",
+        camera(12.0, 0.0)
+    );
+    let s = load(&text, dir.path());
+    let a = reference(&s, &spec(24, 16, -10.0), 4, 16, &dir.path().join("r.exr"));
+    let (px, se) = a.image();
+    for k in 0..(24 * 16) {
+        let p = &px.data[k * SHADE_CHANNELS..];
+        for (c, sky) in [0.6f32, 0.4, 0.2].iter().enumerate() {
+            assert!(
+                (p[c] - 0.5 * sky).abs() < 1e-5,
+                "pixel {k}: {} vs {}",
+                p[c],
+                0.5 * sky
+            );
+            assert!(se[c][k] < 1e-5, "one path per sample is exact here");
+        }
+        assert_eq!(p[CH_DIRECT], 0.0, "the sun is below the horizon");
+    }
+}
+
+#[test]
+fn a_sunlit_plane_equals_the_render_direct_term() {
+    let dir = tempfile::tempdir().unwrap();
+    quad(dir.path(), "slab");
+    let text = format!(
+        "{QUAD}[ground]\nenabled = false\n[lighting]\nambient = 0.0\nindirect = 0.0\n[sun]\ncolour = [1.0, 0.9, 0.8]\n{}",
+        camera(12.0, 0.0)
+    );
+    let s = load(&text, dir.path());
+    let f = spec(24, 16, 40.0);
+    let a = reference(&s, &f, 2, 16, &dir.path().join("r.exr"));
+    let (refimg, _) = a.image();
+    let mut p = prepare(load(&text, dir.path()), &dir.path().join("c"), |_, _, _| {}).unwrap();
+    let rend: Pixels = p.render(&f, &tiles(24, 16, 64), |_| {}).unwrap().0;
+    let want = 0.5 * 40f64.to_radians().sin();
+    for k in 0..(24 * 16) {
+        for c in 0..3 {
+            let (r, d, g) = (
+                refimg.data[k * SHADE_CHANNELS + CH_DIRECT + c],
+                rend.data[k * SHADE_CHANNELS + CH_DIRECT + c],
+                refimg.data[k * SHADE_CHANNELS + c],
+            );
+            assert!(
+                (r - d).abs() < 1e-5 && (g - r).abs() < 1e-6,
+                "pixel {k}: {r} {d} {g}"
+            );
+            let sun = [1.0, 0.9, 0.8][c];
+            assert!((r as f64 - want * sun).abs() < 1e-5);
+        }
+    }
+}
+
+#[test]
+fn a_thin_bilambertian_sheet_reflects_r_and_transmits_t() {
+    let dir = tempfile::tempdir().unwrap();
+    quad(dir.path(), "leaf");
+    // A black ground under the sheet hides the lower sky: from above the sheet shows r L,
+    // from below t L.
+    let base = format!(
+        "{QUAD}[ground]\nenabled = true\nalbedo = [0.0, 0.0, 0.0]\n[lighting]\nambient = 1.0\n[sky]\ncolour = [1.0, 1.0, 1.0]\n"
+    );
+    let s = load(&format!("{base}{}", camera(12.0, 0.0)), dir.path());
+    let accel = forestcl::accel::build(&s).unwrap();
+    let m = accel.materials[0];
+    assert!(m.flags & forestcl::accel::layout::MAT_LEAF != 0);
+    let (r, t) = (m.kd[1] as f64, m.kt[1] as f64);
+    assert!(
+        r > 0.0 && t > 0.0,
+        "the leaf reflects and transmits: {r} {t}"
+    );
+    for (view, want) in [(camera(12.0, 0.0), r), (camera(0.5, 2.0), t)] {
+        let s = load(&format!("{base}{view}"), dir.path());
+        let a = reference(&s, &spec(24, 16, -10.0), 32, 16, &dir.path().join("r.exr"));
+        let (mean, err) = mean_and_error(&a, 1);
+        assert!(
+            (mean - want).abs() < 4.0 * err + 1e-6,
+            "{mean} vs {want} (standard error {err})"
+        );
+    }
+}
+
+const TREE: &str = "[[model]]\nname = \"t\"\npreset = \"small\"\n[[instance]]\nmodel = \"t\"\n\
+    [lighting]\nambient = 0.5\n[camera]\nposition = [0.0, -3.2, 1.3]\nlook_at = [0.0, 0.0, 1.2]\nfov = 40.0\n";
+
+fn plant_error(a: &Accum) -> f64 {
+    let (px, se) = a.image();
+    let (mut e, mut n) = (0.0, 0);
+    for k in 0..(px.w * px.h) as usize {
+        if px.data[k * SHADE_CHANNELS + CH_INSTANCE] > 0.0 {
+            e += se[1][k] as f64;
+            n += 1;
+        }
+    }
+    assert!(n > 50, "the plant is in view");
+    e / n as f64
+}
+
+#[test]
+fn noise_falls_as_one_over_the_root_of_the_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = load(TREE, dir.path());
+    let f = spec(40, 30, 50.0);
+    let e16 = plant_error(&reference(&s, &f, 16, 16, &dir.path().join("a.exr")));
+    let e64 = plant_error(&reference(&s, &f, 64, 64, &dir.path().join("b.exr")));
+    let ratio = e16 / e64;
+    assert!(
+        (1.7..2.3).contains(&ratio),
+        "4x the samples: error / {ratio}"
+    );
+}
+
+#[test]
+fn tiling_and_resuming_do_not_change_the_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = load(TREE, dir.path());
+    let f = spec(20, 12, 50.0);
+    let whole = reference(&s, &f, 6, 64, &dir.path().join("a.exr"));
+    let out = dir.path().join("b.exr");
+    // In tiles of 8, 3 passes, then resumed from the state to 6 in batches of 2.
+    reference_plan(&s, &f, 3, 3, 8, &out, true);
+    let resumed = reference_plan(&s, &f, 6, 2, 8, &out, false);
+    assert_eq!(resumed.passes, 6);
+    assert_eq!(whole.image().0, resumed.image().0);
+    // A state of another run is refused rather than mixed in.
+    let other = FrameSpec { seed: 2, ..f };
+    let key = RunKey {
+        scene: forestcl::bake::Hash64(0),
+        width: other.width,
+        height: other.height,
+        seed: 2,
+        max_depth: 12,
+        sun_bits: [0, 0],
+    };
+    let state = forestcl::pathtrace::progressive::state_path(&out);
+    assert!(Accum::resume(&state, &key).is_err());
+}
+
+#[test]
+fn the_bounce_kernel_matches_its_plain_rust_twin() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = load(TREE, dir.path());
+    let f = spec(32, 24, 35.0);
+    let accel = forestcl::accel::build(&s).unwrap();
+    let frame = frame_lights(&s, &f);
+    let mut pt = PathTracer::new(&accel, &frame).unwrap();
+    let cam = Camera::for_scene(&s);
+    let tile = Tile {
+        x0: 0,
+        y0: 0,
+        w: 32,
+        h: 24,
+    };
+    let (rays, _) = primary_rays(&cam, tile, 32, 24, 1, 7);
+    let n = rays.n;
+    let keys: Vec<u32> = (0..n as u32).map(|i| i.wrapping_mul(2654435761)).collect();
+    let set = PathSettings {
+        max_depth: 12,
+        sky_scale: 0.5,
+        sun_scale: 1.0,
+        seed: 1,
+    };
+    let mut rays_in = rays.data.clone();
+    let mut thr = vec![1.0f32; 3 * n];
+    for depth in [0, RR_DEPTH + 1] {
+        let got = pt.probe_bounce(&rays_in, &keys, &thr, depth, &set).unwrap();
+        let (mut t2, mut acc, mut nee) = (thr.clone(), vec![0.0; 3 * n], vec![0.0; 3 * n]);
+        let (mut next, mut shadow, mut first) = (vec![0.0; 7 * n], vec![0.0; 7 * n], vec![-1.0; n]);
+        let pp = PtParams {
+            sky_scale: set.sky_scale,
+            sun_scale: set.sun_scale,
+            depth,
+            max_depth: set.max_depth,
+            rr_depth: RR_DEPTH,
+            _pad: [0; 3],
+        };
+        bounce(
+            &accel,
+            &frame,
+            &pp,
+            &mut Bounce {
+                n,
+                rays: &rays_in,
+                hit_f: &got.hit_f,
+                hit_u: &got.hit_u,
+                keys: &keys,
+                thr: &mut t2,
+                acc: &mut acc,
+                nee: &mut nee,
+                next: &mut next,
+                shadow: &mut shadow,
+                first: &mut first,
+            },
+        );
+        let close = |a: &[f32], b: &[f32], what: &str| {
+            let bad = a
+                .iter()
+                .zip(b)
+                .filter(|(x, y)| (*x - *y).abs() > 1e-4 * (1.0 + x.abs().max(y.abs())))
+                .count();
+            // A path whose roulette or lobe choice sits on a rounding edge may go the other
+            // way: at most one in a thousand values.
+            assert!(
+                bad * 1000 <= a.len(),
+                "{what} at depth {depth}: {bad} of {} differ",
+                a.len()
+            );
+        };
+        close(&got.thr, &t2, "throughput");
+        close(&got.acc, &acc, "radiance");
+        close(&got.nee, &nee, "sun estimate");
+        close(&got.next, &next, "next rays");
+        close(&got.shadow, &shadow, "shadow rays");
+        close(&got.first, &first, "first hits");
+        let alive = got.next[6 * n..].iter().filter(|&&t| t > 0.0).count();
+        assert!(alive > 0 || depth > 0, "some paths go on");
+        rays_in = got.next;
+        thr = got.thr;
+    }
+}
+
+#[test]
+fn reference_command_writes_layers_and_refuses_bad_values() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("s.toml"), TREE).unwrap();
+    let o = forestcl(
+        &[
+            "reference",
+            "s.toml",
+            "--spp",
+            "4",
+            "--size",
+            "24x16",
+            "--checkpoint",
+            "2",
+            "-o",
+            "r.exr",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let img = exr::prelude::read_all_flat_layers_from_file(dir.path().join("r.exr")).unwrap();
+    let names: Vec<String> = img.layer_data[0]
+        .channel_data
+        .list
+        .iter()
+        .map(|c| c.name.to_string())
+        .collect();
+    for want in ["direct.R", "indirect.G", "stderr.B", "A"] {
+        assert!(
+            names.iter().any(|n| n == want),
+            "{want} missing from {names:?}"
+        );
+    }
+    assert!(dir.path().join("r.png").exists() && dir.path().join("r.exr.state").exists());
+    for bad in [["--spp", "0"], ["--max-depth", "0"], ["--time", "-3"]] {
+        let o = forestcl(
+            &["reference", "s.toml", bad[0], bad[1], "-o", "bad.exr"],
+            dir.path(),
+        );
+        assert!(
+            !o.status.success() && text(&o).contains(bad[0]),
+            "{}",
+            text(&o)
+        );
+        assert!(!dir.path().join("bad.exr").exists());
+    }
+}
