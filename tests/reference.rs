@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! The reference path tracer against exact answers: a diffuse plane under a uniform sky has
 //! radiance albedo x sky; a sunlit plane equals the renderer's direct term; a thin
 //! bi-Lambertian sheet reflects r and transmits t; the noise falls as 1/sqrt(spp); the image
@@ -393,4 +394,65 @@ fn reference_command_writes_layers_and_refuses_bad_values() {
         );
         assert!(!dir.path().join("bad.exr").exists());
     }
+}
+
+#[test]
+fn eval_measures_configurations_against_the_reference_and_writes_its_report() {
+    use forestcl::report::eval::{evaluate, write, EvalConfig, EvalPlan};
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!("[bake]\nsize = 12\n{TREE}");
+    let s = load(&text, dir.path());
+    let grid = vec![
+        EvalConfig {
+            label: "scene".into(),
+            spp: 1,
+            ..Default::default()
+        },
+        EvalConfig {
+            label: "lattice 16".into(),
+            size: Some(16),
+            spp: 1,
+            ..Default::default()
+        },
+    ];
+    let plan = EvalPlan {
+        width: 32,
+        height: 24,
+        elevations: vec![30.0, 70.0],
+        spp: 4,
+        max_depth: 6,
+        repeat: 1,
+    };
+    let out = dir.path().join("eval");
+    let (rows, noise) = evaluate(s, &grid, &plan, &out, &mut |_| {}).unwrap();
+    assert_eq!(rows.len(), 4);
+    assert_eq!(noise.len(), 2);
+    for r in &rows {
+        assert!(
+            r.m.plant_pixels > 20 && r.m.indirect_ratio.is_finite() && r.m.indirect_ratio > 0.0
+        );
+        assert!(
+            r.bake_measured && r.bake_s > 0.0,
+            "each configuration bakes from scratch"
+        );
+    }
+    write(&out, "test", &rows, &noise, &plan).unwrap();
+    let csv = std::fs::read_to_string(out.join("eval.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4 + 2, "{csv}");
+    assert!(std::fs::read_to_string(out.join("eval.svg"))
+        .unwrap()
+        .contains("Pareto"));
+    assert!(std::fs::read_to_string(out.join("eval.md"))
+        .unwrap()
+        .contains("| lattice 16 |"));
+    // A second run finds the references and the bakes cached.
+    let s = load(&text, dir.path());
+    let t = std::time::Instant::now();
+    let (again, _) = evaluate(s, &grid, &plan, &out, &mut |_| {}).unwrap();
+    assert!(again.iter().all(|r| !r.bake_measured));
+    assert_eq!(
+        again[0].m, rows[0].m,
+        "the same images against the same references"
+    );
+    assert!(t.elapsed().as_secs_f64() < 30.0);
 }

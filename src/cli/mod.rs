@@ -3,6 +3,7 @@
 mod animate;
 mod bake;
 mod compress;
+mod eval;
 mod global;
 mod info;
 mod lattice;
@@ -47,6 +48,9 @@ enum Command {
     Global(global::GlobalCommand),
     /// Render a sun animation along the scene's [animation] path (farm friendly).
     Animate(animate::AnimateArgs),
+    /// Error of the relit image against the reference path tracer, against run time, over a
+    /// grid of configurations (CSV, SVG with the Pareto front, Markdown).
+    Eval(eval::EvalArgs),
     /// Reference path tracing of a scene: ground truth for the lattice lighting (EXR with
     /// direct, indirect and standard-error layers; progressive and resumable).
     Reference(reference::ReferenceArgs),
@@ -77,5 +81,6 @@ pub fn run() -> anyhow::Result<()> {
         Command::Voxelize(a) => voxelize::run(a),
         Command::CompressReport(a) => compress::run(a),
         Command::Reference(a) => reference::run_command(a),
+        Command::Eval(a) => eval::run(a),
     }
 }

@@ -1,4 +1,5 @@
-//! A small SVG line plot with a logarithmic y axis, for convergence curves.
+//! A small SVG plot with a logarithmic y axis, for convergence curves and error against
+//! run time: lines, or dots.
 
 use std::fmt::Write;
 
@@ -6,6 +7,8 @@ pub struct Series<'a> {
     pub label: &'a str,
     pub colour: &'a str,
     pub points: Vec<(f64, f64)>,
+    /// Draw the points as dots rather than a line.
+    pub dots: bool,
 }
 
 /// Plots `series` (y > 0 only; others are skipped) against x, y on a log scale.
@@ -86,7 +89,16 @@ pub fn log_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> S
             .filter(|p| p.1 > 0.0 && p.1.is_finite())
             .map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1)))
             .collect();
-        if !path.is_empty() {
+        if se.dots {
+            for p in &path {
+                let (x, y) = p.split_once(',').expect("x,y");
+                let _ = write!(
+                    s,
+                    r#"<circle cx="{x}" cy="{y}" r="3.5" fill="{}"/>"#,
+                    se.colour
+                );
+            }
+        } else if !path.is_empty() {
             let _ = write!(
                 s,
                 r#"<polyline fill="none" stroke="{}" stroke-width="1.5" points="{}"/>"#,

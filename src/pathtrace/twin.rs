@@ -117,7 +117,9 @@ fn sun_direct(s: &Surface, l: Vec3, d: Vec3, sun: Vec3) -> Vec3 {
     }
 }
 
-/// `pt_bounce` for every path.
+/// `pt_bounce` for every path. (`!(x > 0)` on purpose: NaN counts as not positive, as in
+/// the kernel.)
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn bounce(a: &Accel, fr: &RtFrame, pp: &PtParams, b: &mut Bounce) {
     let n = b.n;
     for i in 0..n {

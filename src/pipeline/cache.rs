@@ -77,9 +77,12 @@ impl Cache {
 
 /// The model's name made safe for a file name.
 pub fn file_stem(input: &BakeInput) -> String {
-    input
-        .model
-        .chars()
+    safe_name(&input.model)
+}
+
+/// `name` with every character but ASCII letters, digits, '-' and '_' replaced by '_'.
+pub fn safe_name(name: &str) -> String {
+    name.chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
                 c

@@ -161,6 +161,11 @@ impl Prepared {
         &self.scene
     }
 
+    /// The scene back, when the device's copy is no longer wanted.
+    pub fn into_scene(self) -> Scene {
+        self.scene
+    }
+
     pub fn accel(&self) -> &Accel {
         &self.accel
     }

@@ -278,6 +278,7 @@ pub fn write(csv: &Path, rows: &[Row], title: &str) -> Result<()> {
     write_atomic(csv, s.as_bytes())?;
     // One curve per quantity, against the compression ratio.
     let curve = |label: &'static str, colour: &'static str, v: fn(&Row) -> f64| Series {
+        dots: false,
         label,
         colour,
         points: rows.iter().map(|r| (r.ratio(), v(r))).collect(),
@@ -289,6 +290,7 @@ pub fn write(csv: &Path, rows: &[Row], title: &str) -> Result<()> {
         curve("8-bit, plant pixels", "#8e44ad", |r| r.plant_display_rmse),
         curve("field RMSE / max", "#2471a3", |r| r.field_rmse_rel),
         Series {
+            dots: false,
             label: "paper: 0.00843",
             colour: "#7f8c8d",
             points: vec![(0.0, PAPER_RMSE), (xmax, PAPER_RMSE)],

@@ -62,6 +62,7 @@ pub fn write(csv: &Path, rows: &[TraceRow], title: &str) -> Result<()> {
     write_atomic(csv, s.as_bytes())?;
     let series = [
         Series {
+            dots: false,
             label: "error (sampled region)",
             colour: "#c0392b",
             points: rows
@@ -70,6 +71,7 @@ pub fn write(csv: &Path, rows: &[TraceRow], title: &str) -> Result<()> {
                 .collect(),
         },
         Series {
+            dots: false,
             label: "error (whole lattice)",
             colour: "#e59866",
             points: rows
@@ -78,6 +80,7 @@ pub fn write(csv: &Path, rows: &[TraceRow], title: &str) -> Result<()> {
                 .collect(),
         },
         Series {
+            dots: false,
             label: "residual per step",
             colour: "#2471a3",
             points: rows.iter().map(|r| (r.elapsed, r.residual)).collect(),

@@ -25,7 +25,7 @@ pub fn forest_placements(
     let invalid = |what: &str, value: String, why: &str| {
         Error::invalid(&format!("{name}.{what}"), value, why)
     };
-    if def.models.is_empty() && !def.stem_map.as_ref().is_some_and(|s| !s.species.is_empty()) {
+    if def.models.is_empty() && def.stem_map.as_ref().is_none_or(|s| s.species.is_empty()) {
         return Err(invalid("models", "[]".into(), "name at least one model"));
     }
     let pool: Vec<usize> = def

@@ -1,0 +1,546 @@
+//! `forestcl eval`: the relit image's error against the reference path tracer, against run
+//! time. The reference is rendered once per sun elevation (and a second seed, for its own
+//! noise), cached in the output folder by its state file; then each configuration of the grid
+//! is baked (cached too) and rendered, and compared on plant pixels.
+//!
+//! The grid varies one factor at a time around the scene's own settings (a star design: the
+//! factors' effects are what a user chooses between, and a full factorial of 3 x 2 x 2 x 2 x
+//! 2 x 2 bakes would take hours on a small machine): lattice size, transport, solver tolerance,
+//! global grid, compression threshold, rays per pixel.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::config::CompressMode;
+use crate::dist::Comm;
+use crate::error::{Error, Result};
+use crate::io::atomic::write_atomic;
+use crate::io::srgb::luminance;
+use crate::io::svg::{log_plot, Series};
+use crate::lattice::omega::Transport;
+use crate::pathtrace::accum::{Accum, RunKey};
+use crate::pathtrace::progressive::{run, RunPlan};
+use crate::pathtrace::{scene_hash, PathSettings, PathTracer};
+use crate::pipeline::Cache;
+use crate::render::camera::Camera;
+use crate::render::frame::Pixels;
+use crate::render::job::{frame_lights, prepare, tiles, FrameSpec};
+use crate::render::layout::{CH_INDIRECT, CH_INSTANCE, CH_RGB, SHADE_CHANNELS};
+use crate::scene::Scene;
+
+/// One configuration: the scene's settings with these changed (None: the scene's).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EvalConfig {
+    pub label: String,
+    pub size: Option<usize>,
+    pub transport: Option<Transport>,
+    pub tolerance: Option<f64>,
+    pub global: Option<bool>,
+    /// Compress every bake at this threshold.
+    pub threshold: Option<f32>,
+    pub spp: u32,
+}
+
+impl EvalConfig {
+    fn named(label: &str) -> Self {
+        EvalConfig {
+            label: label.into(),
+            spp: 1,
+            ..Default::default()
+        }
+    }
+
+    /// Sets `s` to `base` (its models' bake settings and its config) with this configuration
+    /// applied.
+    pub fn apply(&self, s: &mut Scene, base: &Settings) {
+        s.config = base.config.clone();
+        for (m, b) in s.models.iter_mut().zip(&base.bakes) {
+            m.bake = b.clone();
+        }
+        for b in s
+            .models
+            .iter_mut()
+            .map(|m| &mut m.bake)
+            .chain([&mut s.config.bake])
+        {
+            if let Some(n) = self.size {
+                b.size = n;
+            }
+            if let Some(t) = self.transport {
+                b.solver.transport = t;
+            }
+            if let Some(t) = self.tolerance {
+                b.solver.tolerance = t;
+            }
+        }
+        if let Some(g) = self.global {
+            s.config.lighting.global = Some(g);
+        }
+        if let Some(t) = self.threshold {
+            s.config.compression.mode = CompressMode::On;
+            s.config.compression.threshold = t as f64;
+        }
+    }
+}
+
+/// What [`EvalConfig::apply`] changes, as the scene had it.
+pub struct Settings {
+    pub config: crate::config::Config,
+    pub bakes: Vec<crate::config::BakeSettings>,
+}
+
+impl Settings {
+    pub fn of(s: &Scene) -> Self {
+        Settings {
+            config: s.config.clone(),
+            bakes: s.models.iter().map(|m| m.bake.clone()).collect(),
+        }
+    }
+}
+
+/// The default grid: the scene as it is, then one factor changed at a time.
+pub fn default_grid(base: &Scene) -> Vec<EvalConfig> {
+    let size = base.config.bake.size;
+    let tol = base.config.bake.solver.tolerance;
+    let mut g = vec![EvalConfig::named("scene")];
+    for n in [32, 64, 128].into_iter().filter(|&n| n != size) {
+        g.push(EvalConfig {
+            size: Some(n),
+            ..EvalConfig::named(&format!("lattice {n}"))
+        });
+    }
+    g.push(EvalConfig {
+        transport: Some(match base.config.bake.solver.transport {
+            Transport::Absorbing => Transport::Seed,
+            Transport::Seed => Transport::Absorbing,
+        }),
+        ..EvalConfig::named("other transport")
+    });
+    g.push(EvalConfig {
+        tolerance: Some(tol * 10.0),
+        ..EvalConfig::named("tolerance x10")
+    });
+    g.push(EvalConfig {
+        global: Some(false),
+        ..EvalConfig::named("global grid off")
+    });
+    g.push(EvalConfig {
+        threshold: Some(0.02),
+        ..EvalConfig::named("compressed 0.02")
+    });
+    g.push(EvalConfig {
+        spp: 4,
+        ..EvalConfig::named("4 rays per pixel")
+    });
+    g
+}
+
+/// Errors of an image against the reference, on pixels where both see a plant.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Metrics {
+    /// Sum of indirect luminance over the reference's.
+    pub indirect_ratio: f64,
+    /// RMSE of indirect luminance per pixel, relative to the reference's mean.
+    pub indirect_rmse: f64,
+    /// The same on sums over 8 x 8 blocks of pixels.
+    pub indirect_rmse_8x8: f64,
+    /// RMSE of beauty luminance per pixel, relative to the reference's mean.
+    pub beauty_rmse: f64,
+    pub plant_pixels: usize,
+    /// Per scene instance in view: its indirect ratio.
+    pub per_instance: BTreeMap<usize, f64>,
+}
+
+/// Compares `img` with `reference` (same size).
+pub fn compare(img: &Pixels, reference: &Pixels) -> Metrics {
+    let (w, h) = (img.w as usize, img.h as usize);
+    let lum = |p: &Pixels, k: usize, c: usize| luminance(&p.data[k * SHADE_CHANNELS + c..][..3]);
+    let (mut si, mut sr, mut e2i, mut e2b, mut sb, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0, 0usize);
+    let mut blocks: BTreeMap<(usize, usize), (f64, f64)> = BTreeMap::new();
+    let mut inst: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
+    for k in 0..w * h {
+        let id = reference.data[k * SHADE_CHANNELS + CH_INSTANCE];
+        if id <= 0.0 || img.data[k * SHADE_CHANNELS + CH_INSTANCE] != id {
+            continue;
+        }
+        let (fi, ri) = (lum(img, k, CH_INDIRECT), lum(reference, k, CH_INDIRECT));
+        let (fb, rb) = (lum(img, k, CH_RGB), lum(reference, k, CH_RGB));
+        si += fi;
+        sr += ri;
+        e2i += (fi - ri).powi(2);
+        e2b += (fb - rb).powi(2);
+        sb += rb;
+        n += 1;
+        let b = blocks.entry(((k % w) / 8, (k / w) / 8)).or_default();
+        (b.0, b.1) = (b.0 + fi, b.1 + ri);
+        let e = inst.entry(id as usize - 1).or_default();
+        (e.0, e.1) = (e.0 + fi, e.1 + ri);
+    }
+    let nf = n.max(1) as f64;
+    let block_mean = sr / blocks.len().max(1) as f64;
+    let block_e2: f64 = blocks.values().map(|(f, r)| (f - r).powi(2)).sum();
+    Metrics {
+        indirect_ratio: si / sr.max(1e-30),
+        indirect_rmse: (e2i / nf).sqrt() / (sr / nf).max(1e-30),
+        indirect_rmse_8x8: (block_e2 / blocks.len().max(1) as f64).sqrt() / block_mean.max(1e-30),
+        beauty_rmse: (e2b / nf).sqrt() / (sb / nf).max(1e-30),
+        plant_pixels: n,
+        per_instance: inst
+            .into_iter()
+            .map(|(k, (f, r))| (k, f / r.max(1e-30)))
+            .collect(),
+    }
+}
+
+/// What to evaluate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EvalPlan {
+    pub width: u32,
+    pub height: u32,
+    pub elevations: Vec<f64>,
+    /// Reference samples per pixel.
+    pub spp: u32,
+    pub max_depth: u32,
+    /// Frames rendered per measurement (median time).
+    pub repeat: usize,
+}
+
+#[derive(Clone, Debug)]
+pub struct EvalRow {
+    pub config: String,
+    pub elevation: f64,
+    pub bake_s: f64,
+    /// Whether `bake_s` was measured now (false: recalled from an earlier run's log).
+    pub bake_measured: bool,
+    pub frame_s: f64,
+    pub bake_mb: f64,
+    pub m: Metrics,
+}
+
+fn frame(scene: &Scene, p: &EvalPlan, el: f64, seed: u64, spp: u32) -> FrameSpec {
+    FrameSpec {
+        width: p.width,
+        height: p.height,
+        spp,
+        seed,
+        sun_azimuth: scene.config.sun.azimuth,
+        sun_elevation: el,
+    }
+}
+
+/// The reference at elevation `el` with `seed`, rendered or resumed from `dir`.
+pub fn reference(scene: &Scene, p: &EvalPlan, el: f64, seed: u64, dir: &Path) -> Result<Accum> {
+    let f = frame(scene, p, el, seed, 1);
+    let accel = crate::accel::build(scene)?;
+    let l = &scene.config.lighting;
+    let s = PathSettings {
+        max_depth: p.max_depth,
+        sky_scale: l.ambient as f32,
+        sun_scale: l.indirect as f32,
+        seed,
+    };
+    let key = RunKey {
+        scene: scene_hash(scene, &accel),
+        width: f.width,
+        height: f.height,
+        seed,
+        max_depth: p.max_depth,
+        sun_bits: [f.sun_azimuth.to_bits(), f.sun_elevation.to_bits()],
+    };
+    let out = dir.join(format!("reference-el{el}-seed{seed}-{}.exr", key.scene));
+    let mut pt = PathTracer::new(&accel, &frame_lights(scene, &f))?;
+    let plan = RunPlan {
+        spp: p.spp,
+        checkpoint: p.spp.min(32),
+        time_budget: None,
+        tile: 64,
+        restart: false,
+    };
+    let cam = Camera::for_scene(scene);
+    run(
+        &Comm::single(),
+        &mut pt,
+        &cam,
+        key,
+        &s,
+        &plan,
+        &out,
+        &mut |_, _| {},
+    )?
+    .ok_or_else(|| Error::invalid("eval", "rank", "runs on one rank"))
+}
+
+/// Bake seconds measured by earlier runs, per configuration (bakes are cached, so a later run
+/// would otherwise report only the load).
+fn bake_log(dir: &Path) -> BTreeMap<String, f64> {
+    std::fs::read(dir.join("bake-seconds.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .unwrap_or_default()
+}
+
+/// Runs the grid on `scene` (given back as it came); `on_step(what)` is told as each step
+/// starts.
+pub fn evaluate(
+    scene: Scene,
+    grid: &[EvalConfig],
+    p: &EvalPlan,
+    dir: &Path,
+    on_step: &mut dyn FnMut(&str),
+) -> Result<(Vec<EvalRow>, Vec<(f64, Metrics)>)> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let mut refs = Vec::new();
+    let mut noise = Vec::new();
+    let base = Settings::of(&scene);
+    for &el in &p.elevations {
+        on_step(&format!("reference, sun elevation {el}"));
+        let a = reference(&scene, p, el, 1, dir)?.image().0;
+        on_step(&format!(
+            "reference noise (second seed), sun elevation {el}"
+        ));
+        let b = reference(&scene, p, el, 2, dir)?.image().0;
+        noise.push((el, compare(&b, &a)));
+        refs.push(a);
+    }
+    let mut log = bake_log(dir);
+    let mut rows = Vec::new();
+    let mut scene = Some(scene);
+    for c in grid {
+        on_step(&format!("{}: bake", c.label));
+        let mut s = scene.take().expect("given back below");
+        c.apply(&mut s, &base);
+        // Each configuration bakes into a cache of its own, so its bake seconds are what it
+        // costs from scratch (a shared cache would let it load another's files).
+        let cache = Cache::at(
+            dir.join("cache")
+                .join(crate::pipeline::cache::safe_name(&c.label)),
+        );
+        let mut prep = prepare(s, &cache.dir, |_, _, _| {})?;
+        let baked = prep.bakes().iter().flatten().any(|b| b.baked)
+            || prep.global().is_some_and(|g| g.solves > 0);
+        let (_, bake_now) = prep.seconds();
+        if baked {
+            log.insert(c.label.clone(), bake_now);
+        }
+        let bake_s = log.get(&c.label).copied().unwrap_or(bake_now);
+        let bake_mb = prep
+            .bakes()
+            .iter()
+            .flatten()
+            .map(|b| b.bake.bytes())
+            .sum::<usize>() as f64
+            / (1024.0 * 1024.0);
+        for (&el, r) in p.elevations.iter().zip(&refs) {
+            on_step(&format!("{}: sun elevation {el}", c.label));
+            let f = frame(prep.scene(), p, el, 1, c.spp);
+            let list = tiles(f.width, f.height, 64);
+            let mut times = Vec::new();
+            let mut img = None;
+            for _ in 0..p.repeat.max(1) {
+                let t = Instant::now();
+                img = Some(prep.render(&f, &list, |_| {})?.0);
+                times.push(t.elapsed().as_secs_f64());
+            }
+            times.sort_by(|a, b| a.total_cmp(b));
+            rows.push(EvalRow {
+                config: c.label.clone(),
+                elevation: el,
+                bake_s,
+                bake_measured: baked,
+                frame_s: times[times.len() / 2],
+                bake_mb,
+                m: compare(img.as_ref().expect("rendered"), r),
+            });
+        }
+        scene = Some(prep.into_scene());
+    }
+    let json = serde_json::to_vec_pretty(&log).expect("bake log serialises");
+    write_atomic(&dir.join("bake-seconds.json"), &json)?;
+    Ok((rows, noise))
+}
+
+/// Per configuration: mean over elevations of (bake + frame seconds, 8 x 8 indirect error).
+fn cost_and_error(rows: &[EvalRow]) -> Vec<(String, f64, f64)> {
+    let mut out: Vec<(String, f64, f64)> = Vec::new();
+    for r in rows {
+        let cost = r.bake_s + r.frame_s;
+        let err = r.m.indirect_rmse_8x8;
+        match out.iter_mut().find(|o| o.0 == r.config) {
+            Some(o) => {
+                o.1 += cost;
+                o.2 += err;
+            }
+            None => out.push((r.config.clone(), cost, err)),
+        }
+    }
+    let k = rows
+        .iter()
+        .filter(|r| r.config == rows[0].config)
+        .count()
+        .max(1) as f64;
+    out.iter_mut().for_each(|o| (o.1, o.2) = (o.1 / k, o.2 / k));
+    out
+}
+
+/// The configurations no other beats in both run time and error.
+pub fn pareto(points: &[(String, f64, f64)]) -> Vec<String> {
+    points
+        .iter()
+        .filter(|a| {
+            !points
+                .iter()
+                .any(|b| b.1 <= a.1 && b.2 <= a.2 && (b.1 < a.1 || b.2 < a.2))
+        })
+        .map(|a| a.0.clone())
+        .collect()
+}
+
+/// Writes eval.csv, instances.csv, eval.svg and eval.md into `dir`.
+pub fn write(
+    dir: &Path,
+    title: &str,
+    rows: &[EvalRow],
+    noise: &[(f64, Metrics)],
+    p: &EvalPlan,
+) -> Result<PathBuf> {
+    let noise_at = |el: f64| noise.iter().find(|n| n.0 == el).map(|n| &n.1);
+    let mut csv = String::from("config,elevation,bake_s,bake_measured,frame_s,bake_mb,plant_pixels,indirect_ratio,indirect_rmse,indirect_rmse_8x8,beauty_rmse,ratio_below_noise,rmse_8x8_below_noise\n");
+    let mut inst = String::from("config,elevation,instance,indirect_ratio\n");
+    for r in rows {
+        let nz = noise_at(r.elevation);
+        let below_ratio =
+            nz.is_some_and(|n| (r.m.indirect_ratio - 1.0).abs() <= (n.indirect_ratio - 1.0).abs());
+        let below_rmse = nz.is_some_and(|n| r.m.indirect_rmse_8x8 <= n.indirect_rmse_8x8);
+        let _ = writeln!(
+            csv,
+            "{},{},{:.3},{},{:.4},{:.2},{},{:.4},{:.4},{:.4},{:.4},{},{}",
+            r.config,
+            r.elevation,
+            r.bake_s,
+            r.bake_measured,
+            r.frame_s,
+            r.bake_mb,
+            r.m.plant_pixels,
+            r.m.indirect_ratio,
+            r.m.indirect_rmse,
+            r.m.indirect_rmse_8x8,
+            r.m.beauty_rmse,
+            below_ratio,
+            below_rmse
+        );
+        for (k, v) in &r.m.per_instance {
+            let _ = writeln!(inst, "{},{},{k},{v:.4}", r.config, r.elevation);
+        }
+    }
+    for (el, n) in noise {
+        let _ = writeln!(
+            csv,
+            "reference noise (seed 2 vs 1),{el},0,false,0,0,{},{:.4},{:.4},{:.4},{:.4},,",
+            n.plant_pixels, n.indirect_ratio, n.indirect_rmse, n.indirect_rmse_8x8, n.beauty_rmse
+        );
+    }
+    let csv_path = dir.join("eval.csv");
+    write_atomic(&csv_path, csv.as_bytes())?;
+    write_atomic(&dir.join("instances.csv"), inst.as_bytes())?;
+    let pts = cost_and_error(rows);
+    let front = pareto(&pts);
+    let mut on: Vec<(f64, f64)> = pts
+        .iter()
+        .filter(|p| front.contains(&p.0))
+        .map(|p| (p.1, p.2))
+        .collect();
+    on.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let svg = log_plot(
+        title,
+        "seconds: bake + one frame (mean over sun elevations)",
+        "indirect RMSE on 8 x 8 blocks / mean",
+        &[
+            Series {
+                label: "configurations",
+                colour: "#2471a3",
+                points: pts.iter().map(|p| (p.1, p.2)).collect(),
+                dots: true,
+            },
+            Series {
+                label: "Pareto front",
+                colour: "#c0392b",
+                points: on,
+                dots: false,
+            },
+        ],
+    );
+    write_atomic(&dir.join("eval.svg"), svg.as_bytes())?;
+    let mut md = format!(
+        "# {title}\n\nReference: {} paths per pixel, at most {} bounces, {} x {}, sun elevations {:?}. Errors on pixels where render and reference see the same plant.\n\n| config | bake s | frame s | indirect ratio (mean over suns) | indirect RMSE 8x8 | beauty RMSE | Pareto |\n|---|---|---|---|---|---|---|\n",
+        p.spp, p.max_depth, p.width, p.height, p.elevations
+    );
+    for (name, _, err) in &pts {
+        let mine: Vec<&EvalRow> = rows.iter().filter(|r| &r.config == name).collect();
+        let k = mine.len().max(1) as f64;
+        let avg = |f: fn(&EvalRow) -> f64| mine.iter().map(|r| f(r)).sum::<f64>() / k;
+        let _ = writeln!(
+            md,
+            "| {name} | {:.1} | {:.3} | {:.3} | {err:.3} | {:.3} | {} |",
+            avg(|r| r.bake_s),
+            avg(|r| r.frame_s),
+            avg(|r| r.m.indirect_ratio),
+            avg(|r| r.m.beauty_rmse),
+            if front.contains(name) { "yes" } else { "" }
+        );
+    }
+    md += "\n| reference noise (seed 2 vs seed 1) | sun elevation | indirect ratio | indirect RMSE 8x8 | beauty RMSE |\n|---|---|---|---|---|\n";
+    for (el, n) in noise {
+        let _ = writeln!(
+            md,
+            "| | {el} | {:.3} | {:.3} | {:.3} |",
+            n.indirect_ratio, n.indirect_rmse_8x8, n.beauty_rmse
+        );
+    }
+    md += "\nErrors at or below the reference noise are flagged in eval.csv (`*_below_noise`): they cannot be told from zero at this sample count.\n";
+    write_atomic(&dir.join("eval.md"), md.as_bytes())?;
+    Ok(csv_path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pareto_keeps_only_the_undominated() {
+        let p = |n: &str, c: f64, e: f64| (n.to_string(), c, e);
+        let pts = [
+            p("a", 1.0, 0.5),
+            p("b", 2.0, 0.2),
+            p("c", 3.0, 0.3),
+            p("d", 0.5, 0.9),
+        ];
+        assert_eq!(pareto(&pts), ["a", "b", "d"]);
+    }
+
+    #[test]
+    fn an_image_compared_with_itself_is_exact() {
+        let mut px = Pixels::new(16, 8);
+        for (k, p) in px.data.chunks_mut(SHADE_CHANNELS).enumerate() {
+            p[CH_INDIRECT..CH_INDIRECT + 3].copy_from_slice(&[0.1 + k as f32 * 1e-3; 3]);
+            p[CH_RGB] = 0.5;
+            p[CH_INSTANCE] = 1.0 + (k % 2) as f32;
+        }
+        let m = compare(&px, &px);
+        assert_eq!(
+            (m.indirect_ratio, m.indirect_rmse, m.indirect_rmse_8x8),
+            (1.0, 0.0, 0.0)
+        );
+        assert_eq!(m.plant_pixels, 128);
+        let mut twice = px.clone();
+        for p in twice.data.chunks_mut(SHADE_CHANNELS) {
+            p[CH_INDIRECT..CH_INDIRECT + 3]
+                .iter_mut()
+                .for_each(|v| *v *= 2.0);
+        }
+        let m = compare(&twice, &px);
+        assert!((m.indirect_ratio - 2.0).abs() < 1e-9 && (m.indirect_rmse_8x8 - 1.0).abs() < 1e-9);
+        assert_eq!(m.per_instance.len(), 2);
+    }
+}
