@@ -273,3 +273,31 @@ fn small_tree_matches_its_stored_reference_statistically() {
         "against the reference: mean {mean:.2e}, 99th percentile {p99:.2e}"
     );
 }
+
+#[test]
+fn solves_that_stop_at_the_step_cap_are_reported_not_used_silently() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = format!(
+        "{}[bake.solver]\nmax_steps = 4\n",
+        tree(0.0, ([2.0, -6.0, 1.5], [0.0, 0.0, 1.0]))
+    );
+    std::fs::write(dir.path().join("s.toml"), scene).unwrap();
+    for _ in 0..2 {
+        // Baked, then loaded from the cache: both times the warning names model, solution,
+        // band and residual.
+        let o = forestcl(
+            &[
+                "render", "s.toml", "--size", "16x12", "-o", "f.exr", "--cache", "c",
+            ],
+            dir.path(),
+        );
+        let t = text(&o);
+        assert!(o.status.success(), "{t}");
+        assert!(
+            t.contains("warning: t: B_")
+                && t.contains("stopped at the step cap")
+                && t.contains("residual"),
+            "{t}"
+        );
+    }
+}

@@ -122,6 +122,9 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let mut prep = prep?;
     super::ranks::injected_failure(comm, "animate")?;
+    if root {
+        super::warn_unconverged(prep.unconverged());
+    }
     let list = tiles(spec.width, spec.height, 64);
     let bar = forestcl::progress::bar_on(root, todo.len() as u64, "frames");
     let t = Instant::now();

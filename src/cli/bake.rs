@@ -158,6 +158,7 @@ fn bake_scene(
             None => println!("  global grid: not needed ({})", baked.global_decision),
         }
         println!("  compression: {}", baked.compression);
+        super::warn_unconverged(&baked.unconverged);
         println!("done in {:.1} s", t.elapsed().as_secs_f64());
     }
     Ok(())

@@ -81,6 +81,7 @@ fn grid(a: GridArgs) -> anyhow::Result<()> {
             bar.inc(1)
         })?;
     bar.finish_and_clear();
+    super::warn_unconverged(forestcl::pipeline::grid_unconverged(&g).as_slice());
     let d = g.grid.dims;
     write_f32(&a.out.join("nu.npy"), &d.as_array(), &g.nu)?;
     let summary = serde_json::json!({
@@ -129,6 +130,7 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
     });
     bar.finish_and_clear();
     let mut prep = prep?;
+    super::warn_unconverged(prep.unconverged());
     anyhow::ensure!(
         prep.global().is_some(),
         "the global grid was not built: {}",

@@ -63,6 +63,19 @@ enum Command {
     Voxelize(voxelize::VoxelizeArgs),
 }
 
+/// Warns of every solve that stopped at its step cap (at most 12 lines, then a count).
+fn warn_unconverged(lines: &[String]) {
+    for l in lines.iter().take(12) {
+        eprintln!("warning: {l}");
+    }
+    if lines.len() > 12 {
+        eprintln!(
+            "warning: ... and {} more solves stopped at the step cap",
+            lines.len() - 12
+        );
+    }
+}
+
 pub fn run() -> anyhow::Result<()> {
     let cli = Cli::parse();
     if let Some(d) = &cli.device {

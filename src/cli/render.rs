@@ -178,6 +178,7 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
             None => println!("  global grid: off ({})", prep.global_decision()),
         }
         println!("  compression: {}", prep.compression());
+        super::warn_unconverged(prep.unconverged());
         for (m, b) in prep.scene().models.iter().zip(prep.bakes()) {
             if let Some(b) = b {
                 println!(

@@ -37,6 +37,41 @@ pub struct SceneBakes {
     pub global: Option<GlobalGrid>,
     pub global_decision: Decision<GlobalReason>,
     pub seconds: f64,
+    /// Solves that stopped at the step cap, named by model, solution and band, with the
+    /// residual they reached: never used silently.
+    pub unconverged: Vec<String>,
+}
+
+/// One line for the coarse solves of `g` that hit the step cap, if any did.
+pub fn grid_unconverged(g: &GlobalGrid) -> Option<String> {
+    let all = std::iter::once(&g.world).chain(g.alone.iter().map(|(_, b)| b));
+    let capped: Vec<String> = all
+        .flat_map(|b| unconverged(&b.header.model, &b.header))
+        .collect();
+    let first = capped.first()?;
+    Some(format!(
+        "global grid: {} coarse solve(s) stopped at the step cap, e.g. {first}",
+        capped.len()
+    ))
+}
+
+/// One line per solve of `header` that hit the step cap; `what` names the bake.
+pub fn unconverged(what: &str, header: &crate::bake::BakeHeader) -> Vec<String> {
+    header
+        .stats
+        .iter()
+        .filter(|s| !s.converged)
+        .map(|s| {
+            let band = header
+                .bands
+                .get(s.band)
+                .map_or("grey".to_string(), |b| b.name.clone());
+            format!(
+                "{what}: B_{} {band} stopped at the step cap after {} steps, residual {:.2e} (tolerance {:.1e})",
+                s.solution, s.steps, s.residual, header.solver.tolerance
+            )
+        })
+        .collect()
 }
 
 /// Whether the scene's frames use baked light at all.
@@ -68,6 +103,7 @@ pub fn scene_bakes(
             global: None,
             global_decision,
             seconds: t.elapsed().as_secs_f64(),
+            unconverged: Vec::new(),
         });
     }
     let inputs: Vec<BakeInput> = scene
@@ -81,6 +117,13 @@ pub fn scene_bakes(
     } else {
         None
     };
+    let mut late = Vec::new();
+    for (model, b) in scene.models.iter().zip(&m.bakes) {
+        if let Some(b) = b {
+            late.extend(unconverged(&model.name, b.bake.header()));
+        }
+    }
+    late.extend(global.as_ref().and_then(grid_unconverged));
     Ok(SceneBakes {
         inputs,
         bakes: m.bakes,
@@ -88,5 +131,6 @@ pub fn scene_bakes(
         global,
         global_decision,
         seconds: t.elapsed().as_secs_f64(),
+        unconverged: late,
     })
 }

@@ -194,6 +194,11 @@ impl Prepared {
         self.global_enabled = on;
     }
 
+    /// Solves of the bakes that stopped at the step cap (see pipeline::unconverged).
+    pub fn unconverged(&self) -> &[String] {
+        &self.baked.unconverged
+    }
+
     /// What compression of the bakes did and why.
     pub fn compression(&self) -> &str {
         &self.baked.compression
