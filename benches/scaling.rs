@@ -188,6 +188,7 @@ fn main() {
     std::fs::write(dir.join("scaling.csv"), &csv).unwrap();
     let series =
         |label: &'static str, colour: &'static str, v: Vec<f64>| forestcl::io::svg::Series {
+            dots: false,
             label,
             colour,
             points: ranks.iter().zip(v).map(|(&n, y)| (n as f64, y)).collect(),

@@ -106,3 +106,34 @@ fn unstable_parameters_are_rejected_with_the_value_and_limit() {
     assert!(Medium::new(0.1, 0.0, 1.01).is_err());
     assert!(Medium::new(f64::NAN, 0.0, 0.0).is_err());
 }
+
+#[test]
+fn every_extreme_case_is_finite_or_refused_with_its_reason() {
+    use forestcl::report::stability::{cases, run_case, Outcome};
+    let all = cases(16);
+    assert!(all.len() > 20);
+    for c in &all {
+        let o = run_case(c);
+        eprintln!("{}: {o:?}", c.what);
+        match o {
+            Outcome::Finite { .. } => {}
+            Outcome::Refused(m) => assert!(!m.is_empty(), "{}", c.what),
+            Outcome::Broken(m) => panic!("{}: {m}", c.what),
+        }
+    }
+    // The ones that must be refused are, with a message naming the value.
+    for (what, needle) in [
+        ("sigma_t past it", "1.2"),
+        ("negative sigma_s", "sigma"),
+        ("|g| > 1", "g"),
+        ("nu > 1", "nu"),
+        ("2^3 lattice", "lattice size"),
+        ("2048^3", "lattice size"),
+    ] {
+        let c = all.iter().find(|c| c.what.starts_with(what)).unwrap();
+        match run_case(c) {
+            Outcome::Refused(m) => assert!(m.to_lowercase().contains(needle), "{what}: {m}"),
+            o => panic!("{what} should be refused: {o:?}"),
+        }
+    }
+}

@@ -8,3 +8,4 @@ pub mod compression;
 pub mod convergence;
 pub mod eval;
 pub mod scene_check;
+pub mod stability;

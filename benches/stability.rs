@@ -1,0 +1,26 @@
+//! The stability table of docs/accuracy.md: every stiff and extreme case (report::stability),
+//! lattices up to 512 nodes on a side, with its outcome. Writes target/bench/stability.md.
+
+use forestcl::report::stability::{cases, run_case, table, Outcome};
+
+fn main() {
+    let rows: Vec<_> = cases(512)
+        .into_iter()
+        .map(|c| {
+            let t = std::time::Instant::now();
+            let o = run_case(&c);
+            eprintln!("{} ({:.1} s): {o:?}", c.what, t.elapsed().as_secs_f64());
+            (c, o)
+        })
+        .collect();
+    let md = table(&rows);
+    println!("{md}");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("stability.md"), &md).unwrap();
+    let broken = rows
+        .iter()
+        .filter(|(_, o)| matches!(o, Outcome::Broken(_)))
+        .count();
+    assert_eq!(broken, 0, "cases gave NaN, Inf or negative densities");
+}
