@@ -1,7 +1,7 @@
 //! The stability table of docs/accuracy.md: every stiff and extreme case (report::stability),
 //! lattices up to 512 nodes on a side, with its outcome. Writes target/bench/stability.md.
 
-use forestcl::report::stability::{cases, run_case, table, Outcome};
+use forestcl::report::stability::{cases, run_case, scene_cases, table, Outcome};
 
 fn main() {
     let rows: Vec<_> = cases(512)
@@ -13,7 +13,16 @@ fn main() {
             (c, o)
         })
         .collect();
-    let md = table(&rows);
+    let mut md = table(&rows);
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench/stability-scenes");
+    std::fs::create_dir_all(&dir).unwrap();
+    md += "\n| scene case | outcome |\n|---|---|\n";
+    for (what, o) in scene_cases(&dir) {
+        eprintln!("{what}: {o}");
+        assert!(!o.contains("broken"), "{what}: {o}");
+        md += &format!("| {what} | {} |\n", o.replace('|', "/").replace('\n', " "));
+    }
     println!("{md}");
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
     std::fs::create_dir_all(&dir).unwrap();

@@ -137,3 +137,20 @@ fn every_extreme_case_is_finite_or_refused_with_its_reason() {
         }
     }
 }
+
+#[test]
+fn the_sun_at_the_zenith_horizon_and_below_and_degenerate_models_render_finite_or_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let rows = forestcl::report::stability::scene_cases(dir.path());
+    assert_eq!(rows.len(), 6);
+    for (what, o) in &rows {
+        eprintln!("{what}: {o}");
+        assert!(
+            o.starts_with("finite") || o.starts_with("refused"),
+            "{what}: {o}"
+        );
+        if what.starts_with("sun") || what.contains("single triangle") {
+            assert!(o.starts_with("finite"), "{what}: {o}");
+        }
+    }
+}

@@ -202,3 +202,77 @@ pub fn table(rows: &[(Case, Outcome)]) -> String {
     }
     s
 }
+
+/// Scene-level cases, rendered (16 x 12, the `small` preset at lattice 12): the sun at the
+/// zenith, on the horizon and below it, and empty or degenerate models. Model files are
+/// written into `dir`. Returns (case, outcome) lines.
+pub fn scene_cases(dir: &std::path::Path) -> Vec<(String, String)> {
+    use crate::render::job::{prepare, tiles, FrameSpec};
+    let tree = "[bake]\nsize = 12\n[[model]]\nname = \"t\"\npreset = \"small\"\n[[instance]]\nmodel = \"t\"\n\
+        [camera]\nposition = [0.0, -5.0, 1.2]\nlook_at = [0.0, 0.0, 1.0]\n";
+    let objs = [
+        ("no faces", "v 0 0 0\nv 1 0 0\nv 0 1 0\n"),
+        (
+            "only zero-area triangles",
+            "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n",
+        ),
+        ("a single triangle", "v 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 3\n"),
+    ];
+    let mut scenes: Vec<(String, String, f64)> = [90.0, 0.0, -5.0]
+        .iter()
+        .map(|&el| (format!("sun elevation {el} degrees"), tree.to_string(), el))
+        .collect();
+    for (what, obj) in objs {
+        let name = what.replace(' ', "_");
+        let path = dir.join(format!("{name}.obj"));
+        if let Err(e) = std::fs::write(&path, obj) {
+            scenes.push((
+                what.into(),
+                format!("could not write {}: {e}", path.display()),
+                0.0,
+            ));
+            continue;
+        }
+        let text = format!(
+            "[bake]\nsize = 12\n[[model]]\nname = \"m\"\nobj = \"{name}.obj\"\nup = \"z\"\n[[instance]]\nmodel = \"m\"\n\
+             [camera]\nposition = [0.3, -4.0, 0.3]\nlook_at = [0.3, 0.0, 0.3]\n"
+        );
+        scenes.push((format!("model with {what}"), text, 40.0));
+    }
+    scenes
+        .into_iter()
+        .map(|(what, text, el)| {
+            let outcome = (|| -> Result<String> {
+                let config = crate::config::Config::parse(&text, &dir.join("case.toml"))?;
+                let scene = crate::scene::Scene::from_config(config, "case", dir)?;
+                let mut p = prepare(scene, &dir.join("cache"), |_, _, _| {})?;
+                let f = FrameSpec {
+                    width: 16,
+                    height: 12,
+                    spp: 1,
+                    seed: 1,
+                    sun_azimuth: 30.0,
+                    sun_elevation: el,
+                };
+                let img = p.render(&f, &tiles(16, 12, 16), |_| {})?.0;
+                let bad = img
+                    .data
+                    .iter()
+                    .filter(|v| !v.is_finite() && **v != f32::INFINITY)
+                    .count();
+                let hit = img
+                    .data
+                    .chunks(crate::render::layout::SHADE_CHANNELS)
+                    .filter(|p| p[crate::render::layout::CH_ALPHA] > 0.0)
+                    .count();
+                Ok(if bad == 0 {
+                    format!("finite: {hit} of 192 pixels hit a surface")
+                } else {
+                    format!("**broken**: {bad} values not finite")
+                })
+            })()
+            .unwrap_or_else(|e| format!("refused: {e}"));
+            (what, outcome)
+        })
+        .collect()
+}
