@@ -15,7 +15,7 @@ use forestcl::pathtrace::accum::{Accum, RunKey};
 use forestcl::pathtrace::layout::PtParams;
 use forestcl::pathtrace::progressive::{run, RunPlan};
 use forestcl::pathtrace::twin::{bounce, Bounce};
-use forestcl::pathtrace::{scene_hash, PathSettings, PathTracer, RR_DEPTH};
+use forestcl::pathtrace::{scene_hash, CameraSampling, PathSettings, PathTracer, RR_DEPTH};
 use forestcl::render::camera::{primary_rays, Camera, Tile};
 use forestcl::render::frame::Pixels;
 use forestcl::render::job::{frame_lights, prepare, tiles, FrameSpec};
@@ -79,6 +79,7 @@ fn reference_plan(
         sky_scale: l.ambient as f32,
         sun_scale: l.indirect as f32,
         seed: f.seed,
+        camera: CameraSampling::Area,
     };
     let key = RunKey {
         scene: scene_hash(scene, &accel),
@@ -87,6 +88,7 @@ fn reference_plan(
         seed: f.seed,
         max_depth: s.max_depth,
         sun_bits: [f.sun_azimuth.to_bits(), f.sun_elevation.to_bits()],
+        camera: CameraSampling::Area,
     };
     let mut pt = PathTracer::new(&accel, &frame_lights(scene, f)).unwrap();
     let plan = RunPlan {
@@ -260,6 +262,7 @@ fn tiling_and_resuming_do_not_change_the_image() {
         seed: 2,
         max_depth: 12,
         sun_bits: [0, 0],
+        camera: CameraSampling::Area,
     };
     let state = forestcl::pathtrace::progressive::state_path(&out);
     assert!(Accum::resume(&state, &key).is_err());
@@ -288,6 +291,7 @@ fn the_bounce_kernel_matches_its_plain_rust_twin() {
         sky_scale: 0.5,
         sun_scale: 1.0,
         seed: 1,
+        camera: CameraSampling::Area,
     };
     let mut rays_in = rays.data.clone();
     let mut thr = vec![1.0f32; 3 * n];
@@ -455,4 +459,55 @@ fn eval_measures_configurations_against_the_reference_and_writes_its_report() {
         "the same images against the same references"
     );
     assert!(t.elapsed().as_secs_f64() < 30.0);
+}
+
+#[test]
+fn through_render_camera_samples_the_direct_layer_is_the_render_direct_layer_per_pixel() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!("[bake]\nsize = 12\n{TREE}");
+    let s = load(&text, dir.path());
+    for rpp in [1, 4] {
+        let f = FrameSpec {
+            spp: rpp,
+            ..spec(32, 24, 40.0)
+        };
+        let accel = forestcl::accel::build(&s).unwrap();
+        let set = PathSettings {
+            max_depth: 4,
+            sky_scale: 0.5,
+            sun_scale: 1.0,
+            seed: 3,
+            camera: CameraSampling::Render { spp: rpp, seed: 1 },
+        };
+        let mut pt = PathTracer::new(&accel, &frame_lights(&s, &f)).unwrap();
+        let cam = Camera::for_scene(&s);
+        let tile = Tile {
+            x0: 0,
+            y0: 0,
+            w: 32,
+            h: 24,
+        };
+        let smp = pt.trace_pass(&cam, tile, 32, 24, 0, &set).unwrap();
+        let mut p = prepare(load(&text, dir.path()), &dir.path().join("c"), |_, _, _| {}).unwrap();
+        let rend = p.render(&f, &tiles(32, 24, 64), |_| {}).unwrap().0;
+        let mut lit = 0;
+        for k in 0..32 * 24 {
+            for c in 0..3 {
+                let (a, b) = (
+                    smp.direct[k][c],
+                    rend.data[k * SHADE_CHANNELS + CH_DIRECT + c],
+                );
+                assert!(
+                    (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
+                    "{rpp} rpp, pixel {k}: {a} vs {b}"
+                );
+                lit += (b > 0.0) as usize;
+            }
+            assert_eq!(
+                smp.first[k].max(0.0),
+                rend.data[k * SHADE_CHANNELS + CH_INSTANCE]
+            );
+        }
+        assert!(lit > 100, "the sun lights the scene");
+    }
 }

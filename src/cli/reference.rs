@@ -9,7 +9,7 @@ use clap::Args;
 use forestcl::dist::Comm;
 use forestcl::pathtrace::accum::RunKey;
 use forestcl::pathtrace::progressive::{run, state_path, RunPlan};
-use forestcl::pathtrace::{scene_hash, PathSettings, PathTracer};
+use forestcl::pathtrace::{scene_hash, CameraSampling, PathSettings, PathTracer};
 use forestcl::render::camera::Camera;
 use forestcl::render::job::frame_lights;
 use forestcl::render::request::FrameRequest;
@@ -51,6 +51,11 @@ pub struct ReferenceArgs {
     /// Start afresh even if a state of the same run exists.
     #[arg(long)]
     restart: bool,
+    /// Trace from exactly the camera samples of `render --spp N --seed S` (N = 1 or 4, S this
+    /// run's --seed) instead of averaging over each pixel's area: a per-pixel comparison with
+    /// such a render then measures lighting, not aliasing.
+    #[arg(long)]
+    match_render: Option<u32>,
 }
 
 pub fn run_command(a: ReferenceArgs) -> anyhow::Result<()> {
@@ -87,11 +92,25 @@ fn reference(a: ReferenceArgs, comm: &Comm) -> anyhow::Result<()> {
     let tile = request.tile()?;
     let accel = forestcl::accel::build(&scene)?;
     let l = &scene.config.lighting;
+    let camera = match a.match_render {
+        None => CameraSampling::Area,
+        Some(n) => {
+            anyhow::ensure!(
+                matches!(n, 1 | 4),
+                "invalid --match-render {n}: render takes 1 or 4 rays per pixel"
+            );
+            CameraSampling::Render {
+                spp: n,
+                seed: a.seed,
+            }
+        }
+    };
     let settings = PathSettings {
         max_depth: a.max_depth,
         sky_scale: l.ambient as f32,
         sun_scale: l.indirect as f32,
         seed: a.seed,
+        camera,
     };
     let key = RunKey {
         scene: scene_hash(&scene, &accel),
@@ -100,6 +119,7 @@ fn reference(a: ReferenceArgs, comm: &Comm) -> anyhow::Result<()> {
         seed: a.seed,
         max_depth: a.max_depth,
         sun_bits: [spec.sun_azimuth.to_bits(), spec.sun_elevation.to_bits()],
+        camera,
     };
     let root = comm.is_root();
     if root {

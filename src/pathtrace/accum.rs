@@ -36,6 +36,7 @@ pub struct RunKey {
     pub max_depth: u32,
     /// Sun azimuth and elevation, degrees, as bits (exact comparison).
     pub sun_bits: [u64; 2],
+    pub camera: super::CameraSampling,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

@@ -64,14 +64,25 @@ const GATHER: KernelSig = KernelSig::new(
 /// Russian roulette starts at this bounce: the first bounces carry most of the light.
 pub const RR_DEPTH: u32 = 3;
 
-/// How paths are traced: bounces, and the scales rendering applies (so both answer the same
-/// question; at scale 1 it is plain physics).
+/// Where camera rays start within their pixel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum CameraSampling {
+    /// Jittered anew each pass: the pixel's area average (a reference image).
+    Area,
+    /// Exactly `render`'s `spp` camera samples with its `seed`, every pass: the same surface
+    /// points a render sees, so a comparison measures lighting, not aliasing.
+    Render { spp: u32, seed: u64 },
+}
+
+/// How paths are traced: bounces, the scales rendering applies (so both answer the same
+/// question; at scale 1 it is plain physics), camera samples and the paths' seed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PathSettings {
     pub max_depth: u32,
     pub sky_scale: f32,
     pub sun_scale: f32,
     pub seed: u64,
+    pub camera: CameraSampling,
 }
 
 /// One pass of one tile: per pixel of the tile, its sample of the beauty, of the direct layer
@@ -178,13 +189,24 @@ impl PathTracer {
         pass: u32,
         s: &PathSettings,
     ) -> Result<PassSamples> {
-        let (rays, pixel) = primary_rays(cam, tile, w, h, 1, pass_seed(s.seed, pass));
+        let (rays, pixel) = match s.camera {
+            CameraSampling::Area => primary_rays(cam, tile, w, h, 1, pass_seed(s.seed, pass)),
+            CameraSampling::Render { spp, seed } => primary_rays(cam, tile, w, h, spp, seed),
+        };
+        let per = match s.camera {
+            CameraSampling::Area => 1,
+            CameraSampling::Render { spp, .. } => spp,
+        };
+        // Sample k of a pixel in this pass keys its path as sub-pass pass * per + k.
+        let mut seen = vec![0u32; (tile.w * tile.h) as usize];
         let keys: Vec<u32> = pixel
             .iter()
             .map(|p| match p {
                 Some(p) => {
                     let (x, y) = (tile.x0 + p % tile.w, tile.y0 + p / tile.w);
-                    path_key(y * w + x, pass, s.seed)
+                    let k = seen[*p as usize];
+                    seen[*p as usize] += 1;
+                    path_key(y * w + x, pass * per + k, s.seed)
                 }
                 None => 0,
             })
@@ -214,11 +236,16 @@ impl PathTracer {
             direct: vec![[0.0; 3]; len],
             first: vec![-1.0; len],
         };
+        // A pass's value of a pixel: the mean over its camera samples (one, or render's).
+        let inv = 1.0 / per as f32;
         for (i, p) in pixel.iter().enumerate() {
             if let Some(p) = *p {
                 let p = p as usize;
-                out.beauty[p] = [acc[i], acc[n + i], acc[2 * n + i]];
-                out.direct[p] = [dir[i], dir[n + i], dir[2 * n + i]];
+                for c in 0..3 {
+                    out.beauty[p][c] += acc[c * n + i] * inv;
+                    out.direct[p][c] += dir[c * n + i] * inv;
+                }
+                // The last sample's, as render's instance channel.
                 out.first[p] = first[i];
             }
         }

@@ -22,12 +22,12 @@ use crate::io::svg::{log_plot, Series};
 use crate::lattice::omega::Transport;
 use crate::pathtrace::accum::{Accum, RunKey};
 use crate::pathtrace::progressive::{run, RunPlan};
-use crate::pathtrace::{scene_hash, PathSettings, PathTracer};
+use crate::pathtrace::{scene_hash, CameraSampling, PathSettings, PathTracer};
 use crate::pipeline::Cache;
 use crate::render::camera::Camera;
 use crate::render::frame::Pixels;
 use crate::render::job::{frame_lights, prepare, tiles, FrameSpec};
-use crate::render::layout::{CH_INDIRECT, CH_INSTANCE, CH_RGB, SHADE_CHANNELS};
+use crate::render::layout::{CH_DIRECT, CH_INDIRECT, CH_INSTANCE, CH_RGB, SHADE_CHANNELS};
 use crate::scene::Scene;
 
 /// One configuration: the scene's settings with these changed (None: the scene's).
@@ -148,6 +148,10 @@ pub struct Metrics {
     pub indirect_rmse_8x8: f64,
     /// RMSE of beauty luminance per pixel, relative to the reference's mean.
     pub beauty_rmse: f64,
+    /// The same on sums over 8 x 8 blocks.
+    pub beauty_rmse_8x8: f64,
+    /// Sum of direct luminance over the reference's (1 when camera, sun and units agree).
+    pub direct_ratio: f64,
     pub plant_pixels: usize,
     /// Per scene instance in view: its indirect ratio.
     pub per_instance: BTreeMap<usize, f64>,
@@ -158,7 +162,8 @@ pub fn compare(img: &Pixels, reference: &Pixels) -> Metrics {
     let (w, h) = (img.w as usize, img.h as usize);
     let lum = |p: &Pixels, k: usize, c: usize| luminance(&p.data[k * SHADE_CHANNELS + c..][..3]);
     let (mut si, mut sr, mut e2i, mut e2b, mut sb, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0, 0usize);
-    let mut blocks: BTreeMap<(usize, usize), (f64, f64)> = BTreeMap::new();
+    let (mut sdf, mut sdr) = (0.0, 0.0);
+    let mut blocks: BTreeMap<(usize, usize), (f64, f64, f64, f64)> = BTreeMap::new();
     let mut inst: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
     for k in 0..w * h {
         let id = reference.data[k * SHADE_CHANNELS + CH_INSTANCE];
@@ -172,20 +177,26 @@ pub fn compare(img: &Pixels, reference: &Pixels) -> Metrics {
         e2i += (fi - ri).powi(2);
         e2b += (fb - rb).powi(2);
         sb += rb;
+        sdf += lum(img, k, CH_DIRECT);
+        sdr += lum(reference, k, CH_DIRECT);
         n += 1;
         let b = blocks.entry(((k % w) / 8, (k / w) / 8)).or_default();
-        (b.0, b.1) = (b.0 + fi, b.1 + ri);
+        (b.0, b.1, b.2, b.3) = (b.0 + fi, b.1 + ri, b.2 + fb, b.3 + rb);
         let e = inst.entry(id as usize - 1).or_default();
         (e.0, e.1) = (e.0 + fi, e.1 + ri);
     }
     let nf = n.max(1) as f64;
-    let block_mean = sr / blocks.len().max(1) as f64;
-    let block_e2: f64 = blocks.values().map(|(f, r)| (f - r).powi(2)).sum();
+    let nb = blocks.len().max(1) as f64;
+    let block_rmse = |e2: f64, total: f64| (e2 / nb).sqrt() / (total / nb).max(1e-30);
+    let ind_e2: f64 = blocks.values().map(|b| (b.0 - b.1).powi(2)).sum();
+    let beauty_e2: f64 = blocks.values().map(|b| (b.2 - b.3).powi(2)).sum();
     Metrics {
         indirect_ratio: si / sr.max(1e-30),
         indirect_rmse: (e2i / nf).sqrt() / (sr / nf).max(1e-30),
-        indirect_rmse_8x8: (block_e2 / blocks.len().max(1) as f64).sqrt() / block_mean.max(1e-30),
+        indirect_rmse_8x8: block_rmse(ind_e2, sr),
         beauty_rmse: (e2b / nf).sqrt() / (sb / nf).max(1e-30),
+        beauty_rmse_8x8: block_rmse(beauty_e2, sb),
+        direct_ratio: sdf / sdr.max(1e-30),
         plant_pixels: n,
         per_instance: inst
             .into_iter()
@@ -230,16 +241,26 @@ fn frame(scene: &Scene, p: &EvalPlan, el: f64, seed: u64, spp: u32) -> FrameSpec
     }
 }
 
-/// The reference at elevation `el` with `seed`, rendered or resumed from `dir`.
-pub fn reference(scene: &Scene, p: &EvalPlan, el: f64, seed: u64, dir: &Path) -> Result<Accum> {
+/// The reference at elevation `el` with path seed `seed`, through the camera samples of a
+/// render at `rpp` rays per pixel (seed 1), rendered or resumed from `dir`.
+pub fn reference(
+    scene: &Scene,
+    p: &EvalPlan,
+    el: f64,
+    rpp: u32,
+    seed: u64,
+    dir: &Path,
+) -> Result<Accum> {
     let f = frame(scene, p, el, seed, 1);
     let accel = crate::accel::build(scene)?;
     let l = &scene.config.lighting;
+    let camera = CameraSampling::Render { spp: rpp, seed: 1 };
     let s = PathSettings {
         max_depth: p.max_depth,
         sky_scale: l.ambient as f32,
         sun_scale: l.indirect as f32,
         seed,
+        camera,
     };
     let key = RunKey {
         scene: scene_hash(scene, &accel),
@@ -248,8 +269,12 @@ pub fn reference(scene: &Scene, p: &EvalPlan, el: f64, seed: u64, dir: &Path) ->
         seed,
         max_depth: p.max_depth,
         sun_bits: [f.sun_azimuth.to_bits(), f.sun_elevation.to_bits()],
+        camera,
     };
-    let out = dir.join(format!("reference-el{el}-seed{seed}-{}.exr", key.scene));
+    let out = dir.join(format!(
+        "reference-el{el}-rpp{rpp}-seed{seed}-{}.exr",
+        key.scene
+    ));
     let mut pt = PathTracer::new(&accel, &frame_lights(scene, &f))?;
     let plan = RunPlan {
         spp: p.spp,
@@ -296,13 +321,30 @@ pub fn evaluate(
     let base = Settings::of(&scene);
     for &el in &p.elevations {
         on_step(&format!("reference, sun elevation {el}"));
-        let a = reference(&scene, p, el, 1, dir)?.image().0;
+        let a = reference(&scene, p, el, 1, 1, dir)?.image().0;
         on_step(&format!(
             "reference noise (second seed), sun elevation {el}"
         ));
-        let b = reference(&scene, p, el, 2, dir)?.image().0;
+        let b = reference(&scene, p, el, 1, 2, dir)?.image().0;
         noise.push((el, compare(&b, &a)));
         refs.push(a);
+    }
+    // Configurations at other rays per pixel are compared through their own camera samples.
+    let mut refs_at: BTreeMap<u32, Vec<Pixels>> = BTreeMap::new();
+    refs_at.insert(1, refs);
+    for c in grid.iter().filter(|c| c.spp != 1) {
+        if refs_at.contains_key(&c.spp) {
+            continue;
+        }
+        let mut v = Vec::new();
+        for &el in &p.elevations {
+            on_step(&format!(
+                "reference at {} rays per pixel, sun elevation {el}",
+                c.spp
+            ));
+            v.push(reference(&scene, p, el, c.spp, 1, dir)?.image().0);
+        }
+        refs_at.insert(c.spp, v);
     }
     let mut log = bake_log(dir);
     let mut rows = Vec::new();
@@ -332,7 +374,7 @@ pub fn evaluate(
             .map(|b| b.bake.bytes())
             .sum::<usize>() as f64
             / (1024.0 * 1024.0);
-        for (&el, r) in p.elevations.iter().zip(&refs) {
+        for (&el, r) in p.elevations.iter().zip(&refs_at[&c.spp]) {
             on_step(&format!("{}: sun elevation {el}", c.label));
             let f = frame(prep.scene(), p, el, 1, c.spp);
             let list = tiles(f.width, f.height, 64);
@@ -406,7 +448,7 @@ pub fn write(
     p: &EvalPlan,
 ) -> Result<PathBuf> {
     let noise_at = |el: f64| noise.iter().find(|n| n.0 == el).map(|n| &n.1);
-    let mut csv = String::from("config,elevation,bake_s,bake_measured,frame_s,bake_mb,plant_pixels,indirect_ratio,indirect_rmse,indirect_rmse_8x8,beauty_rmse,ratio_below_noise,rmse_8x8_below_noise\n");
+    let mut csv = String::from("config,elevation,bake_s,bake_measured,frame_s,bake_mb,plant_pixels,direct_ratio,indirect_ratio,indirect_rmse,indirect_rmse_8x8,beauty_rmse,beauty_rmse_8x8,ratio_below_noise,rmse_8x8_below_noise\n");
     let mut inst = String::from("config,elevation,instance,indirect_ratio\n");
     for r in rows {
         let nz = noise_at(r.elevation);
@@ -415,7 +457,7 @@ pub fn write(
         let below_rmse = nz.is_some_and(|n| r.m.indirect_rmse_8x8 <= n.indirect_rmse_8x8);
         let _ = writeln!(
             csv,
-            "{},{},{:.3},{},{:.4},{:.2},{},{:.4},{:.4},{:.4},{:.4},{},{}",
+            "{},{},{:.3},{},{:.4},{:.2},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{}",
             r.config,
             r.elevation,
             r.bake_s,
@@ -423,10 +465,12 @@ pub fn write(
             r.frame_s,
             r.bake_mb,
             r.m.plant_pixels,
+            r.m.direct_ratio,
             r.m.indirect_ratio,
             r.m.indirect_rmse,
             r.m.indirect_rmse_8x8,
             r.m.beauty_rmse,
+            r.m.beauty_rmse_8x8,
             below_ratio,
             below_rmse
         );
@@ -437,8 +481,14 @@ pub fn write(
     for (el, n) in noise {
         let _ = writeln!(
             csv,
-            "reference noise (seed 2 vs 1),{el},0,false,0,0,{},{:.4},{:.4},{:.4},{:.4},,",
-            n.plant_pixels, n.indirect_ratio, n.indirect_rmse, n.indirect_rmse_8x8, n.beauty_rmse
+            "reference noise (seed 2 vs 1),{el},0,false,0,0,{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},,",
+            n.plant_pixels,
+            n.direct_ratio,
+            n.indirect_ratio,
+            n.indirect_rmse,
+            n.indirect_rmse_8x8,
+            n.beauty_rmse,
+            n.beauty_rmse_8x8
         );
     }
     let csv_path = dir.join("eval.csv");
@@ -473,7 +523,7 @@ pub fn write(
     );
     write_atomic(&dir.join("eval.svg"), svg.as_bytes())?;
     let mut md = format!(
-        "# {title}\n\nReference: {} paths per pixel, at most {} bounces, {} x {}, sun elevations {:?}. Errors on pixels where render and reference see the same plant.\n\n| config | bake s | frame s | indirect ratio (mean over suns) | indirect RMSE 8x8 | beauty RMSE | Pareto |\n|---|---|---|---|---|---|---|\n",
+        "# {title}\n\nReference: {} paths per pixel, at most {} bounces, {} x {}, sun elevations {:?}. Errors on pixels where render and reference see the same plant.\n\n| config | bake s | frame s | direct ratio | indirect ratio | indirect RMSE 8x8 | beauty RMSE | beauty RMSE 8x8 | Pareto |\n|---|---|---|---|---|---|---|---|---|\n",
         p.spp, p.max_depth, p.width, p.height, p.elevations
     );
     for (name, _, err) in &pts {
@@ -482,20 +532,22 @@ pub fn write(
         let avg = |f: fn(&EvalRow) -> f64| mine.iter().map(|r| f(r)).sum::<f64>() / k;
         let _ = writeln!(
             md,
-            "| {name} | {:.1} | {:.3} | {:.3} | {err:.3} | {:.3} | {} |",
+            "| {name} | {:.1} | {:.3} | {:.3} | {:.3} | {err:.3} | {:.3} | {:.3} | {} |",
             avg(|r| r.bake_s),
             avg(|r| r.frame_s),
+            avg(|r| r.m.direct_ratio),
             avg(|r| r.m.indirect_ratio),
             avg(|r| r.m.beauty_rmse),
+            avg(|r| r.m.beauty_rmse_8x8),
             if front.contains(name) { "yes" } else { "" }
         );
     }
-    md += "\n| reference noise (seed 2 vs seed 1) | sun elevation | indirect ratio | indirect RMSE 8x8 | beauty RMSE |\n|---|---|---|---|---|\n";
+    md += "\n| reference noise (seed 2 vs seed 1) | sun elevation | indirect ratio | indirect RMSE 8x8 | beauty RMSE | beauty RMSE 8x8 |\n|---|---|---|---|---|---|\n";
     for (el, n) in noise {
         let _ = writeln!(
             md,
-            "| | {el} | {:.3} | {:.3} | {:.3} |",
-            n.indirect_ratio, n.indirect_rmse_8x8, n.beauty_rmse
+            "| | {el} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            n.indirect_ratio, n.indirect_rmse_8x8, n.beauty_rmse, n.beauty_rmse_8x8
         );
     }
     md += "\nErrors at or below the reference noise are flagged in eval.csv (`*_below_noise`): they cannot be told from zero at this sample count.\n";
