@@ -197,7 +197,10 @@ pub fn table(rows: &[(Case, Outcome)]) -> String {
         let _ = writeln!(
             s,
             "| {} | {:?} | {}^3, B_{} | {out} |",
-            c.what, c.transport, c.edge, c.base
+            c.what.replace('|', "\\|"),
+            c.transport,
+            c.edge,
+            c.base
         );
     }
     s
