@@ -41,23 +41,10 @@ inline float3 pt_cosine(float3 n, float u1, float u2) {
 
 inline float pt_mean(float3 c) { return (c.x + c.y + c.z) * (1.0f / 3.0f); }
 
-inline void pt_set_ray(global float *r, uint n, uint i, float3 o, float3 d, float tmax) {
-    r[i] = o.x;
-    r[n + i] = o.y;
-    r[2 * n + i] = o.z;
-    r[3 * n + i] = d.x;
-    r[4 * n + i] = d.y;
-    r[5 * n + i] = d.z;
-    r[6 * n + i] = tmax;
-}
 
 inline float3 pt_get3(global const float *v, uint n, uint i) { return (float3)(v[i], v[n + i], v[2 * n + i]); }
 
-inline void pt_set3(global float *v, uint n, uint i, float3 x) {
-    v[i] = x.x;
-    v[n + i] = x.y;
-    v[2 * n + i] = x.z;
-}
+inline void pt_set3(global float *v, uint n, uint i, float3 x) { rt_put3(v + i, n, 0, x); }
 
 kernel void pt_bounce(global const float *restrict rays, const uint n, global const float *restrict hit_f,
                       global const uint *restrict hit_u, global const RtTri *restrict tris,
@@ -69,8 +56,8 @@ kernel void pt_bounce(global const float *restrict rays, const uint n, global co
     const uint i = get_global_id(0);
     const uint depth = pp->depth;
     const float3 o = rt_ray_o(rays, n, i), d = rt_ray_d(rays, n, i);
-    pt_set_ray(next, n, i, o, d, 0.0f);
-    pt_set_ray(shadow, n, i, o, d, 0.0f);
+    rt_set_ray(next, n, i, o, d, 0.0f);
+    rt_set_ray(shadow, n, i, o, d, 0.0f);
     pt_set3(nee, n, i, (float3)(0.0f));
     if (!(rays[6 * n + i] > 0.0f)) return; /* a finished path */
     const uint inst = hit_u[i];
@@ -111,7 +98,7 @@ kernel void pt_bounce(global const float *restrict rays, const uint n, global co
         c *= w;
         if (c.x > 0.0f || c.y > 0.0f || c.z > 0.0f) {
             pt_set3(nee, n, i, c);
-            pt_set_ray(shadow, n, i, p + (dot(sf.nw, l) >= 0.0f ? eps : -eps) * sf.nw, l, 1e30f);
+            rt_set_ray(shadow, n, i, p + (dot(sf.nw, l) >= 0.0f ? eps : -eps) * sf.nw, l, 1e30f);
         }
     }
     /* The next direction: reflect or (leaves) transmit, chosen by their mean albedo. */
@@ -131,7 +118,7 @@ kernel void pt_bounce(global const float *restrict rays, const uint n, global co
         if (alive) w /= keep;
     }
     pt_set3(thr, n, i, w);
-    if (alive) pt_set_ray(next, n, i, p + eps * side, dir, 1e30f);
+    if (alive) rt_set_ray(next, n, i, p + eps * side, dir, 1e30f);
 }
 
 /* Adds each unblocked sun contribution to the radiance, and at the first hit to the direct

@@ -83,13 +83,7 @@ kernel void rt_shadow_rays(global const float *restrict rays, const uint n, glob
     const float eps = 1e-4f * (1.0f + fabs(p.x) + fabs(p.y) + fabs(p.z));
     const float3 s = p + (dot(nw, l) >= 0.0f ? eps : -eps) * nw;
     const int live = inst != RT_MISS && fr->sun_dir.w > 0.0f;
-    out[i] = s.x;
-    out[n + i] = s.y;
-    out[2 * n + i] = s.z;
-    out[3 * n + i] = l.x;
-    out[4 * n + i] = l.y;
-    out[5 * n + i] = l.z;
-    out[6 * n + i] = live ? 1e30f : 0.0f;
+    rt_set_ray(out, n, i, s, l, live ? 1e30f : 0.0f);
 }
 
 /* Trilinear sample of coarse solution `slot` (one band) of lattice `c` at world point p. */

@@ -10,12 +10,11 @@ use common::{forestcl, text};
 use std::path::Path;
 
 use forestcl::config::Config;
-use forestcl::dist::Comm;
 use forestcl::pathtrace::accum::{Accum, RunKey};
 use forestcl::pathtrace::layout::PtParams;
-use forestcl::pathtrace::progressive::{run, RunPlan};
+use forestcl::pathtrace::progressive::{run_here, RunPlan};
 use forestcl::pathtrace::twin::{bounce, Bounce};
-use forestcl::pathtrace::{scene_hash, CameraSampling, PathSettings, PathTracer, RR_DEPTH};
+use forestcl::pathtrace::{CameraSampling, PathSettings, PathTracer, RR_DEPTH};
 use forestcl::render::camera::{primary_rays, Camera, Tile};
 use forestcl::render::frame::Pixels;
 use forestcl::render::job::{frame_lights, prepare, tiles, FrameSpec};
@@ -73,23 +72,8 @@ fn reference_plan(
     restart: bool,
 ) -> Accum {
     let accel = forestcl::accel::build(scene).unwrap();
-    let l = &scene.config.lighting;
-    let s = PathSettings {
-        max_depth: 12,
-        sky_scale: l.ambient as f32,
-        sun_scale: l.indirect as f32,
-        seed: f.seed,
-        camera: CameraSampling::Area,
-    };
-    let key = RunKey {
-        scene: scene_hash(scene, &accel),
-        width: f.width,
-        height: f.height,
-        seed: f.seed,
-        max_depth: s.max_depth,
-        sun_bits: [f.sun_azimuth.to_bits(), f.sun_elevation.to_bits()],
-        camera: CameraSampling::Area,
-    };
+    let s = PathSettings::for_scene(scene, 12, f.seed, CameraSampling::Area);
+    let key = RunKey::new(scene, &accel, f, &s);
     let mut pt = PathTracer::new(&accel, &frame_lights(scene, f)).unwrap();
     let plan = RunPlan {
         spp,
@@ -98,19 +82,7 @@ fn reference_plan(
         tile,
         restart,
     };
-    let cam = Camera::for_scene(scene);
-    run(
-        &Comm::single(),
-        &mut pt,
-        &cam,
-        key,
-        &s,
-        &plan,
-        out,
-        &mut |_, _| {},
-    )
-    .unwrap()
-    .unwrap()
+    run_here(&mut pt, &Camera::for_scene(scene), key, &s, &plan, out).unwrap()
 }
 
 fn mean_and_error(a: &Accum, c: usize) -> (f64, f64) {
@@ -124,15 +96,22 @@ fn mean_and_error(a: &Accum, c: usize) -> (f64, f64) {
     (mean, var.sqrt() / n as f64)
 }
 
-#[test]
-fn a_diffuse_plane_under_a_uniform_sky_has_radiance_albedo_times_sky() {
+/// A folder with the slab quad, the scene text (the quad, no ground, `extra`, seen from 12 m
+/// above) and the scene.
+fn slab(extra: &str) -> (tempfile::TempDir, String, Scene) {
     let dir = tempfile::tempdir().unwrap();
     quad(dir.path(), "slab");
     let text = format!(
-        "{QUAD}[ground]\nenabled = false\n[lighting]\nambient = 1.0\n[sky]\ncolour = [0.6, 0.4, 0.2]\n{}",
+        "{QUAD}[ground]\nenabled = false\n{extra}{}",
         camera(12.0, 0.0)
     );
     let s = load(&text, dir.path());
+    (dir, text, s)
+}
+
+#[test]
+fn a_diffuse_plane_under_a_uniform_sky_has_radiance_albedo_times_sky() {
+    let (dir, _, s) = slab("[lighting]\nambient = 1.0\n[sky]\ncolour = [0.6, 0.4, 0.2]\n");
     let a = reference(&s, &spec(24, 16, -10.0), 4, 16, &dir.path().join("r.exr"));
     let (px, se) = a.image();
     for k in 0..(24 * 16) {
@@ -152,13 +131,8 @@ fn a_diffuse_plane_under_a_uniform_sky_has_radiance_albedo_times_sky() {
 
 #[test]
 fn a_sunlit_plane_equals_the_render_direct_term() {
-    let dir = tempfile::tempdir().unwrap();
-    quad(dir.path(), "slab");
-    let text = format!(
-        "{QUAD}[ground]\nenabled = false\n[lighting]\nambient = 0.0\nindirect = 0.0\n[sun]\ncolour = [1.0, 0.9, 0.8]\n{}",
-        camera(12.0, 0.0)
-    );
-    let s = load(&text, dir.path());
+    let (dir, text, s) =
+        slab("[lighting]\nambient = 0.0\nindirect = 0.0\n[sun]\ncolour = [1.0, 0.9, 0.8]\n");
     let f = spec(24, 16, 40.0);
     let a = reference(&s, &f, 2, 16, &dir.path().join("r.exr"));
     let (refimg, _) = a.image();

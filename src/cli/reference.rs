@@ -9,7 +9,7 @@ use clap::Args;
 use forestcl::dist::Comm;
 use forestcl::pathtrace::accum::RunKey;
 use forestcl::pathtrace::progressive::{run, state_path, RunPlan};
-use forestcl::pathtrace::{scene_hash, CameraSampling, PathSettings, PathTracer};
+use forestcl::pathtrace::{CameraSampling, PathSettings, PathTracer};
 use forestcl::render::camera::Camera;
 use forestcl::render::job::frame_lights;
 use forestcl::render::request::FrameRequest;
@@ -91,7 +91,6 @@ fn reference(a: ReferenceArgs, comm: &Comm) -> anyhow::Result<()> {
     let spec = request.resolve(&scene)?;
     let tile = request.tile()?;
     let accel = forestcl::accel::build(&scene)?;
-    let l = &scene.config.lighting;
     let camera = match a.match_render {
         None => CameraSampling::Area,
         Some(n) => {
@@ -105,22 +104,8 @@ fn reference(a: ReferenceArgs, comm: &Comm) -> anyhow::Result<()> {
             }
         }
     };
-    let settings = PathSettings {
-        max_depth: a.max_depth,
-        sky_scale: l.ambient as f32,
-        sun_scale: l.indirect as f32,
-        seed: a.seed,
-        camera,
-    };
-    let key = RunKey {
-        scene: scene_hash(&scene, &accel),
-        width: spec.width,
-        height: spec.height,
-        seed: a.seed,
-        max_depth: a.max_depth,
-        sun_bits: [spec.sun_azimuth.to_bits(), spec.sun_elevation.to_bits()],
-        camera,
-    };
+    let settings = PathSettings::for_scene(&scene, a.max_depth, a.seed, camera);
+    let key = RunKey::new(&scene, &accel, &spec, &settings);
     let root = comm.is_root();
     if root {
         println!(

@@ -39,6 +39,26 @@ pub struct RunKey {
     pub camera: super::CameraSampling,
 }
 
+impl RunKey {
+    /// The run of `s` over `scene` (built into `accel`) at frame `f`.
+    pub fn new(
+        scene: &crate::scene::Scene,
+        accel: &crate::accel::Accel,
+        f: &crate::render::job::FrameSpec,
+        s: &super::PathSettings,
+    ) -> Self {
+        RunKey {
+            scene: super::scene_hash(scene, accel),
+            width: f.width,
+            height: f.height,
+            seed: s.seed,
+            max_depth: s.max_depth,
+            sun_bits: [f.sun_azimuth.to_bits(), f.sun_elevation.to_bits()],
+            camera: s.camera,
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct StateHeader {

@@ -85,6 +85,26 @@ pub struct PathSettings {
     pub camera: CameraSampling,
 }
 
+impl PathSettings {
+    /// The scene's ambient and indirect scales, with `max_depth` bounces, path `seed` and
+    /// `camera` samples.
+    pub fn for_scene(
+        scene: &crate::scene::Scene,
+        max_depth: u32,
+        seed: u64,
+        camera: CameraSampling,
+    ) -> Self {
+        let l = &scene.config.lighting;
+        PathSettings {
+            max_depth,
+            sky_scale: l.ambient as f32,
+            sun_scale: l.indirect as f32,
+            seed,
+            camera,
+        }
+    }
+}
+
 /// One pass of one tile: per pixel of the tile, its sample of the beauty, of the direct layer
 /// (the sun at the first hit) and what the camera ray met (-1 sky, 0 ground, instance + 1).
 #[derive(Clone, Debug, PartialEq)]

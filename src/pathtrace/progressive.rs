@@ -114,6 +114,19 @@ pub fn run(
     Ok(comm.is_root().then_some(acc))
 }
 
+/// [`run`] on this process alone, silently: what eval and the tests need.
+pub fn run_here(
+    pt: &mut PathTracer,
+    cam: &Camera,
+    key: RunKey,
+    s: &PathSettings,
+    plan: &RunPlan,
+    out: &Path,
+) -> Result<Accum> {
+    let done = run(&Comm::single(), pt, cam, key, s, plan, out, &mut |_, _| {})?;
+    Ok(done.expect("one rank is rank 0"))
+}
+
 /// Rank 0 takes every other rank's tiles.
 fn gather(comm: &Comm, acc: &mut Accum, list: &[Tile], mine: &[usize]) {
     if comm.size == 1 {

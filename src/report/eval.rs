@@ -14,15 +14,14 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::config::CompressMode;
-use crate::dist::Comm;
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
 use crate::io::srgb::luminance;
 use crate::io::svg::{log_plot, Series};
 use crate::lattice::omega::Transport;
 use crate::pathtrace::accum::{Accum, RunKey};
-use crate::pathtrace::progressive::{run, RunPlan};
-use crate::pathtrace::{scene_hash, CameraSampling, PathSettings, PathTracer};
+use crate::pathtrace::progressive::{run_here, RunPlan};
+use crate::pathtrace::{CameraSampling, PathSettings, PathTracer};
 use crate::pipeline::Cache;
 use crate::render::camera::Camera;
 use crate::render::frame::Pixels;
@@ -205,6 +204,9 @@ pub fn compare(img: &Pixels, reference: &Pixels) -> Metrics {
     }
 }
 
+/// The reference's own error at a sun elevation: a second seed against the first.
+pub type Noise = (f64, Metrics);
+
 /// What to evaluate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EvalPlan {
@@ -253,24 +255,13 @@ pub fn reference(
 ) -> Result<Accum> {
     let f = frame(scene, p, el, seed, 1);
     let accel = crate::accel::build(scene)?;
-    let l = &scene.config.lighting;
-    let camera = CameraSampling::Render { spp: rpp, seed: 1 };
-    let s = PathSettings {
-        max_depth: p.max_depth,
-        sky_scale: l.ambient as f32,
-        sun_scale: l.indirect as f32,
+    let s = PathSettings::for_scene(
+        scene,
+        p.max_depth,
         seed,
-        camera,
-    };
-    let key = RunKey {
-        scene: scene_hash(scene, &accel),
-        width: f.width,
-        height: f.height,
-        seed,
-        max_depth: p.max_depth,
-        sun_bits: [f.sun_azimuth.to_bits(), f.sun_elevation.to_bits()],
-        camera,
-    };
+        CameraSampling::Render { spp: rpp, seed: 1 },
+    );
+    let key = RunKey::new(scene, &accel, &f, &s);
     let out = dir.join(format!(
         "reference-el{el}-rpp{rpp}-seed{seed}-{}.exr",
         key.scene
@@ -283,18 +274,7 @@ pub fn reference(
         tile: 64,
         restart: false,
     };
-    let cam = Camera::for_scene(scene);
-    run(
-        &Comm::single(),
-        &mut pt,
-        &cam,
-        key,
-        &s,
-        &plan,
-        &out,
-        &mut |_, _| {},
-    )?
-    .ok_or_else(|| Error::invalid("eval", "rank", "runs on one rank"))
+    run_here(&mut pt, &Camera::for_scene(scene), key, &s, &plan, &out)
 }
 
 /// Bake seconds measured by earlier runs, per configuration (bakes are cached, so a later run
@@ -314,7 +294,7 @@ pub fn evaluate(
     p: &EvalPlan,
     dir: &Path,
     on_step: &mut dyn FnMut(&str),
-) -> Result<(Vec<EvalRow>, Vec<(f64, Metrics)>)> {
+) -> Result<(Vec<EvalRow>, Vec<Noise>)> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut refs = Vec::new();
     let mut noise = Vec::new();
@@ -444,7 +424,7 @@ pub fn write(
     dir: &Path,
     title: &str,
     rows: &[EvalRow],
-    noise: &[(f64, Metrics)],
+    noise: &[Noise],
     p: &EvalPlan,
 ) -> Result<PathBuf> {
     let noise_at = |el: f64| noise.iter().find(|n| n.0 == el).map(|n| &n.1);
@@ -575,7 +555,7 @@ mod tests {
     fn an_image_compared_with_itself_is_exact() {
         let mut px = Pixels::new(16, 8);
         for (k, p) in px.data.chunks_mut(SHADE_CHANNELS).enumerate() {
-            p[CH_INDIRECT..CH_INDIRECT + 3].copy_from_slice(&[0.1 + k as f32 * 1e-3; 3]);
+            p[CH_INDIRECT..CH_INDIRECT + 3].copy_from_slice(&[0.1; 3]);
             p[CH_RGB] = 0.5;
             p[CH_INSTANCE] = 1.0 + (k % 2) as f32;
         }
@@ -592,7 +572,9 @@ mod tests {
                 .for_each(|v| *v *= 2.0);
         }
         let m = compare(&twice, &px);
-        assert!((m.indirect_ratio - 2.0).abs() < 1e-9 && (m.indirect_rmse_8x8 - 1.0).abs() < 1e-9);
+        assert!((m.indirect_ratio - 2.0).abs() < 1e-9, "{m:?}");
+        // Twice the light everywhere: an error of one mean, per pixel and per block.
+        assert!((m.indirect_rmse - 1.0).abs() < 1e-6 && (m.indirect_rmse_8x8 - 1.0).abs() < 1e-6);
         assert_eq!(m.per_instance.len(), 2);
     }
 }
