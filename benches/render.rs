@@ -180,19 +180,7 @@ fn main() {
         csv += &format!("frame,{spp} spp,{f:.4},s\ntrace,{spp} spp,{tr:.4},s\nshade,{spp} spp,{sh:.4},s\nmrays,{spp} spp,{:.3},Mrays/s\n", rays as f64 / tr / 1e6);
     }
     // obvhs native traversal of the same camera rays (1 spp), BVH2 and CWBVH.
-    let (batch, _) = primary_rays(
-        prep.camera(),
-        Tile {
-            x0: 0,
-            y0: 0,
-            w: 512,
-            h: 512,
-        },
-        512,
-        512,
-        1,
-        1,
-    );
+    let (batch, _) = primary_rays(prep.camera(), Tile::whole(512, 512), 512, 512, 1, 1);
     let rays: Vec<Ray> = (0..batch.n)
         .map(|i| {
             let (o, d, t) = batch.get(i);

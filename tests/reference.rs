@@ -251,12 +251,7 @@ fn the_bounce_kernel_matches_its_plain_rust_twin() {
     let frame = frame_lights(&s, &f);
     let mut pt = PathTracer::new(&accel, &frame).unwrap();
     let cam = Camera::for_scene(&s);
-    let tile = Tile {
-        x0: 0,
-        y0: 0,
-        w: 32,
-        h: 24,
-    };
+    let tile = Tile::whole(32, 24);
     let (rays, _) = primary_rays(&cam, tile, 32, 24, 1, 7);
     let n = rays.n;
     let keys: Vec<u32> = (0..n as u32).map(|i| i.wrapping_mul(2654435761)).collect();
@@ -455,12 +450,7 @@ fn through_render_camera_samples_the_direct_layer_is_the_render_direct_layer_per
         };
         let mut pt = PathTracer::new(&accel, &frame_lights(&s, &f)).unwrap();
         let cam = Camera::for_scene(&s);
-        let tile = Tile {
-            x0: 0,
-            y0: 0,
-            w: 32,
-            h: 24,
-        };
+        let tile = Tile::whole(32, 24);
         let smp = pt.trace_pass(&cam, tile, 32, 24, 0, &set).unwrap();
         let mut p = prepare(load(&text, dir.path()), &dir.path().join("c"), |_, _, _| {}).unwrap();
         let rend = p.render(&f, &tiles(32, 24, 64), |_| {}).unwrap().0;

@@ -212,15 +212,7 @@ impl Accum {
         }
         let mut a = Accum::new(key.clone());
         a.passes = h.passes;
-        a.take_tile(
-            Tile {
-                x0: 0,
-                y0: 0,
-                w: key.width,
-                h: key.height,
-            },
-            &bytes,
-        );
+        a.take_tile(Tile::whole(key.width, key.height), &bytes);
         debug_assert_eq!(a.sums.len(), n);
         Ok(Some(a))
     }

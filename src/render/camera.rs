@@ -71,6 +71,13 @@ pub struct Tile {
     pub h: u32,
 }
 
+impl Tile {
+    /// The whole `w x h` image as one tile.
+    pub fn whole(w: u32, h: u32) -> Self {
+        Tile { x0: 0, y0: 0, w, h }
+    }
+}
+
 /// Jitter in [0, 1)^2 of sample `s` of pixel (x, y).
 pub fn jitter(x: u32, y: u32, s: u32, seed: u64) -> (f64, f64) {
     let mut g = SplitMix64(seed ^ ((x as u64) << 40) ^ ((y as u64) << 16) ^ s as u64);
@@ -143,12 +150,7 @@ mod tests {
             fov: 40.0,
         });
         for spp in [1, 4] {
-            let full = Tile {
-                x0: 0,
-                y0: 0,
-                w: 13,
-                h: 7,
-            };
+            let full = Tile::whole(13, 7);
             let (b, px) = primary_rays(&cam, full, 13, 7, spp, 3);
             let mut seen = vec![0; 13 * 7];
             for p in px.iter().flatten() {
