@@ -260,3 +260,40 @@ fn bake_writes_file_preview_and_stats() {
     );
     assert!(!dir.path().join("t.bake").exists());
 }
+
+#[test]
+fn negative_values_parse_and_are_refused_only_where_they_must_be_positive() {
+    let dir = tempfile::tempdir().unwrap();
+    // A negative azimuth is a bearing like any other; the sun below the horizon is allowed.
+    let o = forestcl(
+        &[
+            "render",
+            "--sun",
+            "-30,-10",
+            "--size",
+            "24x16",
+            "-o",
+            "s.exr",
+            "--cache",
+            "c",
+            "--no-preview",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    for (flag, value, needle) in [
+        ("--size", "-5x5", "positive number of pixels"),
+        ("--sun", "-30,-95", "elevation"),
+    ] {
+        let o = forestcl(
+            &["render", flag, value, "-o", "bad.exr", "--cache", "c"],
+            dir.path(),
+        );
+        let t = text(&o);
+        assert!(
+            !o.status.success() && t.contains(needle) && !t.contains("unexpected argument"),
+            "{t}"
+        );
+        assert!(!dir.path().join("bad.exr").exists());
+    }
+}

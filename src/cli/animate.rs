@@ -28,7 +28,7 @@ pub struct AnimateArgs {
     #[arg(long, conflicts_with = "frames")]
     frame: Option<u32>,
     /// Image size, e.g. 640x360 (default: the scene's).
-    #[arg(long, value_parser = super::render::parse_size)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_size)]
     size: Option<(u32, u32)>,
     /// Output pattern; the run of # is the zero-padded frame number. A PNG goes beside each.
     #[arg(short, long, default_value = "frames/frame.####.exr")]

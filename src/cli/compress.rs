@@ -32,10 +32,10 @@ pub struct CompressReportArgs {
     #[arg(long, value_enum, default_value = "f16")]
     precision: Precision,
     /// Image size, e.g. 512x512 (default: the scene's).
-    #[arg(long, value_parser = super::render::parse_size)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_size)]
     size: Option<(u32, u32)>,
     /// Sun azimuth and elevation in degrees (default: the scene's).
-    #[arg(long, value_parser = super::render::parse_pair::<f64>)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_pair::<f64>)]
     sun: Option<(f64, f64)>,
     /// Renders per measurement; the median is reported.
     #[arg(long, default_value_t = 3)]

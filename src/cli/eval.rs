@@ -17,7 +17,7 @@ pub struct EvalArgs {
     #[arg(short, long, default_value = "eval")]
     out: PathBuf,
     /// Image size of references and renders.
-    #[arg(long, value_parser = super::render::parse_size, default_value = "240x136")]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_size, default_value = "240x136")]
     size: (u32, u32),
     /// Sun elevations, degrees.
     #[arg(

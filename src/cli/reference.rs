@@ -34,10 +34,10 @@ pub struct ReferenceArgs {
     #[arg(short, long, default_value = "reference.exr")]
     out: PathBuf,
     /// Image size, e.g. 512x512 (default: the scene's).
-    #[arg(long, value_parser = super::render::parse_size)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_size)]
     size: Option<(u32, u32)>,
     /// Sun azimuth and elevation in degrees (default: the scene's).
-    #[arg(long, value_parser = super::render::parse_pair::<f64>)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_pair::<f64>)]
     sun: Option<(f64, f64)>,
     /// Sampling seed.
     #[arg(long, default_value_t = 1)]

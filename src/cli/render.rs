@@ -20,10 +20,10 @@ pub struct RenderArgs {
     /// Scene TOML; default: the built-in default forest.
     pub scene: Option<PathBuf>,
     /// Sun azimuth and elevation in degrees, e.g. 135,40 (default: the scene's [sun]).
-    #[arg(long, value_parser = parse_pair::<f64>)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_pair::<f64>)]
     pub sun: Option<(f64, f64)>,
     /// Image size, e.g. 960x540 (default: the scene's [output] size).
-    #[arg(long, value_parser = parse_size)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
     /// Samples per pixel: 1 or 4 (stratified).
     #[arg(long)]
@@ -90,7 +90,7 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let p = |v: &str| {
         v.trim()
             .parse::<u32>()
-            .map_err(|_| format!("{v:?} is not a whole number of pixels"))
+            .map_err(|_| format!("{v:?} is not a whole, positive number of pixels"))
     };
     Ok((p(a)?, p(b)?))
 }
