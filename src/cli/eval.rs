@@ -89,7 +89,12 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         plan.width,
         plan.height
     );
-    let steps = (2 * plan.elevations.len() + grid.len() * (1 + plan.elevations.len())) as u64;
+    // References: two seeds at 1 ray per pixel, one for each other rays-per-pixel count.
+    let mut rpps: Vec<u32> = grid.iter().map(|c| c.spp).filter(|&s| s != 1).collect();
+    rpps.sort();
+    rpps.dedup();
+    let refs = (2 + rpps.len()) * plan.elevations.len();
+    let steps = (refs + grid.len() * (1 + plan.elevations.len())) as u64;
     let bar = forestcl::progress::bar(steps, "eval");
     let title = format!("Error against run time: {}", scene.source);
     let (rows, noise) = evaluate(scene, &grid, &plan, &a.out, &mut |what| {

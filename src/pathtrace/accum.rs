@@ -197,7 +197,6 @@ impl Accum {
         if !path.exists() {
             return Ok(None);
         }
-        let n = (key.width as usize) * (key.height as usize);
         let (h, bytes) = read_container(path, MAGIC, FORMAT_VERSION, "reference state", |json| {
             let h: StateHeader =
                 serde_json::from_slice(json).map_err(|e| format!("corrupt header: {e}"))?;
@@ -213,7 +212,6 @@ impl Accum {
         let mut a = Accum::new(key.clone());
         a.passes = h.passes;
         a.take_tile(Tile::whole(key.width, key.height), &bytes);
-        debug_assert_eq!(a.sums.len(), n);
         Ok(Some(a))
     }
 }

@@ -121,6 +121,9 @@ pub struct PathTracer {
     gather: CheckedKernel,
     frame: DeviceBuffer<RtFrame>,
     params: DeviceBuffer<PtParams>,
+    /// The last pass's path buffers, reused while tiles keep their size (every pass of every
+    /// tile would otherwise allocate thirteen device buffers).
+    paths: Option<Paths>,
 }
 
 /// What a reference image depends on in the scene: its settings, and the geometry, materials,
@@ -139,7 +142,9 @@ pub fn scene_hash(scene: &crate::scene::Scene, a: &Accel) -> crate::bake::Hash64
 /// The key of sample `pass` of image pixel `pixel`: what every random number of its path is
 /// hashed from.
 pub fn path_key(pixel: u32, pass: u32, seed: u64) -> u32 {
-    let mut g = crate::random::SplitMix64(seed ^ ((pixel as u64) << 24) ^ ((pass as u64) << 52));
+    // Pixel and pass fill disjoint halves of the word: no two samples share a key before the
+    // mixing (a shift that dropped the pass's high bits would repeat samples past 4096 passes).
+    let mut g = crate::random::SplitMix64(seed ^ (pixel as u64) ^ ((pass as u64) << 32));
     (g.next_u64() >> 32) as u32
 }
 
@@ -158,6 +163,7 @@ impl PathTracer {
             gather: checked_kernel(&rt.program, &GATHER)?,
             frame: DeviceBuffer::from_slice(&rt.context, q, &[*frame])?,
             params: DeviceBuffer::new(&rt.context, 1)?,
+            paths: None,
             tracer,
         })
     }
@@ -232,7 +238,13 @@ impl PathTracer {
             })
             .collect();
         let n = rays.n;
-        let mut b = Paths::new(&self.tracer.queue, &rays.data, &keys)?;
+        let mut b = match self.paths.take() {
+            Some(mut b) if b.n == n => {
+                b.reset(&self.tracer.queue, &rays.data, &keys)?;
+                b
+            }
+            _ => Paths::new(&self.tracer.queue, &rays.data, &keys)?,
+        };
         for depth in 0..s.max_depth {
             self.set_params(depth, s)?;
             self.tracer.enqueue_closest(&b.cur, n, &b.hit_f, &b.hit_u)?;
@@ -250,6 +262,7 @@ impl PathTracer {
         }
         let q = &self.tracer.queue;
         let (acc, dir, first) = (b.acc.read(q)?, b.dir.read(q)?, b.first.read(q)?);
+        self.paths = Some(b);
         let len = (tile.w * tile.h) as usize;
         let mut out = PassSamples {
             beauty: vec![[0.0; 3]; len],
@@ -335,25 +348,38 @@ impl Paths {
     fn new(q: &opencl3::command_queue::CommandQueue, rays: &[f32], keys: &[u32]) -> Result<Self> {
         let ctx = &runtime()?.context;
         let n = keys.len();
-        let zeroed = |len: usize, v: f32| -> Result<DeviceBuffer<f32>> {
-            let mut b = DeviceBuffer::new(ctx, len)?;
-            b.fill(q, v)?;
-            Ok(b)
-        };
-        Ok(Paths {
+        let mut b = Paths {
             n,
-            cur: DeviceBuffer::from_slice(ctx, q, rays)?,
+            cur: DeviceBuffer::new(ctx, 7 * n)?,
             next: DeviceBuffer::new(ctx, 7 * n)?,
             shadow: DeviceBuffer::new(ctx, 7 * n)?,
             hit_f: DeviceBuffer::new(ctx, 3 * n)?,
             hit_u: DeviceBuffer::new(ctx, 2 * n)?,
             occluded: DeviceBuffer::new(ctx, n)?,
-            keys: DeviceBuffer::from_slice(ctx, q, keys)?,
-            thr: zeroed(3 * n, 1.0)?,
-            acc: zeroed(3 * n, 0.0)?,
-            dir: zeroed(3 * n, 0.0)?,
-            nee: zeroed(3 * n, 0.0)?,
-            first: zeroed(n, -1.0)?,
-        })
+            keys: DeviceBuffer::new(ctx, n)?,
+            thr: DeviceBuffer::new(ctx, 3 * n)?,
+            acc: DeviceBuffer::new(ctx, 3 * n)?,
+            dir: DeviceBuffer::new(ctx, 3 * n)?,
+            nee: DeviceBuffer::new(ctx, 3 * n)?,
+            first: DeviceBuffer::new(ctx, n)?,
+        };
+        b.reset(q, rays, keys)?;
+        Ok(b)
+    }
+
+    /// New camera rays and keys; throughput 1, sums 0, first hits "sky".
+    fn reset(
+        &mut self,
+        q: &opencl3::command_queue::CommandQueue,
+        rays: &[f32],
+        keys: &[u32],
+    ) -> Result<()> {
+        self.cur.write(q, rays)?;
+        self.keys.write(q, keys)?;
+        self.thr.fill(q, 1.0)?;
+        for b in [&mut self.acc, &mut self.dir, &mut self.nee] {
+            b.fill(q, 0.0)?;
+        }
+        self.first.fill(q, -1.0)
     }
 }

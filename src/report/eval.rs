@@ -385,25 +385,26 @@ pub fn evaluate(
 
 /// Per configuration: mean over elevations of (bake + frame seconds, 8 x 8 indirect error).
 fn cost_and_error(rows: &[EvalRow]) -> Vec<(String, f64, f64)> {
-    let mut out: Vec<(String, f64, f64)> = Vec::new();
+    // Per configuration, in grid order: sums and the count of its rows.
+    let mut out: Vec<(String, f64, f64, usize)> = Vec::new();
     for r in rows {
-        let cost = r.bake_s + r.frame_s;
-        let err = r.m.indirect_rmse_8x8;
-        match out.iter_mut().find(|o| o.0 == r.config) {
-            Some(o) => {
-                o.1 += cost;
-                o.2 += err;
+        let i = match out.iter().position(|o| o.0 == r.config) {
+            Some(i) => i,
+            None => {
+                out.push((r.config.clone(), 0.0, 0.0, 0));
+                out.len() - 1
             }
-            None => out.push((r.config.clone(), cost, err)),
-        }
+        };
+        let o = &mut out[i];
+        (o.1, o.2, o.3) = (
+            o.1 + r.bake_s + r.frame_s,
+            o.2 + r.m.indirect_rmse_8x8,
+            o.3 + 1,
+        );
     }
-    let k = rows
-        .iter()
-        .filter(|r| r.config == rows[0].config)
-        .count()
-        .max(1) as f64;
-    out.iter_mut().for_each(|o| (o.1, o.2) = (o.1 / k, o.2 / k));
-    out
+    out.into_iter()
+        .map(|(name, cost, err, k)| (name, cost / k as f64, err / k as f64))
+        .collect()
 }
 
 /// The configurations no other beats in both run time and error.
