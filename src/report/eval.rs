@@ -247,6 +247,7 @@ fn frame(scene: &Scene, p: &EvalPlan, el: f64, seed: u64, spp: u32) -> FrameSpec
 /// render at `rpp` rays per pixel (seed 1), rendered or resumed from `dir`.
 pub fn reference(
     scene: &Scene,
+    accel: &crate::accel::Accel,
     p: &EvalPlan,
     el: f64,
     rpp: u32,
@@ -254,19 +255,18 @@ pub fn reference(
     dir: &Path,
 ) -> Result<Accum> {
     let f = frame(scene, p, el, seed, 1);
-    let accel = crate::accel::build(scene)?;
     let s = PathSettings::for_scene(
         scene,
         p.max_depth,
         seed,
         CameraSampling::Render { spp: rpp, seed: 1 },
     );
-    let key = RunKey::new(scene, &accel, &f, &s);
+    let key = RunKey::new(scene, accel, &f, &s);
     let out = dir.join(format!(
         "reference-el{el}-rpp{rpp}-seed{seed}-{}.exr",
         key.scene
     ));
-    let mut pt = PathTracer::new(&accel, &frame_lights(scene, &f))?;
+    let mut pt = PathTracer::new(accel, &frame_lights(scene, &f))?;
     let plan = RunPlan {
         spp: p.spp,
         checkpoint: p.spp.min(32),
@@ -299,13 +299,15 @@ pub fn evaluate(
     let mut refs = Vec::new();
     let mut noise = Vec::new();
     let base = Settings::of(&scene);
+    // One build serves every reference (bake settings do not change the geometry).
+    let accel = crate::accel::build(&scene)?;
     for &el in &p.elevations {
         on_step(&format!("reference, sun elevation {el}"));
-        let a = reference(&scene, p, el, 1, 1, dir)?.image().0;
+        let a = reference(&scene, &accel, p, el, 1, 1, dir)?.image().0;
         on_step(&format!(
             "reference noise (second seed), sun elevation {el}"
         ));
-        let b = reference(&scene, p, el, 1, 2, dir)?.image().0;
+        let b = reference(&scene, &accel, p, el, 1, 2, dir)?.image().0;
         noise.push((el, compare(&b, &a)));
         refs.push(a);
     }
@@ -322,7 +324,7 @@ pub fn evaluate(
                 "reference at {} rays per pixel, sun elevation {el}",
                 c.spp
             ));
-            v.push(reference(&scene, p, el, c.spp, 1, dir)?.image().0);
+            v.push(reference(&scene, &accel, p, el, c.spp, 1, dir)?.image().0);
         }
         refs_at.insert(c.spp, v);
     }
