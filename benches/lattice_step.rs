@@ -48,7 +48,7 @@ fn problem(j: usize, warm: bool, settings: &BakeSettings, crown: &(Dims, Vec<f32
             dims,
             &nu,
             medium.sigma_t(),
-            Boundary::base(j).values().unwrap(),
+            &Boundary::base(j),
         )
     } else {
         vec![0.0f32; Q * dims.nodes()]

@@ -50,10 +50,38 @@ kernel void lb_aa_hold(global float *restrict a, constant LbParams *p, const uin
     const long S = p->stride, px = p->px, py = p->py;
     long b[2];
     lb_face_pair(p, axis, b);
-    for (int side = 0; side < 2; side++)
+    /* A ground bottom face is lb_aa_ground's (its edges are held by the side faces). */
+    const int first = (axis == 2 && p->ground >= 0.0f) ? 1 : 0;
+    for (int side = first; side < 2; side++)
         for (int i = 0; i < LB_Q; i++) {
             a[i * S + b[side]] = p->bc[i];
             a[i * S + b[side] + LB_OFF(i)] = p->bc[i];
+        }
+}
+
+/* After an odd step, on a ground bottom face (boundary.rs, Boundary::Ground), at each node b
+ * off the side faces: the odd step pushed into the ghost below what b gathered from above, and
+ * left in b's own slots what arrived from above after it. From each downward flux F the ground
+ * sends up f_i = 4 a F w_i: into (i, b + c_i), what b + c_i receives now, and into (i, b), what
+ * it receives at the next odd step. Global size: (nx - 2, ny - 2). */
+kernel void lb_aa_ground(global float *restrict a, constant LbParams *p) {
+    const long S = p->stride, px = p->px, py = p->py;
+    const long x = get_global_id(0) + 1, y = get_global_id(1) + 1;
+    const long b = lb_store(p, x, y, 0);
+    float gathered = 0.0f, arrived = 0.0f;
+    for (int i = 1; i < LB_Q; i++)
+        if (LB_CZ[i] < 0) {
+            gathered += a[i * S + b + LB_OFF(i)];
+            arrived += a[i * S + b];
+        }
+    const float k = 4.0f * p->ground;
+    for (int i = 1; i < LB_Q; i++)
+        if (LB_CZ[i] > 0) {
+            /* A held side node keeps its values (lb_aa_hold). */
+            const long tx = x + LB_CX[i], ty = y + LB_CY[i];
+            if (tx > 0 && ty > 0 && tx < (long)p->nx - 1 && ty < (long)p->ny - 1)
+                a[i * S + b + LB_OFF(i)] = k * gathered * LB_W[i];
+            a[i * S + b] = k * arrived * LB_W[i];
         }
 }
 

@@ -58,6 +58,9 @@ pub struct BakeHeader {
     pub model_to_lattice: [f32; 16],
     pub solver: SolverSettings,
     pub bands: Vec<Band>,
+    /// Albedo per band of the ground baked into the lattice's bottom face; None: open sky.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground: Option<Vec<f64>>,
     /// Bands solved; with grey optics one field serves every band.
     pub solved_bands: usize,
     /// Base solution indices stored, in payload order (0 = ambient).

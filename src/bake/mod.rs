@@ -30,7 +30,7 @@ use crate::error::{Error, Result};
 use crate::lattice::d3q19::Q;
 use crate::lattice::grid::{Boundary, Dims};
 use crate::lattice::omega::Omega;
-use crate::scene::optics::{bark_medium, is_grey};
+use crate::scene::optics::bark_medium;
 use crate::solve::problem::Problem;
 use crate::solve::steady::SteadySolver;
 use crate::solve::uncollided::uncollided_start;
@@ -95,7 +95,7 @@ impl Plan {
 
 pub fn plan(settings: &BakeSettings) -> Plan {
     let first = if settings.ambient { 0 } else { 1 };
-    let bands = if is_grey(&settings.bands) {
+    let bands = if settings.grey() {
         1
     } else {
         settings.bands.len()
@@ -255,13 +255,11 @@ pub fn solve_unit(
     let medium = settings.bands[u.band].medium()?;
     let omega = Omega::new(medium, settings.solver.transport, nu_max)?;
     let t = Instant::now();
-    let boundary = Boundary::base(j);
-    let init = uncollided_start(
-        dims,
-        &input.nu,
-        medium.sigma_t(),
-        boundary.values().expect("fixed"),
-    );
+    let boundary = match settings.ground_of(u.band) {
+        Some(a) => Boundary::base_over_ground(j, a as f32),
+        None => Boundary::base(j),
+    };
+    let init = uncollided_start(dims, &input.nu, medium.sigma_t(), &boundary);
     let beam =
         (j > 0 && quantity == Quantity::Scattered).then(|| init[j * n..(j + 1) * n].to_vec());
     let mut problem = Problem::new(dims, input.nu.clone(), omega, boundary, init);
@@ -270,7 +268,7 @@ pub fn solve_unit(
         problem = problem.with_mixture(share.clone(), bark)?;
     }
     let state = solver.solve(&problem, &settings.solver, None)?;
-    let field = match beam {
+    let mut field: Vec<f32> = match beam {
         Some(b) => state
             .density
             .iter()
@@ -279,6 +277,11 @@ pub fn solve_unit(
             .collect(),
         None => state.density,
     };
+    if boundary.ground().is_some() {
+        // The ground layer is below the floor: fragments just above it see the first layer.
+        let plane = dims.nx * dims.ny;
+        field.copy_within(plane..2 * plane, 0);
+    }
     let stat = SolveStat {
         solution: j,
         band: u.band,
@@ -312,6 +315,7 @@ pub fn assemble(
         model_to_lattice: input.model_to_lattice.to_cols_array(),
         solver: settings.solver.clone(),
         bands: settings.bands.clone(),
+        ground: settings.ground_albedo.clone(),
         solved_bands: plan.bands,
         solutions: plan.solutions,
         quantity,

@@ -29,7 +29,7 @@ enum BoundaryKind {
     Fixed,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Start {
     /// Nothing inside the lattice at t = 0 (the literal time evolution).
     Zero,
@@ -160,8 +160,8 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
         }
     };
     let nu = vec![a.nu as f32; dims.nodes()];
-    if let (Start::Uncollided, Some(bc)) = (a.start, boundary.values()) {
-        initial = uncollided_start(dims, &nu, medium.sigma_t(), bc);
+    if a.start == Start::Uncollided && boundary.values().is_some() {
+        initial = uncollided_start(dims, &nu, medium.sigma_t(), &boundary);
     }
     let backend = a.backend;
     let problem = Problem::new(dims, nu, omega, boundary, initial);

@@ -389,6 +389,7 @@ mod tests {
             model_to_lattice: glam::Mat4::IDENTITY.to_cols_array(),
             solver: Default::default(),
             bands: crate::scene::optics::default_bands(),
+            ground: None,
             solved_bands: 1,
             solutions: vec![0, 1],
             quantity: crate::bake::Quantity::Scattered,

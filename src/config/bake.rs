@@ -71,6 +71,15 @@ pub struct BakeSettings {
     /// equal optics are grey: one solve serves them all.
     pub bands: Vec<Band>,
     pub solver: SolverSettings,
+    /// Bake the scene's ground (`[ground]`, when enabled) into every model's lattice as a
+    /// diffusely reflecting floor at z = 0 of the model: the base solutions then hold the light
+    /// the ground sends up, and B_0 sees sky only from above (docs/lighting-model.md). Default
+    /// true; false bakes plants floating in open sky (the paper's model).
+    pub ground: bool,
+    /// The ground's albedo per band, set from the scene's `[ground]` when `ground` is on (not a
+    /// key of `[bake]`); None: no ground in the lattice.
+    #[serde(skip_deserializing, skip_serializing_if = "Option::is_none")]
+    pub ground_albedo: Option<Vec<f64>>,
 }
 
 impl Default for BakeSettings {
@@ -80,11 +89,25 @@ impl Default for BakeSettings {
             ambient: true,
             bands: crate::scene::optics::default_bands(),
             solver: SolverSettings::default(),
+            ground: true,
+            ground_albedo: None,
         }
     }
 }
 
 impl BakeSettings {
+    /// True if one solve serves every band: equal leaf optics and, with a ground, equal albedo.
+    pub fn grey(&self) -> bool {
+        let ground = self.ground_albedo.as_ref();
+        crate::scene::optics::is_grey(&self.bands)
+            && ground.is_none_or(|a| a.windows(2).all(|w| w[0] == w[1]))
+    }
+
+    /// The ground under band `band`'s solves, if the lattice has one.
+    pub fn ground_of(&self, band: usize) -> Option<f64> {
+        self.ground_albedo.as_ref().map(|a| a[band])
+    }
+
     /// What `forestcl bake` asks for: the `[bake]` table of `config` (defaults without one)
     /// with the lattice size overridden by `size`, checked.
     pub fn requested(config: Option<&std::path::Path>, size: Option<usize>) -> Result<Self> {
@@ -106,6 +129,15 @@ impl BakeSettings {
         }
         for b in &self.bands {
             b.medium()?;
+        }
+        if let Some(a) = &self.ground_albedo {
+            if a.len() != self.bands.len() || a.iter().any(|v| !(0.0..=1.0).contains(v)) {
+                return Err(Error::invalid(
+                    "ground albedo",
+                    format!("{a:?}"),
+                    "needs one value in [0, 1] per band",
+                ));
+            }
         }
         self.solver.validate()
     }

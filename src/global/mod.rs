@@ -261,6 +261,10 @@ fn coarse_settings(scene: &Scene, dims: Dims) -> BakeSettings {
         ambient: true,
         bands: vec![luminance_band(&scene.config.bake.bands)],
         solver: scene.config.bake.solver.clone(),
+        // The coarse grid's ratios compare the forest with each instance alone on the same
+        // cells; neither has a ground (docs/global.md).
+        ground: false,
+        ground_albedo: None,
     }
 }
 

@@ -7,7 +7,7 @@
 //! neighbours by a constant linear offset with no bounds checks (docs/platform.md: this is
 //! what lets PoCL emit vector loads).
 
-use super::d3q19::{Q, W};
+use super::d3q19::{C, Q, W};
 use crate::error::{Error, Result};
 
 /// Ghost nodes on each side of the device storage.
@@ -102,6 +102,12 @@ pub enum Boundary {
     Periodic,
     /// Boundary nodes are sources held at these values, every step; they hold no matter.
     Fixed([f32; Q]),
+    /// A Lambertian ground of this albedo as the bottom face (z = 0) and the other faces held
+    /// at `bc`: each step a ground node sends up `f_j = 4 a F w_j` (c_jz > 0) from the flux F
+    /// arriving from above, which conserves the reflected flux `a F`
+    /// (docs/lighting-model.md, "Ground plane"). Nodes of the bottom edges belong to the side
+    /// faces and are held.
+    Ground { bc: [f32; Q], albedo: f32 },
 }
 
 impl Boundary {
@@ -122,12 +128,55 @@ impl Boundary {
         Boundary::Fixed([0.0; Q])
     }
 
+    /// `B_j` (or `B_0`) over a ground of albedo `a`: no light arrives from below the ground
+    /// except the beam of an upward `c_j` (a tilted instance's sun), and the held faces carry
+    /// the open field's ground reflection `4 a F0 w_i` upward, F0 the boundary's downward flux.
+    pub fn base_over_ground(j: usize, a: f32) -> Self {
+        let mut bc = *Self::base(j).values().expect("fixed");
+        for (i, v) in bc.iter_mut().enumerate() {
+            if C[i][2] > 0 && i != j {
+                *v = 0.0;
+            }
+        }
+        let f0 = down_flux(|i| bc[i]);
+        for (i, v) in bc.iter_mut().enumerate() {
+            if C[i][2] > 0 {
+                *v += ground_emission(a, f0, i);
+            }
+        }
+        Boundary::Ground { bc, albedo: a }
+    }
+
     pub fn values(&self) -> Option<&[f32; Q]> {
         match self {
             Boundary::Periodic => None,
-            Boundary::Fixed(v) => Some(v),
+            Boundary::Fixed(v) | Boundary::Ground { bc: v, .. } => Some(v),
         }
     }
+
+    /// The ground's albedo, if the bottom face is a ground.
+    pub fn ground(&self) -> Option<f32> {
+        match self {
+            Boundary::Ground { albedo, .. } => Some(*albedo),
+            _ => None,
+        }
+    }
+
+    /// True if node (x, y, z) is a ground node: on the bottom face and not on a side face.
+    pub fn is_ground_node(&self, d: Dims, x: usize, y: usize, z: usize) -> bool {
+        self.ground().is_some() && z == 0 && x > 0 && y > 0 && x + 1 < d.nx && y + 1 < d.ny
+    }
+}
+
+/// Downward flux per unit area and step through a horizontal plane, `sum_{c_iz < 0} f_i |c_iz|`.
+pub fn down_flux(f: impl Fn(usize) -> f32) -> f32 {
+    (1..Q).filter(|&i| C[i][2] < 0).map(|i| f(i) * (-C[i][2]) as f32).sum()
+}
+
+/// What a Lambertian ground of albedo `a` sends up direction `i` (c_iz > 0) for an arriving
+/// downward flux `flux`: `4 a F w_i` (the upward weights' flux `sum w_i c_iz` is 1/4).
+pub fn ground_emission(a: f32, flux: f32, i: usize) -> f32 {
+    4.0 * a * flux * W[i] as f32
 }
 
 /// Point source at the centre node: `f_i = w_i` (i = 1..18), `f_0 = 0` (docs/lighting-model.md, diffusion limit).

@@ -10,11 +10,12 @@ use crate::compress::CompressedBake;
 use crate::config::BakeSettings;
 use crate::error::Result;
 use crate::scene::SceneModel;
-use crate::voxels::voxelize::voxelize;
+use crate::voxels::voxelize::voxelize_in;
 
 /// A model's bake input: its voxelised lattice.
 pub fn model_input(m: &SceneModel) -> Result<BakeInput> {
-    let v = voxelize(&m.geometry.mesh, m.bake.size)?;
+    let ground = m.bake.ground_albedo.is_some();
+    let v = voxelize_in(&m.geometry.mesh, m.bake.size, ground)?;
     Ok(BakeInput {
         model: m.name.clone(),
         dims: v.frame.dims,

@@ -111,7 +111,11 @@ impl Scene {
                 .mesh
                 .bounds()
                 .expect("loaded models have triangles");
-            let bake = model_bake_settings(&config.bake, def, &geometry)?;
+            let mut bake = model_bake_settings(&config.bake, def, &geometry)?;
+            if bake.ground && config.ground.enabled {
+                let rgb = config.ground.albedo;
+                bake.ground_albedo = Some(bake.bands.iter().map(|b| b.of_rgb(rgb)).collect());
+            }
             models.push(SceneModel {
                 name: def.name.clone(),
                 bake,

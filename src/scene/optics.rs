@@ -159,6 +159,22 @@ pub fn area_weighted(sets: &[(f64, Vec<Band>)]) -> Option<Vec<Band>> {
     )
 }
 
+impl Band {
+    /// This band's value of a linear RGB colour: by name (red, green, blue), else by the band's
+    /// centre wavelength (blue below 490 nm, red from 580 nm).
+    pub fn of_rgb(&self, rgb: [f64; 3]) -> f64 {
+        match self.name.as_str() {
+            "red" => rgb[0],
+            "green" => rgb[1],
+            "blue" => rgb[2],
+            _ => {
+                let centre = 0.5 * (self.nm[0] + self.nm[1]);
+                rgb[if centre < 490.0 { 2 } else if centre < 580.0 { 1 } else { 0 }]
+            }
+        }
+    }
+}
+
 /// True if every band has the same optics: one solve then serves all of them.
 pub fn is_grey(bands: &[Band]) -> bool {
     bands

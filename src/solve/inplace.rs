@@ -15,7 +15,7 @@ use crate::error::{Error, Result};
 use crate::kernels::runtime;
 use crate::lattice::collision::{Coefficients, COUNT};
 use crate::lattice::d3q19::{C, OPP, Q};
-use crate::lattice::grid::{for_each_boundary_node, Boundary, Dims};
+use crate::lattice::grid::{for_each_boundary_node, Dims};
 
 const STEP_ARGS: &[(&str, &str)] = &[
     ("a", "float*"),
@@ -42,6 +42,10 @@ const HOLD: KernelSig = KernelSig {
     name: "lb_aa_hold",
     args: &[("a", "float*"), ("p", "LbParams*"), ("axis", "uint")],
 };
+const GROUND: KernelSig = KernelSig {
+    name: "lb_aa_ground",
+    args: &[("a", "float*"), ("p", "LbParams*")],
+};
 const DENSITY_ODD: KernelSig = KernelSig {
     name: "lb_aa_density_odd",
     args: &[
@@ -57,6 +61,8 @@ pub struct InPlaceStepper {
     even: CheckedKernel,
     odd: CheckedKernel,
     hold: CheckedKernel,
+    /// The ground's reflection after each odd step, when the bottom face is a ground.
+    ground: Option<CheckedKernel>,
     density_even: CheckedKernel,
     density_odd: CheckedKernel,
     dims: Dims,
@@ -80,7 +86,7 @@ impl InPlaceStepper {
 
     /// `local`: work-group extent in nodes along x and y.
     pub fn with_local_size(problem: &Problem, local: Option<[usize; 2]>) -> Result<Self> {
-        let Boundary::Fixed(bc) = problem.boundary else {
+        let Some(&bc) = problem.boundary.values() else {
             return Err(Error::invalid(
                 "boundary",
                 "periodic",
@@ -117,6 +123,10 @@ impl InPlaceStepper {
             even: checked_kernel(&rt.program, even)?,
             odd: checked_kernel(&rt.program, odd)?,
             hold: checked_kernel(&rt.program, &HOLD)?,
+            ground: match problem.boundary.ground() {
+                Some(_) => Some(checked_kernel(&rt.program, &GROUND)?),
+                None => None,
+            },
             density_even: checked_kernel(&rt.program, &DENSITY)?,
             density_odd: checked_kernel(&rt.program, &DENSITY_ODD)?,
             dims: d,
@@ -174,7 +184,15 @@ impl InPlaceStepper {
             .scalar("rho_first", &rho_first)
             .run_local(&self.queue, &global, &local)?;
         if odd {
+            // The holds first: the ground reads what held side nodes sent it.
             enqueue_faces(&self.queue, &self.hold, &self.a, &self.params, self.dims)?;
+            if let Some(g) = &self.ground {
+                let d = self.dims;
+                Launch::new(g)
+                    .buf("a", &self.a)
+                    .buf("p", &self.params)
+                    .run(&self.queue, &[d.nx - 2, d.ny - 2])?;
+            }
         }
         self.steps += 1;
         Ok(())
@@ -260,10 +278,11 @@ impl Stepper for InPlaceStepper {
     }
 
     fn reset(&mut self, problem: &Problem) -> Result<bool> {
-        match problem.boundary {
-            Boundary::Fixed(bc)
+        match problem.boundary.values() {
+            Some(&bc)
                 if problem.dims == self.dims
-                    && problem.mixture.is_some() == self.share.is_some() =>
+                    && problem.mixture.is_some() == self.share.is_some()
+                    && problem.boundary.ground().is_some() == self.ground.is_some() =>
             {
                 self.bc = bc;
                 self.load(problem)?;

@@ -31,13 +31,16 @@ pub struct LbParams {
     pub _pad2: u64,
     /// Fixed boundary value per direction (`bc[19]` unused padding).
     pub bc: [f32; 20],
+    /// Albedo of the ground that is the bottom face; negative: no ground, the face is held.
+    pub ground: f32,
+    pub _pad3: [u32; 3],
 }
 
 kernel_struct!(LbParams as "LbParams" {
     "uint nx" => nx, "uint ny" => ny, "uint nz" => nz,
     "uint px" => px, "uint py" => py, "uint pz" => pz,
     "ulong stride" => stride,
-    "float bc[20]" => bc,
+    "float bc[20]" => bc, "float ground" => ground,
 });
 
 const _: () = assert!(Q < 20);

@@ -85,13 +85,19 @@ impl ClStepper {
                 "the push kernels take one material; fixed boundaries run two on the in-place kernels",
             ));
         }
+        if problem.boundary.ground().is_some() {
+            return Err(crate::error::Error::invalid(
+                "boundary",
+                "ground",
+                "the push kernels hold every face; a ground runs on the in-place kernels",
+            ));
+        }
         let rt = runtime()?;
         let queue = rt.queue()?;
         let d = problem.dims;
         let sig = match (problem.boundary, collision) {
             (Boundary::Periodic, Collision::Structured) => &STEP_PERIODIC,
-            (Boundary::Fixed(_), Collision::Structured) => &STEP_FIXED,
-            (Boundary::Fixed(_), Collision::Dense) => &STEP_DENSE_FIXED,
+            (_, Collision::Structured) => &STEP_FIXED,
             (Boundary::Periodic, Collision::Dense) => {
                 return Err(crate::error::Error::invalid(
                     "collision",
@@ -99,12 +105,13 @@ impl ClStepper {
                     "the dense kernel supports fixed boundaries only",
                 ))
             }
+            (_, Collision::Dense) => &STEP_DENSE_FIXED,
         };
         let step_kernel = checked_kernel(&rt.program, sig)?;
         let density_kernel = checked_kernel(&rt.program, &DENSITY)?;
         let hold_kernel = match problem.boundary {
-            Boundary::Fixed(_) => Some(checked_kernel(&rt.program, &HOLD)?),
             Boundary::Periodic => None,
+            _ => Some(checked_kernel(&rt.program, &HOLD)?),
         };
         let ctx = &rt.context;
         let stride = d.padded_nodes();
@@ -265,6 +272,8 @@ pub fn lb_params(d: Dims, boundary: &Boundary) -> LbParams {
         stride: d.padded_nodes() as u64,
         _pad2: 0,
         bc,
+        ground: boundary.ground().unwrap_or(-1.0),
+        _pad3: [0; 3],
     }
 }
 

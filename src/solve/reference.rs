@@ -7,7 +7,7 @@ use super::problem::{density_of, Problem};
 use super::stepper::Stepper;
 use crate::error::Result;
 use crate::lattice::d3q19::{C, Q};
-use crate::lattice::grid::{Boundary, Dims};
+use crate::lattice::grid::{down_flux, ground_emission, Boundary, Dims};
 
 pub struct ReferenceStepper {
     dims: Dims,
@@ -61,20 +61,35 @@ impl ReferenceStepper {
                     for x in 0..d.nx {
                         let k = x + d.nx * y;
                         let held = boundary.values().filter(|_| d.is_boundary(x, y, z));
+                        // Direction i arriving here: node r - c_i's collided value.
+                        let arrive = |i: usize| {
+                            let src = wrap(d, [x, y, z], C[i]);
+                            let row = match mix {
+                                Some((share, dm)) => {
+                                    let w = share[src];
+                                    std::array::from_fn(|j| m[i][j] + w * dm[i][j])
+                                }
+                                None => m[i],
+                            };
+                            collide_row(f, nu, &row, n, src, i)
+                        };
+                        if boundary.is_ground_node(d, x, y, z) {
+                            // Ground: what arrives from above, reflected up (grid.rs).
+                            let a = boundary.ground().expect("ground");
+                            let flux = down_flux(arrive);
+                            for i in 0..Q {
+                                out[i * plane + k] = match C[i][2] {
+                                    1 => ground_emission(a, flux, i),
+                                    -1 => arrive(i),
+                                    _ => held.expect("boundary")[i],
+                                };
+                            }
+                            continue;
+                        }
                         for i in 0..Q {
                             out[i * plane + k] = match held {
                                 Some(bc) => bc[i],
-                                None => {
-                                    let src = wrap(d, [x, y, z], C[i]);
-                                    let row = match mix {
-                                        Some((share, dm)) => {
-                                            let w = share[src];
-                                            std::array::from_fn(|j| m[i][j] + w * dm[i][j])
-                                        }
-                                        None => m[i],
-                                    };
-                                    collide_row(f, nu, &row, n, src, i)
-                                }
+                                None => arrive(i),
                             };
                         }
                     }

@@ -70,8 +70,8 @@ pub enum Backend {
 /// traffic) and periodic ones by push into a second buffer.
 pub fn new_stepper(backend: Backend, problem: &Problem) -> Result<Box<dyn Stepper>> {
     Ok(match (backend, problem.boundary) {
-        (Backend::OpenCl, Boundary::Fixed(_)) => Box::new(InPlaceStepper::new(problem)?),
         (Backend::OpenCl, Boundary::Periodic) => Box::new(ClStepper::new(problem)?),
+        (Backend::OpenCl, _) => Box::new(InPlaceStepper::new(problem)?),
         (Backend::Reference, _) => Box::new(ReferenceStepper::new(problem)),
     })
 }

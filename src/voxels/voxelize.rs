@@ -64,6 +64,27 @@ impl LatticeFrame {
         })
     }
 
+    /// As [`fit`](Self::fit), over a ground at model z = 0: the bottom layer of nodes lies
+    /// half a cell below it, so the ground's surface is the floor of the first interior cell
+    /// and the bottom face can reflect (lattice::grid::Boundary::Ground). Anything below the
+    /// ground is outside the lattice.
+    pub fn fit_on_ground(bounds: (DVec3, DVec3), n: usize, pad: usize) -> Result<Self> {
+        let (mut lo, hi) = bounds;
+        if !(hi.z > 0.0) {
+            return Err(Error::invalid(
+                "model bounds",
+                format!("{lo} .. {hi}"),
+                "the model lies wholly below the ground (z = 0): check its up axis",
+            ));
+        }
+        lo.z = 0.0;
+        let mut f = Self::fit((lo, hi), n, pad)?;
+        let nz = ((hi.z / f.lambda).ceil() as usize).max(1) + 1 + pad;
+        f.dims = Dims::new(f.dims.nx, f.dims.ny, nz.min(n))?;
+        f.node0.z = -0.5 * f.lambda;
+        Ok(f)
+    }
+
     /// Model space to lattice coordinates (node centres at integers): stored with the bake.
     pub fn model_to_lattice(&self) -> DMat4 {
         DMat4::from_scale(DVec3::splat(1.0 / self.lambda)) * DMat4::from_translation(-self.node0)
@@ -158,10 +179,18 @@ pub struct Voxels {
 
 /// Voxelises `mesh` with `n` nodes on its longest edge and one empty node of padding.
 pub fn voxelize(mesh: &Mesh, n: usize) -> Result<Voxels> {
+    voxelize_in(mesh, n, false)
+}
+
+/// [`voxelize`]; `ground`: in the frame over a ground at z = 0 ([`LatticeFrame::fit_on_ground`]).
+pub fn voxelize_in(mesh: &Mesh, n: usize, ground: bool) -> Result<Voxels> {
     let bounds = mesh
         .bounds()
         .ok_or_else(|| Error::invalid("model", "no triangles", "nothing to voxelise"))?;
-    let frame = LatticeFrame::fit(bounds, n, 1)?;
+    let frame = match ground {
+        true => LatticeFrame::fit_on_ground(bounds, n, 1)?,
+        false => LatticeFrame::fit(bounds, n, 1)?,
+    };
     let t = std::time::Instant::now();
     let cells = cell_areas(mesh, &frame);
     let clip_seconds = t.elapsed().as_secs_f64();

@@ -1,0 +1,149 @@
+//! The ground as the lattice's bottom face (lattice::grid::Boundary::Ground): exact answers in
+//! empty space, the in-place kernel against the plain-Rust reference, and what a bake over a
+//! ground holds. Tolerances: 1e-5 of the field's maximum (f32 rounding, FMA contraction).
+
+mod common;
+
+use common::{omega, random_problem, rel_max_diff};
+use forestcl::lattice::d3q19::{C, Q, W};
+use forestcl::lattice::grid::{Boundary, Dims};
+use forestcl::lattice::omega::Transport;
+use forestcl::solve::inplace::InPlaceStepper;
+use forestcl::solve::reference::ReferenceStepper;
+use forestcl::solve::{Problem, Stepper};
+
+const TOL: f64 = 1e-5;
+
+/// Values of `f` (compact SoA) at nodes above the ground layer.
+fn above_ground(d: Dims, f: &[f32], fields: usize) -> Vec<f32> {
+    let (n, plane) = (d.nodes(), d.nx * d.ny);
+    (0..fields)
+        .flat_map(|i| f[i * n + plane..(i + 1) * n].to_vec())
+        .collect()
+}
+
+/// Uniform sky `f_i = w_i` entering from above and the sides, nothing from below: the ground's
+/// own emission is the only upward light.
+fn sky_over_ground(a: f32) -> Boundary {
+    let mut bc = [0.0f32; Q];
+    for i in 1..Q {
+        if C[i][2] <= 0 {
+            bc[i] = W[i] as f32;
+        }
+    }
+    Boundary::Ground { bc, albedo: a }
+}
+
+fn empty(d: Dims, b: Boundary) -> Problem {
+    let o = omega(0.5, 0.3, 0.0, Transport::Absorbing);
+    Problem::new(d, vec![0.0; d.nodes()], o, b, vec![0.0; Q * d.nodes()])
+}
+
+#[test]
+fn empty_lattice_over_a_ground_sends_up_albedo_times_the_weights() {
+    // F = sum of the downward w_i = 1/4, so the ground sends up 4 a F w_j = a w_j: exact.
+    let d = Dims::new(17, 16, 9).unwrap();
+    for a in [0.0f32, 0.3, 1.0] {
+        let p = empty(d, sky_over_ground(a));
+        let mut ip = InPlaceStepper::new(&p).unwrap();
+        let mut rf = ReferenceStepper::new(&p);
+        ip.step(40).unwrap();
+        rf.step(40).unwrap();
+        for (who, f) in [("kernel", ip.state().unwrap()), ("reference", rf.state().unwrap())] {
+            let n = d.nodes();
+            // Nodes whose upward light came from ground nodes off the side faces.
+            for z in 1..d.nz - 1 {
+                for y in z + 1..d.ny - 1 - z {
+                    for x in z + 1..d.nx - 1 - z {
+                        let k = d.index(x, y, z);
+                        for i in 1..Q {
+                            let want = if C[i][2] > 0 { a * W[i] as f32 } else { W[i] as f32 };
+                            let got = f[i * n + k];
+                            assert!(
+                                (got - want).abs() < 1e-6,
+                                "{who}, a = {a}: f_{i} at ({x}, {y}, {z}) is {got}, exact {want}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_white_ground_under_a_uniform_sky_makes_the_field_uniform() {
+    // At a = 1 with the open-field reflection on the held faces (base_over_ground of a
+    // w-weighted sky), every node sees f_i = w_i in every direction.
+    let d = Dims::new(12, 12, 10).unwrap();
+    let mut bc = [0.0f32; Q];
+    for (i, v) in bc.iter_mut().enumerate().skip(1) {
+        *v = W[i] as f32; // upward: 4 a F0 w_i with F0 = 1/4
+    }
+    let p = empty(d, Boundary::Ground { bc, albedo: 1.0 });
+    let mut ip = InPlaceStepper::new(&p).unwrap();
+    ip.step(30).unwrap();
+    let f = ip.state().unwrap();
+    let n = d.nodes();
+    for k in d.nx * d.ny..n {
+        for i in 1..Q {
+            assert!((f[i * n + k] - W[i] as f32).abs() < 1e-6, "f_{i} at node {k}");
+        }
+    }
+}
+
+#[test]
+fn open_field_boundary_values_conserve_the_reflected_flux() {
+    for j in [0usize, 6, 12, 1] {
+        for a in [0.0f32, 0.25, 1.0] {
+            let b = Boundary::base_over_ground(j, a);
+            let bc = b.values().unwrap();
+            let down: f32 = (1..Q).filter(|&i| C[i][2] < 0).map(|i| bc[i]).sum();
+            let up: f32 = (1..Q)
+                .filter(|&i| C[i][2] > 0 && i != j)
+                .map(|i| bc[i] * C[i][2] as f32)
+                .sum();
+            assert!((up - a * down).abs() < 1e-6, "B_{j}, a = {a}: up {up}, a F {}", a * down);
+            assert_eq!(b.ground(), Some(a));
+        }
+    }
+    // B_0 sees no sky from below the ground.
+    let bc = *Boundary::base_over_ground(0, 0.0).values().unwrap();
+    assert!((1..Q).all(|i| (C[i][2] > 0) == (bc[i] == 0.0)));
+}
+
+#[test]
+fn in_place_kernel_matches_the_reference_over_a_ground() {
+    let dims = Dims::new(13, 9, 8).unwrap(); // nx not a multiple of the 8 lanes
+    let mut rng = common::Rng(7);
+    for transport in [Transport::Seed, Transport::Absorbing] {
+        let (leaf, wood) = (
+            omega(0.55, 0.35, 0.6, transport),
+            omega(0.2, 0.8, -4.0 / 9.0, transport),
+        );
+        for (j, a) in [(0usize, 0.3f32), (6, 0.12), (14, 1.0), (5, 0.5)] {
+            let b = Boundary::base_over_ground(j, a);
+            let mut p = random_problem(dims, leaf.clone(), b, 900 + j as u64);
+            if j == 14 {
+                let share = common::field(&mut rng, dims.nodes(), 0.0, 1.0);
+                p = p.with_mixture(share, wood.clone()).unwrap();
+            }
+            let mut ip = InPlaceStepper::new(&p).unwrap();
+            let mut rf = ReferenceStepper::new(&p);
+            for steps in [1, 2, 5, 8] {
+                ip.step(steps).unwrap();
+                rf.step(steps).unwrap();
+                let what = format!("{transport:?} B_{j} a = {a} after {} steps", rf.steps_taken());
+                let (s, t) = (ip.state().unwrap(), rf.state().unwrap());
+                assert!(s.iter().all(|v| v.is_finite()), "{what}: not finite");
+                let dd = rel_max_diff(&above_ground(dims, &s, Q), &above_ground(dims, &t, Q));
+                assert!(dd < TOL, "{what}: state differs by {dd:.3e}");
+                let (r, q) = (ip.density(1).unwrap(), rf.density(1).unwrap());
+                let dd = rel_max_diff(&above_ground(dims, &r, 1), &above_ground(dims, &q, 1));
+                assert!(dd < TOL, "{what}: density differs by {dd:.3e}");
+            }
+            assert!(ip.reset(&p).unwrap());
+        }
+    }
+}
+
