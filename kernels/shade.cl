@@ -136,7 +136,7 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
     const float t = hit_f[i];
     float3 direct = (float3)(0.0f), indirect = (float3)(0.0f), nw = (float3)(0.0f);
     float3 colour = fr->sky_rgb.xyz;
-    float alpha = 0.0f, depth = INFINITY;
+    float alpha = 0.0f, depth = INFINITY, leaf = 0.0f;
     const float3 l = fr->sun_dir.xyz;
     const int sun = fr->sun_dir.w > 0.0f && occluded[i] == 0;
     if (inst == RT_GROUND) {
@@ -159,6 +159,7 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
         const RtSurface sf = rt_surface(tri, attrs + k, mats, texels, in, u, v, d);
         const float3 kd = sf.kd, kt = sf.kt;
         nw = sf.nw;
+        leaf = sf.leaf ? 1.0f : 0.0f;
         if (sun) direct = rt_sun_direct(&sf, l, d, fr->sun_rgb.xyz);
         if (fr->flags & RT_FRAME_BAKED) {
             global const RtLight *li = lights + inst;
@@ -190,4 +191,5 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
     res[RT_CH_DEPTH * n] = depth;
     rt_put3(res, n, RT_CH_NORMAL, nw);
     res[RT_CH_INSTANCE * n] = id;
+    res[RT_CH_LEAF * n] = leaf;
 }

@@ -13,7 +13,7 @@ fn runtime_is_shared_and_layout_was_checked() {
     let a = runtime().unwrap() as *const _;
     let b = runtime().unwrap() as *const _;
     assert_eq!(a, b, "the program must be built once per process");
-    assert_eq!(std::mem::size_of::<LbParams>(), 128);
+    assert_eq!(std::mem::size_of::<LbParams>(), 144);
     let src = full_source();
     assert!(src.contains("#line 1 \"lb_step.cl\"") && src.contains("#define LB_Q 19"));
     assert!(src.contains("} LbParams;") && src.contains("kernel void layout_probe"));

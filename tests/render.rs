@@ -9,6 +9,7 @@ use std::path::Path;
 
 use forestcl::config::Config;
 use forestcl::render::frame::Pixels;
+use forestcl::render::layout::SHADE_CHANNELS;
 use forestcl::render::job::{prepare, tiles, FrameSpec, Prepared};
 use forestcl::scene::Scene;
 
@@ -128,8 +129,8 @@ fn rotating_instance_sun_and_camera_together_changes_nothing() {
     );
     let mut diffs: Vec<f32> = ia
         .data
-        .chunks(15)
-        .zip(ib.data.chunks(15))
+        .chunks(SHADE_CHANNELS)
+        .zip(ib.data.chunks(SHADE_CHANNELS))
         .map(|(p, q)| (0..3).map(|c| (p[c] - q[c]).abs()).fold(0.0, f32::max))
         .collect();
     let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
@@ -140,7 +141,7 @@ fn rotating_instance_sun_and_camera_together_changes_nothing() {
         "mean {mean}, 99th percentile {p99}"
     );
     // The tree does get indirect light.
-    let ind: f32 = ia.data.chunks(15).map(|p| p[7] + p[8] + p[9]).sum();
+    let ind: f32 = ia.data.chunks(SHADE_CHANNELS).map(|p| p[7] + p[8] + p[9]).sum();
     assert!(ind > 0.0);
 }
 
@@ -165,7 +166,7 @@ fn tiles_do_not_change_the_image_and_bakes_are_cached() {
     let night = frame(&mut p, 50, 30, 1, 120.0, -5.0, 64);
     assert!(night
         .data
-        .chunks(15)
+        .chunks(SHADE_CHANNELS)
         .all(|px| px[4] == 0.0 && px[5] == 0.0 && px[6] == 0.0));
 }
 
@@ -262,7 +263,7 @@ fn small_tree_matches_its_stored_reference_statistically() {
     assert_eq!((w, h), (64, 48));
     let mut err: Vec<f32> = Vec::new();
     for (k, q) in want.iter().enumerate() {
-        let px = &img.data[k * 15..k * 15 + 3];
+        let px = &img.data[k * SHADE_CHANNELS..k * SHADE_CHANNELS + 3];
         err.extend((0..3).map(|c| (px[c] - q[c]).abs()));
     }
     let mean = err.iter().sum::<f32>() / err.len() as f32;

@@ -134,6 +134,11 @@ impl<'de> Deserialize<'de> for Hash64 {
     }
 }
 
+/// The lighting model's version: bumped whenever the code changes what a bake holds for the
+/// same input and settings (boundary values, stored quantity), so that cached bakes of the
+/// old model are made again instead of used. 2: the ground in the lattice.
+pub const MODEL_VERSION: u32 = 2;
+
 /// The cache key: everything that determines a bake's contents.
 pub fn key(input: &BakeInput, settings: &BakeSettings) -> BakeKey {
     #[derive(Serialize)]
@@ -141,11 +146,13 @@ pub fn key(input: &BakeInput, settings: &BakeSettings) -> BakeKey {
         content: u64,
         settings: &'a BakeSettings,
         version: u32,
+        model: u32,
     }
     let json = serde_json::to_vec(&K {
         content: input.content_hash().0,
         settings,
         version: file::FORMAT_VERSION,
+        model: MODEL_VERSION,
     })
     .unwrap();
     Hash64(xxhash_rust::xxh3::xxh3_64(&json))

@@ -107,26 +107,30 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let csv = write(&a.out, &title, &rows, &noise, &plan)?;
     println!(
-        "{:<20} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9}",
+        "{:<20} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
         "config",
         "sun el",
         "bake s",
         "frame s",
         "direct",
         "ind ratio",
+        "leaf",
+        "bark",
         "ind 8x8",
         "beauty",
         "bty 8x8"
     );
     for r in &rows {
         println!(
-            "{:<20} {:>6} {:>8.1} {:>8.3} {:>8.3} {:>9.3} {:>9.3} {:>9.3} {:>9.3}",
+            "{:<20} {:>6} {:>8.1} {:>8.3} {:>8.3} {:>9.3} {:>9} {:>9} {:>9.3} {:>9.3} {:>9.3}",
             r.config,
             r.elevation,
             r.bake_s,
             r.frame_s,
             r.m.direct_ratio,
             r.m.indirect_ratio,
+            ratio(r.m.leaf_indirect_ratio),
+            ratio(r.m.bark_indirect_ratio),
             r.m.indirect_rmse_8x8,
             r.m.beauty_rmse,
             r.m.beauty_rmse_8x8
@@ -134,13 +138,15 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     }
     for (el, n) in &noise {
         println!(
-            "{:<20} {:>6} {:>8} {:>8} {:>8.3} {:>9.3} {:>9.3} {:>9.3} {:>9.3}",
+            "{:<20} {:>6} {:>8} {:>8} {:>8.3} {:>9.3} {:>9} {:>9} {:>9.3} {:>9.3} {:>9.3}",
             "reference noise",
             el,
             "",
             "",
             n.direct_ratio,
             n.indirect_ratio,
+            ratio(n.leaf_indirect_ratio),
+            ratio(n.bark_indirect_ratio),
             n.indirect_rmse_8x8,
             n.beauty_rmse,
             n.beauty_rmse_8x8
@@ -154,4 +160,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         a.out.join("eval.md").display()
     );
     Ok(())
+}
+
+fn ratio(v: Option<f64>) -> String {
+    v.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into())
 }

@@ -131,11 +131,15 @@ impl Boundary {
     /// `B_j` (or `B_0`) over a ground of albedo `a`: no light arrives from below the ground
     /// except the beam of an upward `c_j` (a tilted instance's sun), and the held faces carry
     /// the open field's ground reflection `4 a F0 w_i` upward, F0 the boundary's downward flux.
+    /// For B_0 the horizontal directions lie on the horizon, half of their share of the sky
+    /// hidden by the ground: they hold 1/2.
     pub fn base_over_ground(j: usize, a: f32) -> Self {
         let mut bc = *Self::base(j).values().expect("fixed");
         for (i, v) in bc.iter_mut().enumerate() {
             if C[i][2] > 0 && i != j {
                 *v = 0.0;
+            } else if j == 0 && i > 0 && C[i][2] == 0 {
+                *v = 0.5;
             }
         }
         let f0 = down_flux(|i| bc[i]);

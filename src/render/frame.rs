@@ -57,7 +57,7 @@ const SHADE: KernelSig = KernelSig {
 };
 
 /// Pixels of an image or tile, `SHADE_CHANNELS` floats each: rgb, alpha, direct rgb, indirect
-/// rgb, depth, normal xyz, instance + 1.
+/// rgb, depth, normal xyz, instance + 1, leaf share.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Pixels {
     pub w: u32,

@@ -71,8 +71,8 @@ pub const CODEC_HAAR32: u32 = 1;
 pub const CODEC_HAAR16: u32 = 2;
 
 /// Channels the shading kernel writes per sample, first channel of each quantity: rgb, alpha,
-/// direct rgb, indirect rgb, depth, normal xyz, and the scene instance index + 1 (0: ground or
-/// sky).
+/// direct rgb, indirect rgb, depth, normal xyz, the scene instance index + 1 (0: ground or
+/// sky), and the leaf share.
 pub const CH_RGB: usize = 0;
 pub const CH_ALPHA: usize = 3;
 pub const CH_DIRECT: usize = 4;
@@ -81,7 +81,10 @@ pub const CH_DEPTH: usize = 10;
 pub const CH_NORMAL: usize = 11;
 /// The instance channel: taken from one sample, not averaged.
 pub const CH_INSTANCE: usize = 14;
-pub const SHADE_CHANNELS: usize = 15;
+/// The share of the pixel's samples that hit a leaf (0 on bark, ground and sky): lets `eval`
+/// tell leaf from bark errors.
+pub const CH_LEAF: usize = 15;
+pub const SHADE_CHANNELS: usize = 16;
 
 kernel_struct!(RtFrame as "RtFrame" {
     "float4 sun_dir" => sun_dir, "float4 sun_rgb" => sun_rgb, "float4 sky_rgb" => sky_rgb,
@@ -120,6 +123,7 @@ pub fn kernel_parts() -> Parts {
         .define("RT_CH_DEPTH", CH_DEPTH)
         .define("RT_CH_NORMAL", CH_NORMAL)
         .define("RT_CH_INSTANCE", CH_INSTANCE)
+        .define("RT_CH_LEAF", CH_LEAF)
         .define("RT_SHADE_CHANNELS", SHADE_CHANNELS)
         .define_f32("RT_OPEN_SKY", OPEN_SKY as f32)
         .define_f32("RT_SCALE_EPS_SUN", SCALE_EPS_SUN)

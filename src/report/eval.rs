@@ -26,7 +26,7 @@ use crate::pipeline::Cache;
 use crate::render::camera::Camera;
 use crate::render::frame::Pixels;
 use crate::render::job::{frame_lights, prepare, tiles, FrameSpec};
-use crate::render::layout::{CH_DIRECT, CH_INDIRECT, CH_INSTANCE, CH_RGB, SHADE_CHANNELS};
+use crate::render::layout::{CH_DIRECT, CH_INDIRECT, CH_INSTANCE, CH_LEAF, CH_RGB, SHADE_CHANNELS};
 use crate::scene::Scene;
 
 /// One configuration: the scene's settings with these changed (None: the scene's).
@@ -37,6 +37,8 @@ pub struct EvalConfig {
     pub transport: Option<Transport>,
     pub tolerance: Option<f64>,
     pub global: Option<bool>,
+    /// Bake the ground into the lattices (`[bake] ground`).
+    pub ground: Option<bool>,
     /// Compress every bake at this threshold.
     pub threshold: Option<f32>,
     pub spp: u32,
@@ -72,6 +74,12 @@ impl EvalConfig {
             }
             if let Some(t) = self.tolerance {
                 b.solver.tolerance = t;
+            }
+            if let Some(g) = self.ground {
+                b.ground = g;
+                if !g {
+                    b.ground_albedo = None;
+                }
             }
         }
         if let Some(g) = self.global {
@@ -125,6 +133,12 @@ pub fn default_grid(base: &Scene) -> Vec<EvalConfig> {
         global: Some(false),
         ..EvalConfig::named("global grid off")
     });
+    if base.config.bake.ground && base.config.ground.enabled {
+        g.push(EvalConfig {
+            ground: Some(false),
+            ..EvalConfig::named("ground not baked")
+        });
+    }
     g.push(EvalConfig {
         threshold: Some(0.02),
         ..EvalConfig::named("compressed 0.02")
@@ -152,6 +166,12 @@ pub struct Metrics {
     /// Sum of direct luminance over the reference's (1 when camera, sun and units agree).
     pub direct_ratio: f64,
     pub plant_pixels: usize,
+    /// The indirect ratio on pixels whose samples mostly hit leaves, and on the rest (bark);
+    /// None where no such pixel is in view.
+    pub leaf_indirect_ratio: Option<f64>,
+    pub bark_indirect_ratio: Option<f64>,
+    /// Plant pixels that are mostly bark.
+    pub bark_pixels: usize,
     /// Per scene instance in view: its indirect ratio.
     pub per_instance: BTreeMap<usize, f64>,
 }
@@ -164,6 +184,8 @@ pub fn compare(img: &Pixels, reference: &Pixels) -> Metrics {
     let (mut sdf, mut sdr) = (0.0, 0.0);
     let mut blocks: BTreeMap<(usize, usize), (f64, f64, f64, f64)> = BTreeMap::new();
     let mut inst: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
+    // [leaf, bark]: render and reference indirect sums, pixels.
+    let mut class = [(0.0, 0.0, 0usize); 2];
     for k in 0..w * h {
         let id = reference.data[k * SHADE_CHANNELS + CH_INSTANCE];
         if id <= 0.0 || img.data[k * SHADE_CHANNELS + CH_INSTANCE] != id {
@@ -183,7 +205,11 @@ pub fn compare(img: &Pixels, reference: &Pixels) -> Metrics {
         (b.0, b.1, b.2, b.3) = (b.0 + fi, b.1 + ri, b.2 + fb, b.3 + rb);
         let e = inst.entry(id as usize - 1).or_default();
         (e.0, e.1) = (e.0 + fi, e.1 + ri);
+        // Through render's camera samples both see the same first hits.
+        let c = &mut class[usize::from(img.data[k * SHADE_CHANNELS + CH_LEAF] < 0.5)];
+        (c.0, c.1, c.2) = (c.0 + fi, c.1 + ri, c.2 + 1);
     }
+    let class_ratio = |c: (f64, f64, usize)| (c.2 > 0).then(|| c.0 / c.1.max(1e-30));
     let nf = n.max(1) as f64;
     let nb = blocks.len().max(1) as f64;
     let block_rmse = |e2: f64, total: f64| (e2 / nb).sqrt() / (total / nb).max(1e-30);
@@ -197,6 +223,9 @@ pub fn compare(img: &Pixels, reference: &Pixels) -> Metrics {
         beauty_rmse_8x8: block_rmse(beauty_e2, sb),
         direct_ratio: sdf / sdr.max(1e-30),
         plant_pixels: n,
+        leaf_indirect_ratio: class_ratio(class[0]),
+        bark_indirect_ratio: class_ratio(class[1]),
+        bark_pixels: class[1].2,
         per_instance: inst
             .into_iter()
             .map(|(k, (f, r))| (k, f / r.max(1e-30)))
@@ -431,7 +460,7 @@ pub fn write(
     p: &EvalPlan,
 ) -> Result<PathBuf> {
     let noise_at = |el: f64| noise.iter().find(|n| n.0 == el).map(|n| &n.1);
-    let mut csv = String::from("config,elevation,bake_s,bake_measured,frame_s,bake_mb,plant_pixels,direct_ratio,indirect_ratio,indirect_rmse,indirect_rmse_8x8,beauty_rmse,beauty_rmse_8x8,ratio_below_noise,rmse_8x8_below_noise\n");
+    let mut csv = String::from("config,elevation,bake_s,bake_measured,frame_s,bake_mb,plant_pixels,direct_ratio,indirect_ratio,indirect_rmse,indirect_rmse_8x8,beauty_rmse,beauty_rmse_8x8,ratio_below_noise,rmse_8x8_below_noise,leaf_indirect_ratio,bark_indirect_ratio,bark_pixels\n");
     let mut inst = String::from("config,elevation,instance,indirect_ratio\n");
     for r in rows {
         let nz = noise_at(r.elevation);
@@ -440,7 +469,7 @@ pub fn write(
         let below_rmse = nz.is_some_and(|n| r.m.indirect_rmse_8x8 <= n.indirect_rmse_8x8);
         let _ = writeln!(
             csv,
-            "{},{},{:.3},{},{:.4},{:.2},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{}",
+            "{},{},{:.3},{},{:.4},{:.2},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{}",
             r.config,
             r.elevation,
             r.bake_s,
@@ -455,7 +484,10 @@ pub fn write(
             r.m.beauty_rmse,
             r.m.beauty_rmse_8x8,
             below_ratio,
-            below_rmse
+            below_rmse,
+            opt4(r.m.leaf_indirect_ratio),
+            opt4(r.m.bark_indirect_ratio),
+            r.m.bark_pixels
         );
         for (k, v) in &r.m.per_instance {
             let _ = writeln!(inst, "{},{},{k},{v:.4}", r.config, r.elevation);
@@ -464,14 +496,17 @@ pub fn write(
     for (el, n) in noise {
         let _ = writeln!(
             csv,
-            "reference noise (seed 2 vs 1),{el},0,false,0,0,{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},,",
+            "reference noise (seed 2 vs 1),{el},0,false,0,0,{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},,,{},{},{}",
             n.plant_pixels,
             n.direct_ratio,
             n.indirect_ratio,
             n.indirect_rmse,
             n.indirect_rmse_8x8,
             n.beauty_rmse,
-            n.beauty_rmse_8x8
+            n.beauty_rmse_8x8,
+            opt4(n.leaf_indirect_ratio),
+            opt4(n.bark_indirect_ratio),
+            n.bark_pixels
         );
     }
     let csv_path = dir.join("eval.csv");
@@ -506,7 +541,7 @@ pub fn write(
     );
     write_atomic(&dir.join("eval.svg"), svg.as_bytes())?;
     let mut md = format!(
-        "# {title}\n\nReference: {} paths per pixel, at most {} bounces, {} x {}, sun elevations {:?}. Errors on pixels where render and reference see the same plant.\n\n| config | bake s | frame s | direct ratio | indirect ratio | indirect RMSE 8x8 | beauty RMSE | beauty RMSE 8x8 | Pareto |\n|---|---|---|---|---|---|---|---|---|\n",
+        "# {title}\n\nReference: {} paths per pixel, at most {} bounces, {} x {}, sun elevations {:?}. Errors on pixels where render and reference see the same plant.\n\n| config | bake s | frame s | direct ratio | indirect ratio | leaf / bark indirect ratio | indirect RMSE 8x8 | beauty RMSE | beauty RMSE 8x8 | Pareto |\n|---|---|---|---|---|---|---|---|---|---|\n",
         p.spp, p.max_depth, p.width, p.height, p.elevations
     );
     for (name, _, err) in &pts {
@@ -515,11 +550,13 @@ pub fn write(
         let avg = |f: fn(&EvalRow) -> f64| mine.iter().map(|r| f(r)).sum::<f64>() / k;
         let _ = writeln!(
             md,
-            "| {name} | {:.1} | {:.3} | {:.3} | {:.3} | {err:.3} | {:.3} | {:.3} | {} |",
+            "| {name} | {:.1} | {:.3} | {:.3} | {:.3} | {} / {} | {err:.3} | {:.3} | {:.3} | {} |",
             avg(|r| r.bake_s),
             avg(|r| r.frame_s),
             avg(|r| r.m.direct_ratio),
             avg(|r| r.m.indirect_ratio),
+            opt3(mean_of(&mine, |r| r.m.leaf_indirect_ratio)),
+            opt3(mean_of(&mine, |r| r.m.bark_indirect_ratio)),
             avg(|r| r.m.beauty_rmse),
             avg(|r| r.m.beauty_rmse_8x8),
             if front.contains(name) { "yes" } else { "" }
@@ -536,6 +573,20 @@ pub fn write(
     md += "\nErrors at or below the reference noise are flagged in eval.csv (`*_below_noise`): they cannot be told from zero at this sample count.\n";
     write_atomic(&dir.join("eval.md"), md.as_bytes())?;
     Ok(csv_path)
+}
+
+/// Mean of the rows' values that exist.
+fn mean_of(rows: &[&EvalRow], f: fn(&EvalRow) -> Option<f64>) -> Option<f64> {
+    let v: Vec<f64> = rows.iter().filter_map(|r| f(r)).collect();
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+fn opt4(v: Option<f64>) -> String {
+    v.map(|v| format!("{v:.4}")).unwrap_or_default()
+}
+
+fn opt3(v: Option<f64>) -> String {
+    v.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into())
 }
 
 #[cfg(test)]
