@@ -3,7 +3,9 @@
  *
  *   direct   = kd (n.l) sun + ks (v.r)^s sun, if the shadow ray is clear; a leaf lit from
  *              behind transmits kt |n.l| sun instead
- *   indirect = (kd + kt) (sun sum_k w_k B_jk(x) + sky w_0 B_0(x))
+ *   indirect = kd E_front + kt E_back, each side's irradiance from the blend
+ *              sun sum_k w_k B_jk(x) + sky w_0 B_0(x) and, with moments, its flux J:
+ *              E = e -+ RT_MOMENT_SCALE J.n (n toward the viewer; both e without moments)
  * The host folds into w_k the blend weights, 1/|c_j| (an edge beam of unit density carries
  * sqrt 2 the flux of an axial one: docs/lighting-model.md) and 5/18, the irradiance on a plane of an
  * isotropic lattice field per unit density; w_0 = ambient scale / 18 (1 under open sky).
@@ -168,13 +170,30 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
             const float3 q = rt_apply(b->m2l, po, 1.0f);
             RtCCell cc;
             if (b->codec != RT_CODEC_PLAIN) cc = rt_ccell(b, ctable, q);
-            float3 e = (float3)(0.0f);
-            for (int s = 0; s < 3; s++)
-                if (li->w[s] != 0.0f) e += li->w[s] * rt_bake_rgb(b, payload, ctable, cvals, &cc, li->slot[s], q);
-            const float3 amb = li->w[3] != 0.0f ? li->w[3] * rt_bake_rgb(b, payload, ctable, cvals, &cc, li->slot[3], q) : (float3)(0.0f);
+            /* Model-space normal on the viewer's side: the lattice's axes are the model's. */
+            float3 nm = normalize(cross(tri->e1.xyz, tri->e2.xyz));
+            if (dot(rt_normal(tri, in), nw) < 0.0f) nm = -nm;
+            /* Per term (0: sun blend, 1: sky), the isotropic irradiance e and the flux J.nm
+             * (0 without moments); each side gets e -+ RT_MOMENT_SCALE J.nm. */
+            float3 e[2] = {(float3)(0.0f), (float3)(0.0f)}, jn[2] = {(float3)(0.0f), (float3)(0.0f)};
+            for (int s = 0; s < 4; s++) {
+                const float w = li->w[s];
+                if (w == 0.0f || li->slot[s] < 0) continue;
+                const int term = s == 3 ? 1 : 0;
+                e[term] += w * rt_bake_rgb(b, payload, ctable, cvals, &cc, li->slot[s], q);
+                if (b->moments) {
+                    const int m = (int)b->moments + 3 * li->slot[s];
+                    jn[term] += w * (nm.x * rt_bake_rgb(b, payload, ctable, cvals, &cc, m, q) +
+                                     nm.y * rt_bake_rgb(b, payload, ctable, cvals, &cc, m + 1, q) +
+                                     nm.z * rt_bake_rgb(b, payload, ctable, cvals, &cc, m + 2, q));
+                }
+            }
             float2 sc = (float2)(1.0f);
             if (fr->flags & RT_FRAME_GLOBAL) sc = rt_global_scale(fr, coarse, gpayload, inst, o + t * d);
-            indirect = (kd + kt) * (sc.x * e * fr->sun_rgb.xyz + sc.y * amb * fr->sky_rgb.xyz);
+            const float3 sun_l = sc.x * fr->sun_rgb.xyz, sky_l = sc.y * fr->sky_rgb.xyz;
+            const float3 front = max(e[0] - RT_MOMENT_SCALE * jn[0], 0.0f) * sun_l + max(e[1] - RT_MOMENT_SCALE * jn[1], 0.0f) * sky_l;
+            const float3 back = max(e[0] + RT_MOMENT_SCALE * jn[0], 0.0f) * sun_l + max(e[1] + RT_MOMENT_SCALE * jn[1], 0.0f) * sky_l;
+            indirect = kd * front + kt * back;
         }
     }
     const float id = (inst != RT_MISS && inst != RT_GROUND) ? (float)insts[inst].id + 1.0f : 0.0f;

@@ -12,6 +12,7 @@ fn small(size: usize) -> (BakeInput, BakeSettings) {
     let input = BakeInput::crown(size);
     let settings = BakeSettings {
         size,
+        moments: true,
         ..BakeSettings::default()
     };
     (input, settings)
@@ -69,7 +70,11 @@ fn opencl_bake_matches_reference_bake_and_round_trips() {
         diff <= 1e-3 * scale,
         "OpenCL and reference bakes differ by {diff} (max {scale})"
     );
-    assert!(cl.payload.iter().all(|v| v.is_finite() && *v >= 0.0));
+    // Densities first, then the flux vectors (signed).
+    let dens = cl.header.solutions.len() * cl.header.solved_bands * cl.header.nodes();
+    assert!(cl.header.moments && cl.payload.len() == 4 * dens);
+    assert!(cl.payload.iter().all(|v| v.is_finite()));
+    assert!(cl.payload[..dens].iter().all(|&v| v >= 0.0));
     // The scattered part of a beam is far below the beam itself inside a leaf-absorbing crown.
     let b6 = cl.field(6, 0).unwrap();
     assert!(b6.iter().any(|&v| v > 0.0) && b6.iter().all(|&v| v < 1.0));

@@ -147,3 +147,48 @@ fn in_place_kernel_matches_the_reference_over_a_ground() {
     }
 }
 
+
+#[test]
+fn a_bake_over_a_ground_holds_the_open_field_exactly() {
+    // Empty lattice over a ground of albedo a: B_0 (horizon directions at 1/2) has density
+    // 5 + 8/2 + 5a and flux (0, 0, 5a - 5); the scattered part of a downward beam is the
+    // ground's reflection, density a and flux (0, 0, a).
+    use forestcl::bake::{bake, BakeInput};
+    use forestcl::config::BakeSettings;
+    use forestcl::solve::{Backend, TimeStepping};
+    let dims = Dims::new(12, 11, 10).unwrap();
+    let a = 0.3;
+    let input = BakeInput {
+        model: "empty".into(),
+        dims,
+        nu: vec![0.0; dims.nodes()],
+        wood_share: None,
+        model_to_lattice: glam::Mat4::IDENTITY,
+    };
+    let settings = BakeSettings {
+        size: 12,
+        moments: true,
+        ground_albedo: Some(vec![a; 3]),
+        ..BakeSettings::default()
+    };
+    let b = bake(&input, &settings, &mut TimeStepping::new(Backend::OpenCl), |_| {}).unwrap();
+    assert_eq!(b.header.ground, Some(vec![a; 3]));
+    let a = a as f32;
+    for (j, rho, jz) in [(0usize, 9.0 + 5.0 * a, 5.0 * a - 5.0), (6, a, a), (12, a, a)] {
+        let f = b.field(j, 1).unwrap();
+        let m: Vec<&[f32]> = (0..3).map(|k| b.moment(j, 1, k).unwrap()).collect();
+        for z in 1..dims.nz - 1 {
+            for y in 1..dims.ny - 1 {
+                for x in 1..dims.nx - 1 {
+                    let k = dims.index(x, y, z);
+                    let got = [f[k], m[0][k], m[1][k], m[2][k]];
+                    let want = [rho, 0.0, 0.0, jz];
+                    assert!(
+                        got.iter().zip(&want).all(|(g, w)| (g - w).abs() < 1e-5),
+                        "B_{j} at ({x}, {y}, {z}): {got:?}, exact {want:?}"
+                    );
+                }
+            }
+        }
+    }
+}

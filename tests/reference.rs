@@ -475,3 +475,38 @@ fn through_render_camera_samples_the_direct_layer_is_the_render_direct_layer_per
         assert!(lit > 100, "the sun lights the scene");
     }
 }
+
+#[test]
+fn sky_seen_by_some_of_a_pixel_s_camera_samples_is_not_indirect_light() {
+    // No light reaches any surface (sun below the horizon, no skylight on surfaces), but
+    // the camera sees the sky: every pixel's indirect layer is 0, mixed pixels' beauty is not.
+    let dir = tempfile::tempdir().unwrap();
+    let s = load(&format!("[bake]\nsize = 12\n{TREE}"), dir.path());
+    let accel = forestcl::accel::build(&s).unwrap();
+    let f = FrameSpec {
+        spp: 4,
+        ..spec(32, 24, -10.0)
+    };
+    let set = PathSettings {
+        max_depth: 4,
+        sky_scale: 0.0,
+        sun_scale: 1.0,
+        seed: 3,
+        camera: CameraSampling::Render { spp: 4, seed: 1 },
+    };
+    let mut pt = PathTracer::new(&accel, &frame_lights(&s, &f)).unwrap();
+    let tile = Tile::whole(32, 24);
+    let smp = pt
+        .trace_pass(&Camera::for_scene(&s), tile, 32, 24, 0, &set)
+        .unwrap();
+    let mut mixed = 0;
+    for k in 0..32 * 24 {
+        assert_eq!(smp.indirect[k], [0.0; 3], "pixel {k}");
+        assert!((0.0..=1.0).contains(&smp.coverage[k]));
+        if smp.coverage[k] > 0.0 && smp.coverage[k] < 1.0 {
+            mixed += 1;
+            assert!(smp.beauty[k][0] > 0.0, "pixel {k} sees some sky");
+        }
+    }
+    assert!(mixed > 0, "the tree's outline has pixels of tree and sky");
+}

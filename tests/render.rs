@@ -302,3 +302,39 @@ fn solves_that_stop_at_the_step_cap_are_reported_not_used_silently() {
         );
     }
 }
+
+/// A 10 x 10 m leaf sheet at z = 9.7, sky only over a black ground, seen from above or below
+/// (9.5 m away either way), with or without the bake's flux vectors.
+fn sheet_indirect(dir: &Path, moments: bool, above: bool) -> f64 {
+    std::fs::write(dir.join("l.mtl"), "newmtl leaf\nKd 0.5 0.5 0.5\nKs 0 0 0\n").unwrap();
+    std::fs::write(
+        dir.join("l.obj"),
+        "mtllib l.mtl\nv -5 -5 9.7\nv 5 -5 9.7\nv 5 5 9.7\nv -5 5 9.7\nusemtl leaf\nf 1 2 3\nf 1 3 4\n",
+    )
+    .unwrap();
+    let (z, look) = if above { (19.2, 0.0) } else { (0.2, 19.0) };
+    let text = format!(
+        "[bake]\nsize = 12\nmoments = {moments}\n[[model]]\nname = \"l\"\nobj = \"l.obj\"\nup = \"z\"\n\
+         [[instance]]\nmodel = \"l\"\n[ground]\nalbedo = [0.0, 0.0, 0.0]\n[lighting]\nambient = 1.0\n\
+         indirect = 0.0\n[camera]\nposition = [0.0, 0.0, {z}]\nlook_at = [0.0, 0.0, {look}]\n\
+         up = [0.0, 1.0, 0.0]\nfov = 20.0\n"
+    );
+    let mut p = prep(&text, dir);
+    let img = frame(&mut p, 24, 24, 1, 30.0, -10.0, 64);
+    img.data
+        .chunks(SHADE_CHANNELS)
+        .map(|px| px[7] as f64)
+        .sum::<f64>()
+}
+
+#[test]
+fn flux_vectors_light_the_sky_side_of_a_leaf_more_than_the_ground_side() {
+    let dir = tempfile::tempdir().unwrap();
+    // Isotropic reading: both sides get the same light, from above and below alike.
+    let (a, b) = (sheet_indirect(dir.path(), false, true), sheet_indirect(dir.path(), false, false));
+    assert!(a > 0.0 && ((a / b) - 1.0).abs() < 0.01, "{a} vs {b}");
+    // With the flux: the sky side (kd 0.5 toward a viewer above) outshines the view from
+    // below, where the sky side only transmits (kt < kd).
+    let (c, d) = (sheet_indirect(dir.path(), true, true), sheet_indirect(dir.path(), true, false));
+    assert!(c / d > 1.1, "from above {c}, from below {d}");
+}

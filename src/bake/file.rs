@@ -61,6 +61,9 @@ pub struct BakeHeader {
     /// Albedo per band of the ground baked into the lattice's bottom face; None: open sky.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ground: Option<Vec<f64>>,
+    /// Whether each solution's flux vector follows the densities (BakeSettings::moments).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub moments: bool,
     /// Bands solved; with grey optics one field serves every band.
     pub solved_bands: usize,
     /// Base solution indices stored, in payload order (0 = ambient).
@@ -75,8 +78,14 @@ impl BakeHeader {
         self.dims.iter().product()
     }
 
+    /// Payload slots, each `solved_bands` fields: the solutions' densities, then with
+    /// moments the flux vector of each (slot `solutions + 3 s + axis` for density slot s).
+    pub fn slots(&self) -> usize {
+        self.solutions.len() * if self.moments { 4 } else { 1 }
+    }
+
     pub fn payload_floats(&self) -> usize {
-        self.solutions.len() * self.solved_bands * self.nodes()
+        self.slots() * self.solved_bands * self.nodes()
     }
 
     /// Bytes of the uncompressed payload.

@@ -27,7 +27,7 @@ pub use file::{BakeHeader, SolveStat};
 
 use crate::config::BakeSettings;
 use crate::error::{Error, Result};
-use crate::lattice::d3q19::Q;
+use crate::lattice::d3q19::{C, Q};
 use crate::lattice::grid::{Boundary, Dims};
 use crate::lattice::omega::Omega;
 use crate::scene::optics::bark_medium;
@@ -79,12 +79,14 @@ impl BakeInput {
 pub struct Plan {
     pub solutions: Vec<usize>,
     pub bands: usize,
+    /// Each solution's flux vector is stored too (3 more fields per solution and band).
+    pub moments: bool,
 }
 
 impl Plan {
-    /// Stored fields: base solutions times solved bands.
+    /// Stored fields: payload slots (BakeHeader::slots) times solved bands.
     pub fn fields(&self) -> usize {
-        self.solutions.len() * self.bands
+        self.solutions.len() * self.bands * if self.moments { 4 } else { 1 }
     }
 
     /// Bytes of the bake on a lattice of `nodes` (f32 fields): the one bake-size formula.
@@ -103,6 +105,7 @@ pub fn plan(settings: &BakeSettings) -> Plan {
     Plan {
         solutions: (first..Q).collect(),
         bands,
+        moments: settings.moments,
     }
 }
 
@@ -171,6 +174,16 @@ impl Bake {
         let s = self.header.solutions.iter().position(|&x| x == j)?;
         let n = self.header.nodes();
         let k = (s * self.header.solved_bands + b) * n;
+        self.payload.get(k..k + n)
+    }
+
+    /// Axis `axis` of base solution `j`'s flux vector in solved band `b`, if the bake has
+    /// moments (BakeHeader::slots).
+    pub fn moment(&self, j: usize, b: usize, axis: usize) -> Option<&[f32]> {
+        let h = &self.header;
+        let s = h.solutions.iter().position(|&x| x == j).filter(|_| h.moments && axis < 3)?;
+        let n = h.nodes();
+        let k = ((h.solutions.len() + 3 * s + axis) * h.solved_bands + b) * n;
         self.payload.get(k..k + n)
     }
 
@@ -249,7 +262,8 @@ fn check_input(input: &BakeInput) -> Result<f64> {
     Ok(input.nu.iter().fold(0.0f32, |m, &v| m.max(v)) as f64)
 }
 
-/// Solves one unit: the stored field and its statistics.
+/// Solves one unit: the stored field (its density, then with moments its flux vector
+/// `[axis][node]`) and its statistics.
 pub fn solve_unit(
     input: &BakeInput,
     settings: &BakeSettings,
@@ -270,24 +284,37 @@ pub fn solve_unit(
     let beam =
         (j > 0 && quantity == Quantity::Scattered).then(|| init[j * n..(j + 1) * n].to_vec());
     let mut problem = Problem::new(dims, input.nu.clone(), omega, boundary, init);
+    problem.moment = settings.moments;
     if let Some(share) = &input.wood_share {
         let bark = Omega::new(bark_medium(), settings.solver.transport, nu_max)?;
         problem = problem.with_mixture(share.clone(), bark)?;
     }
     let state = solver.solve(&problem, &settings.solver, None)?;
-    let mut field: Vec<f32> = match beam {
+    let mut field: Vec<f32> = match &beam {
         Some(b) => state
             .density
             .iter()
-            .zip(&b)
+            .zip(b)
             .map(|(r, u)| (r - u).max(0.0))
             .collect(),
         None => state.density,
     };
+    if let Some(mut m) = state.moment {
+        // The beam's flux U_j c_j goes with its density.
+        if let Some(b) = &beam {
+            for (axis, &c) in C[j].iter().enumerate().filter(|(_, &c)| c != 0) {
+                let out = &mut m[axis * n..(axis + 1) * n];
+                out.iter_mut().zip(b).for_each(|(o, u)| *o -= c as f32 * u);
+            }
+        }
+        field.extend_from_slice(&m);
+    }
     if boundary.ground().is_some() {
         // The ground layer is below the floor: fragments just above it see the first layer.
         let plane = dims.nx * dims.ny;
-        field.copy_within(plane..2 * plane, 0);
+        for f in field.chunks_exact_mut(n) {
+            f.copy_within(plane..2 * plane, 0);
+        }
     }
     let stat = SolveStat {
         solution: j,
@@ -308,11 +335,28 @@ pub fn assemble(
     results: Vec<(Vec<f32>, SolveStat)>,
 ) -> Result<Bake> {
     let plan = plan(settings);
-    let mut payload = Vec::with_capacity(results.len() * input.dims.nodes());
+    let n = input.dims.nodes();
+    let (nsol, bands) = (plan.solutions.len(), plan.bands);
+    let expect = if plan.moments { 4 * n } else { n };
+    if results.len() != nsol * bands || results.iter().any(|r| r.0.len() != expect) {
+        return Err(Error::invalid(
+            "bake units",
+            results.len(),
+            "do not cover the plan",
+        ));
+    }
+    // Unit u = (solution slot s, band b) holds its density, then its flux vector: density
+    // into slot s, flux axis k into slot nsol + 3 s + k (BakeHeader::slots).
+    let mut payload = vec![0.0f32; plan.fields() * n];
     let mut stats = Vec::new();
-    for (f, s) in results {
-        payload.extend_from_slice(&f);
-        stats.push(s);
+    for (u, (f, st)) in results.into_iter().enumerate() {
+        let (slot, band) = (u / bands, u % bands);
+        for (part, field) in f.chunks_exact(n).enumerate() {
+            let target = if part == 0 { slot } else { nsol + 3 * slot + part - 1 };
+            let at = (target * bands + band) * n;
+            payload[at..at + n].copy_from_slice(field);
+        }
+        stats.push(st);
     }
     let header = BakeHeader {
         model: input.model.clone(),
@@ -323,6 +367,7 @@ pub fn assemble(
         solver: settings.solver.clone(),
         bands: settings.bands.clone(),
         ground: settings.ground_albedo.clone(),
+        moments: plan.moments,
         solved_bands: plan.bands,
         solutions: plan.solutions,
         quantity,

@@ -107,7 +107,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let csv = write(&a.out, &title, &rows, &noise, &plan)?;
     println!(
-        "{:<20} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "{:<20} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
         "config",
         "sun el",
         "bake s",
@@ -116,13 +116,15 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         "ind ratio",
         "leaf",
         "bark",
+        "lit",
+        "shaded",
         "ind 8x8",
         "beauty",
         "bty 8x8"
     );
     for r in &rows {
         println!(
-            "{:<20} {:>6} {:>8.1} {:>8.3} {:>8.3} {:>9.3} {:>9} {:>9} {:>9.3} {:>9.3} {:>9.3}",
+            "{:<20} {:>6} {:>8.1} {:>8.3} {:>8.3} {:>9.3} {:>9} {:>9} {:>9} {:>9} {:>9.3} {:>9.3} {:>9.3}",
             r.config,
             r.elevation,
             r.bake_s,
@@ -131,6 +133,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             r.m.indirect_ratio,
             ratio(r.m.leaf_indirect_ratio),
             ratio(r.m.bark_indirect_ratio),
+            ratio(r.m.lit_indirect_ratio),
+            ratio(r.m.shaded_indirect_ratio),
             r.m.indirect_rmse_8x8,
             r.m.beauty_rmse,
             r.m.beauty_rmse_8x8
@@ -138,7 +142,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     }
     for (el, n) in &noise {
         println!(
-            "{:<20} {:>6} {:>8} {:>8} {:>8.3} {:>9.3} {:>9} {:>9} {:>9.3} {:>9.3} {:>9.3}",
+            "{:<20} {:>6} {:>8} {:>8} {:>8.3} {:>9.3} {:>9} {:>9} {:>9} {:>9} {:>9.3} {:>9.3} {:>9.3}",
             "reference noise",
             el,
             "",
@@ -147,6 +151,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             n.indirect_ratio,
             ratio(n.leaf_indirect_ratio),
             ratio(n.bark_indirect_ratio),
+            ratio(n.lit_indirect_ratio),
+            ratio(n.shaded_indirect_ratio),
             n.indirect_rmse_8x8,
             n.beauty_rmse,
             n.beauty_rmse_8x8

@@ -97,7 +97,7 @@ impl CompressedBake {
             index[k] = stored.len() as u32;
             stored.push(k);
         }
-        let (slots, bands) = (b.header.solutions.len(), b.header.solved_bands);
+        let (slots, bands) = (b.header.slots(), b.header.solved_bands);
         // Per stored block: every slot's mask and kept coefficients (bands interleaved).
         let per_block: Vec<(Vec<u64>, Vec<f32>)> = stored
             .par_iter()
@@ -183,9 +183,9 @@ impl CompressedBake {
         dims_of(&self.header).expect("checked when made or loaded")
     }
 
-    /// Base solutions held (entries per stored block).
+    /// Payload slots held (entries per stored block): BakeHeader::slots.
     pub fn slots(&self) -> usize {
-        self.header.solutions.len()
+        self.header.slots()
     }
 
     pub fn bands(&self) -> usize {
@@ -390,6 +390,7 @@ mod tests {
             solver: Default::default(),
             bands: crate::scene::optics::default_bands(),
             ground: None,
+            moments: false,
             solved_bands: 1,
             solutions: vec![0, 1],
             quantity: crate::bake::Quantity::Scattered,

@@ -51,7 +51,7 @@ impl CompressedBake {
                 let h: Header =
                     serde_json::from_slice(json).map_err(|e| format!("corrupt header: {e}"))?;
                 let dims = dims_of(&h.bake).map_err(|e| e.to_string())?;
-                let slots = h.bake.solutions.len();
+                let slots = h.bake.slots();
                 if h.words != h.values.div_ceil(h.codec.precision.per_word()) {
                     return Err(format!("{} words cannot hold {} values", h.words, h.values));
                 }
@@ -64,7 +64,7 @@ impl CompressedBake {
             .collect();
         let dims = dims_of(&h.bake)?;
         let nb = blocks::count(dims);
-        let slots = h.bake.solutions.len();
+        let slots = h.bake.slots();
         let (index, rest) = words.split_at(nb);
         let (entries, coeffs) = rest.split_at(h.stored_blocks * slots * ENTRY_WORDS);
         let c = CompressedBake {

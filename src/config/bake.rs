@@ -76,6 +76,12 @@ pub struct BakeSettings {
     /// the ground sends up, and B_0 sees sky only from above (docs/lighting-model.md). Default
     /// true; false bakes plants floating in open sky (the paper's model).
     pub ground: bool,
+    /// Store each solution's flux vector `J = sum_i f_i c_i` beside its density (4 x the
+    /// bake's size), so that shading lights each side of a leaf by what reaches that side
+    /// instead of treating the field as isotropic (docs/lighting-model.md). Default false:
+    /// measured against the reference it changed the errors by less than 0.02 at 4 x the
+    /// memory (docs/accuracy.md).
+    pub moments: bool,
     /// The ground's albedo per band, set from the scene's `[ground]` when `ground` is on (not a
     /// key of `[bake]`); None: no ground in the lattice.
     #[serde(skip_deserializing, skip_serializing_if = "Option::is_none")]
@@ -90,6 +96,7 @@ impl Default for BakeSettings {
             bands: crate::scene::optics::default_bands(),
             solver: SolverSettings::default(),
             ground: true,
+            moments: false,
             ground_albedo: None,
         }
     }

@@ -264,6 +264,7 @@ fn coarse_settings(scene: &Scene, dims: Dims) -> BakeSettings {
         // The coarse grid's ratios compare the forest with each instance alone on the same
         // cells; neither has a ground (docs/global.md).
         ground: false,
+        moments: false,
         ground_albedo: None,
     }
 }

@@ -19,9 +19,11 @@ use crate::render::layout::{
 };
 
 pub const MAGIC: &[u8; 8] = b"FCLREF\0\0";
-pub const FORMAT_VERSION: u32 = 1;
+/// 2: the indirect sums hold only camera samples that hit a surface (version 1 counted the
+/// sky seen by a pixel's other samples as indirect light under `--match-render 4`).
+pub const FORMAT_VERSION: u32 = 2;
 /// f64 values per pixel: beauty sum, beauty square sum, direct sum, indirect sum (3 each),
-/// hits; then one f32 instance channel.
+/// coverage; then one f32 instance channel.
 const VALUES: usize = 13;
 
 /// What a run is of: a resumed run must match in everything but the passes done.
@@ -94,19 +96,15 @@ impl Accum {
             for tx in 0..tile.w {
                 let k = (ty * tile.w + tx) as usize;
                 let p = ((tile.y0 + ty) * self.key.width + tile.x0 + tx) as usize;
-                let hit = s.first[k] >= 0.0;
                 let v = &mut self.sums[p];
                 for c in 0..3 {
                     let b = s.beauty[k][c] as f64;
-                    let d = s.direct[k][c] as f64;
                     v[c] += b;
                     v[3 + c] += b * b;
-                    v[6 + c] += d;
-                    if hit {
-                        v[9 + c] += b - d;
-                    }
+                    v[6 + c] += s.direct[k][c] as f64;
+                    v[9 + c] += s.indirect[k][c] as f64;
                 }
-                v[12] += hit as u32 as f64;
+                v[12] += s.coverage[k] as f64;
                 if first_pass {
                     self.instance[p] = s.first[k].max(0.0);
                 }

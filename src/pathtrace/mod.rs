@@ -105,12 +105,16 @@ impl PathSettings {
     }
 }
 
-/// One pass of one tile: per pixel of the tile, its sample of the beauty, of the direct layer
-/// (the sun at the first hit) and what the camera ray met (-1 sky, 0 ground, instance + 1).
+/// One pass of one tile: per pixel of the tile, the mean over its camera samples of the
+/// beauty, of the direct layer (the sun at the first hit), of the indirect layer (beauty minus
+/// direct on samples that hit a surface, 0 on sky samples, as render's) and of the coverage,
+/// and what the last camera ray met (-1 sky, 0 ground, instance + 1).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PassSamples {
     pub beauty: Vec<[f32; 3]>,
     pub direct: Vec<[f32; 3]>,
+    pub indirect: Vec<[f32; 3]>,
+    pub coverage: Vec<f32>,
     pub first: Vec<f32>,
 }
 
@@ -267,6 +271,8 @@ impl PathTracer {
         let mut out = PassSamples {
             beauty: vec![[0.0; 3]; len],
             direct: vec![[0.0; 3]; len],
+            indirect: vec![[0.0; 3]; len],
+            coverage: vec![0.0; len],
             first: vec![-1.0; len],
         };
         // A pass's value of a pixel: the mean over its camera samples (one, or render's).
@@ -274,9 +280,17 @@ impl PathTracer {
         for (i, p) in pixel.iter().enumerate() {
             if let Some(p) = *p {
                 let p = p as usize;
+                let hit = first[i] >= 0.0;
                 for c in 0..3 {
-                    out.beauty[p][c] += acc[c * n + i] * inv;
-                    out.direct[p][c] += dir[c * n + i] * inv;
+                    let (b, d) = (acc[c * n + i], dir[c * n + i]);
+                    out.beauty[p][c] += b * inv;
+                    out.direct[p][c] += d * inv;
+                    if hit {
+                        out.indirect[p][c] += (b - d) * inv;
+                    }
+                }
+                if hit {
+                    out.coverage[p] += inv;
                 }
                 // The last sample's, as render's instance channel.
                 out.first[p] = first[i];

@@ -64,6 +64,11 @@ pub struct RtBake {
     pub blocks: [u32; 4],
     pub entries: u32,
     pub values: u32,
+    /// With flux vectors (BakeHeader::moments): the slot of the first, i.e. the number of
+    /// density slots; the flux axis k of density slot s is slot `moments + 3 s + k`. 0: none.
+    pub moments: u32,
+    /// To the float4 alignment the kernel gives the struct.
+    pub _pad: [u32; 3],
 }
 
 pub const CODEC_PLAIN: u32 = 0;
@@ -99,6 +104,7 @@ kernel_struct!(RtBake as "RtBake" {
     "float4 m2l[3]" => m2l, "uint dims[4]" => dims, "uint offset" => offset,
     "uint bands" => bands, "uint rgb_band[3]" => rgb_band, "uint codec" => codec,
     "uint blocks[4]" => blocks, "uint entries" => entries, "uint values" => values,
+    "uint moments" => moments,
 });
 
 /// The shading layer's share of the program (the compressed-bake constants come from
@@ -107,6 +113,10 @@ pub fn kernel_parts() -> Parts {
     use crate::global::{SCALE_EPS_SKY, SCALE_EPS_SUN, SCALE_MAX};
     use crate::render::lighting::OPEN_SKY;
     Parts::default()
+        // One side's irradiance from a field of density rho and flux J (first-order in
+        // angle): 5 rho / 18 -+ J.n / 2. The host folds 5/18 into the blend weights, so J's
+        // factor in those units is (1/2) / (5/18) = 9/5.
+        .define_f32("RT_MOMENT_SCALE", 1.8)
         .shared::<RtFrame>()
         .shared::<RtCoarse>()
         .shared::<RtLight>()

@@ -39,6 +39,8 @@ pub struct EvalConfig {
     pub global: Option<bool>,
     /// Bake the ground into the lattices (`[bake] ground`).
     pub ground: Option<bool>,
+    /// Store and shade with flux vectors (`[bake] moments`).
+    pub moments: Option<bool>,
     /// Compress every bake at this threshold.
     pub threshold: Option<f32>,
     pub spp: u32,
@@ -74,6 +76,9 @@ impl EvalConfig {
             }
             if let Some(t) = self.tolerance {
                 b.solver.tolerance = t;
+            }
+            if let Some(m) = self.moments {
+                b.moments = m;
             }
             if let Some(g) = self.ground {
                 b.ground = g;
@@ -140,6 +145,14 @@ pub fn default_grid(base: &Scene) -> Vec<EvalConfig> {
         });
     }
     g.push(EvalConfig {
+        moments: Some(!base.config.bake.moments),
+        ..EvalConfig::named(if base.config.bake.moments {
+            "no flux vectors"
+        } else {
+            "flux vectors"
+        })
+    });
+    g.push(EvalConfig {
         threshold: Some(0.02),
         ..EvalConfig::named("compressed 0.02")
     });
@@ -172,6 +185,10 @@ pub struct Metrics {
     pub bark_indirect_ratio: Option<f64>,
     /// Plant pixels that are mostly bark.
     pub bark_pixels: usize,
+    /// The indirect ratio on sunlit plant pixels (render's direct layer > 0) and on shaded
+    /// ones: how well the lit/shaded contrast of indirect light is kept.
+    pub lit_indirect_ratio: Option<f64>,
+    pub shaded_indirect_ratio: Option<f64>,
     /// Per scene instance in view: its indirect ratio.
     pub per_instance: BTreeMap<usize, f64>,
 }
@@ -184,8 +201,9 @@ pub fn compare(img: &Pixels, reference: &Pixels) -> Metrics {
     let (mut sdf, mut sdr) = (0.0, 0.0);
     let mut blocks: BTreeMap<(usize, usize), (f64, f64, f64, f64)> = BTreeMap::new();
     let mut inst: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
-    // [leaf, bark]: render and reference indirect sums, pixels.
+    // [leaf, bark] and [lit, shaded]: render and reference indirect sums, pixels.
     let mut class = [(0.0, 0.0, 0usize); 2];
+    let mut light = [(0.0, 0.0, 0usize); 2];
     for k in 0..w * h {
         let id = reference.data[k * SHADE_CHANNELS + CH_INSTANCE];
         if id <= 0.0 || img.data[k * SHADE_CHANNELS + CH_INSTANCE] != id {
@@ -208,6 +226,8 @@ pub fn compare(img: &Pixels, reference: &Pixels) -> Metrics {
         // Through render's camera samples both see the same first hits.
         let c = &mut class[usize::from(img.data[k * SHADE_CHANNELS + CH_LEAF] < 0.5)];
         (c.0, c.1, c.2) = (c.0 + fi, c.1 + ri, c.2 + 1);
+        let c = &mut light[usize::from(lum(img, k, CH_DIRECT) <= 0.0)];
+        (c.0, c.1, c.2) = (c.0 + fi, c.1 + ri, c.2 + 1);
     }
     let class_ratio = |c: (f64, f64, usize)| (c.2 > 0).then(|| c.0 / c.1.max(1e-30));
     let nf = n.max(1) as f64;
@@ -226,6 +246,8 @@ pub fn compare(img: &Pixels, reference: &Pixels) -> Metrics {
         leaf_indirect_ratio: class_ratio(class[0]),
         bark_indirect_ratio: class_ratio(class[1]),
         bark_pixels: class[1].2,
+        lit_indirect_ratio: class_ratio(light[0]),
+        shaded_indirect_ratio: class_ratio(light[1]),
         per_instance: inst
             .into_iter()
             .map(|(k, (f, r))| (k, f / r.max(1e-30)))
@@ -296,12 +318,18 @@ pub fn reference(
         key.scene
     ));
     let mut pt = PathTracer::new(accel, &frame_lights(scene, &f))?;
+    // eval's own cache: a state it cannot resume (another version's) is made again.
+    let stale = crate::pathtrace::accum::Accum::resume(
+        &crate::pathtrace::progressive::state_path(&out),
+        &key,
+    )
+    .is_err();
     let plan = RunPlan {
         spp: p.spp,
         checkpoint: p.spp.min(32),
         time_budget: None,
         tile: 64,
-        restart: false,
+        restart: stale,
     };
     run_here(&mut pt, &Camera::for_scene(scene), key, &s, &plan, &out)
 }
@@ -460,7 +488,7 @@ pub fn write(
     p: &EvalPlan,
 ) -> Result<PathBuf> {
     let noise_at = |el: f64| noise.iter().find(|n| n.0 == el).map(|n| &n.1);
-    let mut csv = String::from("config,elevation,bake_s,bake_measured,frame_s,bake_mb,plant_pixels,direct_ratio,indirect_ratio,indirect_rmse,indirect_rmse_8x8,beauty_rmse,beauty_rmse_8x8,ratio_below_noise,rmse_8x8_below_noise,leaf_indirect_ratio,bark_indirect_ratio,bark_pixels\n");
+    let mut csv = String::from("config,elevation,bake_s,bake_measured,frame_s,bake_mb,plant_pixels,direct_ratio,indirect_ratio,indirect_rmse,indirect_rmse_8x8,beauty_rmse,beauty_rmse_8x8,ratio_below_noise,rmse_8x8_below_noise,leaf_indirect_ratio,bark_indirect_ratio,bark_pixels,lit_indirect_ratio,shaded_indirect_ratio\n");
     let mut inst = String::from("config,elevation,instance,indirect_ratio\n");
     for r in rows {
         let nz = noise_at(r.elevation);
@@ -469,7 +497,7 @@ pub fn write(
         let below_rmse = nz.is_some_and(|n| r.m.indirect_rmse_8x8 <= n.indirect_rmse_8x8);
         let _ = writeln!(
             csv,
-            "{},{},{:.3},{},{:.4},{:.2},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{}",
+            "{},{},{:.3},{},{:.4},{:.2},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{},{}",
             r.config,
             r.elevation,
             r.bake_s,
@@ -487,7 +515,9 @@ pub fn write(
             below_rmse,
             opt4(r.m.leaf_indirect_ratio),
             opt4(r.m.bark_indirect_ratio),
-            r.m.bark_pixels
+            r.m.bark_pixels,
+            opt4(r.m.lit_indirect_ratio),
+            opt4(r.m.shaded_indirect_ratio)
         );
         for (k, v) in &r.m.per_instance {
             let _ = writeln!(inst, "{},{},{k},{v:.4}", r.config, r.elevation);
@@ -496,7 +526,7 @@ pub fn write(
     for (el, n) in noise {
         let _ = writeln!(
             csv,
-            "reference noise (seed 2 vs 1),{el},0,false,0,0,{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},,,{},{},{}",
+            "reference noise (seed 2 vs 1),{el},0,false,0,0,{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},,,{},{},{},{},{}",
             n.plant_pixels,
             n.direct_ratio,
             n.indirect_ratio,
@@ -506,7 +536,9 @@ pub fn write(
             n.beauty_rmse_8x8,
             opt4(n.leaf_indirect_ratio),
             opt4(n.bark_indirect_ratio),
-            n.bark_pixels
+            n.bark_pixels,
+            opt4(n.lit_indirect_ratio),
+            opt4(n.shaded_indirect_ratio)
         );
     }
     let csv_path = dir.join("eval.csv");
@@ -541,7 +573,7 @@ pub fn write(
     );
     write_atomic(&dir.join("eval.svg"), svg.as_bytes())?;
     let mut md = format!(
-        "# {title}\n\nReference: {} paths per pixel, at most {} bounces, {} x {}, sun elevations {:?}. Errors on pixels where render and reference see the same plant.\n\n| config | bake s | frame s | direct ratio | indirect ratio | leaf / bark indirect ratio | indirect RMSE 8x8 | beauty RMSE | beauty RMSE 8x8 | Pareto |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "# {title}\n\nReference: {} paths per pixel, at most {} bounces, {} x {}, sun elevations {:?}. Errors on pixels where render and reference see the same plant.\n\n| config | bake s | frame s | direct ratio | indirect ratio | leaf / bark indirect ratio | lit / shaded indirect ratio | indirect RMSE | indirect RMSE 8x8 | beauty RMSE | beauty RMSE 8x8 | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         p.spp, p.max_depth, p.width, p.height, p.elevations
     );
     for (name, _, err) in &pts {
@@ -550,13 +582,16 @@ pub fn write(
         let avg = |f: fn(&EvalRow) -> f64| mine.iter().map(|r| f(r)).sum::<f64>() / k;
         let _ = writeln!(
             md,
-            "| {name} | {:.1} | {:.3} | {:.3} | {:.3} | {} / {} | {err:.3} | {:.3} | {:.3} | {} |",
+            "| {name} | {:.1} | {:.3} | {:.3} | {:.3} | {} / {} | {} / {} | {:.3} | {err:.3} | {:.3} | {:.3} | {} |",
             avg(|r| r.bake_s),
             avg(|r| r.frame_s),
             avg(|r| r.m.direct_ratio),
             avg(|r| r.m.indirect_ratio),
             opt3(mean_of(&mine, |r| r.m.leaf_indirect_ratio)),
             opt3(mean_of(&mine, |r| r.m.bark_indirect_ratio)),
+            opt3(mean_of(&mine, |r| r.m.lit_indirect_ratio)),
+            opt3(mean_of(&mine, |r| r.m.shaded_indirect_ratio)),
+            avg(|r| r.m.indirect_rmse),
             avg(|r| r.m.beauty_rmse),
             avg(|r| r.m.beauty_rmse_8x8),
             if front.contains(name) { "yes" } else { "" }

@@ -18,6 +18,8 @@ pub struct Problem {
     /// Start state, compact SoA `f[i * nodes + n]`; boundary nodes are overwritten with the
     /// fixed values.
     pub initial: Vec<f32>,
+    /// Also return the steady state's flux vector (SteadyState::moment).
+    pub moment: bool,
 }
 
 impl Problem {
@@ -47,6 +49,7 @@ impl Problem {
             mixture: None,
             boundary,
             initial,
+            moment: false,
         }
     }
 

@@ -24,6 +24,8 @@ use crate::lattice::grid::Boundary;
 pub struct SteadyState {
     /// Sampled density per node, compact layout.
     pub density: Vec<f32>,
+    /// The flux vector `sum_i f_i c_i`, `[axis][node]`, when the problem asked for it.
+    pub moment: Option<Vec<f32>>,
     pub steps: usize,
     pub residual: f64,
     pub converged: bool,
@@ -230,9 +232,14 @@ pub fn run_to_steady(
     } else {
         stepper.density(first)?
     };
+    let moment = match problem.moment {
+        true => Some(stepper.moment()?),
+        false => None,
+    };
     elapsed += t.elapsed().as_secs_f64();
     let state = SteadyState {
         density,
+        moment,
         steps: stepper.steps_taken(),
         residual: res,
         converged,

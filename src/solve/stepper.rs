@@ -2,6 +2,20 @@
 
 use super::problem::Problem;
 use crate::error::Result;
+use crate::lattice::d3q19::{C, Q};
+
+/// `J = sum_i f_i c_i` of a compact SoA field of `nodes` nodes, `[axis][node]`.
+pub fn flux_of(f: &[f32], nodes: usize) -> Vec<f32> {
+    let mut j = vec![0.0f32; 3 * nodes];
+    for (i, c) in C.iter().enumerate().skip(1) {
+        let fi = &f[i * nodes..(i + 1) * nodes];
+        for (axis, &ca) in c.iter().enumerate().filter(|(_, &ca)| ca != 0) {
+            let out = &mut j[axis * nodes..(axis + 1) * nodes];
+            out.iter_mut().zip(fi).for_each(|(o, v)| *o += ca as f32 * v);
+        }
+    }
+    j
+}
 
 pub trait Stepper {
     /// Advances `steps` synchronous updates of eq. (2).
@@ -20,6 +34,12 @@ pub trait Stepper {
     }
     /// The full state, compact SoA.
     fn state(&mut self) -> Result<Vec<f32>>;
+    /// The flux vector `J = sum_i f_i c_i` per node, compact `[axis][node]` (f_0 does not
+    /// move). From the full state: read back once, at the end of a solve.
+    fn moment(&mut self) -> Result<Vec<f32>> {
+        let f = self.state()?;
+        Ok(flux_of(&f, f.len() / Q))
+    }
     /// Steps taken since the start state.
     fn steps_taken(&self) -> usize;
     /// Starts over on a new problem of the same lattice and boundary kind, reusing device
