@@ -66,7 +66,7 @@ mod tests {
             l.fields.iter().map(|f| f.name()).collect::<Vec<_>>()
         };
         assert_eq!(fields("RtLight"), ["slot", "w"]);
-        assert!(fields("RtBake").ends_with(&["blocks", "entries", "values"]));
+        assert!(fields("RtBake").ends_with(&["entries", "values", "moments"]));
         assert!(fields("RtFrame").contains(&"gw"));
         assert!(src.contains("#define LB_Q 19"));
         assert!(src.contains("LB_CX[LB_Q] = {0, 1, -1, 0, 0, 0, 0, 1, 1, -1, -1"));

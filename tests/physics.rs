@@ -6,6 +6,7 @@ mod common;
 use common::{field, omega, random_problem, Rng};
 use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{point_source, uniform, Boundary, Dims};
+use forestcl::lattice::oblique::edge_density;
 use forestcl::lattice::omega::Transport;
 use forestcl::solve::opencl::ClStepper;
 use forestcl::solve::uncollided::uncollided;
@@ -114,16 +115,37 @@ fn absorbing_variant_decays_at_the_predicted_rate() {
         Boundary::Periodic,
         f,
     );
-    let moving = |f: &[f32]| f[d.nodes()..].iter().map(|&v| v as f64).sum::<f64>();
-    let m0 = moving(&p.initial);
+    // Moving photons of direction j decay by 1 - nu_j sigma_a per step (nu_j: the node's
+    // density for j's step, lattice/oblique.rs), and scattering moves them between the axial
+    // and the edge class at rates Omega fixes by symmetry. So the class totals (A, E) follow
+    // an exact 2 x 2 recursion.
+    let n = d.nodes();
+    let class = |f: &[f32]| {
+        let sum = |r: std::ops::Range<usize>| f[r.start * n..r.end * n].iter().map(|&v| v as f64).sum::<f64>();
+        (sum(1..7), sum(7..Q))
+    };
+    let m = &p.omega.m;
+    let into = |rows: std::ops::Range<usize>, j: usize| rows.map(|i| m[i][j]).sum::<f64>();
+    let (na, ne) = (nu as f64, edge_density(nu) as f64);
+    let (mut ca, mut ce) = class(&p.initial);
+    for _ in 0..20 {
+        (ca, ce) = (
+            ca * (1.0 + na * into(1..7, 1)) + ce * ne * into(1..7, 7),
+            ce * (1.0 + ne * into(7..Q, 7)) + ca * na * into(7..Q, 1),
+        );
+    }
     let mut st = ClStepper::new(&p).unwrap();
     st.step(20).unwrap();
-    let ratio = moving(&st.state().unwrap()) / m0;
-    let want = (1.0 - nu as f64 * a).powi(20);
+    let (ga, ge) = class(&st.state().unwrap());
+    let (m0, want) = (class(&p.initial), ca + ce);
+    let got = ga + ge;
     assert!(
-        (ratio / want - 1.0).abs() < 1e-4,
-        "decay {ratio:.6e}, predicted (1 - nu sigma_a)^20 = {want:.6e}"
+        (got / want - 1.0).abs() < 1e-4,
+        "moving photons {got:.6e} after 20 steps, exact {want:.6e} (from {:.6e})",
+        m0.0 + m0.1
     );
+    // Every class loses at least its own absorption.
+    assert!(got < (m0.0 + m0.1) * (1.0 - na * a).powi(20));
 }
 
 #[test]
@@ -171,8 +193,8 @@ fn empty_lattice_under_uniform_sky_is_uniform() {
 }
 
 /// With no scattering, the absorbing variant's steady state is exactly the uncollided march:
-/// Beer-Lambert through a slab, for an axial and an oblique beam (oblique steps attenuate like
-/// axial ones: docs/lighting-model.md, defect 3).
+/// Beer-Lambert through a slab, for an axial and an oblique beam (an oblique step is sqrt 2
+/// long and meets the matter of 1 - (1 - nu)^sqrt 2: docs/lighting-model.md, defect 3).
 #[test]
 fn beer_lambert_through_a_slab_matches_the_march() {
     let d = Dims::cube(16).unwrap();
@@ -202,8 +224,11 @@ fn beer_lambert_through_a_slab_matches_the_march() {
             .zip(&u)
             .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
         assert!(err < 1e-6, "beam {j}: LB and march differ by {err}");
-        // Below the slab (z < 6) the beam has crossed 3 nodes of nu sigma_a = 0.4.
-        assert!((u[d.index(8, 8, 3)] - 0.6f32.powi(3)).abs() < 1e-6);
+        // Below the slab (z < 6) the beam has crossed 3 nodes of nu = 0.5, sigma_a = 0.8;
+        // the oblique one meets 1 - 0.5^sqrt 2 of each node, as far as a sqrt 2 longer path.
+        let nu_j = if j == 6 { 0.5 } else { 1.0 - 0.5f64.powf(std::f64::consts::SQRT_2) };
+        let want = (1.0 - nu_j * 0.8).powi(3) as f32;
+        assert!((u[d.index(8, 8, 3)] - want).abs() < 1e-6, "beam {j}: {} vs {want}", u[d.index(8, 8, 3)]);
     }
 }
 

@@ -139,8 +139,9 @@ impl<'de> Deserialize<'de> for Hash64 {
 
 /// The lighting model's version: bumped whenever the code changes what a bake holds for the
 /// same input and settings (boundary values, stored quantity), so that cached bakes of the
-/// old model are made again instead of used. 2: the ground in the lattice.
-pub const MODEL_VERSION: u32 = 2;
+/// old model are made again instead of used. 2: the ground in the lattice; 3: oblique steps
+/// meet sqrt 2 as much matter (lattice/oblique.rs).
+pub const MODEL_VERSION: u32 = 3;
 
 /// The cache key: everything that determines a bake's contents.
 pub fn key(input: &BakeInput, settings: &BakeSettings) -> BakeKey {

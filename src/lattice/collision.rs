@@ -15,6 +15,7 @@
 use std::fmt::Write;
 
 use super::d3q19::{is_axial, unit, C, OPP, Q};
+use super::oblique::edge_ratio_source;
 use super::omega::Omega;
 use crate::error::{Error, Result};
 
@@ -214,8 +215,16 @@ pub fn collide_source() -> String {
     };
     // A select, not fmax(): PoCL leaves fmax as a call, which stops vectorisation.
     let mut s = String::new();
+    // Edge inputs enter the scattering sums weighted by their own density, nu RHO, and
+    // leave with that loss (lattice/oblique.rs): f_e stands for RHO u_e in the sums below.
+    let _ = writeln!(s, "    const T RHO = {};", edge_ratio_source("(NU)"));
     for i in 0..Q {
-        let _ = writeln!(s, "    const T f{i} = LOAD({i});");
+        if i == 0 || is_axial(i) {
+            let _ = writeln!(s, "    const T f{i} = LOAD({i});");
+        } else {
+            let _ = writeln!(s, "    const T u{i} = LOAD({i});");
+            let _ = writeln!(s, "    const T f{i} = u{i} * RHO;");
+        }
     }
     let axials: Vec<String> = (1..7).map(|i| format!("f{i}")).collect();
     let _ = writeln!(s, "    const T T_A = {};", axials.join(" + "));
@@ -301,9 +310,15 @@ pub fn collide_source() -> String {
             )
         };
         let rest = if is_axial(i) { "A_REST" } else { "E_REST" };
+        // An edge keeps u_e, less nu RHO sigma_t u_e: f_e keep + (1 - RHO) u_e.
+        let own = if is_axial(i) {
+            String::new()
+        } else {
+            format!(" + (1.0f - RHO) * u{i}")
+        };
         let _ = writeln!(
             s,
-            "    EMIT({i}, lb_pos(f{i} * keep + (NU) * ({acc} + k_{rest} * f0)));"
+            "    EMIT({i}, lb_pos(f{i} * keep + (NU) * ({acc} + k_{rest} * f0){own}));"
         );
     }
     as_macro("LB_COLLIDE(T, LOAD, NU, K, EMIT)", &s)
@@ -316,14 +331,18 @@ pub fn collide_dense_source() -> String {
     for i in 0..Q {
         let _ = writeln!(s, "    const T f{i} = LOAD({i});");
     }
+    // Column j weighted by its direction's density (lattice/oblique.rs).
+    let _ = writeln!(s, "    const T NUE = (NU) * {};", edge_ratio_source("(NU)"));
+    let nu_of = |j: usize| if j == 0 || is_axial(j) { "(NU)" } else { "NUE" };
     for i in 0..Q {
         let off: Vec<String> = (0..Q)
             .filter(|&j| j != i)
-            .map(|j| format!("K({}) * f{j}", i * Q + j))
+            .map(|j| format!("{} * K({}) * f{j}", nu_of(j), i * Q + j))
             .collect();
         let _ = writeln!(
             s,
-            "    EMIT({i}, lb_pos(f{i} * (1.0f + (NU) * K({})) + (NU) * ({})));",
+            "    EMIT({i}, lb_pos(f{i} * (1.0f + {} * K({})) + ({})));",
+            nu_of(i),
             i * Q + i,
             off.join(" + ")
         );

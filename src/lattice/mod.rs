@@ -5,4 +5,5 @@ pub mod basis;
 pub mod collision;
 pub mod d3q19;
 pub mod grid;
+pub mod oblique;
 pub mod omega;

@@ -153,8 +153,11 @@ impl Omega {
     /// `I + nu Omega` has no negative entry iff `nu (sigma_t - sigma_s w_i pn_ii) <= 1` for all i
     /// (docs/lighting-model.md, defect 2); off-diagonal entries are never negative.
     pub fn check_positivity(&self, nu_max: f64) -> Result<()> {
+        // Edge steps meet more matter than axial ones (lattice/oblique.rs).
+        let nu_edge = super::oblique::edge_density(nu_max as f32) as f64;
         for i in 0..Q {
-            let loss = -nu_max * self.m[i][i];
+            let nu = if i == 0 || super::d3q19::is_axial(i) { nu_max } else { nu_edge.max(nu_max) };
+            let loss = -nu * self.m[i][i];
             if loss > 1.0 + 1e-12 {
                 let Medium {
                     sigma_s,
@@ -164,7 +167,7 @@ impl Omega {
                 return Err(Error::Unstable {
                     detail: format!(
                         "nu * (sigma_t - sigma_s w_{i} pn_{i}{i}) = {loss:.6} exceeds the limit 1 \
-                         (nu = {nu_max}, sigma_s = {sigma_s}, sigma_a = {sigma_a}, g = {g}); \
+                         (nu = {nu}, sigma_s = {sigma_s}, sigma_a = {sigma_a}, g = {g}); \
                          the explicit update would create negative photon densities: \
                          keep sigma_s + sigma_a <= 1"
                     ),
@@ -267,7 +270,9 @@ mod tests {
         let e = Omega::new(Medium::new(1.0, 1.0, 0.0).unwrap(), Transport::Seed, 1.0);
         let msg = e.unwrap_err().to_string();
         assert!(msg.contains("exceeds the limit 1"), "{msg}");
-        // The same medium is fine at low density.
-        assert!(Omega::new(Medium::new(1.0, 1.0, 0.0).unwrap(), Transport::Seed, 0.5).is_ok());
+        // The same medium is fine at low density; edge steps meet more of it than axial ones
+        // (1 - 0.55^sqrt 2 = 0.57 at nu = 0.45), and they decide.
+        assert!(Omega::new(Medium::new(1.0, 1.0, 0.0).unwrap(), Transport::Seed, 0.3).is_ok());
+        assert!(Omega::new(Medium::new(1.0, 1.0, 0.0).unwrap(), Transport::Seed, 0.45).is_err());
     }
 }

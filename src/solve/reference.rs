@@ -6,7 +6,8 @@ use rayon::prelude::*;
 use super::problem::{density_of, Problem};
 use super::stepper::Stepper;
 use crate::error::Result;
-use crate::lattice::d3q19::{C, Q};
+use crate::lattice::d3q19::{is_axial, C, Q};
+use crate::lattice::oblique::edge_density;
 use crate::lattice::grid::{down_flux, ground_emission, Boundary, Dims};
 
 pub struct ReferenceStepper {
@@ -125,15 +126,18 @@ fn matrix(m: &[[f64; Q]; Q]) -> [[f32; Q]; Q] {
 
 /// Row `i` (given as `row`) of `f + nu Omega f` at node `k`, with the diagonal applied apart as
 /// in the kernel.
+/// Column j is weighted by its direction's density (lattice/oblique.rs).
 fn collide_row(f: &[f32], nu: &[f32], row: &[f32; Q], n: usize, k: usize, i: usize) -> f32 {
     let v = nu[k];
+    let ve = edge_density(v);
+    let nu_of = |j: usize| if j == 0 || is_axial(j) { v } else { ve };
     let mut acc = 0.0f32;
     for j in 0..Q {
         if j != i {
-            acc += row[j] * f[j * n + k];
+            acc += nu_of(j) * row[j] * f[j * n + k];
         }
     }
-    f[i * n + k] * (1.0 + v * row[i]) + v * acc
+    f[i * n + k] * (1.0 + nu_of(i) * row[i]) + acc
 }
 
 impl Stepper for ReferenceStepper {

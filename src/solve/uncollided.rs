@@ -1,11 +1,13 @@
 //! The uncollided beam: photons that entered along `c_j` and never interacted, attenuated by
-//! `(1 - nu sigma_t)` per node crossed. It is the exact steady state of the lattice with
+//! `(1 - nu_j sigma_t)` per node crossed, nu_j the node's density for c_j's step
+//! (lattice/oblique.rs). It is the exact steady state of the lattice with
 //! scattering and re-emission switched off, found here in one march instead of a solve.
 //!
 //! Uses: the warm start of every base solution, and the part a bake subtracts so that the
 //! renderer's direct light (shadow rays toward the sun) is not counted twice (docs/lighting-model.md, defect 5).
 
-use crate::lattice::d3q19::{C, Q};
+use crate::lattice::d3q19::{is_axial, C, Q};
+use crate::lattice::oblique::edge_density;
 use crate::lattice::grid::{Boundary, Dims};
 
 /// Uncollided density along direction `j` (1..18) with a boundary value of 1, for a medium of
@@ -18,6 +20,7 @@ pub fn uncollided(dims: Dims, nu: &[f32], sigma_t: f64, j: usize) -> Vec<f32> {
 fn beam(dims: Dims, nu: &[f32], sigma_t: f64, j: usize, ground: bool) -> Vec<f32> {
     assert!((1..Q).contains(&j));
     let c = C[j];
+    let oblique = !is_axial(j);
     let mut u = vec![0.0f32; dims.nodes()];
     // Visit nodes so that r - c_j comes before r: each axis runs along the sign of c_j.
     let order = |n: usize, s: i32| -> Box<dyn Iterator<Item = usize>> {
@@ -40,6 +43,8 @@ fn beam(dims: Dims, nu: &[f32], sigma_t: f64, j: usize, ground: bool) -> Vec<f32
                 let s = dims.index(sx as usize, sy as usize, sz as usize);
                 let nu_s = if dims.is_boundary(sx as usize, sy as usize, sz as usize) {
                     0.0
+                } else if oblique {
+                    edge_density(nu[s]) as f64
                 } else {
                     nu[s] as f64
                 };
