@@ -7,6 +7,10 @@
 //! twice (docs/lighting-model.md, defect 5). For B_0 (ambient) the whole density is kept: no other term carries
 //! skylight. Tiny negative differences from f32 rounding are clamped to 0.
 //!
+//! With `[bake] moments`, each unit also stores its flux vector (minus the beam's), in slots
+//! after the densities (BakeHeader::slots). Over a ground (`[ground]`, `[bake] ground`) the
+//! lattice's bottom face reflects (lattice::grid::Boundary::Ground).
+//!
 //! Cells holding leaves and wood: each interaction meets wood with the node's wood share and
 //! scatters by bark's phase function, otherwise by the leaf's (solve::problem::Mixture).
 //!

@@ -12,9 +12,10 @@ use crate::scene::optics::Band;
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSettings {
     /// Stop when the sampled field (where fragments sample it) changes by less than this,
-    /// relative to its maximum, per step (averaged over a check interval). Default 3e-5: on the
-    /// built-in crown at 128^3 it left an error of about 1e-4 of the field's maximum against a
-    /// run 1000 x tighter (docs/solver.md).
+    /// relative to its maximum, per step (averaged over a check interval). Default 3e-4,
+    /// chosen from `forestcl eval`'s Pareto front: against the reference path tracer it gave
+    /// the same image errors as 3e-5 (to three decimals, on the catalpa at lattice 64 and 128
+    /// and on the default scene) in 65-75 % of the bake time (docs/accuracy.md).
     pub tolerance: f64,
     /// Step cap; 0 means 8 x the longest lattice edge (the paper needed about 2 x). Reaching
     /// the cap is reported as not converged.
@@ -28,7 +29,7 @@ pub struct SolverSettings {
 impl Default for SolverSettings {
     fn default() -> Self {
         SolverSettings {
-            tolerance: 3e-5,
+            tolerance: 3e-4,
             max_steps: 0,
             check_every: 8,
             transport: Transport::Absorbing,
