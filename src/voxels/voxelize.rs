@@ -70,7 +70,8 @@ impl LatticeFrame {
     /// ground is outside the lattice.
     pub fn fit_on_ground(bounds: (DVec3, DVec3), n: usize, pad: usize) -> Result<Self> {
         let (mut lo, hi) = bounds;
-        if !(hi.z > 0.0) {
+        // A flat model lying on the ground (hi.z = 0) sits in the first interior cell.
+        if !(hi.z >= 0.0) {
             return Err(Error::invalid(
                 "model bounds",
                 format!("{lo} .. {hi}"),
@@ -269,6 +270,26 @@ mod tests {
                 assert_eq!(*v, 0.0);
             }
         }
+    }
+
+    #[test]
+    fn frame_over_a_ground_puts_the_floor_of_the_first_cell_at_z_0() {
+        let f = LatticeFrame::fit_on_ground(
+            (DVec3::new(-2.0, -1.0, -0.5), DVec3::new(2.0, 1.0, 8.0)),
+            34,
+            1,
+        )
+        .unwrap();
+        let m = f.model_to_lattice();
+        // Cell k spans lattice [k - 1/2, k + 1/2): z = 0 is the floor of cell 1.
+        assert!((m.transform_point3(DVec3::ZERO).z - 0.5).abs() < 1e-12);
+        assert_eq!(f.dims.nz, 34);
+        // A flat model on the ground is kept; one wholly below it is refused.
+        let flat = (DVec3::new(0.0, 0.0, 0.0), DVec3::new(2.0, 1.0, 0.0));
+        assert!(LatticeFrame::fit_on_ground(flat, 16, 1).is_ok());
+        let below = (DVec3::new(0.0, 0.0, -3.0), DVec3::new(2.0, 1.0, -1.0));
+        let e = LatticeFrame::fit_on_ground(below, 16, 1).unwrap_err().to_string();
+        assert!(e.contains("below the ground"), "{e}");
     }
 
     #[test]
