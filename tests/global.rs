@@ -21,13 +21,7 @@ use forestcl::solve::{Backend, TimeStepping};
 #[test]
 fn the_coarse_solution_of_an_empty_world_is_the_boundary_value() {
     let dims = Dims::new(12, 9, 7).unwrap();
-    let input = BakeInput {
-        model: "empty".into(),
-        dims,
-        nu: vec![0.0; dims.nodes()],
-        wood_share: None,
-        model_to_lattice: glam::Mat4::IDENTITY,
-    };
+    let input = BakeInput::empty(dims);
     let s = BakeSettings {
         size: 12,
         bands: vec![luminance_band(&BakeSettings::default().bands)],

@@ -158,13 +158,7 @@ fn a_bake_over_a_ground_holds_the_open_field_exactly() {
     use forestcl::solve::{Backend, TimeStepping};
     let dims = Dims::new(12, 11, 10).unwrap();
     let a = 0.3;
-    let input = BakeInput {
-        model: "empty".into(),
-        dims,
-        nu: vec![0.0; dims.nodes()],
-        wood_share: None,
-        model_to_lattice: glam::Mat4::IDENTITY,
-    };
+    let input = BakeInput::empty(dims);
     let settings = BakeSettings {
         size: 12,
         moments: true,

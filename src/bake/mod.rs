@@ -63,6 +63,17 @@ impl BakeInput {
         }
     }
 
+    /// An empty lattice (nothing but the boundary's light): the exact cases of the tests.
+    pub fn empty(dims: Dims) -> Self {
+        BakeInput {
+            model: "empty".into(),
+            dims,
+            nu: vec![0.0; dims.nodes()],
+            wood_share: None,
+            model_to_lattice: Mat4::IDENTITY,
+        }
+    }
+
     pub fn content_hash(&self) -> Hash64 {
         let mut h = xxhash_rust::xxh3::Xxh3::new();
         for v in self.dims.as_array() {
