@@ -44,12 +44,7 @@ fn problem(j: usize, warm: bool, settings: &BakeSettings, crown: &(Dims, Vec<f32
     let medium = settings.bands[1].medium().unwrap(); // green
     let omega = Omega::new(medium, settings.solver.transport, 1.0).unwrap();
     let f = if warm {
-        uncollided_start(
-            dims,
-            &nu,
-            medium.sigma_t(),
-            &Boundary::base(j),
-        )
+        uncollided_start(dims, &nu, medium.sigma_t(), &Boundary::base(j))
     } else {
         vec![0.0f32; Q * dims.nodes()]
     };

@@ -49,7 +49,10 @@ fn empty_lattice_over_a_ground_sends_up_albedo_times_the_weights() {
         let mut rf = ReferenceStepper::new(&p);
         ip.step(40).unwrap();
         rf.step(40).unwrap();
-        for (who, f) in [("kernel", ip.state().unwrap()), ("reference", rf.state().unwrap())] {
+        for (who, f) in [
+            ("kernel", ip.state().unwrap()),
+            ("reference", rf.state().unwrap()),
+        ] {
             let n = d.nodes();
             // Nodes whose upward light came from ground nodes off the side faces.
             for z in 1..d.nz - 1 {
@@ -57,7 +60,11 @@ fn empty_lattice_over_a_ground_sends_up_albedo_times_the_weights() {
                     for x in z + 1..d.nx - 1 - z {
                         let k = d.index(x, y, z);
                         for i in 1..Q {
-                            let want = if C[i][2] > 0 { a * W[i] as f32 } else { W[i] as f32 };
+                            let want = if C[i][2] > 0 {
+                                a * W[i] as f32
+                            } else {
+                                W[i] as f32
+                            };
                             let got = f[i * n + k];
                             assert!(
                                 (got - want).abs() < 1e-6,
@@ -87,7 +94,10 @@ fn a_white_ground_under_a_uniform_sky_makes_the_field_uniform() {
     let n = d.nodes();
     for k in d.nx * d.ny..n {
         for i in 1..Q {
-            assert!((f[i * n + k] - W[i] as f32).abs() < 1e-6, "f_{i} at node {k}");
+            assert!(
+                (f[i * n + k] - W[i] as f32).abs() < 1e-6,
+                "f_{i} at node {k}"
+            );
         }
     }
 }
@@ -103,7 +113,11 @@ fn open_field_boundary_values_conserve_the_reflected_flux() {
                 .filter(|&i| C[i][2] > 0 && i != j)
                 .map(|i| bc[i] * C[i][2] as f32)
                 .sum();
-            assert!((up - a * down).abs() < 1e-6, "B_{j}, a = {a}: up {up}, a F {}", a * down);
+            assert!(
+                (up - a * down).abs() < 1e-6,
+                "B_{j}, a = {a}: up {up}, a F {}",
+                a * down
+            );
             assert_eq!(b.ground(), Some(a));
         }
     }
@@ -133,7 +147,10 @@ fn in_place_kernel_matches_the_reference_over_a_ground() {
             for steps in [1, 2, 5, 8] {
                 ip.step(steps).unwrap();
                 rf.step(steps).unwrap();
-                let what = format!("{transport:?} B_{j} a = {a} after {} steps", rf.steps_taken());
+                let what = format!(
+                    "{transport:?} B_{j} a = {a} after {} steps",
+                    rf.steps_taken()
+                );
                 let (s, t) = (ip.state().unwrap(), rf.state().unwrap());
                 assert!(s.iter().all(|v| v.is_finite()), "{what}: not finite");
                 let dd = rel_max_diff(&above_ground(dims, &s, Q), &above_ground(dims, &t, Q));
@@ -146,7 +163,6 @@ fn in_place_kernel_matches_the_reference_over_a_ground() {
         }
     }
 }
-
 
 #[test]
 fn a_bake_over_a_ground_holds_the_open_field_exactly() {
@@ -165,10 +181,20 @@ fn a_bake_over_a_ground_holds_the_open_field_exactly() {
         ground_albedo: Some(vec![a; 3]),
         ..BakeSettings::default()
     };
-    let b = bake(&input, &settings, &mut TimeStepping::new(Backend::OpenCl), |_| {}).unwrap();
+    let b = bake(
+        &input,
+        &settings,
+        &mut TimeStepping::new(Backend::OpenCl),
+        |_| {},
+    )
+    .unwrap();
     assert_eq!(b.header.ground, Some(vec![a; 3]));
     let a = a as f32;
-    for (j, rho, jz) in [(0usize, 9.0 + 5.0 * a, 5.0 * a - 5.0), (6, a, a), (12, a, a)] {
+    for (j, rho, jz) in [
+        (0usize, 9.0 + 5.0 * a, 5.0 * a - 5.0),
+        (6, a, a),
+        (12, a, a),
+    ] {
         let f = b.field(j, 1).unwrap();
         let m: Vec<&[f32]> = (0..3).map(|k| b.moment(j, 1, k).unwrap()).collect();
         for z in 1..dims.nz - 1 {

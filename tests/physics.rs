@@ -121,7 +121,12 @@ fn absorbing_variant_decays_at_the_predicted_rate() {
     // an exact 2 x 2 recursion.
     let n = d.nodes();
     let class = |f: &[f32]| {
-        let sum = |r: std::ops::Range<usize>| f[r.start * n..r.end * n].iter().map(|&v| v as f64).sum::<f64>();
+        let sum = |r: std::ops::Range<usize>| {
+            f[r.start * n..r.end * n]
+                .iter()
+                .map(|&v| v as f64)
+                .sum::<f64>()
+        };
         (sum(1..7), sum(7..Q))
     };
     let m = &p.omega.m;
@@ -226,9 +231,17 @@ fn beer_lambert_through_a_slab_matches_the_march() {
         assert!(err < 1e-6, "beam {j}: LB and march differ by {err}");
         // Below the slab (z < 6) the beam has crossed 3 nodes of nu = 0.5, sigma_a = 0.8;
         // the oblique one meets 1 - 0.5^sqrt 2 of each node, as far as a sqrt 2 longer path.
-        let nu_j = if j == 6 { 0.5 } else { 1.0 - 0.5f64.powf(std::f64::consts::SQRT_2) };
+        let nu_j = if j == 6 {
+            0.5
+        } else {
+            1.0 - 0.5f64.powf(std::f64::consts::SQRT_2)
+        };
         let want = (1.0 - nu_j * 0.8).powi(3) as f32;
-        assert!((u[d.index(8, 8, 3)] - want).abs() < 1e-6, "beam {j}: {} vs {want}", u[d.index(8, 8, 3)]);
+        assert!(
+            (u[d.index(8, 8, 3)] - want).abs() < 1e-6,
+            "beam {j}: {} vs {want}",
+            u[d.index(8, 8, 3)]
+        );
     }
 }
 

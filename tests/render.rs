@@ -9,8 +9,8 @@ use std::path::Path;
 
 use forestcl::config::Config;
 use forestcl::render::frame::Pixels;
-use forestcl::render::layout::SHADE_CHANNELS;
 use forestcl::render::job::{prepare, tiles, FrameSpec, Prepared};
+use forestcl::render::layout::SHADE_CHANNELS;
 use forestcl::scene::Scene;
 
 fn load(text: &str, dir: &Path) -> Scene {
@@ -141,7 +141,11 @@ fn rotating_instance_sun_and_camera_together_changes_nothing() {
         "mean {mean}, 99th percentile {p99}"
     );
     // The tree does get indirect light.
-    let ind: f32 = ia.data.chunks(SHADE_CHANNELS).map(|p| p[7] + p[8] + p[9]).sum();
+    let ind: f32 = ia
+        .data
+        .chunks(SHADE_CHANNELS)
+        .map(|p| p[7] + p[8] + p[9])
+        .sum();
     assert!(ind > 0.0);
 }
 
@@ -331,10 +335,16 @@ fn sheet_indirect(dir: &Path, moments: bool, above: bool) -> f64 {
 fn flux_vectors_light_the_sky_side_of_a_leaf_more_than_the_ground_side() {
     let dir = tempfile::tempdir().unwrap();
     // Isotropic reading: both sides get the same light, from above and below alike.
-    let (a, b) = (sheet_indirect(dir.path(), false, true), sheet_indirect(dir.path(), false, false));
+    let (a, b) = (
+        sheet_indirect(dir.path(), false, true),
+        sheet_indirect(dir.path(), false, false),
+    );
     assert!(a > 0.0 && ((a / b) - 1.0).abs() < 0.01, "{a} vs {b}");
     // With the flux: the sky side (kd 0.5 toward a viewer above) outshines the view from
     // below, where the sky side only transmits (kt < kd).
-    let (c, d) = (sheet_indirect(dir.path(), true, true), sheet_indirect(dir.path(), true, false));
+    let (c, d) = (
+        sheet_indirect(dir.path(), true, true),
+        sheet_indirect(dir.path(), true, false),
+    );
     assert!(c / d > 1.1, "from above {c}, from below {d}");
 }

@@ -197,7 +197,11 @@ impl Bake {
     /// moments (BakeHeader::slots).
     pub fn moment(&self, j: usize, b: usize, axis: usize) -> Option<&[f32]> {
         let h = &self.header;
-        let s = h.solutions.iter().position(|&x| x == j).filter(|_| h.moments && axis < 3)?;
+        let s = h
+            .solutions
+            .iter()
+            .position(|&x| x == j)
+            .filter(|_| h.moments && axis < 3)?;
         let n = h.nodes();
         let k = ((h.solutions.len() + 3 * s + axis) * h.solved_bands + b) * n;
         self.payload.get(k..k + n)
@@ -368,7 +372,11 @@ pub fn assemble(
     for (u, (f, st)) in results.into_iter().enumerate() {
         let (slot, band) = (u / bands, u % bands);
         for (part, field) in f.chunks_exact(n).enumerate() {
-            let target = if part == 0 { slot } else { nsol + 3 * slot + part - 1 };
+            let target = if part == 0 {
+                slot
+            } else {
+                nsol + 3 * slot + part - 1
+            };
             let at = (target * bands + band) * n;
             payload[at..at + n].copy_from_slice(field);
         }

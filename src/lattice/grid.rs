@@ -174,7 +174,10 @@ impl Boundary {
 
 /// Downward flux per unit area and step through a horizontal plane, `sum_{c_iz < 0} f_i |c_iz|`.
 pub fn down_flux(f: impl Fn(usize) -> f32) -> f32 {
-    (1..Q).filter(|&i| C[i][2] < 0).map(|i| f(i) * (-C[i][2]) as f32).sum()
+    (1..Q)
+        .filter(|&i| C[i][2] < 0)
+        .map(|i| f(i) * (-C[i][2]) as f32)
+        .sum()
 }
 
 /// What a Lambertian ground of albedo `a` sends up direction `i` (c_iz > 0) for an arriving

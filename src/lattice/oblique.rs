@@ -50,7 +50,10 @@ mod tests {
         for nu in [1e-5f32, 1e-3, 0.1, 0.5, 0.9, 0.99] {
             let exact = 1.0 - (1.0 - nu as f64).powf(std::f64::consts::SQRT_2);
             let got = edge_density(nu) as f64;
-            assert!((got - exact).abs() < 2e-6 + 1e-4 * nu as f64, "nu = {nu}: {got} vs {exact}");
+            assert!(
+                (got - exact).abs() < 2e-6 + 1e-4 * nu as f64,
+                "nu = {nu}: {got} vs {exact}"
+            );
             assert!(got >= nu as f64 && got <= 1.0);
         }
         // Two edge steps meet as much matter as sqrt 2 x 2 axial ones would, by composition.

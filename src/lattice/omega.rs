@@ -156,7 +156,11 @@ impl Omega {
         // Edge steps meet more matter than axial ones (lattice/oblique.rs).
         let nu_edge = super::oblique::edge_density(nu_max as f32) as f64;
         for i in 0..Q {
-            let nu = if i == 0 || super::d3q19::is_axial(i) { nu_max } else { nu_edge.max(nu_max) };
+            let nu = if i == 0 || super::d3q19::is_axial(i) {
+                nu_max
+            } else {
+                nu_edge.max(nu_max)
+            };
             let loss = -nu * self.m[i][i];
             if loss > 1.0 + 1e-12 {
                 let Medium {

@@ -95,7 +95,11 @@ pub fn bake_set(bakes: &[Option<&BakeData>]) -> Result<BakeSet> {
             ],
             bands: h.solved_bands as u32,
             rgb_band: [band("red", 0), band("green", 1), band("blue", 2)],
-            moments: if h.moments { h.solutions.len() as u32 } else { 0 },
+            moments: if h.moments {
+                h.solutions.len() as u32
+            } else {
+                0
+            },
             ..RtBake::default()
         };
         match b {

@@ -169,7 +169,13 @@ impl Band {
             "blue" => rgb[2],
             _ => {
                 let centre = 0.5 * (self.nm[0] + self.nm[1]);
-                rgb[if centre < 490.0 { 2 } else if centre < 580.0 { 1 } else { 0 }]
+                rgb[if centre < 490.0 {
+                    2
+                } else if centre < 580.0 {
+                    1
+                } else {
+                    0
+                }]
             }
         }
     }

@@ -7,8 +7,8 @@ use super::problem::{density_of, Problem};
 use super::stepper::Stepper;
 use crate::error::Result;
 use crate::lattice::d3q19::{is_axial, C, Q};
-use crate::lattice::oblique::edge_density;
 use crate::lattice::grid::{down_flux, ground_emission, Boundary, Dims};
+use crate::lattice::oblique::edge_density;
 
 pub struct ReferenceStepper {
     dims: Dims,

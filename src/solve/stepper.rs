@@ -11,7 +11,9 @@ pub fn flux_of(f: &[f32], nodes: usize) -> Vec<f32> {
         let fi = &f[i * nodes..(i + 1) * nodes];
         for (axis, &ca) in c.iter().enumerate().filter(|(_, &ca)| ca != 0) {
             let out = &mut j[axis * nodes..(axis + 1) * nodes];
-            out.iter_mut().zip(fi).for_each(|(o, v)| *o += ca as f32 * v);
+            out.iter_mut()
+                .zip(fi)
+                .for_each(|(o, v)| *o += ca as f32 * v);
         }
     }
     j

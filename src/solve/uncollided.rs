@@ -7,8 +7,8 @@
 //! renderer's direct light (shadow rays toward the sun) is not counted twice (docs/lighting-model.md, defect 5).
 
 use crate::lattice::d3q19::{is_axial, C, Q};
-use crate::lattice::oblique::edge_density;
 use crate::lattice::grid::{Boundary, Dims};
+use crate::lattice::oblique::edge_density;
 
 /// Uncollided density along direction `j` (1..18) with a boundary value of 1, for a medium of
 /// extinction `sigma_t`, per node (compact layout). Boundary nodes hold 1; `nu` there is ignored.

@@ -71,7 +71,7 @@ impl LatticeFrame {
     pub fn fit_on_ground(bounds: (DVec3, DVec3), n: usize, pad: usize) -> Result<Self> {
         let (mut lo, hi) = bounds;
         // A flat model lying on the ground (hi.z = 0) sits in the first interior cell.
-        if !(hi.z >= 0.0) {
+        if hi.z.is_nan() || hi.z < 0.0 {
             return Err(Error::invalid(
                 "model bounds",
                 format!("{lo} .. {hi}"),
@@ -288,7 +288,9 @@ mod tests {
         let flat = (DVec3::new(0.0, 0.0, 0.0), DVec3::new(2.0, 1.0, 0.0));
         assert!(LatticeFrame::fit_on_ground(flat, 16, 1).is_ok());
         let below = (DVec3::new(0.0, 0.0, -3.0), DVec3::new(2.0, 1.0, -1.0));
-        let e = LatticeFrame::fit_on_ground(below, 16, 1).unwrap_err().to_string();
+        let e = LatticeFrame::fit_on_ground(below, 16, 1)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("below the ground"), "{e}");
     }
 
