@@ -47,6 +47,11 @@ pub enum Error {
     #[error("{path}: {detail}")]
     BadFile { path: PathBuf, detail: String },
 
+    /// Values that are not finite numbers (NaN, infinity), found before they were written or
+    /// after they were read: an output is never written from them.
+    #[error("{path}: {detail}")]
+    NotFinite { path: PathBuf, detail: String },
+
     /// A configuration file that does not parse or has unknown keys.
     #[error("{path}: {detail}")]
     Config { path: PathBuf, detail: String },

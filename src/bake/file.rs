@@ -96,6 +96,12 @@ impl BakeHeader {
 
 pub fn write(path: &Path, header: &BakeHeader, payload: &[f32]) -> Result<()> {
     assert_eq!(payload.len(), header.payload_floats());
+    if let Some(detail) = non_finite(payload) {
+        return Err(Error::NotFinite {
+            path: path.into(),
+            detail: format!("the bake holds {detail}: nothing was written"),
+        });
+    }
     let json = serde_json::to_vec(header).expect("bake header serialises");
     let chunks: Vec<&[u8]> = payload.chunks(1 << 16).map(bytemuck::cast_slice).collect();
     write_container(path, MAGIC, FORMAT_VERSION, &json, &chunks)
@@ -108,11 +114,23 @@ pub fn read(path: &Path) -> Result<(BakeHeader, Vec<f32>)> {
         let n = h.payload_floats() * 4;
         Ok((h, n))
     })?;
-    let payload = payload
+    let payload: Vec<f32> = payload
         .chunks_exact(4)
         .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
         .collect();
+    if let Some(detail) = non_finite(&payload) {
+        return Err(Error::NotFinite {
+            path: path.into(),
+            detail: format!("the bake holds {detail}: bake again"),
+        });
+    }
     Ok((header, payload))
+}
+
+/// "N non-finite values (of M)" if any value is NaN or infinite.
+pub fn non_finite(v: &[f32]) -> Option<String> {
+    let bad = v.iter().filter(|x| !x.is_finite()).count();
+    (bad > 0).then(|| format!("{bad} non-finite values (of {})", v.len()))
 }
 
 /// Writes the container every forestcl data file shares: magic, version, a JSON header, the

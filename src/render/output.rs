@@ -54,6 +54,7 @@ pub fn write_exr_with(
     let n = size.area();
     let plane =
         |c: usize| -> Vec<f32> { (0..n).map(|k| px.data[k * SHADE_CHANNELS + c]).collect() };
+    check_finite(path, px, layers, extra)?;
     let half = |c: usize| FlatSamples::F16(plane(c).into_iter().map(f16::from_f32).collect());
     let mut channels: Vec<AnyChannel<FlatSamples>> = ["R", "G", "B", "A"]
         .iter()
@@ -107,6 +108,58 @@ pub fn write_exr_with(
     write_atomic(path, bytes.get_ref())
 }
 
+/// Largest finite half float: beauty and the half layers must fit.
+const HALF_MAX: f32 = 65504.0;
+
+/// Refuses an image whose written channels hold NaN or infinity (depth may be infinite: a
+/// miss), or values beyond the half-float range in half layers, naming the layer and the
+/// count: a bug must never look like a picture.
+fn check_finite(path: &Path, px: &Pixels, layers: &[OutLayer], extra: &[ExtraLayer]) -> Result<()> {
+    let n = (px.w * px.h) as usize;
+    let count = |first: usize, k: usize, half: bool, depth: bool| {
+        (0..n)
+            .map(|p| px.data[p * SHADE_CHANNELS + first + k])
+            .filter(|v| v.is_nan() || (!depth && (v.is_infinite() || (half && v.abs() > HALF_MAX))))
+            .count()
+    };
+    let mut bad: Vec<(String, usize)> = vec![(
+        "beauty".into(),
+        (0..4).map(|k| count(0, k, true, false)).sum(),
+    )];
+    for (l, layer, names, first, half) in LAYERS {
+        if layers.contains(&l) {
+            let k = names.iter().filter(|c| !c.is_empty()).count();
+            let b = (0..k)
+                .map(|c| count(first, c, half, l == OutLayer::Depth))
+                .sum();
+            bad.push((layer.into(), b));
+        }
+    }
+    for e in extra {
+        let b = e
+            .channels
+            .iter()
+            .map(|(_, p)| p.iter().filter(|v| !v.is_finite()).count())
+            .sum();
+        bad.push((e.name.into(), b));
+    }
+    let bad: Vec<String> = bad
+        .into_iter()
+        .filter(|b| b.1 > 0)
+        .map(|(l, c)| format!("layer {l}: {c} values"))
+        .collect();
+    if bad.is_empty() {
+        return Ok(());
+    }
+    Err(Error::NotFinite {
+        path: path.into(),
+        detail: format!(
+            "non-finite or out-of-range (|v| > {HALF_MAX} in half layers) pixels, {}: nothing was written",
+            bad.join(", ")
+        ),
+    })
+}
+
 /// The beauty pass, sRGB-encoded (clipped to [0, 1]).
 pub fn to_png(px: &Pixels) -> image::RgbImage {
     image::RgbImage::from_fn(px.w, px.h, |x, y| {
@@ -116,6 +169,7 @@ pub fn to_png(px: &Pixels) -> image::RgbImage {
 }
 
 pub fn write_png(path: &Path, px: &Pixels) -> Result<()> {
+    check_finite(path, px, &[], &[])?;
     crate::io::png::write_png(path, &to_png(px))
 }
 
