@@ -78,10 +78,9 @@ impl BakeHeader {
         self.dims.iter().product()
     }
 
-    /// Payload slots, each `solved_bands` fields: the solutions' densities, then with
-    /// moments the flux vector of each (slot `solutions + 3 s + axis` for density slot s).
+    /// Payload slots, each `solved_bands` fields ([`slot_count`]).
     pub fn slots(&self) -> usize {
-        self.solutions.len() * if self.moments { 4 } else { 1 }
+        slot_count(self.solutions.len(), self.moments)
     }
 
     pub fn payload_floats(&self) -> usize {
@@ -92,6 +91,17 @@ impl BakeHeader {
     pub fn payload_bytes(&self) -> usize {
         4 * self.payload_floats()
     }
+}
+
+/// Payload slots of `solutions` base solutions: their densities, then with `moments` the
+/// flux vector of each, three slots per solution ([`flux_slot`]).
+pub const fn slot_count(solutions: usize, moments: bool) -> usize {
+    solutions * if moments { 4 } else { 1 }
+}
+
+/// The slot of axis `axis` of density slot `s`'s flux vector, of `solutions` solutions.
+pub const fn flux_slot(solutions: usize, s: usize, axis: usize) -> usize {
+    solutions + 3 * s + axis
 }
 
 pub fn write(path: &Path, header: &BakeHeader, payload: &[f32]) -> Result<()> {

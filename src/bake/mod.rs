@@ -99,9 +99,9 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// Stored fields: payload slots (BakeHeader::slots) times solved bands.
+    /// Stored fields: payload slots (file::slot_count) times solved bands.
     pub fn fields(&self) -> usize {
-        self.solutions.len() * self.bands * if self.moments { 4 } else { 1 }
+        file::slot_count(self.solutions.len(), self.moments) * self.bands
     }
 
     /// Bytes of the bake on a lattice of `nodes` (f32 fields): the one bake-size formula.
@@ -203,7 +203,7 @@ impl Bake {
             .position(|&x| x == j)
             .filter(|_| h.moments && axis < 3)?;
         let n = h.nodes();
-        let k = ((h.solutions.len() + 3 * s + axis) * h.solved_bands + b) * n;
+        let k = (file::flux_slot(h.solutions.len(), s, axis) * h.solved_bands + b) * n;
         self.payload.get(k..k + n)
     }
 
@@ -357,7 +357,8 @@ pub fn assemble(
     let plan = plan(settings);
     let n = input.dims.nodes();
     let (nsol, bands) = (plan.solutions.len(), plan.bands);
-    let expect = if plan.moments { 4 * n } else { n };
+    // A unit's fields: its density, then with moments its flux vector's three axes.
+    let expect = file::slot_count(1, plan.moments) * n;
     if results.len() != nsol * bands || results.iter().any(|r| r.0.len() != expect) {
         return Err(Error::invalid(
             "bake units",
@@ -365,17 +366,16 @@ pub fn assemble(
             "do not cover the plan",
         ));
     }
-    // Unit u = (solution slot s, band b) holds its density, then its flux vector: density
-    // into slot s, flux axis k into slot nsol + 3 s + k (BakeHeader::slots).
+    // Unit u = (solution slot s, band b): its density into slot s, its flux axes into their
+    // slots (file::flux_slot).
     let mut payload = vec![0.0f32; plan.fields() * n];
     let mut stats = Vec::new();
     for (u, (f, st)) in results.into_iter().enumerate() {
         let (slot, band) = (u / bands, u % bands);
         for (part, field) in f.chunks_exact(n).enumerate() {
-            let target = if part == 0 {
-                slot
-            } else {
-                nsol + 3 * slot + part - 1
+            let target = match part {
+                0 => slot,
+                k => file::flux_slot(nsol, slot, k - 1),
             };
             let at = (target * bands + band) * n;
             payload[at..at + n].copy_from_slice(field);

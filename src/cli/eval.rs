@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use forestcl::report::eval::{default_grid, evaluate, write, EvalPlan};
+use forestcl::report::eval::{default_grid, evaluate, opt3, write, EvalPlan};
 use forestcl::scene::Scene;
 
 #[derive(Args)]
@@ -131,10 +131,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             r.frame_s,
             r.m.direct_ratio,
             r.m.indirect_ratio,
-            ratio(r.m.leaf_indirect_ratio),
-            ratio(r.m.bark_indirect_ratio),
-            ratio(r.m.lit_indirect_ratio),
-            ratio(r.m.shaded_indirect_ratio),
+            opt3(r.m.leaf_indirect_ratio),
+            opt3(r.m.bark_indirect_ratio),
+            opt3(r.m.lit_indirect_ratio),
+            opt3(r.m.shaded_indirect_ratio),
             r.m.indirect_rmse_8x8,
             r.m.beauty_rmse,
             r.m.beauty_rmse_8x8
@@ -149,10 +149,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             "",
             n.direct_ratio,
             n.indirect_ratio,
-            ratio(n.leaf_indirect_ratio),
-            ratio(n.bark_indirect_ratio),
-            ratio(n.lit_indirect_ratio),
-            ratio(n.shaded_indirect_ratio),
+            opt3(n.leaf_indirect_ratio),
+            opt3(n.bark_indirect_ratio),
+            opt3(n.lit_indirect_ratio),
+            opt3(n.shaded_indirect_ratio),
             n.indirect_rmse_8x8,
             n.beauty_rmse,
             n.beauty_rmse_8x8
@@ -166,8 +166,4 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         a.out.join("eval.md").display()
     );
     Ok(())
-}
-
-fn ratio(v: Option<f64>) -> String {
-    v.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into())
 }

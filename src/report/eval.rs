@@ -365,7 +365,14 @@ pub fn evaluate(
             "reference noise (second seed), sun elevation {el}"
         ));
         let b = reference(&scene, &accel, p, el, 1, 2, dir)?.image().0;
-        noise.push((el, compare(&b, &a)));
+        // The leaf share comes from render's samples; two references have none to split by.
+        let m = Metrics {
+            leaf_indirect_ratio: None,
+            bark_indirect_ratio: None,
+            bark_pixels: 0,
+            ..compare(&b, &a)
+        };
+        noise.push((el, m));
         refs.push(a);
     }
     // Configurations at other rays per pixel are compared through their own camera samples.
@@ -620,7 +627,8 @@ fn opt4(v: Option<f64>) -> String {
     v.map(|v| format!("{v:.4}")).unwrap_or_default()
 }
 
-fn opt3(v: Option<f64>) -> String {
+/// A ratio to three decimals, "-" where there is none.
+pub fn opt3(v: Option<f64>) -> String {
     v.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into())
 }
 

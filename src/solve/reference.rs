@@ -124,9 +124,8 @@ fn matrix(m: &[[f64; Q]; Q]) -> [[f32; Q]; Q] {
     m.map(|row| row.map(|v| v as f32))
 }
 
-/// Row `i` (given as `row`) of `f + nu Omega f` at node `k`, with the diagonal applied apart as
-/// in the kernel.
-/// Column j is weighted by its direction's density (lattice/oblique.rs).
+/// Row `i` (given as `row`) of `f + Omega (nu_j f_j)` at node `k`, each column weighted by its
+/// direction's density (lattice/oblique.rs), with the diagonal applied apart as in the kernel.
 fn collide_row(f: &[f32], nu: &[f32], row: &[f32; Q], n: usize, k: usize, i: usize) -> f32 {
     let v = nu[k];
     let ve = edge_density(v);

@@ -13,11 +13,11 @@ use crate::lattice::oblique::edge_density;
 /// Uncollided density along direction `j` (1..18) with a boundary value of 1, for a medium of
 /// extinction `sigma_t`, per node (compact layout). Boundary nodes hold 1; `nu` there is ignored.
 pub fn uncollided(dims: Dims, nu: &[f32], sigma_t: f64, j: usize) -> Vec<f32> {
-    beam(dims, nu, sigma_t, j, false)
+    beam(dims, nu, sigma_t, j, &Boundary::vacuum())
 }
 
-/// [`uncollided`]; over a ground (`ground`), the bottom face's ground nodes send no beam.
-fn beam(dims: Dims, nu: &[f32], sigma_t: f64, j: usize, ground: bool) -> Vec<f32> {
+/// [`uncollided`] under `boundary`: a ground's nodes (Boundary::is_ground_node) send no beam.
+fn beam(dims: Dims, nu: &[f32], sigma_t: f64, j: usize, boundary: &Boundary) -> Vec<f32> {
     assert!((1..Q).contains(&j));
     let c = C[j];
     let oblique = !is_axial(j);
@@ -35,8 +35,11 @@ fn beam(dims: Dims, nu: &[f32], sigma_t: f64, j: usize, ground: bool) -> Vec<f32
             for x in order(dims.nx, c[0]) {
                 let k = dims.index(x, y, z);
                 if dims.is_boundary(x, y, z) {
-                    let on_ground = ground && z == 0 && !dims.is_boundary(x, y, 1);
-                    u[k] = if on_ground { 0.0 } else { 1.0 };
+                    u[k] = if boundary.is_ground_node(dims, x, y, z) {
+                        0.0
+                    } else {
+                        1.0
+                    };
                     continue;
                 }
                 let (sx, sy, sz) = (x as i32 - c[0], y as i32 - c[1], z as i32 - c[2]);
@@ -62,14 +65,13 @@ fn beam(dims: Dims, nu: &[f32], sigma_t: f64, j: usize, ground: bool) -> Vec<f32
 pub fn uncollided_start(dims: Dims, nu: &[f32], sigma_t: f64, boundary: &Boundary) -> Vec<f32> {
     use rayon::prelude::*;
     let bc = boundary.values().expect("a fixed boundary");
-    let ground = boundary.ground().is_some();
     let n = dims.nodes();
     let mut f = vec![0.0f32; Q * n];
     f.par_chunks_mut(n)
         .enumerate()
         .filter(|&(i, _)| i > 0 && bc[i] != 0.0)
         .for_each(|(i, out)| {
-            for (o, u) in out.iter_mut().zip(beam(dims, nu, sigma_t, i, ground)) {
+            for (o, u) in out.iter_mut().zip(beam(dims, nu, sigma_t, i, boundary)) {
                 *o = bc[i] * u;
             }
         });
