@@ -13,7 +13,7 @@ use forestcl::dist::Comm;
 use forestcl::pipeline::Cache;
 use forestcl::render::animation::{frame_path, parse_frames, sun_at};
 use forestcl::render::job::{prepare_with, tiles};
-use forestcl::render::output::{write_exr, write_png};
+use forestcl::render::output::write_frame;
 use forestcl::render::request::{AnimationRequest, FrameRequest};
 use forestcl::scene::Scene;
 
@@ -25,10 +25,10 @@ pub struct AnimateArgs {
     #[arg(long, value_parser = parse_frames)]
     frames: Option<(u32, u32)>,
     /// Render only this frame (job arrays).
-    #[arg(long, conflicts_with = "frames")]
+    #[arg(long, value_parser = super::values::count::<u32>, conflicts_with = "frames")]
     frame: Option<u32>,
     /// Image size, e.g. 640x360 (default: the scene's).
-    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_size)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::values::size)]
     size: Option<(u32, u32)>,
     /// Output pattern; the run of # is the zero-padded frame number. A PNG goes beside each.
     #[arg(short, long, default_value = "frames/frame.####.exr")]
@@ -48,26 +48,6 @@ pub struct AnimateArgs {
 
 pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
     super::ranks::with_ranks(|comm| animate(a, comm))
-}
-
-/// Removes temporary files a killed run may have left for `frame`.
-fn clear_stale(frame: &Path) {
-    let (Some(dir), Some(name)) = (frame.parent(), frame.file_name()) else {
-        return;
-    };
-    let prefix = format!(".{}.tmp", name.to_string_lossy());
-    let dir = if dir.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        dir
-    };
-    if let Ok(entries) = std::fs::read_dir(dir) {
-        for e in entries.flatten() {
-            if e.file_name().to_string_lossy().starts_with(&prefix) {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
 }
 
 fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
@@ -113,6 +93,10 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
         return Ok(());
     }
     let cache = Cache::locate(a.cache.as_deref());
+    if root {
+        let first = PathBuf::from(frame_path(&a.out, todo[0])?);
+        forestcl::io::atomic::clean_stale(first.parent().unwrap_or(Path::new(".")));
+    }
     let bar = forestcl::progress::bar_on(root, 1, "bake");
     let prep = prepare_with(scene, &cache, runner(comm).as_mut(), &mut |m, d, t| {
         bar.set_length(t as u64);
@@ -135,9 +119,7 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
         spec.sun_elevation = el;
         let (img, _) = prep.render(&spec, &list, |_| {})?;
         let path = PathBuf::from(frame_path(&a.out, *n)?);
-        clear_stale(&path);
-        write_png(&path.with_extension("png"), &img)?;
-        write_exr(&path, &img, &prep.scene().config.output.layers)?;
+        write_frame(&path, &img, &prep.scene().config.output.layers, true)?;
         bar.inc(1);
         if !root || !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
             println!(

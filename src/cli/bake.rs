@@ -20,7 +20,7 @@ pub struct BakeArgs {
     #[arg(long)]
     cache: Option<PathBuf>,
     /// Nodes on the longest edge (default from the config: 128).
-    #[arg(long)]
+    #[arg(long, value_parser = super::values::count::<usize>)]
     size: Option<usize>,
     /// A TOML file with `[bake]` settings (see README).
     #[arg(long)]

@@ -32,13 +32,13 @@ pub struct CompressReportArgs {
     #[arg(long, value_enum, default_value = "f16")]
     precision: Precision,
     /// Image size, e.g. 512x512 (default: the scene's).
-    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_size)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::values::size)]
     size: Option<(u32, u32)>,
     /// Sun azimuth and elevation in degrees (default: the scene's).
-    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_pair::<f64>)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::values::pair)]
     sun: Option<(f64, f64)>,
     /// Renders per measurement; the median is reported.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, value_parser = super::values::count::<usize>, default_value_t = 3)]
     repeat: usize,
     /// Bake cache folder (default: $FORESTCL_CACHE, else ~/.cache/forestcl).
     #[arg(long)]

@@ -17,7 +17,7 @@ pub struct EvalArgs {
     #[arg(short, long, default_value = "eval")]
     out: PathBuf,
     /// Image size of references and renders.
-    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_size, default_value = "240x136")]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::values::size, default_value = "240x136")]
     size: (u32, u32),
     /// Sun elevations, degrees.
     #[arg(
@@ -28,13 +28,13 @@ pub struct EvalArgs {
     )]
     elevations: Vec<f64>,
     /// Reference paths per pixel.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, value_parser = super::values::count::<u32>, default_value_t = 64)]
     spp: u32,
     /// Reference bounces.
-    #[arg(long, default_value_t = 12)]
+    #[arg(long, value_parser = super::values::count::<u32>, default_value_t = 12)]
     max_depth: u32,
     /// Frames per timing (median).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, value_parser = super::values::count::<usize>, default_value_t = 3)]
     repeat: usize,
     /// Only these configurations of the grid (labels, comma-separated; default all).
     #[arg(long, value_delimiter = ',')]

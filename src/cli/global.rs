@@ -43,10 +43,10 @@ pub struct CompareArgs {
     #[arg(short, long, default_value = "global-compare.png")]
     out: PathBuf,
     /// Sun azimuth and elevation in degrees (default: the scene's).
-    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_pair::<f64>)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::values::pair)]
     sun: Option<(f64, f64)>,
     /// Image size (default: the scene's).
-    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_size)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::values::size)]
     size: Option<(u32, u32)>,
     #[arg(long)]
     cache: Option<PathBuf>,

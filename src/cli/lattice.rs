@@ -41,17 +41,17 @@ enum Start {
 #[command(allow_negative_numbers = true)]
 pub struct RunArgs {
     /// Nodes per edge.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, value_parser = super::values::count::<usize>, default_value_t = 64)]
     size: usize,
-    #[arg(long = "sigma-s")]
+    #[arg(value_parser = super::values::finite, long = "sigma-s")]
     sigma_s: f64,
-    #[arg(long = "sigma-a")]
+    #[arg(value_parser = super::values::finite, long = "sigma-a")]
     sigma_a: f64,
     /// Henyey-Greenstein asymmetry in [-1, 1].
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, value_parser = super::values::finite, default_value_t = 0.0)]
     g: f64,
     /// Uniform density nu in [0, 1].
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, value_parser = super::values::finite, default_value_t = 1.0)]
     nu: f64,
     #[arg(long, value_enum, default_value = "absorbing")]
     transport: Transport,
@@ -62,15 +62,15 @@ pub struct RunArgs {
     #[arg(long, value_enum, default_value = "fixed")]
     boundary: BoundaryKind,
     /// Run exactly K steps.
-    #[arg(long, conflicts_with = "until_converged")]
+    #[arg(long, value_parser = super::values::whole::<usize>, conflicts_with = "until_converged")]
     steps: Option<usize>,
     /// Run to steady state (the default when --steps is not given).
     #[arg(long)]
     until_converged: bool,
-    #[arg(long, default_value_t = SolverSettings::default().tolerance)]
+    #[arg(long, value_parser = super::values::positive, default_value_t = SolverSettings::default().tolerance)]
     tolerance: f64,
     /// Step cap for --until-converged (0: 8 x size).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, value_parser = super::values::whole::<usize>, default_value_t = 0)]
     max_steps: usize,
     #[arg(long, value_enum, default_value = "zero")]
     start: Start,
@@ -88,8 +88,8 @@ pub struct RunArgs {
 #[derive(Args)]
 pub struct BasisArgs {
     /// Direction photons travel, X,Y,Z in the model's lattice frame.
-    #[arg(long, allow_negative_numbers = true)]
-    dir: String,
+    #[arg(long, allow_hyphen_values = true, value_parser = super::values::triple)]
+    dir: [f64; 3],
 }
 
 pub fn run(c: LatticeCommand) -> anyhow::Result<()> {
@@ -100,15 +100,7 @@ pub fn run(c: LatticeCommand) -> anyhow::Result<()> {
 }
 
 fn basis(a: BasisArgs) -> anyhow::Result<()> {
-    let parts: Vec<f64> = a
-        .dir
-        .split(',')
-        .map(|s| s.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .with_context(|| format!("--dir {:?}: expected three numbers X,Y,Z", a.dir))?;
-    let [x, y, z] = parts[..] else {
-        bail!("--dir {:?}: expected three numbers X,Y,Z", a.dir)
-    };
+    let [x, y, z] = a.dir;
     let b = select([x, y, z])?;
     println!(
         "{}",

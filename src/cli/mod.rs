@@ -12,9 +12,10 @@ mod ranks;
 mod reference;
 mod render;
 mod scene;
+mod values;
 mod voxelize;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 #[derive(Parser)]
 #[command(
@@ -77,7 +78,8 @@ fn warn_unconverged(lines: &[String]) {
 }
 
 pub fn run() -> anyhow::Result<()> {
-    let cli = Cli::parse();
+    let matches = values::allow_negative_everywhere(Cli::command()).get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     if let Some(d) = &cli.device {
         // The runtime reads the selector when it is first used.
         std::env::set_var(forestcl::cl::runtime::DEVICE_ENV, d);

@@ -13,7 +13,7 @@ pub struct PlantArgs {
     #[arg(long)]
     preset: String,
     /// Seed: the same preset and seed always give the same plant.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_parser = super::values::whole::<u64>, default_value_t = 1)]
     seed: u64,
     /// Output OBJ; the MTL and `<name>.preview.png` are written beside it.
     #[arg(short, long)]

@@ -21,32 +21,32 @@ pub struct ReferenceArgs {
     /// Scene TOML; default: the built-in default forest.
     scene: Option<PathBuf>,
     /// Samples (paths) per pixel.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, value_parser = super::values::count::<u32>, default_value_t = 64)]
     spp: u32,
     /// Bounces before a path ends (Russian roulette ends most sooner).
-    #[arg(long, default_value_t = 12)]
+    #[arg(long, value_parser = super::values::count::<u32>, default_value_t = 12)]
     max_depth: u32,
     /// Time budget in seconds: stop before the batch that would pass it.
-    #[arg(long)]
+    #[arg(long, value_parser = super::values::positive)]
     time: Option<f64>,
     /// Output EXR (beauty, direct, indirect, stderr layers); a PNG and the resumable state
     /// (NAME.state) go beside it.
     #[arg(short, long, default_value = "reference.exr")]
     out: PathBuf,
     /// Image size, e.g. 512x512 (default: the scene's).
-    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_size)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::values::size)]
     size: Option<(u32, u32)>,
     /// Sun azimuth and elevation in degrees (default: the scene's).
-    #[arg(long, allow_hyphen_values = true, value_parser = super::render::parse_pair::<f64>)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::values::pair)]
     sun: Option<(f64, f64)>,
     /// Sampling seed.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_parser = super::values::whole::<u64>, default_value_t = 1)]
     seed: u64,
     /// Samples per pixel between checkpoints (state, EXR and PNG written).
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, value_parser = super::values::count::<u32>, default_value_t = 16)]
     checkpoint: u32,
     /// Tile edge in pixels.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, value_parser = super::values::count::<u32>, default_value_t = 64)]
     tile: u32,
     /// Start afresh even if a state of the same run exists.
     #[arg(long)]
@@ -54,7 +54,7 @@ pub struct ReferenceArgs {
     /// Trace from exactly the camera samples of `render --spp N --seed S` (N = 1 or 4, S this
     /// run's --seed) instead of averaging over each pixel's area: a per-pixel comparison with
     /// such a render then measures lighting, not aliasing.
-    #[arg(long)]
+    #[arg(long, value_parser = super::values::count::<u32>)]
     match_render: Option<u32>,
 }
 

@@ -1,7 +1,7 @@
 //! `forestcl render [SCENE] [--sun AZ,EL] [--size WxH] [--spp 1|4] [-o out.exr]`: bakes what
 //! is missing (cached), renders the frame and writes the EXR and an sRGB PNG beside it.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Args;
@@ -11,7 +11,7 @@ use forestcl::dist::tiles::{render_frame, Schedule};
 use forestcl::dist::Comm;
 use forestcl::pipeline::Cache;
 use forestcl::render::job::{prepare_with, tiles, FrameSpec};
-use forestcl::render::output::{write_exr, write_png};
+use forestcl::render::output::write_frame;
 use forestcl::render::request::FrameRequest;
 use forestcl::scene::Scene;
 
@@ -20,13 +20,13 @@ pub struct RenderArgs {
     /// Scene TOML; default: the built-in default forest.
     pub scene: Option<PathBuf>,
     /// Sun azimuth and elevation in degrees, e.g. 135,40 (default: the scene's [sun]).
-    #[arg(long, allow_hyphen_values = true, value_parser = parse_pair::<f64>)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::values::pair)]
     pub sun: Option<(f64, f64)>,
     /// Image size, e.g. 960x540 (default: the scene's [output] size).
-    #[arg(long, allow_hyphen_values = true, value_parser = parse_size)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::values::size)]
     pub size: Option<(u32, u32)>,
     /// Samples per pixel: 1 or 4 (stratified).
-    #[arg(long)]
+    #[arg(long, value_parser = super::values::count::<u32>)]
     pub spp: Option<u32>,
     /// Output EXR; a PNG preview is written beside it (default: the scene's [output] path).
     #[arg(short, long)]
@@ -38,10 +38,10 @@ pub struct RenderArgs {
     #[arg(long)]
     pub cache: Option<PathBuf>,
     /// Tile edge in pixels.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, value_parser = super::values::count::<u32>, default_value_t = 64)]
     pub tile: u32,
     /// Sampling seed.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_parser = super::values::whole::<u64>, default_value_t = 1)]
     pub seed: u64,
     /// The coarse global grid for plant-plant occlusion: on or off (default: the scene's
     /// [lighting] global, else on when instances are close enough to shade each other).
@@ -55,7 +55,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub no_preview: bool,
     /// Render the frame this many times and report the median frame time (benchmarks).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_parser = super::values::count::<usize>, default_value_t = 1)]
     pub repeat: usize,
     /// How tiles are shared among MPI ranks: static (interleaved; the default, measured faster
     /// here: docs/distributed.md) or dynamic (handed out by rank 0). Without mpirun there is
@@ -69,30 +69,6 @@ pub struct RenderArgs {
 pub enum OnOff {
     On,
     Off,
-}
-
-pub fn parse_pair<T: std::str::FromStr>(s: &str) -> Result<(T, T), String> {
-    let (a, b) = s
-        .split_once(',')
-        .ok_or_else(|| format!("expected A,B, got {s:?}"))?;
-    let p = |v: &str| {
-        v.trim()
-            .parse::<T>()
-            .map_err(|_| format!("{v:?} is not a number"))
-    };
-    Ok((p(a)?, p(b)?))
-}
-
-pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (a, b) = s
-        .split_once('x')
-        .ok_or_else(|| format!("expected WxH, got {s:?}"))?;
-    let p = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .map_err(|_| format!("{v:?} is not a whole, positive number of pixels"))
-    };
-    Ok((p(a)?, p(b)?))
 }
 
 /// "SCENE: M models, I instances; WxH at S spp, sun azimuth A elevation E".
@@ -142,6 +118,7 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
         .unwrap_or_else(|| scene.resolve(&scene.config.output.path));
     let cache = Cache::locate(a.cache.as_deref());
     if root {
+        forestcl::io::atomic::clean_stale(out.parent().unwrap_or(Path::new(".")));
         println!("{}; {} rank(s)", frame_line(&scene, &spec), comm.size);
     }
     let bar = forestcl::progress::bar_on(root, 1, "bake");
@@ -210,13 +187,10 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     times.sort_by(|x, y| x.partial_cmp(y).unwrap());
     let frame_s = times[times.len() / 2];
     bar.finish_and_clear();
-    write_exr(&out, &img, &layers)?;
-    let mut wrote = vec![out.display().to_string()];
-    if !a.no_preview {
-        let png = out.with_extension("png");
-        write_png(&png, &img)?;
-        wrote.push(png.display().to_string());
-    }
+    let wrote: Vec<String> = write_frame(&out, &img, &layers, !a.no_preview)?
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
     let tris = prep.instanced_triangles();
     let (build_s, bake_s) = prep.seconds();
     println!(

@@ -20,16 +20,16 @@ pub struct VoxelizeArgs {
     #[arg(long)]
     preset: Option<String>,
     /// Seed of the procedural plant.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_parser = super::values::whole::<u64>, default_value_t = 1)]
     seed: u64,
     /// Nodes on the model's longest edge, one empty node of padding included on each side.
-    #[arg(long, default_value_t = 128)]
+    #[arg(long, value_parser = super::values::count::<usize>, default_value_t = 128)]
     size: usize,
     /// The model's up axis.
     #[arg(long, value_enum, default_value = "y")]
     up: UpAxis,
     /// Model units to metres.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, value_parser = super::values::positive, default_value_t = 1.0)]
     scale: f64,
     /// Output folder: nu.npy, wood_share.npy, sigma_s_<band>.npy, sigma_a_<band>.npy, g_<band>.npy,
     /// voxels.json.

@@ -16,8 +16,11 @@ pub struct Cache {
 }
 
 impl Cache {
+    /// The cache in `dir`; temporaries of bakes whose writer was killed are removed.
     pub fn at(dir: impl Into<PathBuf>) -> Self {
-        Cache { dir: dir.into() }
+        let dir = dir.into();
+        crate::io::atomic::clean_stale(&dir);
+        Cache { dir }
     }
 
     /// `explicit`, else $FORESTCL_CACHE, else $XDG_CACHE_HOME/forestcl, else

@@ -2,7 +2,7 @@
 //! `indirect.*` (half) and `depth.Z`, `normal.*` (f32); one part, scanlines, ZIP, increasing y),
 //! and an sRGB PNG preview. Both are written to a temporary name and renamed.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use exr::prelude::*;
 
@@ -10,7 +10,7 @@ use super::frame::Pixels;
 use super::layout::{CH_DEPTH, CH_DIRECT, CH_INDIRECT, CH_NORMAL, SHADE_CHANNELS};
 use crate::config::Layer as OutLayer;
 use crate::error::{Error, Result};
-use crate::io::atomic::write_atomic;
+use crate::io::atomic::{write_atomic, Outputs};
 use crate::io::srgb::srgb;
 
 /// (layer, its name, channel names, first pixel channel, half precision).
@@ -37,6 +37,36 @@ pub fn write_exr(path: &Path, px: &Pixels, layers: &[OutLayer]) -> Result<()> {
     write_exr_with(path, px, layers, &[])
 }
 
+/// A rendered frame's files, committed together: the EXR at `exr` and, with `preview`, the
+/// sRGB PNG beside it (same name, `.png`). Returns the paths written. `exr` must not end in
+/// `.png`, or the preview would replace it.
+pub fn write_frame(
+    exr: &Path,
+    px: &Pixels,
+    layers: &[OutLayer],
+    preview: bool,
+) -> Result<Vec<PathBuf>> {
+    let ext = exr.extension().map(|e| e.to_string_lossy().to_lowercase());
+    if ext.as_deref() == Some("png") {
+        return Err(Error::invalid(
+            "output",
+            exr.display(),
+            "name the EXR (e.g. frame.exr); its PNG preview is written beside it",
+        ));
+    }
+    let mut out = Outputs::default();
+    out.stage(exr, &exr_bytes(exr, px, layers, &[])?)?;
+    let mut wrote = vec![exr.to_path_buf()];
+    if preview {
+        let png = exr.with_extension("png");
+        check_finite(&png, px, &[], &[])?;
+        out.stage(&png, &crate::io::png::encode(&png, &to_png(px))?)?;
+        wrote.push(png);
+    }
+    out.commit()?;
+    Ok(wrote)
+}
+
 /// A data layer beside the pixels' own: `name.CHANNEL` in f32, one plane per channel.
 pub struct ExtraLayer<'a> {
     pub name: &'a str,
@@ -50,6 +80,16 @@ pub fn write_exr_with(
     layers: &[OutLayer],
     extra: &[ExtraLayer],
 ) -> Result<()> {
+    write_atomic(path, &exr_bytes(path, px, layers, extra)?)
+}
+
+/// The EXR file's bytes (`path` only names it in errors).
+fn exr_bytes(
+    path: &Path,
+    px: &Pixels,
+    layers: &[OutLayer],
+    extra: &[ExtraLayer],
+) -> Result<Vec<u8>> {
     let size = Vec2(px.w as usize, px.h as usize);
     let n = size.area();
     let plane =
@@ -105,7 +145,7 @@ pub fn write_exr_with(
         .non_parallel()
         .to_buffered(&mut bytes)
         .map_err(|e| Error::bad_file(path, format!("EXR encoding failed: {e}")))?;
-    write_atomic(path, bytes.get_ref())
+    Ok(bytes.into_inner())
 }
 
 /// Largest finite half float: beauty and the half layers must fit.

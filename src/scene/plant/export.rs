@@ -6,7 +6,7 @@ use std::path::Path;
 
 use super::PlantMesh;
 use crate::error::Result;
-use crate::io::atomic::write_atomic;
+use crate::io::atomic::Outputs;
 use crate::scene::optics::{default_bands, BARK_ALBEDO};
 
 /// Writes `path` (OBJ) and the MTL beside it, both atomically. `leaf_material` names the
@@ -61,6 +61,8 @@ pub fn write_obj(mesh: &PlantMesh, leaf_material: &str, path: &Path) -> Result<(
             }
         }
     }
-    write_atomic(&mtl_path, mtl.as_bytes())?;
-    write_atomic(path, obj.as_bytes())
+    let mut out = Outputs::default();
+    out.stage(path, obj.as_bytes())?;
+    out.stage(&mtl_path, mtl.as_bytes())?;
+    out.commit()
 }
