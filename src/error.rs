@@ -52,6 +52,27 @@ pub enum Error {
     #[error("{path}: {detail}")]
     NotFinite { path: PathBuf, detail: String },
 
+    /// A request this scene or command cannot serve (not a bad value: a mismatch of the two).
+    #[error("{detail}")]
+    Unsupported { detail: String },
+
+    /// MPI could not start, or the ranks of a job disagree.
+    #[error("MPI: {detail}")]
+    Mpi { detail: String },
+
+    /// One rank of a distributed job failed or disagreed with the others.
+    #[error("rank {rank}: {detail}")]
+    Rank { rank: usize, detail: String },
+
+    /// A computation was refused before it started: its estimated size exceeds a budget.
+    #[error("{what} needs about {needed}, more than the {budget} budget{hint}")]
+    OverBudget {
+        what: String,
+        needed: String,
+        budget: String,
+        hint: String,
+    },
+
     /// A configuration file that does not parse or has unknown keys.
     #[error("{path}: {detail}")]
     Config { path: PathBuf, detail: String },

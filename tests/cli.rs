@@ -282,7 +282,7 @@ fn negative_values_parse_and_are_refused_only_where_they_must_be_positive() {
     );
     assert!(o.status.success(), "{}", text(&o));
     for (flag, value, needle) in [
-        ("--size", "-5x5", "positive number of pixels"),
+        ("--size", "-5x5", "negative: a whole number >= 1"),
         ("--sun", "-30,-95", "elevation"),
     ] {
         let o = forestcl(

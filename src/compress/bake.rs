@@ -407,6 +407,25 @@ mod tests {
     }
 
     #[test]
+    fn non_finite_coefficients_are_neither_written_nor_loaded() {
+        let d = Dims::new(9, 8, 8).unwrap();
+        let mut c =
+            CompressedBake::with_blocks(&bake(d), &vec![true; blocks::count(d)], exact()).unwrap();
+        let path = std::env::temp_dir().join(format!("forestcl-nan-{}.cbake", std::process::id()));
+        c.save(&path).unwrap();
+        assert!(CompressedBake::load(&path).is_ok());
+        let mid = c.words.len() / 2;
+        c.words[mid] = f32::NAN.to_bits();
+        let e = c.save(&path).unwrap_err().to_string();
+        assert!(e.contains("non-finite"), "{e}");
+        // The same damage under a valid checksum.
+        c.write(&path).unwrap();
+        let e = CompressedBake::load(&path).err().unwrap().to_string();
+        assert!(e.contains("1 non-finite coefficients"), "{e}");
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
     fn threshold_zero_reproduces_trilinear_samples_across_block_borders() {
         let d = Dims::new(17, 11, 8).unwrap();
         let b = bake(d);

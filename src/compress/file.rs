@@ -28,7 +28,26 @@ struct Header {
 }
 
 impl CompressedBake {
+    /// "N non-finite coefficients (of M)" if any kept coefficient is NaN or infinite.
+    fn non_finite(&self) -> Option<String> {
+        let bad = (0..self.values)
+            .filter(|&k| !self.value(k).is_finite())
+            .count();
+        (bad > 0).then(|| format!("{bad} non-finite coefficients (of {})", self.values))
+    }
+
     pub fn save(&self, path: &Path) -> Result<()> {
+        if let Some(detail) = self.non_finite() {
+            return Err(crate::error::Error::NotFinite {
+                path: path.into(),
+                detail: format!("{detail}: the compressed bake was not written"),
+            });
+        }
+        self.write(path)
+    }
+
+    /// Writes without the finiteness check: tests make the damage `load` must refuse.
+    pub(crate) fn write(&self, path: &Path) -> Result<()> {
         let header = Header {
             bake: self.header.clone(),
             codec: self.codec,
@@ -98,6 +117,13 @@ impl CompressedBake {
                     c.values
                 )));
             }
+        }
+        // Under a valid checksum, a writer's NaN would otherwise reach every frame.
+        if let Some(detail) = c.non_finite() {
+            return Err(crate::error::Error::NotFinite {
+                path: path.into(),
+                detail: format!("{detail}; it is made again"),
+            });
         }
         Ok(c)
     }

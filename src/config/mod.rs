@@ -4,6 +4,7 @@
 
 mod bake;
 pub mod compression;
+pub mod locate;
 mod scene;
 
 use std::path::Path;

@@ -119,11 +119,12 @@ impl JobRunner for MpiRunner<'_> {
         let own = mine.clone();
         comm.broadcast(0, &mut mine);
         if mine != own {
-            return Err(Error::invalid(
-                "bake jobs",
-                format!("rank {}", comm.rank),
-                "ranks disagree on what to bake: is the cache folder the same on every rank?",
-            ));
+            return Err(Error::Rank {
+                rank: comm.rank,
+                detail:
+                    "ranks disagree on what to bake: is the cache folder the same on every rank?"
+                        .into(),
+            });
         }
         let plan = assign(jobs, comm.size);
         let total: usize = plan.iter().map(|p| p.len()).sum();

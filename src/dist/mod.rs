@@ -68,12 +68,8 @@ impl Comm {
             return Ok(Self::single());
         }
         let (universe, _) =
-            mpi::initialize_with_threading(mpi::Threading::Funneled).ok_or_else(|| {
-                Error::invalid(
-                    "MPI",
-                    "initialisation",
-                    "MPI was already initialised in this process",
-                )
+            mpi::initialize_with_threading(mpi::Threading::Funneled).ok_or_else(|| Error::Mpi {
+                detail: "initialisation failed: MPI was already initialised in this process".into(),
             })?;
         let world = universe.world();
         let local = world.split_shared(world.rank());

@@ -55,23 +55,27 @@ pub const SCALE_MAX: f32 = 2.0;
 /// matter.
 const PAD: usize = 2;
 
+/// Most cells of a global grid (a solve holds 22 floats per cell: 5.9 GB at this size).
+pub const MAX_NODES: usize = 64 << 20;
+
 impl WorldGrid {
     /// Cells of `cell` metres over `bounds`.
     pub fn fit(bounds: (DVec3, DVec3), cell: f64) -> Result<Self> {
         let (lo, hi) = bounds;
         let ext = hi - lo;
-        let n = |e: f64| (e / cell).ceil() as usize + 1 + 2 * PAD;
-        let dims = Dims::new(n(ext.x), n(ext.y), n(ext.z))?;
-        if dims.nodes() > 64 << 20 {
+        // Counted in f64 first: a tiny cell over a large forest must be refused, not overflow.
+        let n = |e: f64| (e / cell).ceil() + 1.0 + 2.0 * PAD as f64;
+        let (nx, ny, nz) = (n(ext.x), n(ext.y), n(ext.z));
+        if !(nx * ny * nz <= MAX_NODES as f64) || nx.max(ny).max(nz) > 65536.0 {
             return Err(Error::invalid(
                 "lighting.grid_cell",
                 cell,
                 &format!(
-                    "gives {}x{}x{} nodes; use larger cells",
-                    dims.nx, dims.ny, dims.nz
+                    "gives {nx}x{ny}x{nz} cells over the scene, more than the {MAX_NODES} a grid may have; use larger cells"
                 ),
             ));
         }
+        let dims = Dims::new(nx as usize, ny as usize, nz as usize)?;
         Ok(WorldGrid {
             origin: lo - DVec3::splat(PAD as f64 * cell),
             cell,

@@ -157,11 +157,10 @@ fn sweep_with(
                 plain.push(Some(b));
             }
             Some(BakeData::Compressed(_)) => {
-                return Err(Error::invalid(
-                    "compress-report",
-                    "compressed bakes",
-                    "needs plain bakes",
-                ))
+                return Err(Error::Unsupported {
+                    detail: "compress-report needs plain bakes, and this scene's are compressed"
+                        .into(),
+                })
             }
             None => {
                 blocks.push(None);
@@ -170,11 +169,11 @@ fn sweep_with(
         }
     }
     if plain.iter().all(|b| b.is_none()) {
-        return Err(Error::invalid(
-            "compress-report",
-            "no bakes",
-            "the scene uses no baked light",
-        ));
+        return Err(Error::Unsupported {
+            detail:
+                "compress-report: the scene uses no baked light, so there is nothing to compress"
+                    .into(),
+        });
     }
     let plain_set = bake_set(
         &bakes

@@ -5,6 +5,7 @@
 pub mod forest;
 pub mod model;
 pub mod obj;
+pub mod obj_text;
 pub mod optics;
 pub mod plant;
 pub mod poisson;
@@ -71,16 +72,19 @@ pub struct Scene {
 
 impl Scene {
     pub fn load(path: &Path) -> Result<Self> {
-        let config = Config::load(path)?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let config = Config::parse(&text, path)?;
         let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-        Self::from_config(config, &path.display().to_string(), &dir).map_err(|e| in_file(path, e))
+        Self::from_config(config, &path.display().to_string(), &dir)
+            .map_err(|e| in_file(path, &text, e))
     }
 
     /// The built-in default scene; relative paths (its output) start from the current folder.
     pub fn builtin() -> Result<Self> {
         let path = Path::new("<built-in default scene>");
         let config = Config::parse(BUILTIN, path)?;
-        Self::from_config(config, "built-in default", Path::new(".")).map_err(|e| in_file(path, e))
+        Self::from_config(config, "built-in default", Path::new("."))
+            .map_err(|e| in_file(path, BUILTIN, e))
     }
 
     /// "SOURCE: M models, I instances", for the commands' first line.
@@ -105,13 +109,13 @@ impl Scene {
     pub fn from_config(config: Config, source: &str, dir: &Path) -> Result<Self> {
         validate(&config)?;
         let mut models = Vec::new();
-        for def in &config.models {
+        for (k, def) in config.models.iter().enumerate() {
             let geometry = load_model(def, dir)?;
             let bounds = geometry
                 .mesh
                 .bounds()
                 .expect("loaded models have triangles");
-            let mut bake = model_bake_settings(&config.bake, def, &geometry)?;
+            let mut bake = model_bake_settings(&config.bake, k, def, &geometry)?;
             if bake.ground && config.ground.enabled {
                 let rgb = config.ground.albedo;
                 bake.ground_albedo = Some(bake.bands.iter().map(|b| b.of_rgb(rgb)).collect());
@@ -144,18 +148,24 @@ impl Scene {
         }
         if instances.is_empty() {
             return Err(Error::invalid(
-                "scene",
-                "no instances",
+                "instances",
+                0,
                 "place models with [[instance]] or [[forest]]",
             ));
         }
-        Ok(Scene {
+        let scene = Scene {
             source: source.into(),
             dir: dir.to_path_buf(),
             config,
             models,
             instances,
-        })
+        };
+        // A grid cell the scene's extent cannot hold is refused here, naming the key, rather
+        // than when the grid is first built.
+        if let Some(cell) = scene.config.lighting.grid_cell {
+            crate::global::WorldGrid::fit(scene.bounds(), cell)?;
+        }
+        Ok(scene)
     }
 
     /// World-space bounds of instance `i`.
@@ -193,6 +203,7 @@ impl Scene {
 /// the model's, or the scene's bands), averaged by opaque leaf area.
 fn model_bake_settings(
     base: &BakeSettings,
+    k: usize,
     def: &ModelDef,
     g: &ModelGeometry,
 ) -> Result<BakeSettings> {
@@ -205,7 +216,7 @@ fn model_bake_settings(
                 .map(|i| i.name.as_str())
                 .collect();
             return Err(Error::invalid(
-                &format!("model {:?} material_optics", def.name),
+                &format!("model[{k}].material_optics"),
                 format!("{m:?}"),
                 &format!(
                     "not a leaf material of the model (leaf materials: {})",
@@ -241,12 +252,18 @@ fn model_bake_settings(
     })
 }
 
-fn in_file(path: &Path, e: Error) -> Error {
+/// A refused value as an error of the scene file, with the line that sets it.
+fn in_file(path: &Path, text: &str, e: Error) -> Error {
     match e {
-        Error::Invalid { .. } => Error::Config {
-            path: path.into(),
-            detail: e.to_string(),
-        },
+        Error::Invalid { ref name, .. } => {
+            let line = crate::config::locate::line_of(text, name)
+                .map(|l| format!("line {l}: "))
+                .unwrap_or_default();
+            Error::Config {
+                path: path.into(),
+                detail: format!("{line}{e}"),
+            }
+        }
         other => other,
     }
 }
@@ -262,7 +279,7 @@ fn validate(c: &Config) -> Result<()> {
                 "model names must be non-empty and unique",
             ));
         }
-        positive(&format!("model {:?} scale", m.name), m.scale)?;
+        positive(&format!("model[{k}].scale"), m.scale)?;
         if let Some(n) = m.lattice {
             crate::lattice::grid::Dims::cube(n)?;
         }
@@ -312,9 +329,10 @@ fn validate(c: &Config) -> Result<()> {
             "must lie in [-90, 90] degrees",
         ));
     }
-    non_negative("sun.colour", &s.colour)?;
-    non_negative("sun.intensity", &[s.intensity])?;
-    non_negative("sky.colour", &c.sky.colour)?;
+    // Radiance scales: far past any real light, values overflow the half-float EXR.
+    bounded("sun.colour", &s.colour, MAX_RADIANCE)?;
+    bounded("sun.intensity", &[s.intensity], MAX_RADIANCE)?;
+    bounded("sky.colour", &c.sky.colour, MAX_RADIANCE)?;
     non_negative("lighting.ambient", &[c.lighting.ambient])?;
     non_negative("lighting.indirect", &[c.lighting.indirect])?;
     if let Some(g) = c.lighting.grid_cell {
@@ -330,6 +348,7 @@ fn validate(c: &Config) -> Result<()> {
     if let Some(cam) = &c.camera {
         finite("camera.position", &cam.position)?;
         finite("camera.look_at", &cam.look_at)?;
+        finite("camera.up", &cam.up)?;
         let view = DVec3::from(cam.look_at) - DVec3::from(cam.position);
         if view.length() == 0.0 || view.cross(DVec3::from(cam.up)).length() < 1e-9 * view.length() {
             return Err(Error::invalid(
@@ -389,9 +408,18 @@ fn validate(c: &Config) -> Result<()> {
     Ok(())
 }
 
+/// A number as a person would write it: 1e300, not three hundred digits.
+fn num(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        x.to_string()
+    }
+}
+
 fn finite(name: &str, v: &[f64]) -> Result<()> {
     match v.iter().find(|x| !x.is_finite()) {
-        Some(x) => Err(Error::invalid(name, x, "must be a finite number")),
+        Some(x) => Err(Error::invalid(name, num(*x), "must be a finite number")),
         None => Ok(()),
     }
 }
@@ -400,20 +428,36 @@ fn positive(name: &str, v: f64) -> Result<()> {
     if v > 0.0 && v.is_finite() {
         Ok(())
     } else {
-        Err(Error::invalid(name, v, "must be a positive number"))
+        Err(Error::invalid(name, num(v), "must be a positive number"))
     }
 }
 
 fn non_negative(name: &str, v: &[f64]) -> Result<()> {
     match v.iter().find(|x| !(**x >= 0.0 && x.is_finite())) {
-        Some(x) => Err(Error::invalid(name, x, "must be >= 0")),
+        Some(x) => Err(Error::invalid(name, num(*x), "must be >= 0")),
+        None => Ok(()),
+    }
+}
+
+/// The largest sun or sky scale accepted: a frame's values must stay far below the 65504 of a
+/// half float.
+pub const MAX_RADIANCE: f64 = 1e3;
+
+fn bounded(name: &str, v: &[f64], max: f64) -> Result<()> {
+    non_negative(name, v)?;
+    match v.iter().find(|x| **x > max) {
+        Some(x) => Err(Error::invalid(
+            name,
+            num(*x),
+            &format!("must be at most {max}"),
+        )),
         None => Ok(()),
     }
 }
 
 fn unit_range(name: &str, v: &[f64]) -> Result<()> {
     match v.iter().find(|x| !(0.0..=1.0).contains(*x)) {
-        Some(x) => Err(Error::invalid(name, x, "must lie in [0, 1]")),
+        Some(x) => Err(Error::invalid(name, num(*x), "must lie in [0, 1]")),
         None => Ok(()),
     }
 }

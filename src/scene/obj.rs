@@ -14,6 +14,7 @@ use std::path::Path;
 use glam::DVec3;
 
 use super::model::{MaterialInfo, ModelGeometry};
+use super::obj_text::{check_mtl, check_obj};
 use crate::error::{Error, Result};
 use crate::voxels::mesh::Mesh;
 
@@ -107,17 +108,77 @@ impl Alpha {
     }
 }
 
+/// Largest OBJ or MTL file read (text is held in memory while it is checked and parsed).
+pub const MAX_MODEL_FILE_BYTES: u64 = 8 << 30;
+
+fn read_text(path: &Path) -> Result<String> {
+    let len = std::fs::metadata(path)
+        .map_err(|e| Error::io(path, e))?
+        .len();
+    if len > MAX_MODEL_FILE_BYTES {
+        return Err(Error::bad_file(
+            path,
+            format!(
+                "{:.1} GB is more than the {} GB a model file may have",
+                len as f64 / 1e9,
+                MAX_MODEL_FILE_BYTES >> 30
+            ),
+        ));
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    String::from_utf8(bytes).or_else(|e| Ok(String::from_utf8_lossy(e.as_bytes()).into_owned()))
+}
+
 pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
     let load = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
         ..Default::default()
     };
-    let (models, materials) = tobj::load_obj(path, &load)
-        .map_err(|e| Error::bad_file(path, format!("cannot read OBJ: {e}")))?;
+    let checked = check_obj(path, &read_text(path)?)?;
+    if checked.polylines + checked.points > 0 {
+        eprintln!(
+            "warning: {}: {} polyline(s) and {} point(s) left out: they are not surfaces",
+            path.display(),
+            checked.polylines,
+            checked.points
+        );
+    }
+    let dir = path.parent().unwrap_or(Path::new("."));
+    // The MTL is read and checked here so that its errors name its own path and line.
+    let mtl_error: std::cell::RefCell<Option<Error>> = Default::default();
+    let (models, materials) = tobj::load_obj_buf(
+        &mut std::io::Cursor::new(checked.text.as_bytes()),
+        &load,
+        |name| {
+            let mtl = dir.join(name);
+            let read = read_text(&mtl)
+                .map_err(|e| match e {
+                    Error::Io { source, .. } => Error::bad_file(
+                        &mtl,
+                        format!(
+                            "cannot read the MTL that {} names: {source}",
+                            path.display()
+                        ),
+                    ),
+                    e => e,
+                })
+                .and_then(|t| check_mtl(&mtl, &t).map(|_| t));
+            match read {
+                Ok(t) => tobj::load_mtl_buf(&mut std::io::Cursor::new(t.as_bytes())),
+                Err(e) => {
+                    mtl_error.borrow_mut().get_or_insert(e);
+                    Err(tobj::LoadError::OpenFileFailed)
+                }
+            }
+        },
+    )
+    .map_err(|e| Error::bad_file(path, format!("cannot read OBJ: {e}")))?;
+    if let Some(e) = mtl_error.into_inner() {
+        return Err(e);
+    }
     let materials =
         materials.map_err(|e| Error::bad_file(path, format!("cannot read its MTL: {e}")))?;
-    let dir = path.parent().unwrap_or(Path::new("."));
     let mut alphas: Vec<Option<Alpha>> = Vec::new();
     let mut infos: Vec<MaterialInfo> = Vec::new();
     for m in &materials {
@@ -226,6 +287,18 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
     }
     if mesh.triangles.is_empty() {
         return Err(Error::bad_file(path, "no triangles"));
+    }
+    let area: f64 = (0..mesh.triangles.len())
+        .map(|t| crate::voxels::clip::polygon_area(&mesh.triangle(t)))
+        .sum();
+    if area <= 0.0 {
+        return Err(Error::bad_file(
+            path,
+            format!(
+                "all {} triangles have zero area: nothing to light",
+                mesh.triangles.len()
+            ),
+        ));
     }
     // Keep the materials in use, and renumber the triangles' material indices.
     let mut renumber = vec![u32::MAX; infos.len()];

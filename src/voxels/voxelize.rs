@@ -185,9 +185,9 @@ pub fn voxelize(mesh: &Mesh, n: usize) -> Result<Voxels> {
 
 /// [`voxelize`]; `ground`: in the frame over a ground at z = 0 ([`LatticeFrame::fit_on_ground`]).
 pub fn voxelize_in(mesh: &Mesh, n: usize, ground: bool) -> Result<Voxels> {
-    let bounds = mesh
-        .bounds()
-        .ok_or_else(|| Error::invalid("model", "no triangles", "nothing to voxelise"))?;
+    let bounds = mesh.bounds().ok_or_else(|| Error::Unsupported {
+        detail: "the model has no triangles: nothing to voxelise".into(),
+    })?;
     let frame = match ground {
         true => LatticeFrame::fit_on_ground(bounds, n, 1)?,
         false => LatticeFrame::fit(bounds, n, 1)?,

@@ -1,0 +1,247 @@
+//! Line-by-line checks of OBJ and MTL text before tobj parses it, so that a damaged or odd file
+//! is refused naming its line, instead of loading as something else: a face cut short, a
+//! coordinate that is not a finite number, an index past the vertices read so far, a colour
+//! outside [0, 1]. Polylines (`l`) and points (`p`) are not surfaces: they are left out and
+//! counted (tobj would otherwise fill them in as triangles).
+
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+/// The OBJ text tobj should parse (same lines, polylines and points blanked), and what was
+/// left out.
+pub struct CheckedObj {
+    pub text: String,
+    pub polylines: usize,
+    pub points: usize,
+}
+
+fn at(path: &Path, line: usize, detail: String) -> Error {
+    Error::bad_file(path, format!("line {line}: {detail}"))
+}
+
+fn number(path: &Path, line: usize, what: &str, tok: &str) -> Result<f64> {
+    match tok.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(at(
+            path,
+            line,
+            format!("{what} {tok:?} is not a finite number"),
+        )),
+        Err(_) => Err(at(path, line, format!("{what} {tok:?} is not a number"))),
+    }
+}
+
+/// One index of a face (1-based, or negative: counted back from the last one read), checked
+/// against the `count` read so far.
+fn index(path: &Path, line: usize, what: &str, tok: &str, count: usize) -> Result<()> {
+    let i: i64 = tok.parse().map_err(|_| {
+        at(
+            path,
+            line,
+            format!("{what} index {tok:?} is not a whole number"),
+        )
+    })?;
+    let ok = (i > 0 && i as usize <= count) || (i < 0 && i.unsigned_abs() as usize <= count);
+    if ok {
+        Ok(())
+    } else {
+        Err(at(
+            path,
+            line,
+            format!("{what} index {i} refers past the {count} {what}s read so far"),
+        ))
+    }
+}
+
+pub fn check_obj(path: &Path, text: &str) -> Result<CheckedObj> {
+    let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
+    let (mut polylines, mut points) = (0, 0);
+    let mut out = String::with_capacity(text.len());
+    for (k, raw) in text.lines().enumerate() {
+        let line = k + 1;
+        let mut words = raw.split_whitespace();
+        let keep = match words.next() {
+            Some("v") => {
+                let v: Vec<&str> = words.collect();
+                if !matches!(v.len(), 3 | 4 | 6) {
+                    return Err(at(
+                        path,
+                        line,
+                        format!(
+                            "a vertex needs 3 coordinates (with an optional w or an RGB colour), found {}",
+                            v.len()
+                        ),
+                    ));
+                }
+                for t in &v {
+                    number(path, line, "vertex coordinate", t)?;
+                }
+                if v.len() == 4 && number(path, line, "w", v[3])? == 0.0 {
+                    return Err(at(path, line, "vertex weight w = 0".into()));
+                }
+                nv += 1;
+                true
+            }
+            Some("vt") => {
+                let v: Vec<&str> = words.collect();
+                if v.is_empty() || v.len() > 3 {
+                    return Err(at(
+                        path,
+                        line,
+                        "a texture coordinate needs 1 to 3 numbers".into(),
+                    ));
+                }
+                for t in &v {
+                    number(path, line, "texture coordinate", t)?;
+                }
+                nvt += 1;
+                true
+            }
+            Some("vn") => {
+                let v: Vec<&str> = words.collect();
+                if v.len() != 3 {
+                    return Err(at(path, line, "a normal needs 3 numbers".into()));
+                }
+                for t in &v {
+                    number(path, line, "normal", t)?;
+                }
+                nvn += 1;
+                true
+            }
+            Some("f") => {
+                let refs: Vec<&str> = words.collect();
+                if refs.len() < 3 {
+                    return Err(at(
+                        path,
+                        line,
+                        format!(
+                            "a face needs at least 3 vertices, found {} (is the file cut short?)",
+                            refs.len()
+                        ),
+                    ));
+                }
+                for r in refs {
+                    let mut parts = r.split('/');
+                    index(path, line, "vertex", parts.next().unwrap_or(""), nv)?;
+                    if let Some(t) = parts.next().filter(|t| !t.is_empty()) {
+                        index(path, line, "texture coordinate", t, nvt)?;
+                    }
+                    if let Some(n) = parts.next().filter(|n| !n.is_empty()) {
+                        index(path, line, "normal", n, nvn)?;
+                    }
+                }
+                true
+            }
+            Some("l") => {
+                polylines += 1;
+                false
+            }
+            Some("p") => {
+                points += 1;
+                false
+            }
+            _ => true,
+        };
+        if keep {
+            out.push_str(raw);
+        }
+        out.push('\n');
+    }
+    Ok(CheckedObj {
+        text: out,
+        polylines,
+        points,
+    })
+}
+
+/// Colours (Kd, Ka, Ks, Tf) in [0, 1], Ns >= 0, d and Tr in [0, 1], every number finite.
+pub fn check_mtl(path: &Path, text: &str) -> Result<()> {
+    for (k, raw) in text.lines().enumerate() {
+        let line = k + 1;
+        let mut words = raw.split_whitespace();
+        let Some(key) = words.next() else { continue };
+        let range: Option<(f64, f64)> = match key {
+            "Kd" | "Ka" | "Ks" | "Tf" => Some((0.0, 1.0)),
+            "d" | "Tr" => Some((0.0, 1.0)),
+            "Ns" => Some((0.0, f64::MAX)),
+            "Ke" | "Ni" => Some((f64::MIN, f64::MAX)),
+            _ => None,
+        };
+        let Some((lo, hi)) = range else { continue };
+        let vals: Vec<&str> = words.collect();
+        // "Kd spectral file.rfl" and "Kd xyz x y z" are other forms; only plain numbers are read.
+        if vals.first().is_some_and(|v| {
+            v.parse::<f64>().is_err()
+                && v.chars().next().is_some_and(char::is_alphabetic)
+                && *v != "nan"
+                && *v != "inf"
+        }) {
+            continue;
+        }
+        if vals.is_empty() {
+            return Err(at(path, line, format!("{key} has no value")));
+        }
+        for t in vals {
+            let v = number(path, line, key, t)?;
+            if v < lo || v > hi {
+                return Err(at(
+                    path,
+                    line,
+                    format!(
+                        "{key} {v} lies outside [{lo}, {}]",
+                        if hi == f64::MAX {
+                            "inf".to_string()
+                        } else {
+                            hi.to_string()
+                        }
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn obj(t: &str) -> Result<CheckedObj> {
+        check_obj(Path::new("m.obj"), t)
+    }
+
+    #[test]
+    fn damaged_obj_lines_are_named() {
+        let v = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+        assert!(obj(&format!("{v}f 1 2 3\n")).is_ok());
+        let e = obj(&format!("{v}f 1 2\n")).err().unwrap().to_string();
+        assert!(e.contains("line 4") && e.contains("cut short"), "{e}");
+        let e = obj("v 0 nan 0\n").err().unwrap().to_string();
+        assert!(e.contains("line 1") && e.contains("finite"), "{e}");
+        assert!(obj("v 0 inf 0\n").is_err());
+        let e = obj(&format!("{v}f 1 2 4\n")).err().unwrap().to_string();
+        assert!(e.contains("index 4"), "{e}");
+        assert!(obj(&format!("{v}f -1 -2 -3\n")).is_ok());
+        assert!(
+            obj(&format!("{v}f 1/1 2 3\n")).is_err(),
+            "no texture coordinates read"
+        );
+        let c = obj(&format!("{v}l 1 2 3\np 1\nf 1 2 3\n")).unwrap();
+        assert_eq!((c.polylines, c.points), (1, 1));
+        assert_eq!(c.text.lines().count(), 6, "lines keep their numbers");
+        assert!(!c.text.contains("l 1"));
+    }
+
+    #[test]
+    fn mtl_values_are_checked() {
+        let m = |t: &str| check_mtl(Path::new("m.mtl"), t);
+        assert!(m("newmtl a\nKd 0.2 0.5 0.1\nNs 360\nd 1\n").is_ok());
+        let e = m("newmtl a\nKd nan 0 0\n").err().unwrap().to_string();
+        assert!(e.contains("line 2") && e.contains("Kd"), "{e}");
+        assert!(m("Ks inf 0 0\n").is_err());
+        assert!(m("Kd 1.5 0 0\n").is_err());
+        assert!(m("Ns -1\n").is_err());
+        assert!(m("Kd spectral leaf.rfl\n").is_ok());
+    }
+}
