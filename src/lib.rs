@@ -38,6 +38,7 @@
 
 pub mod accel;
 pub mod bake;
+pub mod budget;
 pub mod cl;
 pub mod compress;
 pub mod config;

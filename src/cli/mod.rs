@@ -27,6 +27,10 @@ struct Cli {
     /// OpenCL device: index from `forestcl info`, PLATFORM:DEVICE, or part of its name.
     #[arg(long, global = true, env = "FORESTCL_DEVICE")]
     device: Option<String>,
+    /// Memory budget in GB for what the scene sizes (lattices, bakes, the global grid,
+    /// forests, frames); default 80 % of the available memory.
+    #[arg(long, global = true, env = "FORESTCL_MEMORY_GB", value_parser = values::positive)]
+    memory_gb: Option<f64>,
     #[command(subcommand)]
     command: Command,
 }
@@ -83,6 +87,9 @@ pub fn run() -> anyhow::Result<()> {
     if let Some(d) = &cli.device {
         // The runtime reads the selector when it is first used.
         std::env::set_var(forestcl::cl::runtime::DEVICE_ENV, d);
+    }
+    if let Some(gb) = cli.memory_gb {
+        std::env::set_var(forestcl::budget::ENV, gb.to_string());
     }
     match cli.command {
         Command::Info(a) => info::run(a),

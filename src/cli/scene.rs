@@ -98,7 +98,27 @@ pub fn run(c: SceneCommand) -> anyhow::Result<()> {
         if s.global_grid { "used" } else { "left out" },
         s.global_reason
     );
+    if let Some(g) = &s.global_cost {
+        println!(
+            "  predicted: {}x{}x{} cells of {:.2} m; {} coarse problems, {} solves over {:.1} M nodes; about {:.0} s on a 2-core CPU, {} of cache",
+            g.cells[0],
+            g.cells[1],
+            g.cells[2],
+            g.cell_m,
+            g.problems,
+            g.solves,
+            g.nodes as f64 / 1e6,
+            g.seconds,
+            forestcl::budget::gb(g.cache_bytes as f64)
+        );
+    }
     println!("compression: {}", s.compression_reason);
+    println!(
+        "memory: largest single allocation {} of a {} budget (${})",
+        forestcl::budget::gb(s.memory_largest as f64),
+        forestcl::budget::gb(s.memory_budget as f64),
+        forestcl::budget::ENV
+    );
     if s.warnings.is_empty() {
         println!("no warnings");
     } else {

@@ -226,15 +226,7 @@ pub fn decide(scene: &Scene) -> Decision<GlobalReason> {
             (c, 0.5 * (hi - lo).truncate().length(), hi.z - lo.z)
         })
         .collect();
-    let mut pairs = 0usize;
-    for a in 0..fp.len() {
-        for b in a + 1..fp.len() {
-            let gap = (fp[a].0 - fp[b].0).truncate().length() - fp[a].1 - fp[b].1;
-            if gap < fp[a].2.max(fp[b].2) {
-                pairs += 1;
-            }
-        }
-    }
+    let pairs = close_pairs(&fp);
     if pairs == 0 {
         Decision::new(
             false,
@@ -245,6 +237,37 @@ pub fn decide(scene: &Scene) -> Decision<GlobalReason> {
     } else {
         Decision::new(true, GlobalReason::Close { pairs })
     }
+}
+
+/// Pairs of footprints (centre, radius, height) closer than the taller one's height, found
+/// through a hash of cells as large as the largest reach, so the count is O(n) in instances
+/// for forests of similar trees rather than O(n^2).
+fn close_pairs(fp: &[(DVec3, f64, f64)]) -> usize {
+    let reach = fp
+        .iter()
+        .map(|f| 2.0 * f.1 + f.2)
+        .fold(0.0f64, f64::max)
+        .max(1e-9);
+    let key = |c: DVec3| ((c.x / reach).floor() as i64, (c.y / reach).floor() as i64);
+    let mut cells: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+    for (k, f) in fp.iter().enumerate() {
+        cells.entry(key(f.0)).or_default().push(k);
+    }
+    let mut pairs = 0usize;
+    for (a, f) in fp.iter().enumerate() {
+        let (cx, cy) = key(f.0);
+        for x in cx - 1..=cx + 1 {
+            for y in cy - 1..=cy + 1 {
+                for &b in cells.get(&(x, y)).into_iter().flatten() {
+                    let g = &fp[b];
+                    if b > a && (f.0 - g.0).truncate().length() - f.1 - g.1 < f.2.max(g.2) {
+                        pairs += 1;
+                    }
+                }
+            }
+        }
+    }
+    pairs
 }
 
 /// The solved grid: the forest's solutions on the world grid, and each instance's own.
@@ -273,6 +296,66 @@ fn coarse_settings(scene: &Scene, dims: Dims) -> BakeSettings {
     }
 }
 
+/// What the grid will cost, predicted from the scene alone (no voxelising, no solves), for
+/// `scene check`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct GridCost {
+    pub cells: [usize; 3],
+    pub cell_m: f64,
+    /// Coarse problems: the forest and each instance alone.
+    pub problems: usize,
+    /// Solves (one per base solution) over all problems.
+    pub solves: usize,
+    /// Nodes over all problems.
+    pub nodes: usize,
+    pub seconds: f64,
+    pub cache_bytes: u64,
+    pub memory_bytes: u64,
+}
+
+/// Per coarse solve, measured on this project's 2-core reference machine with PoCL (a
+/// 2,251-tree plot: 42,788 solves in 322 s): start-up, march, upload and read-back dominate
+/// the small windows.
+pub const SECONDS_PER_COARSE_SOLVE: f64 = 7.5e-3;
+/// Lattice updates per second of the time-stepping kernel on that machine (19 directions).
+pub const COARSE_UPDATES_PER_SECOND: f64 = 2e8;
+
+/// The grid's cost for `scene`, whether or not it is used.
+pub fn predict(scene: &Scene) -> Result<GridCost> {
+    let cell = scene
+        .config
+        .lighting
+        .grid_cell
+        .unwrap_or_else(|| default_cell(scene));
+    let grid = WorldGrid::fit(scene.bounds(), cell)?;
+    let mut dims = vec![grid.dims];
+    for i in &scene.instances {
+        dims.push(grid.window(scene.instance_bounds(i))?.dims);
+    }
+    let (mut solves, mut nodes, mut seconds, mut bytes) = (0, 0, 0.0, 0u64);
+    for d in &dims {
+        let p = crate::bake::plan(&coarse_settings(scene, *d));
+        let n = p.solutions.len() * p.bands;
+        // Steady state after a few crossings of the lattice.
+        let steps = 4 * d.nx.max(d.ny).max(d.nz);
+        solves += n;
+        nodes += d.nodes();
+        seconds += n as f64
+            * (SECONDS_PER_COARSE_SOLVE + (steps * d.nodes()) as f64 / COARSE_UPDATES_PER_SECOND);
+        bytes += p.bytes(d.nodes()) as u64 + 4096;
+    }
+    Ok(GridCost {
+        cells: grid.dims.as_array(),
+        cell_m: cell,
+        problems: dims.len(),
+        solves,
+        nodes,
+        seconds,
+        cache_bytes: bytes,
+        memory_bytes: (12 + 22 * 4) * grid.dims.nodes() as u64 + bytes,
+    })
+}
+
 /// The grid's layout and its coarse problems: the forest's, then each instance's alone.
 pub struct Layout {
     pub grid: WorldGrid,
@@ -292,6 +375,15 @@ pub fn layout(scene: &Scene, inputs: &[BakeInput]) -> Result<Layout> {
         .grid_cell
         .unwrap_or_else(|| default_cell(scene));
     let grid = WorldGrid::fit(scene.bounds(), cell)?;
+    // Leaf area (f64) and density (f32) per cell, and a solve's 22 floats.
+    crate::budget::check(
+        &format!(
+            "the global grid of {}x{}x{} cells of {cell} m",
+            grid.dims.nx, grid.dims.ny, grid.dims.nz
+        ),
+        (12 + 22 * 4) as f64 * grid.dims.nodes() as f64,
+        "use larger cells (lighting.grid_cell) or turn the grid off (lighting.global = false)",
+    )?;
     let points: Vec<_> = inputs.iter().map(leaf_points).collect();
     let mut area = vec![0.0f64; grid.dims.nodes()];
     let whole = grid.whole();
@@ -342,4 +434,29 @@ pub fn layout(scene: &Scene, inputs: &[BakeInput]) -> Result<Layout> {
         regions,
         problems,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hashed_close_pairs_match_all_pairs() {
+        let mut g = crate::random::SplitMix64(3);
+        let fp: Vec<(DVec3, f64, f64)> = (0..400)
+            .map(|_| {
+                let c = DVec3::new(g.uniform() * 300.0, g.uniform() * 200.0, 0.0);
+                (c, 0.5 + 3.0 * g.uniform(), 2.0 + 12.0 * g.uniform())
+            })
+            .collect();
+        let mut brute = 0;
+        for a in 0..fp.len() {
+            for b in a + 1..fp.len() {
+                let gap = (fp[a].0 - fp[b].0).truncate().length() - fp[a].1 - fp[b].1;
+                brute += (gap < fp[a].2.max(fp[b].2)) as usize;
+            }
+        }
+        assert!(brute > 0);
+        assert_eq!(close_pairs(&fp), brute);
+    }
 }

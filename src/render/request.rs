@@ -5,6 +5,7 @@
 use super::job::FrameSpec;
 use crate::config::AnimationDef;
 use crate::error::{Error, Result};
+use crate::render::layout::SHADE_CHANNELS;
 use crate::scene::Scene;
 
 /// Largest image side, in pixels.
@@ -59,6 +60,12 @@ impl FrameRequest {
             }
             (spec.sun_azimuth, spec.sun_elevation) = (az, el);
         }
+        // The frame's channels on the host and the device.
+        crate::budget::check(
+            &format!("a frame of {}x{} pixels", spec.width, spec.height),
+            2.0 * (spec.width as f64 * spec.height as f64) * (SHADE_CHANNELS * 4) as f64,
+            "render fewer pixels (--size or output.size)",
+        )?;
         Ok(spec)
     }
 

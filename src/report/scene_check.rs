@@ -38,6 +38,12 @@ pub struct Summary {
     /// Whether renders use the coarse global grid, and why.
     pub global_grid: bool,
     pub global_reason: String,
+    /// The grid's predicted cost (when it is used): cells, solves, seconds, cache bytes.
+    pub global_cost: Option<crate::global::GridCost>,
+    /// The memory budget (bytes) everything the scene sizes is checked against, and the
+    /// largest single estimate among them.
+    pub memory_budget: u64,
+    pub memory_largest: u64,
     /// Whether the bakes will be compressed on the device, and why.
     pub compression: bool,
     pub compression_reason: String,
@@ -156,6 +162,31 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
         }
     }
     let global = crate::global::decide(scene);
+    let global_cost = match global.used {
+        true => Some(crate::global::predict(scene)?),
+        false => None,
+    };
+    if let Some(g) = global_cost.as_ref().filter(|g| g.seconds > 600.0) {
+        warnings.push(format!(
+            "the global grid is predicted to take about {:.0} min ({} solves): larger cells (lighting.grid_cell) or lighting.global = false",
+            g.seconds / 60.0,
+            g.solves
+        ));
+    }
+    let budget = crate::budget::Budget::current()?;
+    let largest = models
+        .iter()
+        .map(|m| m.bake_bytes + m.solve_bytes)
+        .chain(global_cost.as_ref().map(|g| g.memory_bytes))
+        .max()
+        .unwrap_or(0);
+    if largest as f64 > budget.bytes as f64 {
+        warnings.push(format!(
+            "the largest allocation ({}) exceeds the memory budget ({}): renders will refuse it",
+            crate::budget::gb(largest as f64),
+            crate::budget::gb(budget.bytes as f64)
+        ));
+    }
     let raw: u64 = models.iter().map(|m| m.bake_bytes).sum();
     let compression = crate::compress::budget::describe(raw as usize, &cfg.compression);
     Ok(Summary {
@@ -163,6 +194,9 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
         compression_reason: compression.to_string(),
         global_grid: global.used,
         global_reason: global.to_string(),
+        global_cost,
+        memory_budget: budget.bytes,
+        memory_largest: largest,
         source: scene.source.clone(),
         models,
         instances: scene.instances.len(),

@@ -14,6 +14,10 @@ use crate::random::SplitMix64;
 
 /// Where a forest's stems go. `model_index` maps a model name to its index and `model_height`
 /// gives a model's height in metres (for scale by height).
+/// Host memory per placed instance, over its life: the placement, the sampler's entry, the
+/// renderer's instance record and TLAS share, and scene-check's summaries.
+pub const BYTES_PER_INSTANCE: f64 = 512.0;
+
 pub fn forest_placements(
     def: &ForestDef,
     which: usize,
@@ -127,6 +131,18 @@ pub fn forest_placements(
                     "needs 0 < min <= max",
                 ));
             }
+            // A maximal packing puts about 0.68 / (pi r^2 / 4) stems on each square metre.
+            let area = (hi[0] - lo[0]) * (hi[1] - lo[1]);
+            let fits = 0.9 * area / (std::f64::consts::PI * p.min_distance.powi(2) / 4.0);
+            let stems = fits.min(p.max_count.map_or(f64::MAX, |m| m as f64));
+            crate::budget::check(
+                &format!(
+                    "{name}.poisson: about {stems:.3e} stems ({:.0} m^2 at min_distance {} m)",
+                    area, p.min_distance
+                ),
+                stems * BYTES_PER_INSTANCE,
+                "raise min_distance, shrink the area or set max_count",
+            )?;
             let pts = poisson_disk(
                 lo,
                 hi,

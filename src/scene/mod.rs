@@ -264,6 +264,10 @@ fn in_file(path: &Path, text: &str, e: Error) -> Error {
                 detail: format!("{line}{e}"),
             }
         }
+        Error::OverBudget { .. } => Error::Config {
+            path: path.into(),
+            detail: e.to_string(),
+        },
         other => other,
     }
 }

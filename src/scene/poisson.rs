@@ -17,21 +17,21 @@ pub fn poisson_disk(
     if !(w > 0.0 && h > 0.0 && r > 0.0) || max == 0 {
         return Vec::new();
     }
-    // A background grid of cells r / sqrt 2 holds at most one point each.
+    // Background cells of r / sqrt 2 hold at most one point each. They are hashed, not
+    // allocated as a dense grid, so memory follows the points placed (a tiny r over a large
+    // area with a small `max` must not size a grid of the whole area).
     let cell = r / std::f64::consts::SQRT_2;
-    let (gw, gh) = ((w / cell).ceil() as usize, (h / cell).ceil() as usize);
-    let mut grid: Vec<Option<usize>> = vec![None; gw * gh];
+    let mut grid: std::collections::HashMap<(i64, i64), usize> = Default::default();
     let cell_of = |p: [f64; 2]| {
         (
-            (((p[0] - lo[0]) / cell) as usize).min(gw - 1),
-            (((p[1] - lo[1]) / cell) as usize).min(gh - 1),
+            ((p[0] - lo[0]) / cell).floor() as i64,
+            ((p[1] - lo[1]) / cell).floor() as i64,
         )
     };
     let mut pts: Vec<[f64; 2]> = Vec::new();
     let mut active: Vec<usize> = Vec::new();
     let first = [lo[0] + rng.uniform() * w, lo[1] + rng.uniform() * h];
-    let (cx, cy) = cell_of(first);
-    grid[cx + gw * cy] = Some(0);
+    grid.insert(cell_of(first), 0);
     pts.push(first);
     active.push(0);
     while !active.is_empty() && pts.len() < max {
@@ -46,16 +46,16 @@ pub fn poisson_disk(
                 continue;
             }
             let (px, py) = cell_of(p);
-            let near = (px.saturating_sub(2)..(px + 3).min(gw)).any(|x| {
-                (py.saturating_sub(2)..(py + 3).min(gh)).any(|y| {
-                    grid[x + gw * y].is_some_and(|i| {
+            let near = (px - 2..=px + 2).any(|x| {
+                (py - 2..=py + 2).any(|y| {
+                    grid.get(&(x, y)).is_some_and(|&i| {
                         let q = pts[i];
                         (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) < r * r
                     })
                 })
             });
             if !near {
-                grid[px + gw * py] = Some(pts.len());
+                grid.insert((px, py), pts.len());
                 active.push(pts.len());
                 pts.push(p);
                 placed = true;

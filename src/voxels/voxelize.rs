@@ -192,6 +192,13 @@ pub fn voxelize_in(mesh: &Mesh, n: usize, ground: bool) -> Result<Voxels> {
         true => LatticeFrame::fit_on_ground(bounds, n, 1)?,
         false => LatticeFrame::fit(bounds, n, 1)?,
     };
+    let d = frame.dims;
+    // Leaf and wood areas (f64), then density and wood share (f32), per node.
+    crate::budget::check(
+        &format!("a lattice of {}x{}x{} nodes", d.nx, d.ny, d.nz),
+        24.0 * d.nodes() as f64,
+        "use fewer nodes ([bake] size or model.lattice, voxelize --size)",
+    )?;
     let t = std::time::Instant::now();
     let cells = cell_areas(mesh, &frame);
     let clip_seconds = t.elapsed().as_secs_f64();
