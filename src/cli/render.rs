@@ -92,6 +92,7 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     let t_all = Instant::now();
     let root = comm.is_root();
     let mut scene = Scene::load_or_builtin(a.scene.as_deref())?;
+    let load_s = t_all.elapsed().as_secs_f64();
     if let Some(g) = a.global {
         scene.config.lighting.global = Some(g == OnOff::On);
     }
@@ -187,23 +188,31 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     times.sort_by(|x, y| x.partial_cmp(y).unwrap());
     let frame_s = times[times.len() / 2];
     bar.finish_and_clear();
+    let t_write = Instant::now();
     let wrote: Vec<String> = write_frame(&out, &img, &layers, !a.no_preview)?
         .iter()
         .map(|p| p.display().to_string())
         .collect();
+    let write_s = t_write.elapsed().as_secs_f64();
     let tris = prep.instanced_triangles();
     let (build_s, bake_s) = prep.seconds();
+    let global_s = prep.global().map_or(0.0, |g| g.seconds);
     println!(
-        "timing: build {:.2} s (BLAS {:.2}, TLAS {:.3}), bakes {:.1} s, frame {:.4} s (rank 0: trace {:.2}, shade {:.2}, {:.2} Mrays/s) over {:.1} M instanced triangles; total {:.1} s",
+        "timing: load {:.2} s, build {:.2} s (BLAS {:.2}, TLAS {:.3}), bakes {:.1} s (global grid {:.1}), upload {:.2} s, frame {:.4} s x {} (rank 0: trace {:.2}, shade {:.2}, {:.2} Mrays/s) over {:.1} M instanced triangles, write {:.2} s; total {:.1} s",
+        load_s,
         build_s,
         prep.accel().blas_seconds,
         prep.accel().tlas_seconds,
         bake_s,
+        global_s,
+        prep.upload_seconds(),
         frame_s,
+        a.repeat,
         timing.trace,
         timing.shade,
         timing.rays as f64 / timing.trace.max(1e-9) / 1e6,
         tris as f64 / 1e6,
+        write_s,
         t_all.elapsed().as_secs_f64()
     );
     println!("wrote {}", wrote.join(", "));

@@ -313,10 +313,10 @@ pub struct GridCost {
     pub memory_bytes: u64,
 }
 
-/// Per coarse solve, measured on this project's 2-core reference machine with PoCL (a
-/// 2,251-tree plot: 42,788 solves in 322 s): start-up, march, upload and read-back dominate
-/// the small windows.
-pub const SECONDS_PER_COARSE_SOLVE: f64 = 7.5e-3;
+/// Per coarse solve, on this project's 2-core reference machine with PoCL: start-up, march,
+/// upload and read-back dominate the small windows (the default scene: 912 solves in 2.8 s;
+/// a 2,251-tree plot: 42,788 in 322 s, 7.5 ms each with its steps).
+pub const SECONDS_PER_COARSE_SOLVE: f64 = 3e-3;
 /// Lattice updates per second of the time-stepping kernel on that machine (19 directions).
 pub const COARSE_UPDATES_PER_SECOND: f64 = 2e8;
 

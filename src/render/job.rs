@@ -59,6 +59,8 @@ pub struct Prepared {
     /// Frames use the global grid when it exists and this is true (default).
     global_enabled: bool,
     build_seconds: f64,
+    /// Bake tables and data, coarse grid and kernels set up on the device.
+    upload_seconds: f64,
 }
 
 /// Builds everything a frame needs, baking what is missing on this process.
@@ -87,6 +89,7 @@ pub fn prepare_with(
     let accel = build(&scene)?;
     let build_seconds = t.elapsed().as_secs_f64();
     let baked = scene_bakes(&scene, cache, runner, on_bake)?;
+    let t = Instant::now();
     let set = bake_set(
         &baked
             .bakes
@@ -103,6 +106,7 @@ pub fn prepare_with(
     // The device holds the bake data now; the host keeps only the tables.
     let set = set.tables_only();
     let camera = Camera::for_scene(&scene);
+    let upload_seconds = t.elapsed().as_secs_f64();
     Ok(Prepared {
         scene,
         accel,
@@ -112,6 +116,7 @@ pub fn prepare_with(
         camera,
         global_enabled: true,
         build_seconds,
+        upload_seconds,
     })
 }
 
@@ -207,6 +212,11 @@ impl Prepared {
     /// Seconds spent building the acceleration structures, and finding or baking the bakes.
     pub fn seconds(&self) -> (f64, f64) {
         (self.build_seconds, self.baked.seconds)
+    }
+
+    /// Seconds spent setting up the device (bake data, coarse grid, kernels).
+    pub fn upload_seconds(&self) -> f64 {
+        self.upload_seconds
     }
 
     /// Replaces the bakes on the device (same models, e.g. compressed differently); frames

@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use indicatif::ProgressBar;
+use crate::progress::Progress;
 
 use super::inplace::InPlaceStepper;
 use super::opencl::ClStepper;
@@ -54,7 +54,7 @@ pub trait SteadySolver {
         &mut self,
         problem: &Problem,
         settings: &SolverSettings,
-        progress: Option<&ProgressBar>,
+        progress: Option<&Progress>,
     ) -> Result<SteadyState>;
 }
 
@@ -99,7 +99,7 @@ impl SteadySolver for TimeStepping {
         &mut self,
         problem: &Problem,
         settings: &SolverSettings,
-        progress: Option<&ProgressBar>,
+        progress: Option<&Progress>,
     ) -> Result<SteadyState> {
         let reused = match self.stepper.as_mut() {
             Some(st) => st.reset(problem)?,
@@ -166,7 +166,7 @@ pub fn run_to_steady(
     stepper: &mut dyn Stepper,
     problem: &Problem,
     settings: &SolverSettings,
-    progress: Option<&ProgressBar>,
+    progress: Option<&Progress>,
     trace: Option<&[f32]>,
 ) -> Result<(SteadyState, Vec<TraceRow>)> {
     let first = problem.first_sampled_direction();
