@@ -49,7 +49,7 @@ impl SolverSettings {
     pub fn validate(&self) -> Result<()> {
         if !(self.tolerance > 0.0 && self.tolerance.is_finite()) {
             return Err(Error::invalid(
-                "solver.tolerance",
+                "bake.solver.tolerance",
                 self.tolerance,
                 "must be a positive number",
             ));

@@ -50,9 +50,18 @@ impl Config {
         cfg.bake
             .validate()
             .and_then(|_| cfg.compression.validate())
-            .map_err(|e| Error::Config {
-                path: path.into(),
-                detail: e.to_string(),
+            .map_err(|e| {
+                let line = match &e {
+                    Error::Invalid { name, .. } => locate::line_of(text, name),
+                    _ => None,
+                };
+                Error::Config {
+                    path: path.into(),
+                    detail: format!(
+                        "{}{e}",
+                        line.map(|l| format!("line {l}: ")).unwrap_or_default()
+                    ),
+                }
             })?;
         Ok(cfg)
     }
