@@ -221,3 +221,47 @@ fn palette_png_with_transparency_cuts_the_card() {
         m.mesh.leaf_area()
     );
 }
+
+#[test]
+fn opaque_fraction_of_real_twig_cards_matches_dense_sampling() {
+    use forestcl::scene::coverage::OpaqueMask;
+    let Some(dir) = shared_plants() else { return };
+    for file in [
+        "quaternius_cc0/Birch_1.obj",
+        "quaternius_cc0/Pine_1.obj",
+        "eztree_mit/eztree_oak_medium.obj",
+    ] {
+        let m = load_obj(&dir.join(file), &ObjOptions::default()).unwrap();
+        let (mut exact, mut dense, mut coarse) = (0.0, 0.0, 0.0);
+        let mut masks = std::collections::HashMap::new();
+        let leaf: Vec<usize> = (0..m.mesh.triangles.len())
+            .filter(|&t| {
+                m.mesh.leaf[t] && m.materials[m.material[t] as usize].alpha_texture.is_some()
+            })
+            .collect();
+        // Every k-th card triangle, up to 300 of them, weighted by area as the bake weights them.
+        for &t in leaf.iter().step_by((leaf.len() / 300).max(1)) {
+            let mat = &m.materials[m.material[t] as usize];
+            let path = mat.alpha_texture.clone().unwrap();
+            let mask = masks
+                .entry(path.clone())
+                .or_insert_with(|| OpaqueMask::load(&path).unwrap());
+            let uv = m.mesh.triangles[t].map(|i| {
+                let p = m.uvs[i as usize];
+                [p[0] as f64, p[1] as f64]
+            });
+            let a = forestcl::voxels::clip::polygon_area(&m.mesh.triangle(t));
+            exact += a * m.mesh.opacity[t];
+            dense += a * mask.coverage_sampled(uv, 400);
+            coarse += a * mask.coverage_sampled(uv, 16);
+        }
+        let (err, before) = (exact / dense - 1.0, coarse / dense - 1.0);
+        eprintln!(
+            "{file}: {} card triangles, opaque area exact/dense {:+.3} % (the former 136-point pattern: {:+.3} %)",
+            leaf.len(),
+            100.0 * err,
+            100.0 * before
+        );
+        assert!(err.abs() < 0.005, "{file}: {:.3} %", 100.0 * err);
+    }
+}

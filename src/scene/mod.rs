@@ -2,6 +2,7 @@
 //! with ground, camera, sun and sky. A scene file is TOML (config::Config); [`Scene`] is the
 //! checked, resolved form the commands use.
 
+pub mod coverage;
 pub mod forest;
 pub mod model;
 pub mod obj;

@@ -2,17 +2,16 @@
 //! material name, and the opaque fraction of alpha-cut leaf cards (map_d, or the alpha of a PNG
 //! map_Kd; palette PNGs with transparency included).
 //!
-//! Opaque fraction: each textured leaf triangle samples its texture at 136 points of a regular
-//! triangular pattern (16 per edge) in UV space, alpha >= 0.5 counting as leaf. The fraction is
-//! exact for cards whose alpha edge avoids the sample points, and otherwise off by at most the
-//! share of points within one sample spacing of the edge. The opaque area is spread evenly over
-//! the triangle when voxelised.
+//! Opaque fraction: each textured leaf triangle is rasterised in texel space and the area of
+//! its opaque texels (alpha >= 0.5, nearest texel, as the renderer tests it) is summed exactly
+//! (scene::coverage). The opaque area is spread evenly over the triangle when voxelised.
 
 use std::collections::HashMap;
 use std::path::Path;
 
 use glam::DVec3;
 
+use super::coverage::OpaqueMask as Alpha;
 use super::model::{MaterialInfo, ModelGeometry};
 use super::obj_text::{check_mtl, check_obj};
 use crate::error::{Error, Result};
@@ -53,59 +52,6 @@ pub fn is_leaf_name(name: &str) -> bool {
     ["leaf", "leaves", "needle", "foliage", "frond", "petal"]
         .iter()
         .any(|w| n.contains(w))
-}
-
-/// Alpha in [0, 1] sampled with wrap-around texture coordinates (OBJ v = 0 at the bottom).
-struct Alpha {
-    img: image::RgbaImage,
-    from_alpha: bool,
-}
-
-impl Alpha {
-    fn load(path: &Path) -> Result<Self> {
-        let img = image::open(path)
-            .map_err(|e| Error::bad_file(path, format!("cannot read texture: {e}")))?;
-        let from_alpha = img.color().has_alpha();
-        Ok(Alpha {
-            img: img.to_rgba8(),
-            from_alpha,
-        })
-    }
-
-    fn at(&self, u: f64, v: f64) -> f64 {
-        let (w, h) = self.img.dimensions();
-        let x = ((u.rem_euclid(1.0) * w as f64) as u32).min(w - 1);
-        let y = (((1.0 - v.rem_euclid(1.0)) * h as f64) as u32).min(h - 1);
-        let p = self.img.get_pixel(x, y).0;
-        if self.from_alpha {
-            p[3] as f64 / 255.0
-        } else {
-            (p[0] as f64 + p[1] as f64 + p[2] as f64) / (3.0 * 255.0)
-        }
-    }
-
-    /// Opaque fraction of the UV triangle `t`.
-    fn coverage(&self, t: [[f64; 2]; 3]) -> f64 {
-        const N: usize = 16;
-        let (mut hit, mut all) = (0usize, 0usize);
-        for i in 0..N {
-            for j in 0..N - i {
-                // Centroids of the sub-triangle pattern: barycentric (i + 1/3, j + 1/3) / N.
-                let (a, b) = (
-                    (i as f64 + 1.0 / 3.0) / N as f64,
-                    (j as f64 + 1.0 / 3.0) / N as f64,
-                );
-                let c = 1.0 - a - b;
-                let u = a * t[0][0] + b * t[1][0] + c * t[2][0];
-                let v = a * t[0][1] + b * t[1][1] + c * t[2][1];
-                all += 1;
-                if self.at(u, v) >= 0.5 {
-                    hit += 1;
-                }
-            }
-        }
-        hit as f64 / all as f64
-    }
 }
 
 /// Largest OBJ or MTL file read (text is held in memory while it is checked and parsed).
