@@ -39,11 +39,107 @@ fn a_half_transparent_card_counts_half_its_area() {
     let leaf = m.materials.iter().find(|i| i.name == "Leaves").unwrap();
     assert!(leaf.leaf && leaf.alpha_texture.is_some());
     assert!(!m.materials.iter().find(|i| i.name == "Bark").unwrap().leaf);
-    // The 2 x 2 card has area 4, half of it opaque; 136 samples per triangle.
+    // The 2 x 2 card has area 4, half of it opaque: exactly, by texel-space rasterisation.
     assert!(
-        (m.mesh.leaf_area() - 2.0).abs() < 0.03,
+        (m.mesh.leaf_area() - 2.0).abs() < 1e-9,
         "opaque leaf area {}",
         m.mesh.leaf_area()
+    );
+}
+
+/// A card model whose cut-out material is called `mat`, beside a wood material "Trunk".
+fn card_model(dir: &Path, mat: &str) -> PathBuf {
+    let mut img = image::RgbaImage::new(32, 32);
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        *p = image::Rgba([
+            40,
+            120,
+            30,
+            if (x as i32 - 16).pow(2) + (y as i32 - 16).pow(2) < 200 {
+                255
+            } else {
+                0
+            },
+        ]);
+    }
+    img.save(dir.join("twig.png")).unwrap();
+    std::fs::write(
+        dir.join("m.mtl"),
+        format!("newmtl {mat}\nKd 0.8 0.8 0.8\nmap_Kd twig.png\nnewmtl Trunk\nKd 0.3 0.2 0.1\n"),
+    )
+    .unwrap();
+    let obj = format!("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\nv 0 0.1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl {mat}\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\nusemtl Trunk\nf 1 2 5\n");
+    std::fs::write(dir.join("m.obj"), obj).unwrap();
+    dir.join("m.obj")
+}
+
+#[test]
+fn cut_out_cards_are_leaves_whatever_their_name_and_mistakes_are_warned_of() {
+    let dir = tempfile::tempdir().unwrap();
+    let z = || ObjOptions {
+        up: UpAxis::Z,
+        ..Default::default()
+    };
+    // A twig-card generator's name, and a name with no leaf word: both cut-outs, both leaves.
+    for name in ["twig", "Material.001"] {
+        let m = load_obj(&card_model(dir.path(), name), &z()).unwrap();
+        let card = m.materials.iter().find(|i| i.name == name).unwrap();
+        assert!(card.leaf && card.alpha_mapped, "{name}: {card:?}");
+        assert!(!m.materials.iter().find(|i| i.name == "Trunk").unwrap().leaf);
+        assert!(m.warnings("m").is_empty(), "{:?}", m.warnings("m"));
+    }
+    // Forced to wood, the cut-out is warned of; with no leaves at all, that too.
+    let mut o = z();
+    o.leaf_override.insert("twig".into(), false);
+    let m = load_obj(&card_model(dir.path(), "twig"), &o).unwrap();
+    let w = m.warnings("m").join("\n");
+    assert!(
+        w.contains("no leaf material") && w.contains("cut-out alpha map"),
+        "{w}"
+    );
+    // An override naming a material the model lacks (wrong case) lists the model's.
+    let mut o = z();
+    o.leaf_override.insert("Twig".into(), true);
+    let e = load_obj(&card_model(dir.path(), "twig"), &o)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("\"Twig\"") && e.contains("twig, Trunk"), "{e}");
+    // The same from the command line.
+    let out = dir.path().join("v");
+    let run = |m: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
+            .args([
+                "voxelize",
+                "m.obj",
+                "--up",
+                "z",
+                "--size",
+                "12",
+                "--out",
+                out.to_str().unwrap(),
+                "--materials",
+                m,
+            ])
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let o = run("twig=wood");
+    let t = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.success() && t.contains("warning") && t.contains("cut-out"),
+        "{t}"
+    );
+    let o = run("TWIG=leaf");
+    let t = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && t.contains("m.obj") && t.contains("twig, Trunk"),
+        "{t}"
+    );
+    let o = run("twig=bark");
+    assert!(
+        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("neither leaf nor wood")
     );
 }
 
@@ -264,4 +360,38 @@ fn opaque_fraction_of_real_twig_cards_matches_dense_sampling() {
         );
         assert!(err.abs() < 0.005, "{file}: {:.3} %", 100.0 * err);
     }
+}
+
+#[test]
+fn a_z_up_model_loaded_y_up_is_warned_of_with_the_fix() {
+    let dir = tempfile::tempdir().unwrap();
+    // A tall box, 2 m wide and 6 m high, z-up as many tree generators write it.
+    let mut obj = String::from("mtllib m.mtl\nusemtl Leaves\n");
+    for z in [0.0, 6.0] {
+        for (x, y) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+            obj += &format!("v {x} {y} {z}\n");
+        }
+    }
+    obj += "f 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n";
+    std::fs::write(dir.path().join("m.obj"), obj).unwrap();
+    std::fs::write(dir.path().join("m.mtl"), "newmtl Leaves\nKd 0.1 0.4 0.1\n").unwrap();
+    let scene = |up: &str| {
+        format!("[[model]]\nname = \"box\"\nobj = \"m.obj\"\n{up}\n[[instance]]\nmodel = \"box\"\nposition = [0.0, 0.0, 0.0]\n")
+    };
+    let check = |toml: String| {
+        std::fs::write(dir.path().join("s.toml"), toml).unwrap();
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
+            .args(["scene", "check", "s.toml"])
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let t = check(scene(""));
+    assert!(
+        t.contains("below the ground") && t.contains("up = \"z\""),
+        "{t}"
+    );
+    let t = check(scene("up = \"z\""));
+    assert!(!t.contains("below the ground"), "{t}");
 }

@@ -85,6 +85,7 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
             all.len() - todo.len(),
             comm.size
         );
+        super::warn_scene(&scene);
     }
     if todo.is_empty() {
         if root && a.sheet.is_some() {

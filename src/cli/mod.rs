@@ -68,6 +68,22 @@ enum Command {
     Voxelize(voxelize::VoxelizeArgs),
 }
 
+/// Prints the warnings `scene check` would give (leafless models, cut-out cards taken for wood,
+/// models below the ground, ...), so a render never hides them.
+fn warn_scene(scene: &forestcl::scene::Scene) {
+    if let Ok(s) = forestcl::report::scene_check::summarize(scene) {
+        for w in s.warnings.iter().take(12) {
+            eprintln!("warning: {w}");
+        }
+        if s.warnings.len() > 12 {
+            eprintln!(
+                "warning: ... and {} more (forestcl scene check)",
+                s.warnings.len() - 12
+            );
+        }
+    }
+}
+
 /// Warns of every solve that stopped at its step cap (at most 12 lines, then a count).
 fn warn_unconverged(lines: &[String]) {
     for l in lines.iter().take(12) {

@@ -121,6 +121,7 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     if root {
         forestcl::io::atomic::clean_stale(out.parent().unwrap_or(Path::new(".")));
         println!("{}; {} rank(s)", frame_line(&scene, &spec), comm.size);
+        super::warn_scene(&scene);
     }
     let bar = forestcl::progress::bar_on(root, 1, "bake");
     let mut current = String::new();

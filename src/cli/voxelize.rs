@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use forestcl::config::ModelDef;
+use forestcl::config::{MaterialKind, ModelDef};
 use forestcl::io::{atomic::write_atomic, npy::write_f32};
 use forestcl::scene::model::load_model;
 use forestcl::scene::obj::UpAxis;
@@ -31,10 +31,26 @@ pub struct VoxelizeArgs {
     /// Model units to metres.
     #[arg(long, value_parser = super::values::positive, default_value_t = 1.0)]
     scale: f64,
+    /// Leaf or wood per material, overriding the name and alpha-map rules, e.g.
+    /// `--materials Twig=leaf,Trunk=wood` (names are case-sensitive).
+    #[arg(long, value_delimiter = ',', value_parser = parse_material)]
+    materials: Vec<(String, MaterialKind)>,
     /// Output folder: nu.npy, wood_share.npy, sigma_s_<band>.npy, sigma_a_<band>.npy, g_<band>.npy,
     /// voxels.json.
     #[arg(long)]
     out: PathBuf,
+}
+
+fn parse_material(s: &str) -> Result<(String, MaterialKind), String> {
+    let (name, kind) = s
+        .rsplit_once('=')
+        .ok_or_else(|| format!("expected NAME=leaf or NAME=wood, got {s:?}"))?;
+    let kind = match kind.trim() {
+        "leaf" => MaterialKind::Leaf,
+        "wood" => MaterialKind::Wood,
+        k => return Err(format!("{k:?} is neither leaf nor wood (in {s:?})")),
+    };
+    Ok((name.trim().to_string(), kind))
 }
 
 pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
@@ -49,7 +65,7 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
         seed: a.seed,
         up,
         scale: a.scale,
-        materials: Default::default(),
+        materials: a.materials.iter().cloned().collect(),
         optics: None,
         material_optics: Default::default(),
         lattice: None,
@@ -60,6 +76,9 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
         (_, Some(p)) => format!("preset {p} (seed {})", a.seed),
         _ => unreachable!("clap requires one"),
     };
+    for w in model.warnings(&label) {
+        eprintln!("warning: {w}");
+    }
     let vox = voxelize(&model.mesh, a.size)?;
     let frame = vox.frame;
     let d = frame.dims;

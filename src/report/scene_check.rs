@@ -5,6 +5,7 @@ use serde::Serialize;
 
 use crate::bake::plan;
 use crate::lattice::d3q19::Q;
+use crate::scene::obj::UpAxis;
 use crate::scene::Scene;
 use crate::voxels::voxelize::LatticeFrame;
 
@@ -77,19 +78,7 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
                 m.name
             ));
         }
-        if leaf == 0 {
-            let names: Vec<&str> = m
-                .geometry
-                .materials
-                .iter()
-                .map(|i| i.name.as_str())
-                .collect();
-            warnings.push(format!(
-                "model {:?} has no leaf material (materials: {}); mark leaves with [model.materials]",
-                m.name,
-                names.join(", ")
-            ));
-        }
+        warnings.extend(m.geometry.warnings(&m.name));
         let bake_bytes = p.bytes(d.nodes()) as u64;
         if bake_bytes > 2 << 30 {
             warnings.push(format!(
@@ -125,15 +114,7 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
         .iter()
         .map(|i| scene.models[i.model].geometry.mesh.triangles.len() as u64)
         .sum();
-    for i in &scene.instances {
-        let (lo, _) = scene.instance_bounds(i);
-        if lo.z < -0.5 {
-            warnings.push(format!(
-                "{} reaches {:.2} m below the ground",
-                i.origin, -lo.z
-            ));
-        }
-    }
+    warnings.extend(below_ground(scene));
     let close = close_pairs(scene);
     if let Some((a, b, dist)) = close.first() {
         warnings.push(format!(
@@ -206,6 +187,49 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
         sun_above_horizon: sun_up,
         warnings,
     })
+}
+
+/// Instances reaching more than half a metre below the ground, counted per model, with the up
+/// axis that would stand an OBJ model upright when the other one is the likely cause.
+fn below_ground(scene: &Scene) -> Vec<String> {
+    let mut out = Vec::new();
+    for (k, m) in scene.models.iter().enumerate() {
+        let deepest = scene
+            .instances
+            .iter()
+            .filter(|i| i.model == k)
+            .map(|i| (scene.instance_bounds(i).0.z, i))
+            .filter(|(z, _)| *z < -0.5)
+            .collect::<Vec<_>>();
+        let Some((z, first)) = deepest
+            .iter()
+            .min_by(|a, b| a.0.partial_cmp(&b.0).unwrap())
+            .copied()
+        else {
+            continue;
+        };
+        let def = &scene.config.models[k];
+        // Loaded y-up, the file's y is our z and its z our -y; loaded z-up, the reverse.
+        let (lo, hi) = m.bounds;
+        let (other, other_lo) = match def.up {
+            UpAxis::Y => ("z", -hi.y),
+            UpAxis::Z => ("y", lo.y),
+        };
+        let hint =
+            if def.obj.is_some() && other_lo * first.scale > -0.5 && lo.z * first.scale < -0.5 {
+                format!("; the model may be {other}-up: try up = \"{other}\" in its [[model]]")
+            } else {
+                String::new()
+            };
+        out.push(format!(
+            "model {:?}: {} instance(s) reach below the ground, {} by {:.2} m{hint}",
+            m.name,
+            deepest.len(),
+            first.origin,
+            -z
+        ));
+    }
+    out
 }
 
 /// Pairs of instances whose bases are closer than [`CLOSE_M`] horizontally, by a grid hash.

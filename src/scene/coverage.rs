@@ -155,6 +155,11 @@ impl OpaqueMask {
         )
     }
 
+    /// Whether any texel fails the alpha test (a cut-out, not an opaque colour texture).
+    pub fn has_holes(&self) -> bool {
+        (0..self.h).any(|y| self.prefix[y * (self.w + 1) + self.w] < self.w as u32)
+    }
+
     fn row(&self, y: i64) -> &[u32] {
         let y = y.rem_euclid(self.h as i64) as usize;
         &self.prefix[y * (self.w + 1)..(y + 1) * (self.w + 1)]

@@ -10,11 +10,28 @@ use crate::config::{MaterialKind, ModelDef};
 use crate::error::{Error, Result};
 use crate::voxels::mesh::Mesh;
 
+/// Why a material was taken for leaf or wood.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClassRule {
+    /// `[model.materials]` or `voxelize --materials`.
+    Override,
+    /// Its name holds a leaf or wood word (scene::obj::LEAF_WORDS, WOOD_WORDS).
+    Name,
+    /// A cut-out alpha map (map_d, or a map_Kd with transparent texels): a leaf card.
+    AlphaMap,
+    /// None of these: wood.
+    Default,
+}
+
 /// Per material: what it was taken for, and how much of the model it is.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct MaterialInfo {
     pub name: String,
     pub leaf: bool,
+    pub rule: ClassRule,
+    /// It has a cut-out alpha map (used only if it is a leaf).
+    pub alpha_mapped: bool,
     pub triangles: usize,
     /// One-sided area in m^2 (opaque part only for alpha-cut leaves).
     pub area: f64,
@@ -37,6 +54,31 @@ pub struct ModelGeometry {
 }
 
 impl ModelGeometry {
+    /// What a user probably did not mean: no leaves at all, or a cut-out card taken for wood
+    /// (it would be opaque and count at full area).
+    pub fn warnings(&self, model: &str) -> Vec<String> {
+        let mut w = Vec::new();
+        let names: Vec<&str> = self.materials.iter().map(|i| i.name.as_str()).collect();
+        if !self.materials.iter().any(|i| i.leaf) {
+            w.push(format!(
+                "model {model:?} has no leaf material (materials: {}); mark leaves with [model.materials] or voxelize --materials NAME=leaf",
+                names.join(", ")
+            ));
+        }
+        for i in self.materials.iter().filter(|i| i.alpha_mapped && !i.leaf) {
+            w.push(format!(
+                "model {model:?}: material {:?} has a cut-out alpha map but is taken for wood ({}): it renders opaque and counts at full area; mark it {:?} = \"leaf\" if it is foliage",
+                i.name,
+                match i.rule {
+                    ClassRule::Override => "by the override",
+                    _ => "by its name",
+                },
+                i.name
+            ));
+        }
+        w
+    }
+
     /// Leaf and wood triangles of a procedural plant, as materials.
     fn from_plant(p: &Params, seed: u64) -> Self {
         let plant = generate(p, seed);
@@ -53,6 +95,8 @@ impl ModelGeometry {
         let info = |name: &str, leaf: bool| MaterialInfo {
             name: name.into(),
             leaf,
+            rule: ClassRule::Name,
+            alpha_mapped: false,
             diffuse_texture: None,
             kd: if leaf {
                 [r("red"), r("green"), r("blue")]
@@ -98,6 +142,13 @@ pub fn load_model(def: &ModelDef, dir: &Path) -> Result<ModelGeometry> {
             load_obj(&path, &opts)
         }
         (None, Some(name)) => {
+            if let Some(m) = def.materials.keys().next() {
+                return Err(Error::invalid(
+                    "materials",
+                    format!("{m:?}"),
+                    "overrides apply to OBJ models; presets already know their leaves",
+                ));
+            }
             let mut g = ModelGeometry::from_plant(&presets::preset(name)?, def.seed);
             if def.scale != 1.0 {
                 g.mesh = g.mesh.transformed(|p| p * def.scale);

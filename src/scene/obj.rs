@@ -12,7 +12,7 @@ use std::path::Path;
 use glam::DVec3;
 
 use super::coverage::OpaqueMask as Alpha;
-use super::model::{MaterialInfo, ModelGeometry};
+use super::model::{ClassRule, MaterialInfo, ModelGeometry};
 use super::obj_text::{check_mtl, check_obj};
 use crate::error::{Error, Result};
 use crate::voxels::mesh::Mesh;
@@ -46,12 +46,24 @@ impl Default for ObjOptions {
     }
 }
 
-/// Leaf by material name: leaf, leaves, needle, foliage, frond, petal (case-insensitive).
+/// Words in leaf material names (case-insensitive): tree generators name their cards so.
+pub const LEAF_WORDS: [&str; 11] = [
+    "leaf", "leaves", "needle", "foliage", "frond", "petal", "twig", "card", "blade", "canopy",
+    "sprig",
+];
+/// Words in wood material names.
+pub const WOOD_WORDS: [&str; 6] = ["bark", "trunk", "branch", "stem", "wood", "root"];
+
+/// Leaf by material name: any of [`LEAF_WORDS`].
 pub fn is_leaf_name(name: &str) -> bool {
     let n = name.to_lowercase();
-    ["leaf", "leaves", "needle", "foliage", "frond", "petal"]
-        .iter()
-        .any(|w| n.contains(w))
+    LEAF_WORDS.iter().any(|w| n.contains(w))
+}
+
+/// Wood by material name: any of [`WOOD_WORDS`] (and no leaf word).
+pub fn is_wood_name(name: &str) -> bool {
+    let n = name.to_lowercase();
+    !is_leaf_name(name) && WOOD_WORDS.iter().any(|w| n.contains(w))
 }
 
 /// Largest OBJ or MTL file read (text is held in memory while it is checked and parsed).
@@ -125,32 +137,53 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
     }
     let materials =
         materials.map_err(|e| Error::bad_file(path, format!("cannot read its MTL: {e}")))?;
+    if let Some(name) = opts
+        .leaf_override
+        .keys()
+        .find(|n| !materials.iter().any(|m| &m.name == *n))
+    {
+        let names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+        return Err(Error::bad_file(
+            path,
+            format!(
+                "the materials override names {name:?}, which the model lacks (its materials: {}; names are case-sensitive)",
+                if names.is_empty() { "none".to_string() } else { names.join(", ") }
+            ),
+        ));
+    }
     let mut alphas: Vec<Option<Alpha>> = Vec::new();
     let mut infos: Vec<MaterialInfo> = Vec::new();
     for m in &materials {
-        let leaf = opts
-            .leaf_override
-            .get(&m.name)
-            .copied()
-            .unwrap_or_else(|| is_leaf_name(&m.name));
         let tex = m
             .dissolve_texture
             .as_ref()
             .or(m.diffuse_texture.as_ref())
-            .filter(|_| leaf)
             .map(|t| dir.join(t));
         let alpha = match &tex {
             Some(t) => {
                 let a = Alpha::load(t)?;
-                // A map_Kd without alpha is a colour texture, not a cut-out.
-                (a.from_alpha || m.dissolve_texture.is_some()).then_some(a)
+                // A map_Kd without alpha, or whose alpha is opaque everywhere, is a colour
+                // texture, not a cut-out.
+                (m.dissolve_texture.is_some() || (a.from_alpha && a.has_holes())).then_some(a)
             }
             None => None,
         };
+        // Override, then the name, then a cut-out alpha map (twig and leaf cards), else wood.
+        let (leaf, rule) = match opts.leaf_override.get(&m.name) {
+            Some(&l) => (l, ClassRule::Override),
+            None if is_leaf_name(&m.name) => (true, ClassRule::Name),
+            None if is_wood_name(&m.name) => (false, ClassRule::Name),
+            None if alpha.is_some() => (true, ClassRule::AlphaMap),
+            None => (false, ClassRule::Default),
+        };
+        let alpha_mapped = alpha.is_some();
+        let alpha = alpha.filter(|_| leaf);
         let colour = |c: Option<[f32; 3]>, d: [f32; 3]| c.unwrap_or(d).map(|v| v.clamp(0.0, 1.0));
         infos.push(MaterialInfo {
             name: m.name.clone(),
             leaf,
+            rule,
+            alpha_mapped,
             triangles: 0,
             area: 0.0,
             alpha_texture: alpha.as_ref().and(tex),
@@ -166,6 +199,8 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
     infos.push(MaterialInfo {
         name: "(none)".into(),
         leaf: false,
+        rule: ClassRule::Default,
+        alpha_mapped: false,
         triangles: 0,
         area: 0.0,
         alpha_texture: None,
