@@ -65,7 +65,7 @@ fn unknown_keys_and_bad_references_name_file_line_and_value() {
         .err()
         .unwrap()
         .to_string()
-        .contains("no instances"));
+        .contains("instances = 0"));
     let p = write(dir.path(), "both.toml", "[[model]]\nname = \"t\"\npreset = \"small\"\nobj = \"t.obj\"\n[[instance]]\nmodel = \"t\"\n");
     assert!(Scene::load(&p)
         .err()
@@ -127,9 +127,66 @@ fn stem_map_forest_maps_species_and_scales_by_height() {
     }
     assert!(s.instances[2].origin.contains("stems.csv line 4"));
     // A missing height column entry is an error naming the line.
-    write(dir.path(), "stems.csv", "x,y,height\n0,0,6\n1,1,\n");
+    write(dir.path(), "stems.csv", "x,y,species,height\n0,0,PINE,6\n1,1,PINE,\n");
     let e = Scene::load(&p).err().unwrap().to_string();
     assert!(e.contains("stems.csv") && e.contains("line 3"), "{e}");
+}
+
+#[test]
+fn stem_maps_in_other_units_and_species_columns_are_read_as_meant() {
+    let dir = tempfile::tempdir().unwrap();
+    // A unit-square map of a 50 m plot, its species in a column named TAXON.
+    let csv: String = (0..40)
+        .map(|k| {
+            format!(
+                "{},{},{}\n",
+                (k % 8) as f64 / 8.0,
+                (k / 8) as f64 / 5.0,
+                if k % 2 == 0 { "PA" } else { "BP" }
+            )
+        })
+        .collect();
+    write(dir.path(), "stems.csv", &format!("x,y,TAXON\n{csv}"));
+    let scene = |extra: &str| {
+        write(
+            dir.path(),
+            "f.toml",
+            &format!(
+                "[[model]]\nname = \"a\"\npreset = \"small\"\n[[model]]\nname = \"b\"\npreset = \"sapling\"\n\
+                 [[forest]]\nmodels = [\"a\"]\n[forest.stem_map]\nfile = \"stems.csv\"\nspecies = {{ PA = \"b\", BP = \"a\", QR = \"a\" }}\n{extra}\n"
+            ),
+        )
+    };
+    // The species table without a known species column is refused, naming the columns.
+    let e = Scene::load(&scene("")).err().unwrap().to_string();
+    assert!(e.contains("stems.csv") && e.contains("TAXON"), "{e}");
+    // Read as metres, the plot is 0.9 m across: warned of.
+    let s = Scene::load(&scene("species_column = \"TAXON\"")).unwrap();
+    let w = summarize(&s).unwrap().warnings.join("\n");
+    assert!(w.contains("are its coordinates in metres"), "{w}");
+    assert!(w.contains("\"QR\" is never used"), "{w}");
+    assert_eq!(s.instances.iter().filter(|i| i.model == 1).count(), 20);
+    // Scaled to 50 m and offset, no size warning.
+    let s = Scene::load(&scene(
+        "species_column = \"TAXON\"\nscale = 50.0\noffset = [10.0, -5.0]",
+    ))
+    .unwrap();
+    assert_eq!(
+        s.instances[1].position,
+        DVec3::new(10.0 + 50.0 / 8.0, -5.0, 0.0)
+    );
+    let w = summarize(&s).unwrap().warnings.join("\n");
+    assert!(!w.contains("in metres"), "{w}");
+    // Feet.
+    let s = Scene::load(&scene(
+        "species_column = \"TAXON\"\nunits = \"ft\"\nscale = 2.0",
+    ))
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(s.contains("units or scale"), "{s}");
+    let s = Scene::load(&scene("species_column = \"TAXON\"\nunits = \"ft\"")).unwrap();
+    assert!((s.instances[1].position.x - 0.3048 / 8.0).abs() < 1e-12);
 }
 
 #[test]

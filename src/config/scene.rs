@@ -131,6 +131,42 @@ pub struct StemMapDef {
     /// The dbh (cm) at which a model has scale 1. Default 30.
     #[serde(default = "default_dbh")]
     pub reference_dbh_cm: f64,
+    /// Units of the x and y columns: m (the default), cm, mm, ft or yd. Or give `scale`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub units: Option<CoordUnits>,
+    /// Metres per coordinate unit, e.g. 50 for a map of a 50 m plot in [0, 1]. Default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<f64>,
+    /// Added to every stem after scaling, metres (on top of the forest's `offset`). Default
+    /// [0, 0].
+    #[serde(default)]
+    pub offset: [f64; 2],
+    /// The species column's header (shorthand for `columns.species`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub species_column: Option<String>,
+}
+
+/// Length units of a stem map's coordinates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CoordUnits {
+    M,
+    Cm,
+    Mm,
+    Ft,
+    Yd,
+}
+
+impl CoordUnits {
+    pub fn metres(self) -> f64 {
+        match self {
+            CoordUnits::M => 1.0,
+            CoordUnits::Cm => 0.01,
+            CoordUnits::Mm => 0.001,
+            CoordUnits::Ft => 0.3048,
+            CoordUnits::Yd => 0.9144,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]

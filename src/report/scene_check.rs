@@ -58,7 +58,7 @@ const CLOSE_M: f64 = 0.05;
 pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
     let cfg = &scene.config;
     let p = plan(&cfg.bake);
-    let mut warnings = Vec::new();
+    let mut warnings = scene.warnings.clone();
     let mut models = Vec::new();
     for (k, m) in scene.models.iter().enumerate() {
         let def = &cfg.models[k];

@@ -18,12 +18,33 @@ use crate::random::SplitMix64;
 /// renderer's instance record and TLAS share, and scene-check's summaries.
 pub const BYTES_PER_INSTANCE: f64 = 512.0;
 
+/// "X m for trees Y m tall" when several stems lie closer together than a tree is tall (a
+/// unit-square or centimetre map read as metres).
+fn implausibly_small(p: &[Placement], height: &dyn Fn(usize) -> f64) -> Option<String> {
+    if p.len() < 4 {
+        return None;
+    }
+    let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+    for i in p {
+        lo = lo.min(i.position);
+        hi = hi.max(i.position);
+    }
+    let across = (hi - lo).truncate().max_element();
+    let mut h: Vec<f64> = p.iter().map(|i| height(i.model) * i.scale).collect();
+    h.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let tall = h[h.len() / 2];
+    // Real plots put few stems within one crown's height of each other.
+    let per_crown = p.len() as f64 * (tall * tall) / (across * across).max(1e-12);
+    (per_crown > 50.0).then(|| format!("{across:.2} m for trees {tall:.1} m tall"))
+}
+
 pub fn forest_placements(
     def: &ForestDef,
     which: usize,
     dir: &Path,
     model_index: &dyn Fn(&str) -> Option<usize>,
     model_height: &dyn Fn(usize) -> f64,
+    warnings: &mut Vec<String>,
 ) -> Result<Vec<Placement>> {
     let name = format!("forest[{which}]");
     let invalid = |what: &str, value: String, why: &str| {
@@ -56,7 +77,67 @@ pub fn forest_placements(
     match (&def.stem_map, &def.poisson) {
         (Some(sm), None) => {
             let path = dir.join(&sm.file);
-            let map = read_stem_map(&path, &sm.columns)?;
+            let mut columns = sm.columns.clone();
+            if let Some(c) = &sm.species_column {
+                if columns
+                    .insert(StemColumn::Species, c.clone())
+                    .is_some_and(|o| &o != c)
+                {
+                    return Err(invalid(
+                        "stem_map.species_column",
+                        format!("{c:?}"),
+                        "differs from columns.species: give one",
+                    ));
+                }
+            }
+            let map = read_stem_map(&path, &columns)?;
+            let metres = match (sm.units, sm.scale) {
+                (Some(_), Some(_)) => {
+                    return Err(invalid(
+                        "stem_map.scale",
+                        format!("{:?}", sm.scale),
+                        "give units or scale, not both",
+                    ))
+                }
+                (Some(u), None) => u.metres(),
+                (None, Some(s)) if s > 0.0 && s.is_finite() => s,
+                (None, Some(s)) => {
+                    return Err(invalid(
+                        "stem_map.scale",
+                        s.to_string(),
+                        "must be a positive number",
+                    ))
+                }
+                (None, None) => 1.0,
+            };
+            if sm.offset.iter().any(|v| !v.is_finite()) || def.offset.iter().any(|v| !v.is_finite())
+            {
+                return Err(invalid(
+                    "stem_map.offset",
+                    format!("{:?}", sm.offset),
+                    "must be finite",
+                ));
+            }
+            if !sm.species.is_empty() && !map.has.contains_key(&StemColumn::Species) {
+                return Err(Error::bad_file(
+                    &path,
+                    format!(
+                        "{name}.stem_map.species maps species, but the file has no species column (columns: {}); name it with species_column",
+                        map.header.join(", ")
+                    ),
+                ));
+            }
+            let seen: std::collections::BTreeSet<&str> = map
+                .stems
+                .iter()
+                .filter_map(|s| s.species.as_deref())
+                .collect();
+            for sp in sm.species.keys().filter(|s| !seen.contains(s.as_str())) {
+                warnings.push(format!(
+                    "{name}.stem_map.species.{sp:?} is never used: no stem of {} has that species",
+                    sm.file.display()
+                ));
+            }
             let scale_by = sm
                 .scale_by
                 .unwrap_or(if map.has.contains_key(&StemColumn::Height) {
@@ -103,12 +184,22 @@ pub fn forest_placements(
                 }
                 out.push(Placement {
                     model,
-                    position: DVec3::new(stem.x + def.offset[0], stem.y + def.offset[1], 0.0),
+                    position: DVec3::new(
+                        stem.x * metres + sm.offset[0] + def.offset[0],
+                        stem.y * metres + sm.offset[1] + def.offset[1],
+                        0.0,
+                    ),
                     yaw: rng.uniform() * 360.0,
                     rotation: None,
                     scale,
                     origin: format!("{name}, {} line {}", sm.file.display(), stem.line),
                 });
+            }
+            if let Some(w) = implausibly_small(&out, model_height) {
+                warnings.push(format!(
+                    "{name}: the stems of {} lie within {w}: are its coordinates in metres? set [forest.stem_map] units or scale",
+                    sm.file.display()
+                ));
             }
         }
         (None, Some(p)) => {

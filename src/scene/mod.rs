@@ -69,6 +69,9 @@ pub struct Scene {
     pub config: Config,
     pub models: Vec<SceneModel>,
     pub instances: Vec<Placement>,
+    /// What loading noticed and let pass (e.g. unused stem-map species): `scene check` and
+    /// `render` print them.
+    pub warnings: Vec<String>,
 }
 
 impl Scene {
@@ -129,6 +132,7 @@ impl Scene {
             });
         }
         let index = |n: &str| config.models.iter().position(|m| m.name == n);
+        let mut warnings = Vec::new();
         let mut instances = Vec::new();
         for (k, i) in config.instances.iter().enumerate() {
             instances.push(Placement {
@@ -145,7 +149,14 @@ impl Scene {
             (hi.z - lo.z).max(1e-9)
         };
         for (k, f) in config.forests.iter().enumerate() {
-            instances.extend(forest::forest_placements(f, k, dir, &index, &height)?);
+            instances.extend(forest::forest_placements(
+                f,
+                k,
+                dir,
+                &index,
+                &height,
+                &mut warnings,
+            )?);
         }
         if instances.is_empty() {
             return Err(Error::invalid(
@@ -155,6 +166,7 @@ impl Scene {
             ));
         }
         let scene = Scene {
+            warnings,
             source: source.into(),
             dir: dir.to_path_buf(),
             config,

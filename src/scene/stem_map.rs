@@ -48,10 +48,21 @@ fn fields(line: &str) -> Vec<String> {
 /// The stems, and which optional columns the file has.
 pub struct StemMap {
     pub stems: Vec<Stem>,
+    /// The header row's column names.
+    pub header: Vec<String>,
     pub has: BTreeMap<StemColumn, String>,
 }
 
 pub fn read_stem_map(path: &Path, named: &BTreeMap<StemColumn, String>) -> Result<StemMap> {
+    let len = std::fs::metadata(path)
+        .map_err(|e| Error::io(path, e))?
+        .len();
+    // The text, and a placement per line (about 60 bytes of text each).
+    crate::budget::check(
+        &format!("stem map {}", path.display()),
+        len as f64 * (1.0 + crate::scene::forest::BYTES_PER_INSTANCE / 60.0),
+        "split the map",
+    )?;
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let bad = |line: usize, what: String| Error::bad_file(path, format!("line {line}: {what}"));
     let mut lines = text
@@ -128,6 +139,7 @@ pub fn read_stem_map(path: &Path, named: &BTreeMap<StemColumn, String>) -> Resul
     }
     Ok(StemMap {
         stems,
+        header,
         has: col.into_iter().map(|(c, (_, n))| (c, n)).collect(),
     })
 }
