@@ -127,7 +127,11 @@ fn stem_map_forest_maps_species_and_scales_by_height() {
     }
     assert!(s.instances[2].origin.contains("stems.csv line 4"));
     // A missing height column entry is an error naming the line.
-    write(dir.path(), "stems.csv", "x,y,species,height\n0,0,PINE,6\n1,1,PINE,\n");
+    write(
+        dir.path(),
+        "stems.csv",
+        "x,y,species,height\n0,0,PINE,6\n1,1,PINE,\n",
+    );
     let e = Scene::load(&p).err().unwrap().to_string();
     assert!(e.contains("stems.csv") && e.contains("line 3"), "{e}");
 }
@@ -346,4 +350,78 @@ fn leaf_optics_per_model_and_per_material() {
     assert!(e.contains("bark") && e.contains("leafA"), "{e}");
     let s = scene("lattice = 40").unwrap();
     assert_eq!(s.models[0].bake.size, 40);
+}
+
+#[test]
+fn leaf_colour_follows_the_optics_unless_the_scene_says_otherwise() {
+    use forestcl::accel::textures::{material, Atlas};
+    let dir = tempfile::tempdir().unwrap();
+    // A Blender export: grey, glossy foliage.
+    write(
+        dir.path(),
+        "m.mtl",
+        "newmtl Leaves\nKd 0.8 0.8 0.8\nKs 0.5 0.5 0.5\nNs 360\nnewmtl Bark\nKd 0.3 0.25 0.2\n",
+    );
+    write(dir.path(), "m.obj", "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 0 1\nv 0 1 0\nusemtl Leaves\nf 1 2 3\nusemtl Bark\nf 1 2 4\n");
+    let load = |extra: &str| {
+        let p = write(
+            dir.path(),
+            "s.toml",
+            &format!("[[model]]\nname = \"m\"\nobj = \"m.obj\"\n{extra}\n[[instance]]\nmodel = \"m\"\nposition = [0.0, 0.0, 0.0]\n"),
+        );
+        Scene::load(&p)
+    };
+    let kernel = |s: &Scene, name: &str| {
+        let m = &s.models[0];
+        let info = m
+            .geometry
+            .materials
+            .iter()
+            .find(|i| i.name == name)
+            .unwrap();
+        material(info, &m.bake.bands, &mut Atlas::default()).unwrap()
+    };
+    let s = load("").unwrap();
+    let bands = &s.models[0].bake.bands;
+    let leaf = kernel(&s, "Leaves");
+    for (c, band) in ["red", "green", "blue"].iter().enumerate() {
+        let b = bands.iter().find(|b| &b.name == band).unwrap();
+        assert!(
+            (leaf.kd[c] as f64 - b.reflectance).abs() < 1e-6,
+            "{band}: {:?}",
+            leaf.kd
+        );
+        assert!(
+            (leaf.kt[c] as f64 - b.transmittance).abs() < 1e-6,
+            "{band}: {:?}",
+            leaf.kt
+        );
+    }
+    assert!(leaf.ks[0] < 0.05 && leaf.ks[3] < 50.0, "{:?}", leaf.ks);
+    assert_eq!(
+        &kernel(&s, "Bark").kd[..3],
+        &[0.3, 0.25, 0.2],
+        "wood keeps its MTL colour"
+    );
+    // The MTL as written.
+    let s = load("leaf_colour = \"mtl\"").unwrap();
+    assert_eq!(kernel(&s, "Leaves").kd[0], 0.8);
+    assert_eq!(kernel(&s, "Leaves").ks[3], 360.0);
+    // Per-material overrides.
+    let s = load("[model.shading.Leaves]\ncolour = [0.1, 0.3, 0.05]\nspecular = [0.0, 0.0, 0.0]\n[model.shading.Bark]\nshininess = 4.0").unwrap();
+    assert_eq!(&kernel(&s, "Leaves").kd[..3], &[0.1, 0.3, 0.05]);
+    assert_eq!(kernel(&s, "Bark").ks[3], 4.0);
+    let e = load("[model.shading.leaves]\ncolour = [0.1, 0.3, 0.05]")
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("s.toml") && e.contains("line 4") && e.contains("Leaves, Bark"),
+        "{e}"
+    );
+    let e = load("[model.shading.Leaves]\ncolour = [1.5, 0.3, 0.05]")
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("line 5") && e.contains("colour"), "{e}");
 }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use super::layout::{RtMaterial, MAT_ALPHA_TEST, MAT_LEAF, MAT_TEXTURE};
 use crate::error::{Error, Result};
-use crate::scene::model::MaterialInfo;
+use crate::scene::model::{ColourSource, MaterialInfo};
 use crate::scene::optics::Band;
 
 pub const MAX_SIDE: u32 = 1024;
@@ -77,6 +77,26 @@ impl Atlas {
     }
 }
 
+impl Atlas {
+    /// Mean and largest colour (0..1 per channel) over the opaque texels of a packed texture.
+    fn colour_stats(&self, (offset, w, h): TexLoc) -> ([f64; 3], [f64; 3]) {
+        let (mut sum, mut max, mut n) = ([0.0f64; 3], [0.0f64; 3], 0usize);
+        for &t in &self.texels[offset as usize..(offset + w * h) as usize] {
+            let p = t.to_le_bytes();
+            if p[3] < 128 {
+                continue;
+            }
+            n += 1;
+            for c in 0..3 {
+                let v = p[c] as f64 / 255.0;
+                sum[c] += v;
+                max[c] = max[c].max(v);
+            }
+        }
+        (sum.map(|s| s / n.max(1) as f64), max)
+    }
+}
+
 /// (reflectance, transmittance) of the band named `name`, or of the first band.
 fn band_rt(bands: &[Band], name: &str) -> (f64, f64) {
     let b = bands.iter().find(|b| b.name == name).unwrap_or(&bands[0]);
@@ -84,9 +104,23 @@ fn band_rt(bands: &[Band], name: &str) -> (f64, f64) {
 }
 
 /// The kernel's material for `info`. Leaves transmit `kd t / r` per band of the model's
-/// optics: exactly t for the procedural plants, whose kd is the leaf reflectance.
+/// optics. Leaves coloured by their optics reflect r and transmit t per band (on average over a
+/// colour texture's opaque texels, which keep their pattern), as the bake scatters them.
 pub fn material(info: &MaterialInfo, bands: &[Band], atlas: &mut Atlas) -> Result<RtMaterial> {
     let (offset, w, h) = atlas.add(info.diffuse_texture.as_ref(), info.alpha_texture.as_ref())?;
+    let mut kd = info.kd;
+    if info.leaf && info.colour == ColourSource::Optics {
+        let (mean, max) = match info.diffuse_texture {
+            Some(_) => atlas.colour_stats((offset, w, h)),
+            None => ([1.0; 3], [1.0; 3]),
+        };
+        for (c, name) in ["red", "green", "blue"].iter().enumerate() {
+            let (r, _) = band_rt(bands, name);
+            // kd times the brightest texel stays a reflectance.
+            kd[c] = (r / mean[c].max(1e-3)).min(1.0 / max[c].max(1e-3)) as f32;
+        }
+    }
+    let info = &MaterialInfo { kd, ..info.clone() };
     let mut flags = 0;
     if info.leaf {
         flags |= MAT_LEAF;

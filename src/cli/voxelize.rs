@@ -69,6 +69,8 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
         optics: None,
         material_optics: Default::default(),
         lattice: None,
+        leaf_colour: Default::default(),
+        shading: Default::default(),
     };
     let model = load_model(&def, std::path::Path::new("."))?;
     let label = match (&a.model, &a.preset) {

@@ -44,6 +44,37 @@ pub struct ModelDef {
     /// Lattice nodes on the model's longest edge. Default: `[bake] size`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lattice: Option<usize>,
+    /// Where leaves' direct-light colour comes from: "optics" (the default: the leaf optics'
+    /// reflectance and transmittance per band, as the bake scatters them, with a faint
+    /// specular) or "mtl" (the MTL's Kd, Ks and Ns as written).
+    #[serde(default)]
+    pub leaf_colour: LeafColour,
+    /// Per material: colour, specular and shininess overriding the MTL's and the optics'.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub shading: BTreeMap<String, ShadingDef>,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LeafColour {
+    #[default]
+    Optics,
+    Mtl,
+}
+
+/// A material's shading, set by the scene; each key is optional.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShadingDef {
+    /// Diffuse colour in [0, 1] (multiplies a colour texture).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub colour: Option<[f64; 3]>,
+    /// Specular colour in [0, 1].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub specular: Option<[f64; 3]>,
+    /// Phong exponent, >= 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shininess: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -114,7 +114,15 @@ impl Scene {
         validate(&config)?;
         let mut models = Vec::new();
         for (k, def) in config.models.iter().enumerate() {
-            let geometry = load_model(def, dir)?;
+            // A refused model key is named within its table, for its line.
+            let geometry = load_model(def, dir).map_err(|e| match e {
+                Error::Invalid { name, value, why } => Error::Invalid {
+                    name: format!("model[{k}].{name}"),
+                    value,
+                    why,
+                },
+                e => e,
+            })?;
             let bounds = geometry
                 .mesh
                 .bounds()

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use super::obj::{load_obj, ObjOptions};
 use super::plant::{generate, presets, Params};
-use crate::config::{MaterialKind, ModelDef};
+use crate::config::{LeafColour, MaterialKind, ModelDef};
 use crate::error::{Error, Result};
 use crate::voxels::mesh::Mesh;
 
@@ -24,6 +24,24 @@ pub enum ClassRule {
     Default,
 }
 
+/// Where a material's diffuse colour comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ColourSource {
+    /// The MTL (or a preset's bark): `kd` as it is.
+    Mtl,
+    /// Leaves: the model's leaf optics per band, so that direct light and the bake agree; a
+    /// colour texture keeps its pattern, scaled to the optics' mean.
+    Optics,
+    /// The scene's `[model.shading]`.
+    Scene,
+}
+
+/// Specular colour and exponent of leaves coloured by their optics: a waxy cuticle's few
+/// percent of Fresnel reflection, broad.
+pub const LEAF_KS: f32 = 0.03;
+pub const LEAF_SHININESS: f32 = 20.0;
+
 /// Per material: what it was taken for, and how much of the model it is.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct MaterialInfo {
@@ -32,6 +50,7 @@ pub struct MaterialInfo {
     pub rule: ClassRule,
     /// It has a cut-out alpha map (used only if it is a leaf).
     pub alpha_mapped: bool,
+    pub colour: ColourSource,
     pub triangles: usize,
     /// One-sided area in m^2 (opaque part only for alpha-cut leaves).
     pub area: f64,
@@ -54,6 +73,62 @@ pub struct ModelGeometry {
 }
 
 impl ModelGeometry {
+    /// The scene's colour rules for an OBJ model: leaves coloured by their optics unless
+    /// `leaf_colour = "mtl"`, then the per-material `[model.shading]` overrides.
+    fn apply_shading(&mut self, def: &ModelDef) -> Result<()> {
+        if def.leaf_colour == LeafColour::Optics {
+            for m in self.materials.iter_mut().filter(|m| m.leaf) {
+                m.colour = ColourSource::Optics;
+                m.ks = [LEAF_KS; 3];
+                m.shininess = LEAF_SHININESS;
+            }
+        }
+        for (name, s) in &def.shading {
+            let names: Vec<&str> = self.materials.iter().map(|m| m.name.as_str()).collect();
+            let list = names.join(", ");
+            let m = self
+                .materials
+                .iter_mut()
+                .find(|m| &m.name == name)
+                .ok_or_else(|| {
+                    Error::invalid(
+                        &format!("shading.{name}"),
+                        format!("{name:?}"),
+                        &format!("the model has no material of that name (materials: {list})"),
+                    )
+                })?;
+            let unit = |what: &str, c: [f64; 3]| -> Result<[f32; 3]> {
+                if c.iter().all(|v| (0.0..=1.0).contains(v)) {
+                    Ok(c.map(|v| v as f32))
+                } else {
+                    Err(Error::invalid(
+                        &format!("shading.{name}.{what}"),
+                        format!("{c:?}"),
+                        "each component must lie in [0, 1]",
+                    ))
+                }
+            };
+            if let Some(c) = s.colour {
+                m.kd = unit("colour", c)?;
+                m.colour = ColourSource::Scene;
+            }
+            if let Some(c) = s.specular {
+                m.ks = unit("specular", c)?;
+            }
+            if let Some(n) = s.shininess {
+                if !(n.is_finite() && n >= 1.0) {
+                    return Err(Error::invalid(
+                        &format!("shading.{name}.shininess"),
+                        n,
+                        "must be a number >= 1",
+                    ));
+                }
+                m.shininess = n as f32;
+            }
+        }
+        Ok(())
+    }
+
     /// What a user probably did not mean: no leaves at all, or a cut-out card taken for wood
     /// (it would be opaque and count at full area).
     pub fn warnings(&self, model: &str) -> Vec<String> {
@@ -97,6 +172,11 @@ impl ModelGeometry {
             leaf,
             rule: ClassRule::Name,
             alpha_mapped: false,
+            colour: if leaf {
+                ColourSource::Optics
+            } else {
+                ColourSource::Mtl
+            },
             diffuse_texture: None,
             kd: if leaf {
                 [r("red"), r("green"), r("blue")]
@@ -139,7 +219,9 @@ pub fn load_model(def: &ModelDef, dir: &Path) -> Result<ModelGeometry> {
                     .map(|(k, v)| (k.clone(), *v == MaterialKind::Leaf))
                     .collect::<HashMap<_, _>>(),
             };
-            load_obj(&path, &opts)
+            let mut g = load_obj(&path, &opts)?;
+            g.apply_shading(def)?;
+            Ok(g)
         }
         (None, Some(name)) => {
             if let Some(m) = def.materials.keys().next() {

@@ -12,7 +12,7 @@ use std::path::Path;
 use glam::DVec3;
 
 use super::coverage::OpaqueMask as Alpha;
-use super::model::{ClassRule, MaterialInfo, ModelGeometry};
+use super::model::{ClassRule, ColourSource, MaterialInfo, ModelGeometry};
 use super::obj_text::{check_mtl, check_obj};
 use crate::error::{Error, Result};
 use crate::voxels::mesh::Mesh;
@@ -184,6 +184,7 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
             leaf,
             rule,
             alpha_mapped,
+            colour: ColourSource::Mtl,
             triangles: 0,
             area: 0.0,
             alpha_texture: alpha.as_ref().and(tex),
@@ -201,6 +202,7 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
         leaf: false,
         rule: ClassRule::Default,
         alpha_mapped: false,
+        colour: ColourSource::Mtl,
         triangles: 0,
         area: 0.0,
         alpha_texture: None,
