@@ -2,7 +2,7 @@
 # Installs the system packages forestcl needs on Debian 12 (docs/platform.md: PoCL 3.1, ocl-icd, Open MPI
 # 4.1, libclang for rsmpi's bindgen). Needs root or sudo. Rust comes from rustup.
 set -euo pipefail
-PACKAGES=(pocl-opencl-icd ocl-icd-opencl-dev opencl-headers clinfo libopenmpi-dev openmpi-bin libclang-dev clang pkg-config shellcheck)
+PACKAGES=(pocl-opencl-icd ocl-icd-opencl-dev opencl-headers clinfo libopenmpi-dev openmpi-bin libclang-dev clang pkg-config shellcheck oclgrind)
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 missing=()

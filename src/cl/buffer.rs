@@ -62,29 +62,25 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
         Ok(out)
     }
 
-    /// Writes compact host blocks into the device layout `b` describes.
+    /// Writes compact host blocks into the device layout `b` describes; the rest of the
+    /// buffer (padding, ghost nodes) becomes zero. One full write rather than rectangles:
+    /// every byte the kernels may read is then initialised (Oclgrind checks this).
     pub fn write_blocks(&mut self, queue: &CommandQueue, data: &[T], b: &Blocks) -> Result<()> {
         assert_eq!(data.len(), b.host_len());
         assert!(self.len >= b.device_len());
-        for r in b.rects::<T>() {
-            unsafe {
-                queue.enqueue_write_buffer_rect(
-                    &mut self.buf,
-                    CL_BLOCKING,
-                    r.device_origin.as_ptr(),
-                    r.host_origin.as_ptr(),
-                    r.region.as_ptr(),
-                    r.device_pitch[0],
-                    r.device_pitch[1],
-                    r.host_pitch[0],
-                    r.host_pitch[1],
-                    data.as_ptr() as *mut std::ffi::c_void,
-                    &[],
-                )
+        let mut full = vec![T::zeroed(); self.len];
+        let (e, p, o) = (b.extent, b.pitch, b.origin);
+        let field = p[0] * p[1] * p[2];
+        for k in 0..b.fields {
+            for z in 0..e[2] {
+                for y in 0..e[1] {
+                    let src = ((k * e[2] + z) * e[1] + y) * e[0];
+                    let dst = k * field + ((o[2] + z) * p[1] + o[1] + y) * p[0] + o[0];
+                    full[dst..dst + e[0]].copy_from_slice(&data[src..src + e[0]]);
+                }
             }
-            .map_err(cl_err("writing a lattice block"))?;
         }
-        Ok(())
+        self.write(queue, &full)
     }
 
     /// Reads the device layout `b` describes back into compact host blocks.
