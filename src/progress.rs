@@ -107,7 +107,7 @@ impl Progress {
         let Some(l) = &self.log else { return };
         let mut s = l.lock().unwrap();
         let (pos, len) = (self.bar.position(), self.bar.length().unwrap_or(0));
-        let tenth = if len > 0 { 10 * pos / len } else { 0 };
+        let tenth = (10 * pos).checked_div(len).unwrap_or(0);
         let now = Instant::now();
         if tenth > s.tenth || now - s.last >= LOG_EVERY {
             s.tenth = tenth;

@@ -66,7 +66,10 @@ impl WorldGrid {
         // Counted in f64 first: a tiny cell over a large forest must be refused, not overflow.
         let n = |e: f64| (e / cell).ceil() + 1.0 + 2.0 * PAD as f64;
         let (nx, ny, nz) = (n(ext.x), n(ext.y), n(ext.z));
-        if !(nx * ny * nz <= MAX_NODES as f64) || nx.max(ny).max(nz) > 65536.0 {
+        if nx * ny * nz > MAX_NODES as f64
+            || (nx * ny * nz).is_nan()
+            || nx.max(ny).max(nz) > 65536.0
+        {
             return Err(Error::invalid(
                 "lighting.grid_cell",
                 cell,

@@ -192,7 +192,7 @@ impl OpaqueMask {
         // Texel space: x = u w, y = (1 - v) h, taken modulo the size.
         let t: [P2; 3] = uv.map(|p| [p[0] * self.w as f64, -p[1] * self.h as f64]);
         let total = area(&t);
-        if !(total > 1e-12) || !total.is_finite() {
+        if total <= 1e-12 || !total.is_finite() {
             let c = [
                 (t[0][0] + t[1][0] + t[2][0]) / 3.0,
                 (t[0][1] + t[1][1] + t[2][1]) / 3.0,
