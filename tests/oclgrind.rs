@@ -93,80 +93,23 @@ fn kernels_pass_oclgrind() {
         "{}",
         common::text(&o)
     );
-    for (checks, args) in [
+    for (checks, command) in [
         // The in-place steps (even, odd), the held faces and the density sums.
+        (&all[..], "lattice run --size 8 --sigma-s 0.3 --sigma-a 0.2 --steps 4"),
         (
             &all[..],
-            &[
-                "lattice",
-                "run",
-                "--size",
-                "8",
-                "--sigma-s",
-                "0.3",
-                "--sigma-a",
-                "0.2",
-                "--steps",
-                "4",
-            ][..],
-        ),
-        (
-            &all[..],
-            &[
-                "lattice",
-                "run",
-                "--size",
-                "8",
-                "--sigma-s",
-                "0.5",
-                "--sigma-a",
-                "0.1",
-                "--g",
-                "0.6",
-                "--source",
-                "ambient",
-                "--until-converged",
-                "--max-steps",
-                "12",
-            ][..],
+            "lattice run --size 8 --sigma-s 0.5 --sigma-a 0.1 --g 0.6 --source ambient --until-converged --max-steps 12",
         ),
         // Closest and any-hit tracing, shading, plain bake sampling and the coarse grid.
-        (
-            no_uninit,
-            &["render", "s.toml", "-o", "og.exr", "--no-preview"][..],
-        ),
+        (no_uninit, "render s.toml -o og.exr --no-preview"),
         // Compressed bake sampling.
-        (
-            no_uninit,
-            &[
-                "render",
-                "s.toml",
-                "-o",
-                "og.exr",
-                "--no-preview",
-                "--compress",
-                "on",
-            ][..],
-        ),
+        (no_uninit, "render s.toml -o og.exr --no-preview --compress on"),
         // The reference path tracer's bounce kernel.
-        (
-            no_uninit,
-            &[
-                "reference",
-                "s.toml",
-                "--spp",
-                "2",
-                "--size",
-                "8x6",
-                "--max-depth",
-                "3",
-                "-o",
-                "r.exr",
-            ][..],
-        ),
+        (no_uninit, "reference s.toml --spp 2 --size 8x6 --max-depth 3 -o r.exr"),
     ] {
+        let args: Vec<&str> = command.split_whitespace().collect();
         let t = std::time::Instant::now();
-        let r = under_oclgrind(dir.path(), checks, args);
+        let r = under_oclgrind(dir.path(), checks, &args);
         eprintln!(
             "{:.1} s under Oclgrind: {}",
             t.elapsed().as_secs_f64(),

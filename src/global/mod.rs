@@ -323,14 +323,20 @@ pub const SECONDS_PER_COARSE_SOLVE: f64 = 3e-3;
 /// Lattice updates per second of the time-stepping kernel on that machine (19 directions).
 pub const COARSE_UPDATES_PER_SECOND: f64 = 2e8;
 
-/// The grid's cost for `scene`, whether or not it is used.
-pub fn predict(scene: &Scene) -> Result<GridCost> {
+/// The scene's world grid: `[lighting] grid_cell`, else the default cell.
+fn scene_grid(scene: &Scene) -> Result<WorldGrid> {
     let cell = scene
         .config
         .lighting
         .grid_cell
         .unwrap_or_else(|| default_cell(scene));
-    let grid = WorldGrid::fit(scene.bounds(), cell)?;
+    WorldGrid::fit(scene.bounds(), cell)
+}
+
+/// The grid's cost for `scene`, whether or not it is used.
+pub fn predict(scene: &Scene) -> Result<GridCost> {
+    let grid = scene_grid(scene)?;
+    let cell = grid.cell;
     let mut dims = vec![grid.dims];
     for i in &scene.instances {
         dims.push(grid.window(scene.instance_bounds(i))?.dims);
@@ -372,12 +378,8 @@ pub struct Layout {
 /// fine node). `inputs` are the models' fine lattices (pipeline::plain::model_input), in
 /// scene order.
 pub fn layout(scene: &Scene, inputs: &[BakeInput]) -> Result<Layout> {
-    let cell = scene
-        .config
-        .lighting
-        .grid_cell
-        .unwrap_or_else(|| default_cell(scene));
-    let grid = WorldGrid::fit(scene.bounds(), cell)?;
+    let grid = scene_grid(scene)?;
+    let cell = grid.cell;
     // Leaf area (f64) and density (f32) per cell, and a solve's 22 floats.
     crate::budget::check(
         &format!(
