@@ -8,7 +8,7 @@
  * hit_u[0 n + i] = instance (index into the instance array, RT_GROUND or RT_MISS),
  * [1 n + i] = triangle (flat BVH order). Barycentrics: p = v0 + u e1 + v e2. */
 
-#define RT_STACK 64
+/* RT_STACK (generated): the host refuses BVHs deeper than the stack holds. */
 #define RT_MIN(a, b) ((a) < (b) ? (a) : (b))
 #define RT_MAX(a, b) ((a) > (b) ? (a) : (b))
 

@@ -92,6 +92,10 @@ kernel_struct!(RtInstance as "RtInstance" {
 });
 kernel_struct!(RtScene as "RtScene" { "uint tlas_root" => tlas_root, "uint ground" => ground });
 
+/// Entries of the trace kernels' traversal stacks (TLAS and BLAS each). A BVH whose depth
+/// needs more is refused when built (accel::check_depth), so no subtree is ever dropped.
+pub const TRACE_STACK: usize = 64;
+
 // obvhs's node must keep the size the kernels index by.
 const _: () = assert!(std::mem::size_of::<RtNode>() == 48);
 
@@ -109,6 +113,7 @@ pub fn kernel_parts() -> Parts {
         .define("RT_MAT_TEXTURE", format!("{MAT_TEXTURE}u"))
         .define("RT_GROUND", format!("0x{GROUND:08X}u"))
         .define("RT_MISS", format!("0x{MISS:08X}u"))
+        .define("RT_STACK", TRACE_STACK.to_string())
         .source("rt_types.cl", include_str!("../../kernels/rt_types.cl"))
         .source("trace.cl", include_str!("../../kernels/trace.cl"))
 }

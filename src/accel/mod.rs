@@ -90,6 +90,39 @@ pub fn build_blas(geom: &crate::scene::model::ModelGeometry) -> Blas {
     }
 }
 
+/// Levels of a BVH2 (a lone leaf: 1).
+pub fn depth(nodes: &[obvhs::bvh2::node::Bvh2Node]) -> usize {
+    if nodes.is_empty() {
+        return 0;
+    }
+    let mut deepest = 0;
+    let mut stack = vec![(0usize, 1usize)];
+    while let Some((i, d)) = stack.pop() {
+        deepest = deepest.max(d);
+        let n = &nodes[i];
+        if n.prim_count == 0 {
+            stack.push((n.first_index as usize, d + 1));
+            stack.push((n.first_index as usize + 1, d + 1));
+        }
+    }
+    deepest
+}
+
+/// Refuses a BVH the trace kernels' stack cannot hold: the traversal keeps one far child per
+/// level below the root, so depth - 1 entries.
+pub fn check_depth(what: &str, nodes: &[obvhs::bvh2::node::Bvh2Node]) -> Result<()> {
+    let d = depth(nodes);
+    if d > layout::TRACE_STACK + 1 {
+        return Err(crate::error::Error::Unsupported {
+            detail: format!(
+                "{what}: its BVH is {d} levels deep, more than the trace kernels' stack of {} entries holds",
+                layout::TRACE_STACK
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Builds every model's BLAS, the TLAS over the scene's instances, and the flat buffers.
 pub fn build(scene: &Scene) -> Result<Accel> {
     let t = Instant::now();
@@ -102,6 +135,9 @@ pub fn build(scene: &Scene) -> Result<Accel> {
             .collect()
     };
     let blas_seconds = t.elapsed().as_secs_f64();
+    for (b, m) in blas.iter().zip(&scene.models) {
+        check_depth(&format!("model {:?}", m.name), &b.bvh.nodes)?;
+    }
     let mut nodes = Vec::new();
     let mut tris = Vec::new();
     let mut attrs = Vec::new();
@@ -151,6 +187,7 @@ pub fn build(scene: &Scene) -> Result<Accel> {
     let mut dt = Duration::ZERO;
     let tlas = build_bvh2(&bounds, PARAMS, &mut dt);
     let tlas_seconds = t.elapsed().as_secs_f64();
+    check_depth("the instances' TLAS", &tlas.nodes)?;
     let instances: Vec<RtInstance> = tlas
         .primitive_indices
         .iter()
@@ -193,4 +230,34 @@ pub fn build(scene: &Scene) -> Result<Accel> {
         blas_seconds,
         tlas_seconds,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use obvhs::bvh2::node::Bvh2Node;
+
+    /// A chain: every inner node's first child a leaf, its second the next inner node.
+    fn chain(levels: usize) -> Vec<Bvh2Node> {
+        let mut nodes = vec![Bvh2Node::default(); 2 * levels - 1];
+        for k in 0..levels - 1 {
+            nodes[2 * k].prim_count = 0;
+            nodes[2 * k].first_index = 2 * k as u32 + 1;
+            nodes[2 * k + 1].prim_count = 1;
+        }
+        let last = nodes.len() - 1;
+        nodes[last].prim_count = 1;
+        nodes
+    }
+
+    #[test]
+    fn bvhs_deeper_than_the_trace_stack_are_refused() {
+        assert_eq!(depth(&chain(1)), 1);
+        assert_eq!(depth(&chain(5)), 5);
+        assert!(check_depth("x", &chain(layout::TRACE_STACK + 1)).is_ok());
+        let e = check_depth("model \"deep\"", &chain(layout::TRACE_STACK + 2))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("deep") && e.contains("66 levels"), "{e}");
+    }
 }
