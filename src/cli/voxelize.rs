@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use forestcl::config::{MaterialKind, ModelDef};
-use forestcl::io::{atomic::write_atomic, npy::write_f32};
+use forestcl::io::{atomic::Outputs, npy::stage_f32};
 use forestcl::scene::model::load_model;
 use forestcl::scene::obj::UpAxis;
 use forestcl::scene::optics::{default_bands, mix};
@@ -85,12 +85,14 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
     let frame = vox.frame;
     let d = frame.dims;
     let shape = d.as_array();
-    write_f32(&a.out.join("nu.npy"), &shape, &vox.nu)?;
+    // Every file of the folder is committed together, or none.
+    let mut files = Outputs::default();
+    stage_f32(&mut files, &a.out.join("nu.npy"), &shape, &vox.nu)?;
     let share = vox
         .wood_share
         .clone()
         .unwrap_or_else(|| vec![0.0; d.nodes()]);
-    write_f32(&a.out.join("wood_share.npy"), &shape, &share)?;
+    stage_f32(&mut files, &a.out.join("wood_share.npy"), &shape, &share)?;
     for band in default_bands() {
         let mut fields = [
             vec![0.0f32; d.nodes()],
@@ -104,7 +106,12 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
             fields[2][k] = g as f32;
         }
         for (name, f) in ["sigma_s", "sigma_a", "g"].iter().zip(&fields) {
-            write_f32(&a.out.join(format!("{name}_{}.npy", band.name)), &shape, f)?;
+            stage_f32(
+                &mut files,
+                &a.out.join(format!("{name}_{}.npy", band.name)),
+                &shape,
+                f,
+            )?;
         }
     }
     let (leaf_area, clip_s) = (vox.leaf_area, vox.clip_seconds);
@@ -120,10 +127,11 @@ pub fn run(a: VoxelizeArgs) -> anyhow::Result<()> {
         "wood_area_m2": vox.wood_area,
         "clip_seconds": clip_s,
     });
-    write_atomic(
+    files.stage(
         &a.out.join("voxels.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
+    files.commit()?;
     println!(
         "{}: {} triangles on {}x{}x{} nodes of {:.4} m; leaf area {:.3} m^2 (clipped {:.3}), {:.3} s; wrote {}",
         label,

@@ -3,7 +3,6 @@
 
 use std::path::Path;
 
-use super::atomic::write_atomic_with;
 use crate::error::{Error, Result};
 
 pub fn npy_bytes_header(shape: &[usize]) -> Vec<u8> {
@@ -26,6 +25,18 @@ pub fn npy_bytes_header(shape: &[usize]) -> Vec<u8> {
 
 /// Writes `data` (first axis fastest) with `shape`, atomically.
 pub fn write_f32(path: &Path, shape: &[usize], data: &[f32]) -> Result<()> {
+    let mut out = super::atomic::Outputs::default();
+    stage_f32(&mut out, path, shape, data)?;
+    out.commit()
+}
+
+/// Stages `data` with `shape` in `out` (committed with the command's other files).
+pub fn stage_f32(
+    out: &mut super::atomic::Outputs,
+    path: &Path,
+    shape: &[usize],
+    data: &[f32],
+) -> Result<()> {
     if shape.iter().product::<usize>() != data.len() {
         return Err(Error::invalid(
             "npy shape",
@@ -33,7 +44,7 @@ pub fn write_f32(path: &Path, shape: &[usize], data: &[f32]) -> Result<()> {
             "does not match the data length",
         ));
     }
-    write_atomic_with(path, |w| {
+    out.stage_with(path, |w| {
         w.write_all(&npy_bytes_header(shape))?;
         w.write_all(bytemuck::cast_slice(data))
     })
