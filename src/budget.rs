@@ -21,7 +21,14 @@ pub struct Budget {
     pub given: bool,
 }
 
+/// MemAvailable when first asked (the process's start, in effect): later checks must not
+/// shrink because earlier work allocated.
 fn available() -> Option<u64> {
+    static AT_START: std::sync::OnceLock<Option<u64>> = std::sync::OnceLock::new();
+    *AT_START.get_or_init(read_available)
+}
+
+fn read_available() -> Option<u64> {
     let info = std::fs::read_to_string("/proc/meminfo").ok()?;
     let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
