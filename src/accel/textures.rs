@@ -75,9 +75,7 @@ impl Atlas {
         self.loaded.insert(key, v);
         Ok(v)
     }
-}
 
-impl Atlas {
     /// Mean and largest colour (0..1 per channel) over the opaque texels of a packed texture.
     fn colour_stats(&self, (offset, w, h): TexLoc) -> ([f64; 3], [f64; 3]) {
         let (mut sum, mut max, mut n) = ([0.0f64; 3], [0.0f64; 3], 0usize);

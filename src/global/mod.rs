@@ -58,6 +58,10 @@ const PAD: usize = 2;
 /// Most cells of a global grid (a solve holds 22 floats per cell: 5.9 GB at this size).
 pub const MAX_NODES: usize = 64 << 20;
 
+/// Host bytes per cell of the world grid: leaf area (f64), density (f32) and a solve's 22
+/// floats.
+const BYTES_PER_CELL: u64 = 12 + 22 * 4;
+
 impl WorldGrid {
     /// Cells of `cell` metres over `bounds`.
     pub fn fit(bounds: (DVec3, DVec3), cell: f64) -> Result<Self> {
@@ -361,7 +365,7 @@ pub fn predict(scene: &Scene) -> Result<GridCost> {
         nodes,
         seconds,
         cache_bytes: bytes,
-        memory_bytes: (12 + 22 * 4) * grid.dims.nodes() as u64 + bytes,
+        memory_bytes: BYTES_PER_CELL * grid.dims.nodes() as u64 + bytes,
     })
 }
 
@@ -380,13 +384,12 @@ pub struct Layout {
 pub fn layout(scene: &Scene, inputs: &[BakeInput]) -> Result<Layout> {
     let grid = scene_grid(scene)?;
     let cell = grid.cell;
-    // Leaf area (f64) and density (f32) per cell, and a solve's 22 floats.
     crate::budget::check(
         &format!(
             "the global grid of {}x{}x{} cells of {cell} m",
             grid.dims.nx, grid.dims.ny, grid.dims.nz
         ),
-        (12 + 22 * 4) as f64 * grid.dims.nodes() as f64,
+        (BYTES_PER_CELL * grid.dims.nodes() as u64) as f64,
         "use larger cells (lighting.grid_cell) or turn the grid off (lighting.global = false)",
     )?;
     let points: Vec<_> = inputs.iter().map(leaf_points).collect();

@@ -89,9 +89,10 @@ impl Dims {
         (x + GHOST) + p[0] * ((y + GHOST) + p[1] * (z + GHOST))
     }
 
-    /// Bytes of device memory a solve needs: two f buffers of 19 directions plus nu.
+    /// Bytes of device memory an in-place solve needs: the 19 directions, density, wood share
+    /// and sampled density (padded, f32), and the read-back density.
     pub fn solve_bytes(&self) -> usize {
-        self.padded_nodes() * (2 * Q + 1) * 4
+        (Q + 3) * self.padded_nodes() * 4 + self.nodes() * 4
     }
 }
 

@@ -19,13 +19,12 @@ pub fn model_input(m: &SceneModel) -> Result<BakeInput> {
     // a lattice whose bake cannot be held before voxelising it.
     let frame = crate::voxels::voxelize::LatticeFrame::fit(m.bounds, m.bake.size, 1)?;
     let d = frame.dims;
-    let solve = (crate::lattice::d3q19::Q + 3) * d.padded_nodes() * 4 + d.nodes() * 4;
     crate::budget::check(
         &format!(
             "model {:?}: its bake on {}x{}x{} nodes",
             m.name, d.nx, d.ny, d.nz
         ),
-        (crate::bake::plan(&m.bake).bytes(d.nodes()) + solve) as f64,
+        (crate::bake::plan(&m.bake).bytes(d.nodes()) + d.solve_bytes()) as f64,
         "use a smaller lattice ([bake] size or the model's lattice)",
     )?;
     let v = voxelize_in(&m.geometry.mesh, m.bake.size, ground)?;

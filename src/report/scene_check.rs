@@ -4,7 +4,6 @@
 use serde::Serialize;
 
 use crate::bake::plan;
-use crate::lattice::d3q19::Q;
 use crate::scene::obj::UpAxis;
 use crate::scene::Scene;
 use crate::voxels::voxelize::LatticeFrame;
@@ -106,7 +105,7 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
             cell_m: frame.lambda,
             instances: count,
             bake_bytes,
-            solve_bytes: ((Q + 3) * d.padded_nodes() * 4 + d.nodes() * 4) as u64,
+            solve_bytes: d.solve_bytes() as u64,
         });
     }
     let instanced_triangles = scene

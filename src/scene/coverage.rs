@@ -64,15 +64,14 @@ fn span(t: &[P2; 3], y: f64) -> Option<(f64, f64)> {
         if y < ya || y > yb {
             continue;
         }
-        let x = if yb == ya {
-            lo = lo.min(a[0].min(b[0]));
-            hi = hi.max(a[0].max(b[0]));
-            continue;
+        // A horizontal edge on the line contributes both ends.
+        let xs = if yb == ya {
+            [a[0], b[0]]
         } else {
-            a[0] + (y - a[1]) / (b[1] - a[1]) * (b[0] - a[0])
+            [a[0] + (y - a[1]) / (b[1] - a[1]) * (b[0] - a[0]); 2]
         };
-        lo = lo.min(x);
-        hi = hi.max(x);
+        lo = lo.min(xs[0].min(xs[1]));
+        hi = hi.max(xs[0].max(xs[1]));
     }
     (lo <= hi).then_some((lo, hi))
 }
