@@ -14,17 +14,15 @@ inline ulong lb_store(constant LbParams *p, long x, long y, long z) {
     return (ulong)(x + LB_GHOST) + (ulong)p->px * ((ulong)(y + LB_GHOST) + (ulong)p->py * (ulong)(z + LB_GHOST));
 }
 
-/* Pushes the collided value o of direction i from node (x, y, z) to its periodic neighbour
- * r + c_i (i is a compile-time constant after macro expansion). */
-inline __attribute__((always_inline)) void lb_emit_wrapped(global float *restrict g, constant LbParams *p,
-                                                           const long x, const long y, const long z,
-                                                           const int i, const float o) {
+/* Storage index of the periodic neighbour r + c_i of node (x, y, z) (i is a compile-time
+ * constant after macro expansion). */
+inline ulong lb_wrapped(constant LbParams *p, const long x, const long y, const long z, const int i) {
     const long nx = p->nx, ny = p->ny, nz = p->nz;
     long dx = x + LB_CX[i], dy = y + LB_CY[i], dz = z + LB_CZ[i];
     dx = dx < 0 ? nx - 1 : (dx >= nx ? 0 : dx);
     dy = dy < 0 ? ny - 1 : (dy >= ny ? 0 : dy);
     dz = dz < 0 ? nz - 1 : (dz >= nz ? 0 : dz);
-    g[i * p->stride + lb_store(p, dx, dy, dz)] = o;
+    return lb_store(p, dx, dy, dz);
 }
 
 /* Fixed boundary: one work-item updates LB_LANES consecutive nodes along x as float8, so the
@@ -51,7 +49,7 @@ LB_STEP_LANES(lb_step_dense_fixed, LB_COLLIDE_DENSE)
 
 /* Periodic lattice (experiments and tests): one node per work-item, wrapped destinations. */
 #define LB_LOAD(i) f[(i) * S + s]
-#define LB_EMIT_WRAP(i, v) lb_emit_wrapped(g, p, x, y, z, (i), (v))
+#define LB_EMIT_WRAP(i, v) g[(i) * S + lb_wrapped(p, x, y, z, (i))] = (v)
 kernel void lb_step_periodic(global const float *restrict f, global float *restrict g,
                              global const float *restrict nu, constant float *restrict k,
                              constant LbParams *p) {

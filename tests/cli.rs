@@ -147,6 +147,82 @@ fn lattice_run_writes_a_numpy_array_and_a_report() {
     );
 }
 
+/// Every kernel `lattice run` can pick (in place with a ground and two materials; push, plain and
+/// dense) writes the plain-Rust reference's density to 1e-5 relative (f32 sums in another order).
+#[test]
+fn lattice_run_layouts_and_materials_match_the_reference() {
+    let dir = tempfile::tempdir().unwrap();
+    let rho = |extra: &[&str], name: &str| {
+        let mut args = vec![
+            "lattice",
+            "run",
+            "--size",
+            "10",
+            "--sigma-s",
+            "0.4",
+            "--sigma-a",
+            "0.3",
+            "--g",
+            "0.5",
+            "--steps",
+            "12",
+            "--out",
+            name,
+        ];
+        args.extend_from_slice(extra);
+        let o = forestcl(&args, dir.path());
+        assert!(o.status.success(), "{}", text(&o));
+        forestcl::io::npy::read_f32(&dir.path().join(name))
+            .unwrap()
+            .1
+    };
+    let cases: &[&[&str]] = &[
+        &[
+            "--source",
+            "ambient",
+            "--ground",
+            "0.3",
+            "--wood",
+            "0.2,0.6",
+            "--wood-share",
+            "0.4",
+        ],
+        &["--source", "beam:7", "--ground", "0.5"],
+        &["--source", "beam:3", "--layout", "push"],
+        &["--source", "beam:3", "--layout", "push-dense"],
+    ];
+    for (k, extra) in cases.iter().enumerate() {
+        let cl = rho(extra, &format!("cl{k}.npy"));
+        let mut r = extra.to_vec();
+        r.retain(|a| !a.starts_with("push") && *a != "--layout");
+        r.extend(["--backend", "reference"]);
+        let reference = rho(&r, &format!("ref{k}.npy"));
+        let d = common::rel_max_diff(&cl, &reference);
+        assert!(d < 1e-5, "{extra:?}: {d:e}");
+    }
+    // A ground needs a held boundary with light coming in.
+    let o = forestcl(
+        &[
+            "lattice",
+            "run",
+            "--sigma-s",
+            "0.4",
+            "--sigma-a",
+            "0.3",
+            "--ground",
+            "0.3",
+            "--steps",
+            "1",
+        ],
+        dir.path(),
+    );
+    assert!(
+        !o.status.success() && text(&o).contains("--ground needs"),
+        "{}",
+        text(&o)
+    );
+}
+
 #[test]
 fn bad_values_fail_clearly_and_write_nothing() {
     let dir = tempfile::tempdir().unwrap();

@@ -108,22 +108,15 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
         Ok(out)
     }
 
-    /// Fills the whole buffer with `value`.
+    /// Sets the whole buffer to `value`, as one blocking write from the host rather than
+    /// `clEnqueueFillBuffer`: Oclgrind 21.10 reports memory set by a fill as uninitialised when a
+    /// kernel later reads it (even after a full write over it), which would hide real reports.
+    /// Used for small per-frame buffers and one-off zeroing, so the host copy costs little.
     pub fn fill(&mut self, queue: &CommandQueue, value: T) -> Result<()> {
         if self.len == 0 {
             return Ok(());
         }
-        unsafe {
-            queue.enqueue_fill_buffer(
-                &mut self.buf,
-                &[value],
-                0,
-                self.len * std::mem::size_of::<T>(),
-                &[],
-            )
-        }
-        .map_err(cl_err("filling a device buffer"))?;
-        Ok(())
+        self.write(queue, &vec![value; self.len])
     }
 
     pub fn raw(&self) -> &Buffer<T> {

@@ -12,6 +12,7 @@ use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{point_source, uniform, Boundary, Dims};
 use forestcl::lattice::omega::{Medium, Omega, Transport};
 use forestcl::report::convergence as report;
+use forestcl::solve::opencl::{ClStepper, Collision};
 use forestcl::solve::steady::{new_stepper, run_to_steady, Backend};
 use forestcl::solve::{uncollided::uncollided_start, Problem};
 
@@ -27,6 +28,17 @@ pub enum LatticeCommand {
 enum BoundaryKind {
     Periodic,
     Fixed,
+}
+
+/// Which OpenCL kernels update the lattice.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Layout {
+    /// What bakes use: in place for fixed boundaries, push for periodic ones.
+    Auto,
+    /// Collide and push into a second buffer (`lb_step_*`, `lb_hold_faces`).
+    Push,
+    /// Push with the dense 19 x 19 collision (the benchmark's baseline; fixed boundaries).
+    PushDense,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -61,6 +73,17 @@ pub struct RunArgs {
     source: String,
     #[arg(long, value_enum, default_value = "fixed")]
     boundary: BoundaryKind,
+    /// A Lambertian ground of this albedo in [0, 1] as the bottom face (fixed boundary, with
+    /// `ambient` or `beam:J`: the held faces get the open field's ground reflection).
+    #[arg(long, value_parser = super::values::finite)]
+    ground: Option<f64>,
+    /// A second, isotropic material (wood) of SIGMA_S,SIGMA_A mixed into every node at
+    /// `--wood-share` (the leaf-and-bark collision of the bakes).
+    #[arg(long, value_parser = super::values::pair)]
+    wood: Option<(f64, f64)>,
+    /// Share of each node's interactions that meet the wood, in [0, 1].
+    #[arg(long, value_parser = super::values::finite, default_value_t = 0.5, requires = "wood")]
+    wood_share: f64,
     /// Run exactly K steps.
     #[arg(long, value_parser = super::values::whole::<usize>, conflicts_with = "until_converged")]
     steps: Option<usize>,
@@ -76,6 +99,9 @@ pub struct RunArgs {
     start: Start,
     #[arg(long, value_enum, default_value = "opencl")]
     backend: Backend,
+    /// OpenCL kernel layout (with `--backend opencl`).
+    #[arg(long, value_enum, default_value = "auto")]
+    layout: Layout,
     /// Total density rho = sum of all 19 f_i, float32 .npy of shape (N, N, N) indexed [x, y, z].
     #[arg(long)]
     out: Option<PathBuf>,
@@ -125,6 +151,17 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
     };
     settings.validate()?;
     let periodic = matches!(a.boundary, BoundaryKind::Periodic);
+    if let Some(albedo) = a.ground {
+        if periodic || a.source == "point" {
+            bail!("--ground needs --boundary fixed and --source ambient or beam:J");
+        }
+        if !(0.0..=1.0).contains(&albedo) {
+            bail!("invalid --ground {albedo}: the albedo must lie in [0, 1]");
+        }
+    }
+    if !(0.0..=1.0).contains(&a.wood_share) {
+        bail!("invalid --wood-share {}: must lie in [0, 1]", a.wood_share);
+    }
     let (boundary, mut initial) = match a.source.as_str() {
         "point" => (
             if periodic {
@@ -134,9 +171,13 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
             },
             point_source(dims),
         ),
-        "ambient" => match periodic {
-            true => (Boundary::Periodic, uniform(dims, &[1.0; Q])),
-            false => (Boundary::base(0), vec![0.0; Q * dims.nodes()]),
+        "ambient" => match (periodic, a.ground) {
+            (true, _) => (Boundary::Periodic, uniform(dims, &[1.0; Q])),
+            (false, None) => (Boundary::base(0), vec![0.0; Q * dims.nodes()]),
+            (false, Some(albedo)) => (
+                Boundary::base_over_ground(0, albedo as f32),
+                vec![0.0; Q * dims.nodes()],
+            ),
         },
         s => {
             let j: usize = s
@@ -144,7 +185,10 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
                 .and_then(|j| j.parse().ok())
                 .filter(|j| (1..Q).contains(j))
                 .with_context(|| format!("invalid --source {s:?}: expected point, ambient or beam:J with J in 1..=18"))?;
-            let bc = Boundary::base(j);
+            let bc = match a.ground {
+                Some(albedo) => Boundary::base_over_ground(j, albedo as f32),
+                None => Boundary::base(j),
+            };
             match periodic {
                 true => (Boundary::Periodic, uniform(dims, bc.values().unwrap())),
                 false => (bc, vec![0.0; Q * dims.nodes()]),
@@ -156,7 +200,11 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
         initial = uncollided_start(dims, &nu, medium.sigma_t(), &boundary);
     }
     let backend = a.backend;
-    let problem = Problem::new(dims, nu, omega, boundary, initial);
+    let mut problem = Problem::new(dims, nu, omega, boundary, initial);
+    if let Some((sigma_s, sigma_a)) = a.wood {
+        let wood = Omega::new(Medium::new(sigma_s, sigma_a, 0.0)?, a.transport, a.nu)?;
+        problem = problem.with_mixture(vec![a.wood_share as f32; dims.nodes()], wood)?;
+    }
 
     if let Some(csv) = &a.report {
         let (reference, run, rows) = report::trace(&problem, &settings, backend)?;
@@ -179,7 +227,13 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
         );
     }
 
-    let mut stepper = new_stepper(backend, &problem)?;
+    let mut stepper: Box<dyn forestcl::solve::Stepper> = match (backend, a.layout) {
+        (Backend::OpenCl, Layout::Push) => Box::new(ClStepper::new(&problem)?),
+        (Backend::OpenCl, Layout::PushDense) => {
+            Box::new(ClStepper::with_options(&problem, None, Collision::Dense)?)
+        }
+        _ => new_stepper(backend, &problem)?,
+    };
     let t = Instant::now();
     let (steps, residual, converged) = match a.steps {
         Some(k) => {

@@ -98,20 +98,14 @@ impl InPlaceStepper {
         let d = problem.dims;
         let ctx = &rt.context;
         let stride = d.padded_nodes();
-        let mut a = DeviceBuffer::new(ctx, Q * stride)?;
-        let mut nu = DeviceBuffer::new(ctx, stride)?;
-        // Zeroed once: ghost and padding nodes must hold finite values.
-        a.fill(&queue, 0.0)?;
-        nu.fill(&queue, 0.0)?;
+        // load() writes all of `a`, `nu` and `share`, ghost and padding nodes as zeros.
+        let a = DeviceBuffer::new(ctx, Q * stride)?;
+        let nu = DeviceBuffer::new(ctx, stride)?;
         let [lx, ly] =
             local.unwrap_or_else(|| default_local(d.nx, d.ny, rt.info.max_work_group_size.max(1)));
         let mixed = problem.mixture.is_some();
         let share = match mixed {
-            true => {
-                let mut b = DeviceBuffer::new(ctx, stride)?;
-                b.fill(&queue, 0.0)?;
-                Some(b)
-            }
+            true => Some(DeviceBuffer::new(ctx, stride)?),
             false => None,
         };
         let (even, odd) = if mixed {
