@@ -548,6 +548,27 @@ fn output_cases() -> Vec<Case> {
             refused(&["x.exr", "folder"]),
         ),
         case(
+            "bake's statistics name is a folder: no bake or preview either",
+            &[("b.stats.csv/keep", "")],
+            &["bake", "--size", "8", "-o", "b.bake"],
+            refused(&["b.stats.csv", "folder"]),
+        ),
+        case(
+            "reference state's name is a folder: no EXR or PNG either",
+            &[("s.toml", &s), ("r.exr.state/keep", "")],
+            &[
+                "reference",
+                "s.toml",
+                "--spp",
+                "1",
+                "--size",
+                "8x6",
+                "-o",
+                "r.exr",
+            ],
+            refused(&["r.exr.state", "folder"]),
+        ),
+        case(
             "plant OBJ is a folder",
             &[("dir.obj/keep", "")],
             &[

@@ -15,7 +15,7 @@ use xxhash_rust::xxh3::Xxh3;
 use super::{Hash64, Quantity};
 use crate::config::SolverSettings;
 use crate::error::{Error, Result};
-use crate::io::atomic::write_atomic_with;
+use crate::io::atomic::Outputs;
 use crate::scene::optics::Band;
 
 pub const MAGIC: &[u8; 8] = b"FCLBAKE\0";
@@ -105,6 +105,13 @@ pub const fn flux_slot(solutions: usize, s: usize, axis: usize) -> usize {
 }
 
 pub fn write(path: &Path, header: &BakeHeader, payload: &[f32]) -> Result<()> {
+    let mut out = Outputs::default();
+    stage(&mut out, path, header, payload)?;
+    out.commit()
+}
+
+/// [`write`] staged into `out`, to be committed with the command's other files.
+pub fn stage(out: &mut Outputs, path: &Path, header: &BakeHeader, payload: &[f32]) -> Result<()> {
     assert_eq!(payload.len(), header.payload_floats());
     if let Some(detail) = non_finite(payload) {
         return Err(Error::NotFinite {
@@ -114,7 +121,7 @@ pub fn write(path: &Path, header: &BakeHeader, payload: &[f32]) -> Result<()> {
     }
     let json = serde_json::to_vec(header).expect("bake header serialises");
     let chunks: Vec<&[u8]> = payload.chunks(1 << 16).map(bytemuck::cast_slice).collect();
-    write_container(path, MAGIC, FORMAT_VERSION, &json, &chunks)
+    stage_container(out, path, MAGIC, FORMAT_VERSION, &json, &chunks)
 }
 
 pub fn read(path: &Path) -> Result<(BakeHeader, Vec<f32>)> {
@@ -152,7 +159,21 @@ pub fn write_container(
     json: &[u8],
     payload: &[&[u8]],
 ) -> Result<()> {
-    write_atomic_with(path, |w| {
+    let mut out = Outputs::default();
+    stage_container(&mut out, path, magic, version, json, payload)?;
+    out.commit()
+}
+
+/// [`write_container`] staged into `out`.
+pub fn stage_container(
+    out: &mut Outputs,
+    path: &Path,
+    magic: &[u8; 8],
+    version: u32,
+    json: &[u8],
+    payload: &[&[u8]],
+) -> Result<()> {
+    out.stage_with(path, |w| {
         let mut h = Xxh3::new();
         let mut put = |w: &mut dyn std::io::Write, b: &[u8]| -> std::io::Result<()> {
             h.update(b);
@@ -179,8 +200,11 @@ pub fn read_container<H>(
     what: &str,
     parse: impl FnOnce(&[u8]) -> std::result::Result<(H, usize), String>,
 ) -> Result<(H, Vec<u8>)> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let bad = |d: String| Error::bad_file(path, d);
+    if path.is_dir() {
+        return Err(bad(format!("is a folder, not a forestcl {what} file")));
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     if bytes.len() < 16 || &bytes[..8] != magic {
         return Err(bad(format!("not a forestcl {what} file (bad magic)")));
     }

@@ -211,6 +211,11 @@ impl Bake {
         file::write(path, &self.header, &self.payload)
     }
 
+    /// [`Bake::save`] staged into `out`, committed with the command's other files.
+    pub fn stage(&self, out: &mut crate::io::atomic::Outputs, path: &Path) -> Result<()> {
+        file::stage(out, path, &self.header, &self.payload)
+    }
+
     pub fn load(path: &Path) -> Result<Self> {
         let (header, payload) = file::read(path)?;
         Ok(Bake { header, payload })

@@ -5,10 +5,13 @@ use std::path::Path;
 
 use super::Bake;
 use crate::error::Result;
-use crate::io::png::write_png;
+use crate::io::atomic::Outputs;
+use crate::io::png::encode;
 use crate::io::srgb::srgb;
 
-pub fn write_preview(bake: &Bake, path: &Path) -> Result<()> {
+/// Stages the preview PNG of `bake` at `path` into `out` (nothing for a bake without B_0 or
+/// B_6).
+pub fn stage_preview(out: &mut Outputs, bake: &Bake, path: &Path) -> Result<()> {
     let [nx, ny, nz] = bake.header.dims;
     let panels: Vec<&[f32]> = [0, 6].iter().filter_map(|&j| bake.field(j, 0)).collect();
     if panels.is_empty() {
@@ -31,5 +34,5 @@ pub fn write_preview(bake: &Bake, path: &Path) -> Result<()> {
             }
         }
     }
-    write_png(path, &img)
+    out.stage(path, &encode(path, &img)?)
 }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use forestcl::bake::{bake, plan, preview::write_preview, BakeInput};
+use forestcl::bake::{bake, plan, preview::stage_preview, BakeInput};
 use forestcl::config::BakeSettings;
 use forestcl::kernels::runtime;
 use forestcl::pipeline::{scene_bakes, Cache};
@@ -76,9 +76,11 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     })?;
     bar.finish_and_clear();
     let total = t.elapsed().as_secs_f64();
-    result.save(&a.out)?;
+    // The bake, its preview and its statistics are committed together.
+    let mut out = forestcl::io::atomic::Outputs::default();
+    result.stage(&mut out, &a.out)?;
     let png = a.out.with_extension("preview.png");
-    write_preview(&result, &png)?;
+    stage_preview(&mut out, &result, &png)?;
     let stats = a.out.with_extension("stats.csv");
     let mut csv = String::from("solution,band,steps,residual,converged,seconds\n");
     for s in &result.header.stats {
@@ -87,7 +89,8 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
             s.solution, names[s.band], s.steps, s.residual, s.converged, s.seconds
         );
     }
-    forestcl::io::atomic::write_atomic(&stats, csv.as_bytes())?;
+    out.stage(&stats, csv.as_bytes())?;
+    out.commit()?;
     let st = &result.header.stats;
     let steps: usize = st.iter().map(|s| s.steps).sum();
     let solve_s: f64 = st.iter().map(|s| s.seconds).sum();

@@ -11,7 +11,7 @@ use forestcl::io::srgb::luminance;
 use forestcl::pipeline::Cache;
 use forestcl::render::job::{prepare, tiles};
 use forestcl::render::layout::{CH_INDIRECT, CH_INSTANCE, SHADE_CHANNELS};
-use forestcl::render::output::{to_png, write_exr};
+use forestcl::render::output::{stage_frame, to_png};
 use forestcl::render::request::FrameRequest;
 use forestcl::scene::Scene;
 
@@ -145,17 +145,14 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
     let mut pair = image::RgbImage::new(2 * spec.width + 8, spec.height);
     image::imageops::replace(&mut pair, &l, 0, 0);
     image::imageops::replace(&mut pair, &g, (spec.width + 8) as i64, 0);
-    forestcl::io::png::write_png(&a.out, &pair)?;
-    write_exr(
-        &a.out.with_extension("local.exr"),
-        &local,
-        &[forestcl::config::Layer::Indirect],
-    )?;
-    write_exr(
-        &a.out.with_extension("global.exr"),
-        &global,
-        &[forestcl::config::Layer::Indirect],
-    )?;
+    // The pair, both EXRs and the ratios are committed together.
+    let mut files = forestcl::io::atomic::Outputs::default();
+    files.stage(&a.out, &forestcl::io::png::encode(&a.out, &pair)?)?;
+    for (name, px) in [("local.exr", &local), ("global.exr", &global)] {
+        let path = a.out.with_extension(name);
+        let layers = [forestcl::config::Layer::Indirect];
+        stage_frame(&mut files, &path, px, &layers, &[], false)?;
+    }
     // Mean indirect light (luminance) per instance, over the pixels showing it.
     let n = prep.scene().instances.len();
     let (mut sl, mut sg, mut count) = (vec![0.0f64; n], vec![0.0f64; n], vec![0usize; n]);
@@ -185,7 +182,8 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
             sg[k] / count[k] as f64
         );
     }
-    forestcl::io::atomic::write_atomic(&a.out.with_extension("ratios.csv"), csv.as_bytes())?;
+    files.stage(&a.out.with_extension("ratios.csv"), csv.as_bytes())?;
+    files.commit()?;
     println!("wrote {} (left: local only, right: local + global), its .local.exr, .global.exr and .ratios.csv", a.out.display());
     Ok(())
 }

@@ -9,9 +9,10 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::PassSamples;
-use crate::bake::file::{read_container, write_container};
+use crate::bake::file::{read_container, stage_container};
 use crate::bake::Hash64;
 use crate::error::{Error, Result};
+use crate::io::atomic::Outputs;
 use crate::render::camera::Tile;
 use crate::render::frame::Pixels;
 use crate::render::layout::{
@@ -174,6 +175,13 @@ impl Accum {
 
     /// Writes the exact state, atomically.
     pub fn save(&self, path: &Path) -> Result<()> {
+        let mut out = Outputs::default();
+        self.stage(&mut out, path)?;
+        out.commit()
+    }
+
+    /// [`Accum::save`] staged into `out`, committed with the checkpoint's images.
+    pub fn stage(&self, out: &mut Outputs, path: &Path) -> Result<()> {
         let h = StateHeader {
             key: self.key.clone(),
             passes: self.passes,
@@ -186,7 +194,7 @@ impl Accum {
             }
             payload.extend_from_slice(&i.to_le_bytes());
         }
-        write_container(path, MAGIC, FORMAT_VERSION, &json, &[&payload])
+        stage_container(out, path, MAGIC, FORMAT_VERSION, &json, &[&payload])
     }
 
     /// The state at `path` if it is a run of `key`; Ok(None) when there is none, an error when

@@ -11,9 +11,10 @@ use super::{PathSettings, PathTracer};
 use crate::config::Layer;
 use crate::dist::Comm;
 use crate::error::{Error, Result};
+use crate::io::atomic::Outputs;
 use crate::render::camera::{Camera, Tile};
 use crate::render::job::tiles;
-use crate::render::output::{write_exr_with, write_png, ExtraLayer};
+use crate::render::output::{stage_frame, ExtraLayer};
 
 const TAG_REF_TILES: i32 = 31;
 
@@ -38,18 +39,20 @@ pub fn state_path(out: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Writes the checkpoint: the state first, then the EXR (beauty, direct, indirect and the
-/// standard error per channel) and its sRGB PNG.
+/// Writes the checkpoint, its files committed together: the state, the EXR (beauty, direct,
+/// indirect and the standard error per channel) and its sRGB PNG.
 pub fn write_outputs(a: &Accum, out: &Path) -> Result<()> {
-    a.save(&state_path(out))?;
+    let mut files = Outputs::default();
+    a.stage(&mut files, &state_path(out))?;
     let (px, se) = a.image();
     let [r, g, b] = se;
     let extra = ExtraLayer {
         name: "stderr",
         channels: vec![("R", r), ("G", g), ("B", b)],
     };
-    write_exr_with(out, &px, &[Layer::Direct, Layer::Indirect], &[extra])?;
-    write_png(&out.with_extension("png"), &px)
+    let layers = [Layer::Direct, Layer::Indirect];
+    stage_frame(&mut files, out, &px, &layers, &[extra], true)?;
+    files.commit()
 }
 
 /// Runs (or resumes) the reference; rank 0 returns the final sums, other ranks None.

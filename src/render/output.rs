@@ -34,7 +34,7 @@ const LAYERS: [(OutLayer, &str, [&str; 3], usize, bool); 4] = [
 ];
 
 pub fn write_exr(path: &Path, px: &Pixels, layers: &[OutLayer]) -> Result<()> {
-    write_exr_with(path, px, layers, &[])
+    write_atomic(path, &exr_bytes(path, px, layers, &[])?)
 }
 
 /// A rendered frame's files, committed together: the EXR at `exr` and, with `preview`, the
@@ -46,6 +46,22 @@ pub fn write_frame(
     layers: &[OutLayer],
     preview: bool,
 ) -> Result<Vec<PathBuf>> {
+    let mut out = Outputs::default();
+    let wrote = stage_frame(&mut out, exr, px, layers, &[], preview)?;
+    out.commit()?;
+    Ok(wrote)
+}
+
+/// [`write_frame`] with `extra` data layers, staged into `out` (committed by the caller with
+/// the command's other files).
+pub fn stage_frame(
+    out: &mut Outputs,
+    exr: &Path,
+    px: &Pixels,
+    layers: &[OutLayer],
+    extra: &[ExtraLayer],
+    preview: bool,
+) -> Result<Vec<PathBuf>> {
     let ext = exr.extension().map(|e| e.to_string_lossy().to_lowercase());
     if ext.as_deref() == Some("png") {
         return Err(Error::invalid(
@@ -54,8 +70,7 @@ pub fn write_frame(
             "name the EXR (e.g. frame.exr); its PNG preview is written beside it",
         ));
     }
-    let mut out = Outputs::default();
-    out.stage(exr, &exr_bytes(exr, px, layers, &[])?)?;
+    out.stage(exr, &exr_bytes(exr, px, layers, extra)?)?;
     let mut wrote = vec![exr.to_path_buf()];
     if preview {
         let png = exr.with_extension("png");
@@ -63,7 +78,6 @@ pub fn write_frame(
         out.stage(&png, &crate::io::png::encode(&png, &to_png(px))?)?;
         wrote.push(png);
     }
-    out.commit()?;
     Ok(wrote)
 }
 
@@ -71,16 +85,6 @@ pub fn write_frame(
 pub struct ExtraLayer<'a> {
     pub name: &'a str,
     pub channels: Vec<(&'a str, Vec<f32>)>,
-}
-
-/// [`write_exr`] with extra f32 layers (e.g. the reference's standard error).
-pub fn write_exr_with(
-    path: &Path,
-    px: &Pixels,
-    layers: &[OutLayer],
-    extra: &[ExtraLayer],
-) -> Result<()> {
-    write_atomic(path, &exr_bytes(path, px, layers, extra)?)
 }
 
 /// The EXR file's bytes (`path` only names it in errors).
