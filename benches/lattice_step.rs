@@ -13,6 +13,11 @@
 //!   one step (156 bytes per node: 19 loads, 19 stores, nu), also with write-allocate reads
 //!   counted, which the push kernel pays (232 bytes per node) and the in-place kernel does not.
 //!
+//! - subnormals: a dense absorbing lattice (the issue's `lattice run --size 128 --sigma-s 0.3
+//!   --sigma-a 0.7 --source ambient`) whose interior decays into the subnormal range, timed
+//!   at step 40 and step 400 with subnormals flushed (the default build) and kept (a child
+//!   process built with FORESTCL_KEEP_SUBNORMALS), and the two densities compared;
+//!
 //! Run: `cargo bench --bench lattice_step` (add `-- --quick` for the step timings only).
 //! Writes target/bench/lattice_step.csv.
 
@@ -27,7 +32,7 @@ use common::{median, stream_triad};
 use forestcl::config::{BakeSettings, SolverSettings};
 use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{Boundary, Dims};
-use forestcl::lattice::omega::{Medium, Omega};
+use forestcl::lattice::omega::{Medium, Omega, Transport};
 use forestcl::scene::optics::BARK_ALBEDO;
 use forestcl::solve::inplace::InPlaceStepper;
 use forestcl::solve::opencl::{ClStepper, Collision};
@@ -51,7 +56,108 @@ fn problem(j: usize, warm: bool, settings: &BakeSettings, crown: &(Dims, Vec<f32
     Problem::new(dims, nu, omega, Boundary::base(j), f)
 }
 
+/// Set in the child that measures the subnormal case without flushing; holds the path it writes
+/// its density to.
+const SUBNORMAL_CHILD: &str = "LATTICE_STEP_SUBNORMAL_CHILD";
+
+/// What `subnormal_run` measured: ms per step around step 40 and step 400, the subnormal values
+/// in the final state, and the final density.
+struct SubnormalRun {
+    ms_40: f64,
+    ms_400: f64,
+    subnormal: usize,
+    rho: Vec<f32>,
+}
+
+/// 400 steps of the dense absorbing lattice from zero, in chunks of 10, each timed.
+fn subnormal_run() -> SubnormalRun {
+    let dims = Dims::cube(N).unwrap();
+    let medium = Medium::new(0.3, 0.7, 0.0).unwrap();
+    let omega = Omega::new(medium, Transport::Absorbing, 1.0).unwrap();
+    let p = Problem::new(
+        dims,
+        vec![1.0; dims.nodes()],
+        omega,
+        Boundary::base(0),
+        vec![0.0; Q * dims.nodes()],
+    );
+    let mut st = InPlaceStepper::new(&p).unwrap();
+    let mut chunk_ms = Vec::new();
+    for _ in 0..40 {
+        let s = Instant::now();
+        st.step(10).unwrap();
+        st.finish().unwrap();
+        chunk_ms.push(s.elapsed().as_secs_f64() * 1e3 / 10.0);
+    }
+    let state = st.state().unwrap();
+    SubnormalRun {
+        // Steps 21-60 and 361-400.
+        ms_40: median(chunk_ms[2..6].to_vec()),
+        ms_400: median(chunk_ms[36..40].to_vec()),
+        subnormal: state.iter().filter(|v| v.is_subnormal()).count(),
+        rho: st.density(1).unwrap(),
+    }
+}
+
+/// The subnormal section: this process (flushed) against a child built to keep them.
+fn subnormal_section(csv: &mut String) {
+    let flushed = subnormal_run();
+    let dir = tempfile::tempdir().unwrap();
+    let rho_path = dir.path().join("rho.npy");
+    let child = std::process::Command::new(std::env::current_exe().unwrap())
+        .env(SUBNORMAL_CHILD, &rho_path)
+        .env(forestcl::cl::program::KEEP_SUBNORMALS_ENV, "1")
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&child.stdout);
+    let line = out
+        .lines()
+        .find_map(|l| l.strip_prefix("SUBNORMAL "))
+        .unwrap_or_else(|| panic!("child: {out}{}", String::from_utf8_lossy(&child.stderr)));
+    let v: Vec<f64> = line.split(' ').map(|x| x.parse().unwrap()).collect();
+    let (_, kept_rho) = forestcl::io::npy::read_f32(&rho_path).unwrap();
+    let scale = kept_rho.iter().fold(0.0f32, |m, &x| m.max(x.abs())) as f64;
+    let diff = flushed
+        .rho
+        .iter()
+        .zip(&kept_rho)
+        .fold(0.0f64, |m, (&a, &b)| m.max((a as f64 - b as f64).abs()))
+        / scale;
+    println!(
+        "\nsubnormals: 128^3, sigma_s 0.3, sigma_a 0.7, ambient, from zero (in place, 128x4):"
+    );
+    println!(
+        "{:>10} {:>14} {:>14} {:>10} {:>22}",
+        "build", "ms/step @40", "ms/step @400", "@400/@40", "subnormal f_i @400"
+    );
+    for (name, ms40, ms400, sub) in [
+        (
+            "flushed",
+            flushed.ms_40,
+            flushed.ms_400,
+            flushed.subnormal as f64,
+        ),
+        ("kept", v[0], v[1], v[2]),
+    ] {
+        println!(
+            "{name:>10} {ms40:>14.2} {ms400:>14.2} {:>10.2} {sub:>22.0}",
+            ms400 / ms40
+        );
+        *csv += &format!(
+            "subnormal,{name} @40,{ms40:.3},ms/step\nsubnormal,{name} @400,{ms400:.3},ms/step\nsubnormal,{name} count @400,{sub:.0},values\n"
+        );
+    }
+    println!("density, flushed against kept: max |difference| / max {diff:.2e}");
+    *csv += &format!("subnormal,density max rel difference,{diff:.3e},1\n");
+}
+
 fn main() {
+    if let Some(path) = std::env::var_os(SUBNORMAL_CHILD) {
+        let r = subnormal_run();
+        forestcl::io::npy::write_f32(std::path::Path::new(&path), &[N, N, N], &r.rho).unwrap();
+        println!("SUBNORMAL {} {} {}", r.ms_40, r.ms_400, r.subnormal);
+        return;
+    }
     let quick = std::env::args().any(|a| a == "--quick");
     let settings = BakeSettings::default();
     let gbs = stream_triad();
@@ -150,6 +256,7 @@ fn main() {
         "best in-place / best push structured step time: {:.2}",
         best[1] / best[0]
     );
+    subnormal_section(&mut csv);
     if quick {
         write_csv(&csv);
         return;

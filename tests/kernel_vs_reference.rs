@@ -268,3 +268,33 @@ fn two_material_nodes_match_the_reference_and_their_limits() {
         )
         .is_err());
 }
+
+/// Light decaying through a dense absorbing lattice reaches the subnormal range. The kernels
+/// are built to flush subnormals to zero (some x86 cores run many times slower on them); the
+/// reference keeps them. The kernel's state holds none, and agrees with the reference to the
+/// usual tolerance.
+#[test]
+fn subnormals_are_flushed_without_changing_the_result() {
+    let dims = Dims::cube(44).unwrap();
+    let p = Problem::new(
+        dims,
+        vec![1.0; dims.nodes()],
+        omega(0.01, 0.98, 0.0, Transport::Absorbing),
+        Boundary::base(0),
+        vec![0.0; forestcl::lattice::d3q19::Q * dims.nodes()],
+    );
+    let mut cl = forestcl::solve::inplace::InPlaceStepper::new(&p).unwrap();
+    let mut rf = ReferenceStepper::new(&p);
+    cl.step(24).unwrap();
+    rf.step(24).unwrap();
+    let (a, b) = (cl.state().unwrap(), rf.state().unwrap());
+    let subnormal = |v: &[f32]| v.iter().filter(|x| x.is_subnormal()).count();
+    assert!(
+        subnormal(&b) > 1000,
+        "the case must reach subnormals: {}",
+        subnormal(&b)
+    );
+    assert_eq!(subnormal(&a), 0, "the kernels keep subnormals");
+    let d = rel_max_diff(&a, &b);
+    assert!(d < TOL, "kernel and reference differ by {d:.3e}");
+}

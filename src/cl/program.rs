@@ -16,6 +16,22 @@ use crate::error::{Error, Result};
 /// docs/platform.md).
 pub const BUILD_OPTIONS: &str = "-cl-std=CL1.2 -cl-kernel-arg-info -cl-mad-enable";
 
+/// Subnormal floats flushed to zero: light decaying deep inside a dense lattice reaches the
+/// subnormal range, where some x86 cores run many times slower (docs/solver.md). Values below
+/// 1.2e-38 of a field whose boundary holds O(1) change nothing the tolerance can see.
+pub const FLUSH_SUBNORMALS: &str = "-cl-denorms-are-zero";
+
+/// Set (to anything) to build without [`FLUSH_SUBNORMALS`], for measuring what it saves.
+pub const KEEP_SUBNORMALS_ENV: &str = "FORESTCL_KEEP_SUBNORMALS";
+
+/// The build options of this process's program.
+pub fn build_options() -> String {
+    match std::env::var_os(KEEP_SUBNORMALS_ENV) {
+        Some(_) => BUILD_OPTIONS.to_string(),
+        None => format!("{BUILD_OPTIONS} {FLUSH_SUBNORMALS}"),
+    }
+}
+
 /// Every layer's parts, in build order.
 pub struct ProgramSpec {
     pub parts: Vec<Parts>,
@@ -67,7 +83,7 @@ pub fn build_source(context: &Context, device: &Device, src: &str, files: &str) 
             files: files.into(),
             log: format!("clCreateProgramWithSource: {e}"),
         })?;
-    if let Err(e) = program.build(&[device.id()], BUILD_OPTIONS) {
+    if let Err(e) = program.build(&[device.id()], &build_options()) {
         let log = program.get_build_log(device.id()).unwrap_or_default();
         return Err(Error::KernelBuild {
             files: files.into(),
