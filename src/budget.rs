@@ -28,6 +28,23 @@ fn available() -> Option<u64> {
     *AT_START.get_or_init(read_available)
 }
 
+/// This process's peak resident memory so far (VmHWM in /proc/self/status), bytes; None where
+/// that cannot be read.
+pub fn peak_resident() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// "peak resident 1.23 GB" (or "peak resident unknown"), for timing summaries.
+pub fn peak_line() -> String {
+    match peak_resident() {
+        Some(b) => format!("peak resident {}", gb(b as f64)),
+        None => "peak resident unknown".into(),
+    }
+}
+
 fn read_available() -> Option<u64> {
     let info = std::fs::read_to_string("/proc/meminfo").ok()?;
     let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;

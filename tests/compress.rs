@@ -413,11 +413,16 @@ fn bake_fills_the_cache_with_the_compressed_bakes_renders_will_use() {
         .filter(|e| e.path().extension().is_some_and(|x| x == "fclz"))
         .collect();
     assert_eq!(packed.len(), 1, "{t}");
-    // A render now reads the compressed bake and bakes nothing.
-    let p = prepare(
-        scene(&with("mode = \"on\""), dir.path()),
-        &dir.path().join("c"),
-        |_, _, _| {},
+    // A render (of a sun the scene's reach holds) now reads the compressed bake and bakes
+    // nothing.
+    let s = scene(&with("mode = \"on\""), dir.path());
+    let sun = vec![(s.config.sun.azimuth, s.config.sun.elevation)];
+    let p = forestcl::render::job::prepare_for(
+        s,
+        &forestcl::pipeline::Reach::Suns(sun),
+        &forestcl::pipeline::Cache::at(dir.path().join("c")),
+        &mut forestcl::bake::jobs::LocalRunner::default(),
+        &mut |_, _, _| {},
     )
     .unwrap();
     let b = p.bakes()[0].as_ref().unwrap();

@@ -56,6 +56,13 @@ fn a4(v: Vec3A, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
 }
 
+/// The rows of instance `p`'s world-to-object transform as the device holds them (f32): the
+/// one source of the rotation that picks an instance's base solutions (render::lighting and
+/// pipeline::reach must agree to the bit).
+pub fn world_to_object_rows(p: &crate::scene::Placement) -> [[f32; 4]; 3] {
+    rows(p.to_world().inverse())
+}
+
 fn rows(m: DMat4) -> [[f32; 4]; 3] {
     let r = |i: usize| {
         let row = m.row(i);
@@ -195,7 +202,7 @@ pub fn build(scene: &Scene) -> Result<Accel> {
             let p = &scene.instances[id as usize];
             let w = p.to_world();
             RtInstance {
-                world_to_object: rows(w.inverse()),
+                world_to_object: world_to_object_rows(p),
                 object_to_world: rows(w),
                 node_offset: model_nodes[p.model],
                 tri_offset: model_tris[p.model],

@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use super::{assemble, solve_unit, units, BakeInput, Quantity, Unit};
+use super::{assemble, plan, solve_unit, Bake, BakeInput, Quantity, SolveStat, Unit};
 use crate::config::BakeSettings;
 use crate::error::Result;
 use crate::solve::{Backend, TimeStepping};
@@ -18,11 +18,31 @@ pub struct Job {
     pub settings: BakeSettings,
     pub quantity: Quantity,
     pub path: PathBuf,
+    /// The base solutions to solve: all the settings plan, or those a scene reaches that the
+    /// cached bake at `path` lacks.
+    pub solutions: Vec<usize>,
 }
 
 impl Job {
     pub fn units(&self) -> Vec<Unit> {
-        units(&self.settings)
+        plan(&self.settings).only(&self.solutions).units()
+    }
+
+    /// Writes the job's file from its units' results (in [`Job::units`] order), merged with
+    /// the solutions already cached at its path.
+    pub fn complete(&self, results: Vec<(Vec<f32>, SolveStat)>) -> Result<()> {
+        let new = assemble(
+            &self.input,
+            &self.settings,
+            self.quantity,
+            &self.solutions,
+            results,
+        )?;
+        let bake = match Bake::load_expecting(&self.path, &self.input, &self.settings) {
+            Ok(old) => old.merge(new)?,
+            Err(_) => new,
+        };
+        bake.save(&self.path)
     }
 
     /// Relative cost of one unit: nodes times the longest edge (steps grow with it).
@@ -73,7 +93,7 @@ impl JobRunner for LocalRunner {
                 done += 1;
                 on_unit(&job.label, done, total);
             }
-            assemble(&job.input, &job.settings, job.quantity, results)?.save(&job.path)?;
+            job.complete(results)?;
         }
         Ok(())
     }

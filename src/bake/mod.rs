@@ -108,6 +108,21 @@ impl Plan {
     pub fn bytes(&self, nodes: usize) -> usize {
         4 * self.fields() * nodes
     }
+
+    /// The plan keeping only the base solutions in `keep` (a scene's reach,
+    /// pipeline::reach), in the plan's order.
+    pub fn only(mut self, keep: &[usize]) -> Plan {
+        self.solutions.retain(|j| keep.contains(j));
+        self
+    }
+
+    /// Its units, in payload order.
+    pub fn units(&self) -> Vec<Unit> {
+        self.solutions
+            .iter()
+            .flat_map(|&j| (0..self.bands).map(move |band| Unit { j, band }))
+            .collect()
+    }
 }
 
 pub fn plan(settings: &BakeSettings) -> Plan {
@@ -221,6 +236,59 @@ impl Bake {
         Ok(Bake { header, payload })
     }
 
+    /// This bake and `more` (of the same model and settings, other base solutions) as one: the
+    /// union of their solutions in index order, so the cache keeps what it had and grows by
+    /// what a later render needed.
+    pub fn merge(self, more: Bake) -> Result<Bake> {
+        let (a, b) = (&self.header, &more.header);
+        if a.key != b.key || a.quantity != b.quantity {
+            return Err(Error::invalid(
+                "bake merge",
+                format!("keys {} and {}", a.key, b.key),
+                "only parts of one bake (same model and settings) merge",
+            ));
+        }
+        let mut solutions: Vec<usize> = a.solutions.iter().chain(&b.solutions).copied().collect();
+        solutions.sort_unstable();
+        solutions.dedup();
+        let bands = a.solved_bands;
+        let mut header = a.clone();
+        header.solutions = solutions.clone();
+        let mut payload = Vec::with_capacity(header.payload_floats());
+        // Density slots in solution order, then (with moments) each solution's three axes.
+        let from = |j: usize| {
+            if a.solutions.contains(&j) {
+                &self
+            } else {
+                &more
+            }
+        };
+        for &j in &solutions {
+            for band in 0..bands {
+                payload.extend_from_slice(from(j).field(j, band).expect("listed solution"));
+            }
+        }
+        if a.moments {
+            for &j in &solutions {
+                for axis in 0..3 {
+                    for band in 0..bands {
+                        payload.extend_from_slice(from(j).moment(j, band, axis).expect("moments"));
+                    }
+                }
+            }
+        }
+        debug_assert_eq!(payload.len(), header.payload_floats());
+        header.stats = a
+            .stats
+            .iter()
+            .filter(|s| !b.solutions.contains(&s.solution))
+            .chain(&b.stats)
+            .cloned()
+            .collect();
+        header.stats.sort_by_key(|s| (s.solution, s.band));
+        Ok(Bake { header, payload })
+    }
+
     /// Loads a bake and refuses it unless it was made from this input with these settings.
     pub fn load_expecting(path: &Path, input: &BakeInput, settings: &BakeSettings) -> Result<Self> {
         let bake = Self::load(path)?;
@@ -267,13 +335,9 @@ pub struct Unit {
     pub band: usize,
 }
 
-/// The units of a bake, in payload order.
+/// The units of a whole bake, in payload order.
 pub fn units(settings: &BakeSettings) -> Vec<Unit> {
-    let p = plan(settings);
-    p.solutions
-        .iter()
-        .flat_map(|&j| (0..p.bands).map(move |band| Unit { j, band }))
-        .collect()
+    plan(settings).units()
 }
 
 fn check_input(input: &BakeInput) -> Result<f64> {
@@ -352,14 +416,16 @@ pub fn solve_unit(
     Ok((field, stat))
 }
 
-/// The bake from its units' results, in [`units`] order (from one rank or many).
+/// The bake of base solutions `solutions` from their units' results, in [`Plan::units`] order
+/// (from one rank or many).
 pub fn assemble(
     input: &BakeInput,
     settings: &BakeSettings,
     quantity: Quantity,
+    solutions: &[usize],
     results: Vec<(Vec<f32>, SolveStat)>,
 ) -> Result<Bake> {
-    let plan = plan(settings);
+    let plan = plan(settings).only(solutions);
     let n = input.dims.nodes();
     let (nsol, bands) = (plan.solutions.len(), plan.bands);
     // A unit's fields: its density, then with moments its flux vector's three axes.
@@ -428,5 +494,11 @@ pub fn bake_quantity(
         on_unit(&r.1);
         results.push(r);
     }
-    assemble(input, settings, quantity, results)
+    assemble(
+        input,
+        settings,
+        quantity,
+        &plan(settings).solutions,
+        results,
+    )
 }

@@ -11,8 +11,9 @@ use clap::Args;
 use forestcl::dist::bake::runner;
 use forestcl::dist::Comm;
 use forestcl::pipeline::Cache;
+use forestcl::pipeline::Reach;
 use forestcl::render::animation::{frame_path, parse_frames, sun_at};
-use forestcl::render::job::{prepare_with, tiles};
+use forestcl::render::job::{prepare_for, tiles};
 use forestcl::render::output::write_frame;
 use forestcl::render::request::{AnimationRequest, FrameRequest};
 use forestcl::scene::Scene;
@@ -99,11 +100,19 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
         forestcl::io::atomic::clean_stale(first.parent().unwrap_or(Path::new(".")));
     }
     let bar = forestcl::progress::bar_on(root, 1, "bake");
-    let prep = prepare_with(scene, &cache, runner(comm).as_mut(), &mut |m, d, t| {
-        bar.set_length(t as u64);
-        bar.set_position(d as u64);
-        bar.set_message(m.to_string());
-    });
+    // The bake covers the suns of the frames to render, once.
+    let reach = Reach::Suns(todo.iter().map(|&n| sun_at(&anim, n)).collect());
+    let prep = prepare_for(
+        scene,
+        &reach,
+        &cache,
+        runner(comm).as_mut(),
+        &mut |m, d, t| {
+            bar.set_length(t as u64);
+            bar.set_position(d as u64);
+            bar.set_message(m.to_string());
+        },
+    );
     bar.finish_and_clear();
     let mut prep = prep?;
     super::ranks::injected_failure(comm, "animate")?;
@@ -134,11 +143,12 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
     comm.barrier();
     if root {
         println!(
-            "{} frames in {:.1} s ({:.2} s per frame on {} rank(s))",
+            "{} frames in {:.1} s ({:.2} s per frame on {} rank(s)); rank 0 {}",
             todo.len(),
             t.elapsed().as_secs_f64(),
             t.elapsed().as_secs_f64() / todo.len() as f64 * comm.size as f64,
-            comm.size
+            comm.size,
+            forestcl::budget::peak_line()
         );
         if a.sheet.is_some() {
             write_sheet(&a, &all)?;

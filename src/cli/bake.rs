@@ -9,7 +9,7 @@ use clap::Args;
 use forestcl::bake::{bake, plan, preview::stage_preview, BakeInput};
 use forestcl::config::BakeSettings;
 use forestcl::kernels::runtime;
-use forestcl::pipeline::{scene_bakes, Cache};
+use forestcl::pipeline::{scene_bakes, Cache, Reach};
 use forestcl::solve::{Backend, TimeStepping};
 
 #[derive(Args)]
@@ -141,7 +141,14 @@ fn bake_scene(
         bar.set_message(label.to_string());
     };
     let mut runner = forestcl::dist::bake::runner(comm);
-    let baked = scene_bakes(&scene, &cache, runner.as_mut(), &mut progress)?;
+    // Everything the scene's [sun] and [animation] path can select.
+    let baked = scene_bakes(
+        &scene,
+        &Reach::Scene,
+        &cache,
+        runner.as_mut(),
+        &mut progress,
+    )?;
     super::ranks::injected_failure(comm, "bake")?;
     bar.finish_and_clear();
     if root {

@@ -10,7 +10,8 @@ use forestcl::dist::bake::runner;
 use forestcl::dist::tiles::{render_frame, Schedule};
 use forestcl::dist::Comm;
 use forestcl::pipeline::Cache;
-use forestcl::render::job::{prepare_with, tiles, FrameSpec};
+use forestcl::pipeline::Reach;
+use forestcl::render::job::{prepare_for, tiles, FrameSpec};
 use forestcl::render::output::write_frame;
 use forestcl::render::request::FrameRequest;
 use forestcl::scene::Scene;
@@ -125,8 +126,11 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     }
     let bar = forestcl::progress::bar_on(root, 1, "bake");
     let mut current = String::new();
-    let prep = prepare_with(
+    // Only the base solutions this frame's sun selects are baked (a later sun bakes the rest).
+    let reach = Reach::Suns(vec![(spec.sun_azimuth, spec.sun_elevation)]);
+    let prep = prepare_for(
         scene,
+        &reach,
         &cache,
         runner(comm).as_mut(),
         &mut |model, done, total| {
@@ -199,7 +203,7 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     let (build_s, bake_s) = prep.seconds();
     let global_s = prep.global().map_or(0.0, |g| g.seconds);
     println!(
-        "timing: load {:.2} s, build {:.2} s (BLAS {:.2}, TLAS {:.3}), bakes {:.1} s (global grid {:.1}), upload {:.2} s, frame {:.4} s x {} (rank 0: trace {:.2}, shade {:.2}, {:.2} Mrays/s) over {:.1} M instanced triangles, write {:.2} s; total {:.1} s",
+        "timing: load {:.2} s, build {:.2} s (BLAS {:.2}, TLAS {:.3}), bakes {:.1} s (global grid {:.1}), upload {:.2} s, frame {:.4} s x {} (rank 0: trace {:.2}, shade {:.2}, {:.2} Mrays/s) over {:.1} M instanced triangles, write {:.2} s; total {:.1} s; rank 0 {}",
         load_s,
         build_s,
         prep.accel().blas_seconds,
@@ -214,7 +218,8 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
         timing.rays as f64 / timing.trace.max(1e-9) / 1e6,
         tris as f64 / 1e6,
         write_s,
-        t_all.elapsed().as_secs_f64()
+        t_all.elapsed().as_secs_f64(),
+        forestcl::budget::peak_line()
     );
     println!("wrote {}", wrote.join(", "));
     Ok(())

@@ -112,6 +112,33 @@ pub fn run(c: SceneCommand) -> anyhow::Result<()> {
             forestcl::budget::gb(g.cache_bytes as f64)
         );
     }
+    println!(
+        "bake plan (the base solutions the scene's [sun] and [animation] path reach; render bakes only its own sun's): {} of {} solves, {:.0} % left out",
+        s.solves,
+        s.solves_all,
+        100.0 * (1.0 - s.solves as f64 / s.solves_all.max(1) as f64)
+    );
+    for m in &s.models {
+        let p = &m.plan;
+        println!(
+            "  {}: {} of {} solves ({} band(s)), about {:.0} s of {:.0} s, {:.1} of {:.1} MB; kept {}",
+            m.name,
+            p.solves,
+            p.solves_all,
+            p.bands,
+            p.seconds,
+            p.seconds_all,
+            mb(p.bytes),
+            mb(p.bytes_all),
+            p.kept_list()
+        );
+        if !p.left_out.is_empty() {
+            println!("      left out: {}", p.left_out_list());
+        }
+    }
+    if s.global_grid {
+        println!("  global grid: every coarse problem bakes all its solutions (not limited by the suns yet)");
+    }
     println!("compression: {}", s.compression_reason);
     println!(
         "memory: largest single allocation {} of a {} budget (${})",

@@ -6,7 +6,7 @@
 
 use super::{Comm, TAG_UNIT};
 use crate::bake::jobs::{Job, JobRunner};
-use crate::bake::{assemble, solve_unit, SolveStat};
+use crate::bake::{solve_unit, SolveStat};
 use crate::error::{Error, Result};
 use crate::solve::{Backend, TimeStepping};
 
@@ -105,16 +105,10 @@ impl JobRunner for MpiRunner<'_> {
         let comm = self.comm;
         // No rank writes before every rank has planned, and all must plan the same jobs.
         comm.barrier();
+        // Each job's file and the solutions it solves.
         let mut mine: Vec<u8> = jobs
             .iter()
-            .flat_map(|j| {
-                j.path
-                    .to_string_lossy()
-                    .into_owned()
-                    .into_bytes()
-                    .into_iter()
-                    .chain([b'\n'])
-            })
+            .flat_map(|j| format!("{}:{:?}\n", j.path.display(), j.solutions).into_bytes())
             .collect();
         let own = mine.clone();
         comm.broadcast(0, &mut mine);
@@ -163,7 +157,7 @@ impl JobRunner for MpiRunner<'_> {
                     .into_iter()
                     .map(|x| x.expect("every unit arrived"))
                     .collect();
-                assemble(&job.input, &job.settings, job.quantity, r)?.save(&job.path)?;
+                job.complete(r)?;
             }
         } else {
             for m in outgoing {
@@ -196,6 +190,7 @@ mod tests {
             settings: BakeSettings::default(),
             quantity: Quantity::Scattered,
             path: "x".into(),
+            solutions: (0..19).collect(),
         };
         let jobs = vec![job(16), job(8), job(12)];
         let a = super::assign(&jobs, 3);

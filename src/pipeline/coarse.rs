@@ -44,6 +44,8 @@ pub fn build(
                 settings: s.clone(),
                 quantity: Quantity::Total,
                 path: p.clone(),
+                // Every coarse bake holds all its solutions (render/global.rs).
+                solutions: crate::bake::plan(s).solutions,
             });
         }
         found.push(f);

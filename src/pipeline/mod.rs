@@ -7,13 +7,15 @@
 //! - plain.rs: voxelising a model and planning its plain bake;
 //! - compressed.rs: compressed bakes in the cache;
 //! - models.rs: every model's bake under the memory budget;
-//! - coarse.rs: the global grid's coarse bakes.
+//! - coarse.rs: the global grid's coarse bakes;
+//! - reach.rs: which base solutions the command's suns reach (only those are baked).
 
 pub mod cache;
 pub mod coarse;
 pub mod compressed;
 pub mod models;
 pub mod plain;
+pub mod reach;
 
 use std::time::Instant;
 
@@ -25,6 +27,7 @@ use crate::global::{decide, GlobalGrid, GlobalReason};
 use crate::scene::Scene;
 pub use cache::Cache;
 pub use plain::{BakeData, CachedBake};
+pub use reach::Reach;
 
 /// Everything baked that a scene's frames read.
 pub struct SceneBakes {
@@ -79,10 +82,12 @@ pub fn needs_bakes(scene: &Scene) -> bool {
     scene.config.lighting.ambient > 0.0 || scene.config.lighting.indirect > 0.0
 }
 
-/// Finds or bakes (with `runner`) what the scene's frames need; `on_unit(label, done, total)`
-/// reports progress ("global grid" for the coarse solves, "compress NAME").
+/// Finds or bakes (with `runner`) what the scene's frames under the suns of `reach` need;
+/// `on_unit(label, done, total)` reports progress ("global grid" for the coarse solves,
+/// "compress NAME").
 pub fn scene_bakes(
     scene: &Scene,
+    reach: &Reach,
     cache: &Cache,
     runner: &mut dyn JobRunner,
     on_unit: &mut dyn FnMut(&str, usize, usize),
@@ -111,7 +116,12 @@ pub fn scene_bakes(
         .iter()
         .map(plain::model_input)
         .collect::<Result<_>>()?;
-    let m = models::model_bakes(scene, &inputs, cache, runner, on_unit)?;
+    let want: Vec<Vec<usize>> = reach
+        .per_model(scene)
+        .iter()
+        .map(|r| r.solutions())
+        .collect();
+    let m = models::model_bakes(scene, &inputs, &want, cache, runner, on_unit)?;
     let global = if global_decision.used {
         Some(coarse::build(scene, &inputs, cache, runner, on_unit)?)
     } else {

@@ -5,7 +5,7 @@
 
 use super::cache::Cache;
 use super::compressed::{compress_into, find, model_blocks};
-use super::plain::{plan_model, BakeData, CachedBake, ModelPlan};
+use super::plain::{holds, plan_model, BakeData, CachedBake, ModelPlan};
 use crate::bake::jobs::{Job, JobRunner};
 use crate::bake::BakeInput;
 use crate::compress::budget::choose;
@@ -22,10 +22,12 @@ pub struct ModelBakes {
 
 const MB: f64 = 1024.0 * 1024.0;
 
-/// Plans, bakes and runs the jobs of models `which`, returning their plain bakes.
+/// Plans, bakes and runs the jobs of models `which` for base solutions `want[k]`, returning
+/// their plain bakes.
 fn plain_bakes(
     scene: &Scene,
     inputs: &[BakeInput],
+    want: &[Vec<usize>],
     which: &[usize],
     cache: &Cache,
     runner: &mut dyn JobRunner,
@@ -34,7 +36,10 @@ fn plain_bakes(
     let ambient = scene.config.lighting.ambient > 0.0;
     let mut plans: Vec<(usize, ModelPlan)> = which
         .iter()
-        .map(|&k| (k, plan_model(&scene.models[k], &inputs[k], ambient, cache)))
+        .map(|&k| {
+            let m = &scene.models[k];
+            (k, plan_model(m, &inputs[k], ambient, cache, &want[k]))
+        })
         .collect();
     let jobs: Vec<Job> = plans.iter().filter_map(|(_, p)| p.job.clone()).collect();
     runner.run(&jobs, on_bake)?;
@@ -44,10 +49,12 @@ fn plain_bakes(
         .collect()
 }
 
-/// Every model's bake, on the models' voxelised `inputs`.
+/// Every model's bake, on the models' voxelised `inputs`, holding base solutions `want[k]`
+/// (pipeline::reach; a model that wants none gets no bake).
 pub fn model_bakes(
     scene: &Scene,
     inputs: &[BakeInput],
+    want: &[Vec<usize>],
     cache: &Cache,
     runner: &mut dyn JobRunner,
     on_bake: &mut dyn FnMut(&str, usize, usize),
@@ -81,11 +88,17 @@ pub fn model_bakes(
                     )
                 })
                 .flatten()
+                .filter(|(c, _)| holds(&c.header.solutions, &want[k]))
         })
         .collect();
-    let need: Vec<usize> = (0..n).filter(|&k| hits[k].is_none()).collect();
+    let baked: Vec<usize> = (0..n).filter(|&k| !want[k].is_empty()).collect();
+    let need: Vec<usize> = baked
+        .iter()
+        .copied()
+        .filter(|&k| hits[k].is_none())
+        .collect();
     let mut plain: Vec<Option<CachedBake>> = (0..n).map(|_| None).collect();
-    for (k, b) in plain_bakes(scene, inputs, &need, cache, runner, on_bake)? {
+    for (k, b) in plain_bakes(scene, inputs, want, &need, cache, runner, on_bake)? {
         plain[k] = Some(b);
     }
     let raw: Vec<usize> = (0..n)
@@ -123,10 +136,12 @@ pub fn model_bakes(
         Ok(bytes)
     })?;
     // Models with a cached compression that the budget does not need compressed.
-    let late: Vec<usize> = (0..n)
+    let late: Vec<usize> = baked
+        .iter()
+        .copied()
         .filter(|&k| !chosen[k] && plain[k].is_none())
         .collect();
-    for (k, b) in plain_bakes(scene, inputs, &late, cache, runner, on_bake)? {
+    for (k, b) in plain_bakes(scene, inputs, want, &late, cache, runner, on_bake)? {
         plain[k] = Some(b);
     }
     let bakes: Vec<Option<CachedBake>> = (0..n)

@@ -102,27 +102,55 @@ pub fn candidate_settings(m: &SceneModel, ambient: bool) -> [BakeSettings; 2] {
     [full, lean]
 }
 
-/// Plans model `m`'s bake on its voxelised `input`. Without ambient light (`ambient` false) a
-/// cached bake with B_0 still serves; a new one leaves B_0 out.
-pub fn plan_model(m: &SceneModel, input: &BakeInput, ambient: bool, cache: &Cache) -> ModelPlan {
+/// Whether `have` holds every base solution of `need`.
+pub fn holds(have: &[usize], need: &[usize]) -> bool {
+    need.iter().all(|j| have.contains(j))
+}
+
+/// Plans model `m`'s bake on its voxelised `input`, for base solutions `need` (its reach,
+/// pipeline::reach). A cached bake holding them all serves as it is (without ambient light,
+/// `ambient` false, one with B_0 too); one holding some gets a job for the rest, merged into
+/// it; else a new bake of `need`, without B_0 when there is no ambient light.
+pub fn plan_model(
+    m: &SceneModel,
+    input: &BakeInput,
+    ambient: bool,
+    cache: &Cache,
+    need: &[usize],
+) -> ModelPlan {
     let [full, lean] = candidate_settings(m, ambient);
+    let mut partial = None;
     for s in [&full, &lean] {
         let path = cache.plain(input, s);
         if let Ok(b) = Bake::load_expecting(&path, input, s) {
-            return ModelPlan {
-                path,
-                cached: Some(b),
-                job: None,
-            };
+            if holds(&b.header.solutions, need) {
+                return ModelPlan {
+                    path,
+                    cached: Some(b),
+                    job: None,
+                };
+            }
+            let missing: Vec<usize> = need
+                .iter()
+                .copied()
+                .filter(|j| !b.header.solutions.contains(j))
+                .collect();
+            // A partial bake grows only if its settings plan what is missing (B_0 needs
+            // `ambient`).
+            if partial.is_none() && holds(&crate::bake::plan(s).solutions, &missing) {
+                partial = Some((s.clone(), path, missing));
+            }
         }
     }
-    let path = cache.plain(input, &lean);
+    let (settings, path, solutions) =
+        partial.unwrap_or_else(|| (lean.clone(), cache.plain(input, &lean), need.to_vec()));
     let job = Job {
         label: m.name.clone(),
         input: input.clone(),
-        settings: lean,
+        settings,
         quantity: Quantity::Scattered,
         path: path.clone(),
+        solutions,
     };
     ModelPlan {
         path,

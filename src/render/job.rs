@@ -17,7 +17,7 @@ use crate::bake::jobs::{JobRunner, LocalRunner};
 use crate::decision::Decision;
 use crate::error::Result;
 use crate::global::{GlobalGrid, GlobalReason};
-use crate::pipeline::{scene_bakes, Cache, CachedBake, SceneBakes};
+use crate::pipeline::{scene_bakes, Cache, CachedBake, Reach, SceneBakes};
 use crate::scene::Scene;
 
 /// Unit vector toward the sun at compass azimuth `az` and elevation `el`, degrees.
@@ -78,9 +78,23 @@ pub fn prepare(
     )
 }
 
-/// [`prepare`] with the missing bakes run by `runner` (e.g. spread over MPI ranks).
+/// [`prepare`] with the missing bakes run by `runner` (e.g. spread over MPI ranks). Bakes
+/// every base solution ([`Reach::All`]), so any sun renders; `render` and `animate` bake only
+/// what their suns reach ([`prepare_for`]).
 pub fn prepare_with(
     scene: Scene,
+    cache: &Cache,
+    runner: &mut dyn JobRunner,
+    on_bake: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Prepared> {
+    prepare_for(scene, &Reach::All, cache, runner, on_bake)
+}
+
+/// [`prepare_with`] for the suns of `reach` only: base solutions no instance selects under
+/// them are not baked (a frame with another sun may then need a new bake).
+pub fn prepare_for(
+    scene: Scene,
+    reach: &Reach,
     cache: &Cache,
     runner: &mut dyn JobRunner,
     on_bake: &mut dyn FnMut(&str, usize, usize),
@@ -88,7 +102,7 @@ pub fn prepare_with(
     let t = Instant::now();
     let accel = build(&scene)?;
     let build_seconds = t.elapsed().as_secs_f64();
-    let baked = scene_bakes(&scene, cache, runner, on_bake)?;
+    let baked = scene_bakes(&scene, reach, cache, runner, on_bake)?;
     let t = Instant::now();
     let set = bake_set(
         &baked

@@ -158,6 +158,13 @@ pub fn bake_set(bakes: &[Option<&BakeData>]) -> Result<BakeSet> {
     Ok(set)
 }
 
+/// Direction `travel` (world frame) in the model frame of the instance whose world-to-object
+/// rows are `r` (rotation and scale; `select` normalises).
+pub fn model_travel(r: &[[f32; 4]; 3], travel: DVec3) -> DVec3 {
+    let row = |i: usize| DVec3::new(r[i][0] as f64, r[i][1] as f64, r[i][2] as f64);
+    DVec3::new(row(0).dot(travel), row(1).dot(travel), row(2).dot(travel))
+}
+
 /// Per instance (TLAS order): blend for photons travelling along `-to_sun`, in each instance's
 /// model frame (rotation undone), with the scene's lighting scales folded in.
 pub fn instance_lights(
@@ -187,18 +194,7 @@ pub fn instance_lights(
                 return Ok(l);
             }
             if sun_up && lighting.indirect > 0.0 {
-                let r = inst.world_to_object;
-                let d = DVec3::new(
-                    (r[0][0] as f64) * travel.x
-                        + (r[0][1] as f64) * travel.y
-                        + (r[0][2] as f64) * travel.z,
-                    (r[1][0] as f64) * travel.x
-                        + (r[1][1] as f64) * travel.y
-                        + (r[1][2] as f64) * travel.z,
-                    (r[2][0] as f64) * travel.x
-                        + (r[2][1] as f64) * travel.y
-                        + (r[2][2] as f64) * travel.z,
-                );
+                let d = model_travel(&inst.world_to_object, travel);
                 let b = select(d.to_array())?;
                 for k in 0..3 {
                     let j = b.indices[k];
@@ -208,6 +204,17 @@ pub fn instance_lights(
                         std::f64::consts::SQRT_2
                     };
                     l.slot[k] = slot(j);
+                    if l.slot[k] < 0 {
+                        // Never dropped silently: the bake was made for other suns.
+                        return Err(Error::invalid(
+                            "sun",
+                            format!("direction {travel:.3}"),
+                            &format!(
+                                "model {}'s bake lacks base solution B_{j}, which this sun selects: bake with this sun in the reach (pipeline::reach::Reach)",
+                                inst.model
+                            ),
+                        ));
+                    }
                     l.w[k] =
                         (b.weights[k] / speed * DENSITY_TO_IRRADIANCE * lighting.indirect) as f32;
                 }

@@ -4,6 +4,7 @@
 //! against the reference path tracer, against run time (`eval`). Each writes CSV with SVG plots
 //! beside it where a curve says more than a table.
 
+pub mod bake_plan;
 pub mod compression;
 pub mod convergence;
 pub mod eval;

@@ -3,7 +3,9 @@
 
 use serde::Serialize;
 
+use super::bake_plan::{bake_plan, BakePlan};
 use crate::bake::plan;
+use crate::pipeline::Reach;
 use crate::scene::obj::UpAxis;
 use crate::scene::Scene;
 use crate::voxels::voxelize::LatticeFrame;
@@ -24,6 +26,8 @@ pub struct ModelSummary {
     pub bake_bytes: u64,
     /// Device memory of one solve (19 directions, density, wood share, sampled density).
     pub solve_bytes: u64,
+    /// What baking it for everything the scene's suns reach costs, against a full bake.
+    pub plan: BakePlan,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -47,6 +51,9 @@ pub struct Summary {
     /// Whether the bakes will be compressed on the device, and why.
     pub compression: bool,
     pub compression_reason: String,
+    /// The bakes' solves over all models against a full bake's: the fraction left out.
+    pub solves: usize,
+    pub solves_all: usize,
     pub warnings: Vec<String>,
 }
 
@@ -59,6 +66,7 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
     let p = plan(&cfg.bake);
     let mut warnings = scene.warnings.clone();
     let mut models = Vec::new();
+    let reach = Reach::Scene.per_model(scene);
     for (k, m) in scene.models.iter().enumerate() {
         let def = &cfg.models[k];
         let frame = LatticeFrame::fit(m.bounds, m.bake.size, 1)?;
@@ -106,6 +114,7 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
             instances: count,
             bake_bytes,
             solve_bytes: d.solve_bytes() as u64,
+            plan: bake_plan(&m.bake, d, &reach[k]),
         });
     }
     let instanced_triangles = scene
@@ -170,6 +179,8 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
     let raw: u64 = models.iter().map(|m| m.bake_bytes).sum();
     let compression = crate::compress::budget::describe(raw as usize, &cfg.compression);
     Ok(Summary {
+        solves: models.iter().map(|m| m.plan.solves).sum(),
+        solves_all: models.iter().map(|m| m.plan.solves_all).sum(),
         compression: compression.used,
         compression_reason: compression.to_string(),
         global_grid: global.used,

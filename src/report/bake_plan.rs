@@ -1,0 +1,104 @@
+//! The bake plan `scene check` prints: per model, the base solutions the scene's suns reach
+//! (pipeline::reach) and those left out with the reason, and what baking them costs (solves,
+//! seconds, device and cache bytes) against baking every one.
+
+use serde::Serialize;
+
+use crate::bake::plan;
+use crate::config::BakeSettings;
+use crate::lattice::grid::Dims;
+use crate::pipeline::reach::{ModelReach, Why};
+
+/// Lattice updates per second of a model's solves on the development machine (2 cores, PoCL),
+/// fitted with [`SECONDS_PER_SOLVE`] to the default scene's bake (129 solves on lattices of
+/// 68K-230K nodes in 33 s; docs/solver.md). Small lattices run below the kernel's 128^3 rate.
+pub const UPDATES_PER_SECOND: f64 = 6e7;
+/// Steps to convergence from the bake's warm start, per node of the lattice's longest edge
+/// (65-70 steps on the default scene's 64-node edges).
+pub const STEPS_PER_EDGE: f64 = 1.1;
+/// Per solve: the uncollided march, upload, convergence checks and read-back.
+pub const SECONDS_PER_SOLVE: f64 = 0.1;
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Base {
+    pub solution: usize,
+    pub why: Why,
+}
+
+/// One model's plan and its cost, with the cost of a full bake beside it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BakePlan {
+    pub kept: Vec<Base>,
+    pub left_out: Vec<Base>,
+    pub bands: usize,
+    pub solves: usize,
+    pub solves_all: usize,
+    pub seconds: f64,
+    pub seconds_all: f64,
+    /// The bake's bytes on the device (uncompressed) and in the cache.
+    pub bytes: u64,
+    pub bytes_all: u64,
+}
+
+/// Predicted seconds of one solve on lattice `d`.
+pub fn seconds_per_solve(d: Dims) -> f64 {
+    let steps = STEPS_PER_EDGE * d.nx.max(d.ny).max(d.nz) as f64;
+    steps * d.nodes() as f64 / UPDATES_PER_SECOND + SECONDS_PER_SOLVE
+}
+
+/// The plan of a model with `settings` on lattice `d` for the base solutions `reach` keeps.
+pub fn bake_plan(settings: &BakeSettings, d: Dims, reach: &ModelReach) -> BakePlan {
+    let all = plan(settings);
+    let kept_plan = all.clone().only(&reach.solutions());
+    let base = |&(solution, why): &(usize, Why)| Base { solution, why };
+    // B_0 left out by `[bake] ambient = false` is not part of either plan.
+    let (solves, solves_all) = (kept_plan.units().len(), all.units().len());
+    let per = seconds_per_solve(d);
+    BakePlan {
+        kept: reach.kept.iter().map(base).collect(),
+        left_out: reach.left_out.iter().map(base).collect(),
+        bands: all.bands,
+        solves,
+        solves_all,
+        seconds: solves as f64 * per,
+        seconds_all: solves_all as f64 * per,
+        bytes: kept_plan.bytes(d.nodes()) as u64,
+        bytes_all: all.bytes(d.nodes()) as u64,
+    }
+}
+
+impl BakePlan {
+    /// "B_0 (ambient), B_7, B_12, B_16": the kept solutions.
+    pub fn kept_list(&self) -> String {
+        self.kept
+            .iter()
+            .map(|b| match b.why {
+                Why::Ambient => format!("B_{} (ambient)", b.solution),
+                _ => format!("B_{}", b.solution),
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// "15 not selected by any instance under the suns; B_0: no ambient light".
+    pub fn left_out_list(&self) -> String {
+        let count = |w: Why| self.left_out.iter().filter(|b| b.why == w).count();
+        let mut parts = Vec::new();
+        if count(Why::NotSelected) > 0 {
+            parts.push(format!(
+                "{} not selected by any instance under the scene's suns",
+                count(Why::NotSelected)
+            ));
+        }
+        if count(Why::NoSunlight) > 0 {
+            parts.push(format!(
+                "{} with no sunlight (lighting.indirect = 0 or every sun below the horizon)",
+                count(Why::NoSunlight)
+            ));
+        }
+        if count(Why::NoAmbient) > 0 {
+            parts.push("B_0: no ambient light".into());
+        }
+        parts.join("; ")
+    }
+}
