@@ -1,12 +1,16 @@
-//! Renderer benchmark on the paper's single-tree scene (procedural catalpa, ~300K triangles)
-//! at 512 x 512, 1 and 4 rays per pixel: seconds per frame (median of 5 after a warm-up), split
-//! into trace and shade, and Mrays/s (camera + shadow rays). Beside it, obvhs's own CPU
+//! Renderer benchmark, the paper's protocol: 512 x 512 at 1 and 4 rays per pixel, the mean over
+//! the 24 sun positions spanning 90 degrees about the zenith, for the single tree (procedural
+//! catalpa, ~300K triangles) and the >= 100 M instanced-triangle canopy
+//! (scenes/canopy100m.toml, with its global grid): seconds per frame split into trace and
+//! shade, Mrays/s (camera + shadow rays), and the canopy's rays per second against the single
+//! tree's. Beside it, obvhs's own CPU
 //! traversal of the same camera rays with its BVH2 and CWBVH (rayon, all cores), which decides
 //! the structure and shows what the OpenCL packet kernel reaches against native code. The
 //! paper's Catalpa took 0.072 s (1 ray/pixel) and 0.258 s (4) on one Tesla GPU.
 //!
 //! Run: `cargo bench --bench render`. Uses the bake cache (FORESTCL_CACHE or ~/.cache/forestcl)
-//! at lattice 64. Writes target/bench/render.csv.
+//! at lattice 64 (the canopy's first run bakes for a few minutes). Writes target/bench/render.csv
+//! and render.svg (seconds per frame along the sun path).
 
 mod common;
 
@@ -15,8 +19,10 @@ use std::time::{Duration, Instant};
 
 use common::{median, stream_triad};
 use forestcl::config::Config;
+use forestcl::pipeline::Reach;
+use forestcl::render::animation::sun_at;
 use forestcl::render::camera::{primary_rays, Tile};
-use forestcl::render::job::{prepare, tiles, FrameSpec};
+use forestcl::render::job::{prepare_for, tiles, FrameSpec, Prepared};
 use forestcl::scene::Scene;
 use obvhs::ray::{Ray, RayHit};
 use rayon::prelude::*;
@@ -130,55 +136,146 @@ impl Grid {
     }
 }
 
+/// The paper's protocol on one prepared scene: 512 x 512 at `spp`, one frame per sun of the
+/// 24 positions spanning 90 degrees about the zenith (after a warm-up frame); per sun the
+/// frame, trace and shade seconds and the rays traced (camera + shadow).
+fn protocol(prep: &mut Prepared, spp: u32) -> Vec<(f64, f64, f64, u64)> {
+    let list = tiles(512, 512, 128);
+    let spec = |(az, el): (f64, f64)| FrameSpec {
+        width: 512,
+        height: 512,
+        spp,
+        seed: 1,
+        sun_azimuth: az,
+        sun_elevation: el,
+    };
+    prep.render(&spec(suns()[0]), &list, |_| {}).unwrap(); // warm-up: kernel compiles
+    suns()
+        .into_iter()
+        .map(|sun| {
+            let t = Instant::now();
+            let (_, tm) = prep.render(&spec(sun), &list, |_| {}).unwrap();
+            (t.elapsed().as_secs_f64(), tm.trace, tm.shade, tm.rays)
+        })
+        .collect()
+}
+
+/// The 24 sun positions (azimuth, elevation) of the paper's benchmark.
+fn suns() -> Vec<(f64, f64)> {
+    let a = forestcl::config::AnimationDef::default();
+    (1..=24).map(|n| sun_at(&a, n)).collect()
+}
+
+/// Prepares `scene` with bakes for the 24 suns (lattice 64, the shared bake cache).
+fn prepared(scene: Scene) -> Prepared {
+    let cache = forestcl::pipeline::Cache::locate(None);
+    let mut on = |m: &str, d: usize, t: usize| {
+        if d == t {
+            eprintln!("  baked {m}: {t} units");
+        }
+    };
+    prepare_for(
+        scene,
+        &Reach::Suns(suns()),
+        &cache,
+        &mut forestcl::bake::jobs::LocalRunner::default(),
+        &mut on,
+    )
+    .unwrap()
+}
+
 fn main() {
-    let scene = Scene::from_config(
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let single = Scene::from_config(
         Config::parse(SCENE, Path::new("bench.toml")).unwrap(),
         "bench",
         Path::new("."),
     )
     .unwrap();
-    let mut prep = prepare(
-        scene,
-        &forestcl::pipeline::Cache::locate(None).dir,
-        |_, _, _| {},
-    )
-    .unwrap();
-    let tris = prep.scene().models[0].geometry.mesh.triangles.len();
+    let mut canopy = Scene::load(&root.join("scenes/canopy100m.toml")).unwrap();
+    canopy.config.lighting.global = Some(true);
     println!(
-        "single catalpa: {tris} triangles; device {}; machine: triad {:.1} GB/s, 2 cores (FP32 peak ~220 GFLOP/s with the 256-bit vectors PoCL emits, docs/platform.md)",
+        "device {}; machine: triad {:.1} GB/s, 2 cores (FP32 peak ~220 GFLOP/s with the 256-bit vectors PoCL emits, docs/platform.md)",
         forestcl::kernels::runtime().unwrap().info.name,
         stream_triad()
     );
     let mut csv = String::from("what,config,value,unit\n");
-    for spp in [1u32, 4] {
-        let spec = FrameSpec {
-            width: 512,
-            height: 512,
-            spp,
-            seed: 1,
-            sun_azimuth: 150.0,
-            sun_elevation: 50.0,
-        };
-        let list = tiles(512, 512, 128);
-        prep.render(&spec, &list, |_| {}).unwrap(); // warm-up: kernel compiles
-        let (mut frame, mut trace, mut shade, mut rays) = (Vec::new(), Vec::new(), Vec::new(), 0);
-        for _ in 0..5 {
-            let t = Instant::now();
-            let (_, tm) = prep.render(&spec, &list, |_| {}).unwrap();
-            frame.push(t.elapsed().as_secs_f64());
-            trace.push(tm.trace);
-            shade.push(tm.shade);
-            rays = tm.rays;
+    let mut series = Vec::new();
+    let mut rate = [[0.0f64; 2]; 2];
+    let mut prep = prepared(single);
+    let mut runs: Vec<(String, Prepared)> = Vec::new();
+    let tris = prep.instanced_triangles();
+    println!("single catalpa: {tris} triangles");
+    runs.push(("single".into(), prep));
+    prep = prepared(canopy);
+    println!(
+        "canopy (scenes/canopy100m.toml): {} instances, {:.1} M instanced triangles, global grid on",
+        prep.scene().instances.len(),
+        prep.instanced_triangles() as f64 / 1e6
+    );
+    runs.push(("canopy".into(), prep));
+    println!("512 x 512, mean over the 24 suns of the paper's path (frame, trace, shade seconds; Mrays/s of camera + shadow rays over trace time):");
+    for (k, (name, prep)) in runs.iter_mut().enumerate() {
+        for (s, spp) in [1u32, 4].into_iter().enumerate() {
+            let r = protocol(prep, spp);
+            let n = r.len() as f64;
+            let mean = |f: fn(&(f64, f64, f64, u64)) -> f64| r.iter().map(f).sum::<f64>() / n;
+            let (f, tr, sh) = (mean(|x| x.0), mean(|x| x.1), mean(|x| x.2));
+            let rays: u64 = r.iter().map(|x| x.3).sum();
+            let trace_total: f64 = r.iter().map(|x| x.1).sum();
+            rate[k][s] = rays as f64 / trace_total / 1e6;
+            let (lo, hi) = r
+                .iter()
+                .fold((f64::MAX, 0.0f64), |(a, b), x| (a.min(x.0), b.max(x.0)));
+            let paper = match (k, spp) {
+                (0, 1) => "0.072",
+                (0, _) => "0.258",
+                (_, 1) => "0.259",
+                _ => "-",
+            };
+            println!(
+                "  {name:>6} {spp} spp: frame {f:.3} s (min {lo:.3}, max {hi:.3}; trace {tr:.3}, shade {sh:.3}); {:.2} Mrays/s; paper (Tesla) {paper} s",
+                rate[k][s]
+            );
+            csv += &format!(
+                "frame,{name} {spp} spp,{f:.4},s\ntrace,{name} {spp} spp,{tr:.4},s\nshade,{name} {spp} spp,{sh:.4},s\nmrays,{name} {spp} spp,{:.3},Mrays/s\n",
+                rate[k][s]
+            );
+            series.push((
+                format!("{name} {spp} spp (s)"),
+                r.iter()
+                    .enumerate()
+                    .map(|(i, x)| ((i + 1) as f64, x.0))
+                    .collect::<Vec<_>>(),
+            ));
         }
-        let (f, tr, sh) = (median(frame), median(trace), median(shade));
-        println!(
-            "  {spp} spp: frame {f:.3} s (trace {tr:.3}, shade {sh:.3}); {:.2} Mrays/s ({} rays: camera + shadow); paper (Tesla) {} s",
-            rays as f64 / tr / 1e6,
-            rays,
-            if spp == 1 { "0.072" } else { "0.258" }
-        );
-        csv += &format!("frame,{spp} spp,{f:.4},s\ntrace,{spp} spp,{tr:.4},s\nshade,{spp} spp,{sh:.4},s\nmrays,{spp} spp,{:.3},Mrays/s\n", rays as f64 / tr / 1e6);
     }
+    for (s, spp) in [1, 4].into_iter().enumerate() {
+        let ratio = rate[1][s] / rate[0][s];
+        println!("  canopy / single tree rays per second at {spp} spp: {ratio:.2} (target >= 0.5)");
+        csv += &format!("ratio,canopy/single Mrays {spp} spp,{ratio:.3},1\n");
+    }
+    let colours = ["#2166ac", "#67a9cf", "#b2182b", "#ef8a62"];
+    let plot: Vec<forestcl::io::svg::Series> = series
+        .iter()
+        .zip(colours)
+        .map(|((label, points), colour)| forestcl::io::svg::Series {
+            label,
+            colour,
+            points: points.clone(),
+            dots: false,
+        })
+        .collect();
+    let svg = forestcl::io::svg::log_plot(
+        "seconds per 512 x 512 frame along the paper's 24-sun path",
+        "sun position",
+        "seconds",
+        &plot,
+    );
+    let dir = root.join("target/bench");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("render.svg"), svg).unwrap();
+    let prep = runs.swap_remove(0).1;
     // obvhs native traversal of the same camera rays (1 spp), BVH2 and CWBVH.
     let (batch, _) = primary_rays(prep.camera(), Tile::whole(512, 512), 512, 512, 1, 1);
     let rays: Vec<Ray> = (0..batch.n)
@@ -275,7 +372,5 @@ fn main() {
         n / b2 / 1e6,
         n / cwt / 1e6
     );
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
-    std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("render.csv"), csv).unwrap();
 }

@@ -207,6 +207,14 @@ fn render_command_writes_exr_layers_and_png() {
         text.contains("Mrays/s") && text.contains("trace") && text.contains("shade"),
         "{text}"
     );
+    // The summary ends with the peak resident memory, in MB (a render holds at least its
+    // program and bakes).
+    let peak = text
+        .split("peak resident ")
+        .nth(1)
+        .and_then(|t| t.split(" MB").next())
+        .and_then(|v| v.trim().parse::<f64>().ok());
+    assert!(peak.is_some_and(|mb| mb > 10.0), "{text}");
     let exr = dir.path().join("img/f.exr");
     let meta = exr::meta::MetaData::read_from_file(&exr, false).unwrap();
     let h = &meta.headers[0];
