@@ -8,7 +8,8 @@
 //! the structure and shows what the OpenCL packet kernel reaches against native code. The
 //! paper's Catalpa took 0.072 s (1 ray/pixel) and 0.258 s (4) on one Tesla GPU.
 //!
-//! Run: `cargo bench --bench render`. Uses the bake cache (FORESTCL_CACHE or ~/.cache/forestcl)
+//! Run: `cargo bench --bench render` (FORESTCL_BENCH_QUICK=1: traversal counts and 1 spp only,
+//! written to render-quick.csv, for trying a change). Uses the bake cache (FORESTCL_CACHE or ~/.cache/forestcl)
 //! at lattice 64 (the canopy's first run bakes for a few minutes). Writes target/bench/render.csv
 //! and render.svg (seconds per frame along the sun path).
 
@@ -160,6 +161,156 @@ fn protocol(prep: &mut Prepared, spp: u32) -> Vec<(f64, f64, f64, u64)> {
         .collect()
 }
 
+/// The counting build's traversal statistics of one frame (1 spp, the middle of the sun path):
+/// per packet of 8 rays, TLAS and BLAS nodes visited, instance boxes tested and entered,
+/// triangles tested (each an 8-wide test), and the share of lanes active where a node is
+/// visited, for the camera rays and their shadow rays. Printed and added to the CSV.
+fn traversal_counts(name: &str, prep: &mut Prepared, csv: &mut String) {
+    let (az, el) = suns()[11];
+    let f = FrameSpec {
+        width: 512,
+        height: 512,
+        spp: 1,
+        seed: 1,
+        sun_azimuth: az,
+        sun_elevation: el,
+    };
+    let (camera, shadow) = prep.count(&f).unwrap();
+    for (kind, c) in [("camera", camera), ("shadow", shadow)] {
+        println!("  {name:>6} {kind}: {}", c.summary());
+        let row = [
+            ("tlas nodes", c.per_packet("RT_C_TLAS_NODES"), "per packet"),
+            ("tlas lanes", c.lane_share("TLAS"), "share"),
+            (
+                "instance tests",
+                c.per_packet("RT_C_INST_TESTS"),
+                "per packet",
+            ),
+            (
+                "instances entered",
+                c.per_packet("RT_C_INST_ENTERED"),
+                "per packet",
+            ),
+            ("blas nodes", c.per_packet("RT_C_BLAS_NODES"), "per packet"),
+            ("blas lanes", c.lane_share("BLAS"), "share"),
+            ("triangle tests", c.per_packet("RT_C_TRIS"), "per packet"),
+        ];
+        for (what, v, unit) in row {
+            *csv += &format!("count {what},{name} {kind},{v:.4},{unit}\n");
+        }
+    }
+}
+
+/// The trace kernels alone on one frame's rays (1 spp, sun 12 of 24), median of 7 runs each,
+/// beside obvhs's native two-level CPU traversal of the same rays with rayon
+/// (accel::reference: obvhs's BVH2 traversal of the same TLAS and BLASes, same alpha test):
+/// closest hits of the camera rays, then any hits toward the sun from those hits (host-built
+/// shadow rays; a miss's lane is left inactive). Steadier than frame times for comparing
+/// kernel changes; the kernel's hits are checked to agree with obvhs's.
+struct TraceRow {
+    kernel: [f64; 2],
+    obvhs: [f64; 2],
+    rays: [usize; 2],
+}
+
+fn trace_comparison(prep: &Prepared) -> TraceRow {
+    use forestcl::accel::reference::{self, GROUND, MISS};
+    let a = prep.accel();
+    let tracer = forestcl::render::tracer::Tracer::new(a).unwrap();
+    let (cam, _) = primary_rays(prep.camera(), Tile::whole(512, 512), 512, 512, 1, 1);
+    let hits = tracer.closest(&cam).unwrap();
+    let (az, el) = suns()[11];
+    let sun: glam::Vec3A = forestcl::render::job::sun_direction(az, el)
+        .as_vec3()
+        .into();
+    let mut shadow = forestcl::render::tracer::RayBatch::new(cam.n);
+    let mut live = Vec::new();
+    for i in 0..cam.n {
+        let (o, d, _) = cam.get(i);
+        let t = hits.t[i];
+        if hits.inst[i] != MISS && t < 1e29 {
+            shadow.set(i, o + d * (t * (1.0 - 1e-4)), sun, 1e4);
+            live.push(i);
+        }
+    }
+    fn time(f: impl Fn()) -> f64 {
+        f();
+        median(
+            (0..7)
+                .map(|_| {
+                    let t = Instant::now();
+                    f();
+                    t.elapsed().as_secs_f64()
+                })
+                .collect(),
+        )
+    }
+    let kc = time(|| {
+        std::hint::black_box(tracer.closest(&cam).unwrap());
+    });
+    let ks = time(|| {
+        std::hint::black_box(tracer.occluded(&shadow).unwrap());
+    });
+    let camera: Vec<usize> = (0..512 * 512).collect();
+    let oc = time(|| {
+        let n = camera
+            .par_iter()
+            .filter(|&&i| {
+                let (o, d, t) = cam.get(i);
+                reference::closest(a, o, d, t).instance != MISS
+            })
+            .count();
+        std::hint::black_box(n);
+    });
+    let os = time(|| {
+        let n = live
+            .par_iter()
+            .filter(|&&i| {
+                let (o, d, t) = shadow.get(i);
+                reference::occluded(a, o, d, t)
+            })
+            .count();
+        std::hint::black_box(n);
+    });
+    // Agreement: same instance (or ground / miss) and t within 1e-4; same occlusion.
+    let same = camera
+        .par_iter()
+        .filter(|&&i| {
+            let (o, d, t) = cam.get(i);
+            let r = reference::closest(a, o, d, t);
+            let k = match hits.inst[i] {
+                GROUND => GROUND,
+                MISS => MISS,
+                k => a.instances[k as usize].id,
+            };
+            k == r.instance && (k == MISS || (hits.t[i] - r.t).abs() <= 1e-4 * r.t.max(1.0))
+        })
+        .count();
+    let occ = tracer.occluded(&shadow).unwrap();
+    let same_occ = live
+        .par_iter()
+        .filter(|&&i| {
+            let (o, d, t) = shadow.get(i);
+            reference::occluded(a, o, d, t) == occ[i]
+        })
+        .count();
+    for (what, n, of) in [
+        ("camera", same, camera.len()),
+        ("shadow", same_occ, live.len()),
+    ] {
+        assert!(
+            n * 1000 >= of * 998,
+            "{what} rays: the kernel and obvhs disagree on {} of {of}",
+            of - n
+        );
+    }
+    TraceRow {
+        kernel: [kc, ks],
+        obvhs: [oc, os],
+        rays: [camera.len(), live.len()],
+    }
+}
+
 /// The 24 sun positions (azimuth, elevation) of the paper's benchmark.
 fn suns() -> Vec<(f64, f64)> {
     let a = forestcl::config::AnimationDef::default();
@@ -200,6 +351,8 @@ fn main() {
         stream_triad()
     );
     let mut csv = String::from("what,config,value,unit\n");
+    // FORESTCL_BENCH_QUICK: counts and 1 spp only, no CPU comparison (for trying changes).
+    let quick = std::env::var_os("FORESTCL_BENCH_QUICK").is_some();
     let mut series = Vec::new();
     let mut rate = [[0.0f64; 2]; 2];
     let mut prep = prepared(single);
@@ -214,9 +367,41 @@ fn main() {
         prep.instanced_triangles() as f64 / 1e6
     );
     runs.push(("canopy".into(), prep));
+    println!("traversal counts (counting kernel, 512 x 512, 1 spp, sun 12 of 24):");
+    for (name, prep) in runs.iter_mut() {
+        traversal_counts(name, prep, &mut csv);
+    }
+    println!("trace alone, the same rays (1 spp, sun 12; median of 7): the OpenCL packet kernel (with ray upload and hit read-back) against obvhs's two-level CPU traversal (rayon, all cores); hits agree:");
+    let mut speedup = Vec::new();
+    for (name, prep) in runs.iter() {
+        let r = trace_comparison(prep);
+        for (k, kind) in ["camera", "shadow"].into_iter().enumerate() {
+            let m = |s: f64| r.rays[k] as f64 / s / 1e6;
+            let x = r.obvhs[k] / r.kernel[k];
+            println!(
+                "  {name:>6} {kind}: kernel {:.4} s ({:.2} Mrays/s), obvhs {:.4} s ({:.2} Mrays/s): kernel {x:.2}x",
+                r.kernel[k],
+                m(r.kernel[k]),
+                r.obvhs[k],
+                m(r.obvhs[k])
+            );
+            csv += &format!(
+                "kernel trace,{name} {kind},{:.5},s\nobvhs two-level trace,{name} {kind},{:.5},s\nkernel/obvhs speed,{name} {kind},{x:.3},1\n",
+                r.kernel[k], r.obvhs[k]
+            );
+        }
+        let both = (r.obvhs[0] + r.obvhs[1]) / (r.kernel[0] + r.kernel[1]);
+        println!("  {name:>6} camera + shadow: kernel {both:.2}x obvhs (target >= 1.5 for the single tree)");
+        csv += &format!("kernel/obvhs speed,{name} camera+shadow,{both:.3},1\n");
+        speedup.push(both);
+    }
     println!("512 x 512, mean over the 24 suns of the paper's path (frame, trace, shade seconds; Mrays/s of camera + shadow rays over trace time):");
     for (k, (name, prep)) in runs.iter_mut().enumerate() {
-        for (s, spp) in [1u32, 4].into_iter().enumerate() {
+        for (s, spp) in [1u32, 4]
+            .into_iter()
+            .enumerate()
+            .take(if quick { 1 } else { 2 })
+        {
             let r = protocol(prep, spp);
             let n = r.len() as f64;
             let mean = |f: fn(&(f64, f64, f64, u64)) -> f64| r.iter().map(f).sum::<f64>() / n;
@@ -250,10 +435,20 @@ fn main() {
             ));
         }
     }
-    for (s, spp) in [1, 4].into_iter().enumerate() {
+    for (s, spp) in [1, 4]
+        .into_iter()
+        .enumerate()
+        .take(if quick { 1 } else { 2 })
+    {
         let ratio = rate[1][s] / rate[0][s];
         println!("  canopy / single tree rays per second at {spp} spp: {ratio:.2} (target >= 0.5)");
         csv += &format!("ratio,canopy/single Mrays {spp} spp,{ratio:.3},1\n");
+    }
+    let dir = root.join("target/bench");
+    std::fs::create_dir_all(&dir).unwrap();
+    if quick {
+        std::fs::write(dir.join("render-quick.csv"), csv).unwrap();
+        return;
     }
     let colours = ["#2166ac", "#67a9cf", "#b2182b", "#ef8a62"];
     let plot: Vec<forestcl::io::svg::Series> = series
@@ -272,8 +467,6 @@ fn main() {
         "seconds",
         &plot,
     );
-    let dir = root.join("target/bench");
-    std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("render.svg"), svg).unwrap();
     let prep = runs.swap_remove(0).1;
     // obvhs native traversal of the same camera rays (1 spp), BVH2 and CWBVH.

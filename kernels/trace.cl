@@ -9,6 +9,14 @@
  * [1 n + i] = triangle (flat BVH order). Barycentrics: p = v0 + u e1 + v e2. */
 
 /* RT_STACK (generated): the host refuses BVHs deeper than the stack holds. */
+/* Traversal counters of the counting kernel (rt_trace_count): `cnt` is a private array of
+ * RT_NCOUNT (RT_C_* indices, generated from accel::layout::TRACE_COUNTERS), or 0 in the
+ * rendering kernels, where the counting folds away when inlined. */
+#define RT_COUNT(k, v) do { if (cnt) cnt[k] += (v); } while (0)
+inline uint rt_lanes(int8 m) {
+    const int8 one = m & (int8)(1);
+    return (uint)(one.s0 + one.s1 + one.s2 + one.s3 + one.s4 + one.s5 + one.s6 + one.s7);
+}
 #define RT_MIN(a, b) ((a) < (b) ? (a) : (b))
 #define RT_MAX(a, b) ((a) > (b) ? (a) : (b))
 
@@ -79,7 +87,7 @@ inline int8 rt_alpha(int8 m, float8 u, float8 v, global const RtTriAttr *attr, g
  * lanes in `h->inst` and stops when every active lane is occluded (anyhit). */
 inline void rt_blas(global const RtNode *nodes, global const RtTri *tris, global const RtTriAttr *attrs,
                     global const RtMaterial *mats, global const uint *texels, const RtRays8 *r, uint root,
-                    int inst, int8 active, RtHits8 *h, int anyhit) {
+                    int inst, int8 active, RtHits8 *h, int anyhit, uint *cnt) {
     uint stack[RT_STACK];
     int sp = 0;
     uint node = root;
@@ -89,6 +97,8 @@ inline void rt_blas(global const RtNode *nodes, global const RtTri *tris, global
             float8 t0, t1;
             const int8 m0 = rt_box(nodes + n->first_index, r, h->t, active, &t0);
             const int8 m1 = rt_box(nodes + n->first_index + 1, r, h->t, active, &t1);
+            RT_COUNT(RT_C_BLAS_NODES, 1);
+            RT_COUNT(RT_C_BLAS_LANES, rt_lanes(m0 | m1));
             const int a0 = any(m0), a1 = any(m1);
             if (a0 && a1) {
                 const int near1 = rt_key(t1, m1) < rt_key(t0, m0);
@@ -100,6 +110,7 @@ inline void rt_blas(global const RtNode *nodes, global const RtTri *tris, global
                 continue;
             }
         } else {
+            RT_COUNT(RT_C_TRIS, n->prim_count);
             for (uint k = n->first_index; k < n->first_index + n->prim_count; k++) {
                 global const RtTri *tri = tris + k;
                 const float4 e1 = tri->e1, e2 = tri->e2, v0 = tri->v0;
@@ -139,7 +150,7 @@ inline void rt_blas(global const RtNode *nodes, global const RtTri *tris, global
 inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global const RtNode *nodes,
                          global const RtTri *tris, global const RtTriAttr *attrs, global const RtMaterial *mats,
                          global const uint *texels, global const RtInstance *insts, constant RtScene *sc,
-                         int anyhit) {
+                         int anyhit, uint *cnt) {
     const float8 ox = vload8(0, rays + 0 * n + ray0), oy = vload8(0, rays + 1 * n + ray0);
     const float8 oz = vload8(0, rays + 2 * n + ray0), dx = vload8(0, rays + 3 * n + ray0);
     const float8 dy = vload8(0, rays + 4 * n + ray0), dz = vload8(0, rays + 5 * n + ray0);
@@ -150,6 +161,7 @@ inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global con
     h.u = h.v = (float8)(0.0f);
     h.inst = h.prim = (int8)((int)RT_MISS);
     int8 active = tmax > 0.0f;
+    RT_COUNT(RT_C_RAYS, rt_lanes(active));
     uint stack[RT_STACK];
     int sp = 0;
     uint node = sc->tlas_root;
@@ -161,6 +173,8 @@ inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global con
                 float8 t0, t1;
                 const int8 m0 = rt_box(nodes + nd->first_index, &w, h.t, active, &t0);
                 const int8 m1 = rt_box(nodes + nd->first_index + 1, &w, h.t, active, &t1);
+                RT_COUNT(RT_C_TLAS_NODES, 1);
+                RT_COUNT(RT_C_TLAS_LANES, rt_lanes(m0 | m1));
                 const int a0 = any(m0), a1 = any(m1);
                 if (a0 && a1) {
                     const int near1 = rt_key(t1, m1) < rt_key(t0, m0);
@@ -181,8 +195,10 @@ inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global con
                                               c.x * ox + c.y * oy + c.z * oz + c.w, a.x * dx + a.y * dy + a.z * dz,
                                               b.x * dx + b.y * dy + b.z * dz, c.x * dx + c.y * dy + c.z * dz);
                     const int8 in_box = rt_box(nodes + in->node_offset, &o, h.t, active, &tb);
+                    RT_COUNT(RT_C_INST_TESTS, 1);
                     if (!any(in_box)) continue;
-                    rt_blas(nodes, tris, attrs, mats, texels, &o, in->node_offset, (int)k, in_box, &h, anyhit);
+                    RT_COUNT(RT_C_INST_ENTERED, 1);
+                    rt_blas(nodes, tris, attrs, mats, texels, &o, in->node_offset, (int)k, in_box, &h, anyhit, cnt);
                     if (anyhit) {
                         active &= h.inst == (int8)((int)RT_MISS);
                         if (!any(active)) break;
@@ -212,7 +228,7 @@ inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global con
 /* Closest hits of rays [8 g, 8 g + 8) for work-item g. */
 kernel void rt_closest(RT_TRACE_ARGS, global float *restrict hit_f, global uint *restrict hit_u) {
     const uint ray0 = get_global_id(0) * 8;
-    const RtHits8 h = rt_trace8(rays, n, ray0, nodes, tris, attrs, mats, texels, insts, sc, 0);
+    const RtHits8 h = rt_trace8(rays, n, ray0, nodes, tris, attrs, mats, texels, insts, sc, 0, 0);
     vstore8(h.t, 0, hit_f + 0 * n + ray0);
     vstore8(h.u, 0, hit_f + 1 * n + ray0);
     vstore8(h.v, 0, hit_f + 2 * n + ray0);
@@ -223,6 +239,16 @@ kernel void rt_closest(RT_TRACE_ARGS, global float *restrict hit_f, global uint 
 /* Any hit (shadow rays): occluded[i] = 1 if something lies within (0, tmax]. */
 kernel void rt_occluded(RT_TRACE_ARGS, global uint *restrict occluded) {
     const uint ray0 = get_global_id(0) * 8;
-    const RtHits8 h = rt_trace8(rays, n, ray0, nodes, tris, attrs, mats, texels, insts, sc, 1);
+    const RtHits8 h = rt_trace8(rays, n, ray0, nodes, tris, attrs, mats, texels, insts, sc, 1, 0);
     vstore8(as_uint8(h.inst != (int8)((int)RT_MISS)) & 1u, 0, occluded + ray0);
+}
+
+/* The counting build of both: closest (anyhit = 0) or any hits of the same rays, each work-item
+ * writing its RT_NCOUNT counters to counts[g * RT_NCOUNT + k] (the benchmark's measurements). */
+kernel void rt_trace_count(RT_TRACE_ARGS, const uint anyhit, global uint *restrict counts) {
+    const uint g = get_global_id(0);
+    uint cnt[RT_NCOUNT];
+    for (int k = 0; k < RT_NCOUNT; k++) cnt[k] = 0;
+    rt_trace8(rays, n, g * 8, nodes, tris, attrs, mats, texels, insts, sc, anyhit, cnt);
+    for (int k = 0; k < RT_NCOUNT; k++) counts[g * RT_NCOUNT + k] = cnt[k];
 }

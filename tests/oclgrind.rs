@@ -214,7 +214,7 @@ fn render_kernels_pass_oclgrind() {
     all_pass(
         dir.path(),
         &[
-            "render s.toml -o og.exr --no-preview",
+            "render s.toml -o og.exr --no-preview --trace-stats",
             "render s.toml -o og.exr --no-preview --compress on",
             "render s.toml -o og.exr --no-preview --sun 0,-10",
             "reference s.toml --spp 2 --size 8x6 --max-depth 3 -o r.exr",

@@ -198,6 +198,7 @@ fn render_command_writes_exr_layers_and_png() {
             "depth,normal,indirect",
             "--cache",
             "c",
+            "--trace-stats",
         ],
         dir.path(),
     );
@@ -207,6 +208,26 @@ fn render_command_writes_exr_layers_and_png() {
         text.contains("Mrays/s") && text.contains("trace") && text.contains("shade"),
         "{text}"
     );
+    // --trace-stats: the counting kernel's line per ray set; one instance, so every packet
+    // tests at most one instance box, and the camera rays that see the plant visit its BLAS.
+    for kind in ["camera", "shadow"] {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(&format!("trace stats: {kind} rays: ")))
+            .unwrap_or_else(|| panic!("no {kind} stats in {text}"));
+        let num = |after: &str| -> f64 {
+            let (head, _) = line.split_once(after).expect(after);
+            head.split_whitespace().last().unwrap().parse().unwrap()
+        };
+        assert!(num(" instance boxes") <= 1.0, "{line}");
+        assert!(num(" entered") <= num(" instance boxes"), "{line}");
+        if kind == "camera" {
+            assert!(
+                num(" BLAS nodes") > 1.0 && num(" triangle tests") > 0.0,
+                "{line}"
+            );
+        }
+    }
     // The summary ends with the peak resident memory, in MB (a render holds at least its
     // program and bakes).
     let peak = text

@@ -196,3 +196,76 @@ fn shared_alpha_cut_models_trace_like_obvhs() {
     }
     agree("kernel vs obvhs on shared models", &got, &cpu);
 }
+
+/// The counting kernel (benchmarks' traversal statistics): counts are consistent, a packet of
+/// eight copies of one ray visits exactly what that ray alone visits with eight times the
+/// lanes, and a ray leaving the scene enters nothing.
+#[test]
+fn counting_kernel_counts_what_it_traverses() {
+    let s = scene(FOREST, Path::new("."));
+    let a = build(&s).unwrap();
+    let tr = Tracer::new(&a).unwrap();
+    let b = rays(&s, 2000, 5);
+    let c = tr.count(&b, false).unwrap();
+    assert_eq!(c.get("RT_C_RAYS"), 2000, "padding lanes are not rays");
+    assert_eq!(c.packets, 250);
+    assert!(c.get("RT_C_INST_ENTERED") <= c.get("RT_C_INST_TESTS"));
+    assert!(c.get("RT_C_INST_ENTERED") > 0 && c.get("RT_C_TRIS") > 0);
+    for (lanes, nodes) in [
+        ("RT_C_TLAS_LANES", "RT_C_TLAS_NODES"),
+        ("RT_C_BLAS_LANES", "RT_C_BLAS_NODES"),
+    ] {
+        assert!(
+            c.get(lanes) <= 8 * c.get(nodes),
+            "{lanes} above 8 per visit"
+        );
+        assert!(c.get(nodes) > 0);
+    }
+    // Packets of eight copies against packets with only lane 0 active.
+    let m = 200;
+    let (mut copies, mut alone) = (RayBatch::new(8 * m), RayBatch::new(8 * m));
+    for p in 0..m {
+        let (o, d, t) = b.get(p);
+        for l in 0..8 {
+            copies.set(8 * p + l, o, d, t);
+            alone.set(8 * p + l, o, d, if l == 0 { t } else { 0.0 });
+        }
+    }
+    let (cc, ca) = (
+        tr.count(&copies, false).unwrap(),
+        tr.count(&alone, false).unwrap(),
+    );
+    assert_eq!(ca.get("RT_C_RAYS"), m as u64);
+    for k in [
+        "RT_C_TLAS_NODES",
+        "RT_C_INST_TESTS",
+        "RT_C_INST_ENTERED",
+        "RT_C_BLAS_NODES",
+        "RT_C_TRIS",
+    ] {
+        assert_eq!(
+            cc.get(k),
+            ca.get(k),
+            "{k}: copies visit what one ray visits"
+        );
+    }
+    for k in ["RT_C_TLAS_LANES", "RT_C_BLAS_LANES", "RT_C_RAYS"] {
+        assert_eq!(cc.get(k), 8 * ca.get(k), "{k}: eight lanes each");
+    }
+    // Up and away from above the scene: at most the root, nothing entered (either mode).
+    let (_, hi) = s.bounds();
+    let mut up = RayBatch::new(8);
+    for l in 0..8 {
+        let o = hi.as_vec3() + glam::Vec3::new(l as f32, 0.0, 1.0);
+        up.set(l, o.into(), Vec3A::Z, 1e4);
+    }
+    for anyhit in [false, true] {
+        let cu = tr.count(&up, anyhit).unwrap();
+        assert!(cu.get("RT_C_TLAS_NODES") <= 1, "{cu:?}");
+        assert_eq!(
+            cu.get("RT_C_INST_ENTERED") + cu.get("RT_C_TRIS"),
+            0,
+            "{cu:?}"
+        );
+    }
+}

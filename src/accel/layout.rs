@@ -96,12 +96,35 @@ kernel_struct!(RtScene as "RtScene" { "uint tlas_root" => tlas_root, "uint groun
 /// needs more is refused when built (accel::check_depth), so no subtree is ever dropped.
 pub const TRACE_STACK: usize = 64;
 
+/// The counters of the counting trace kernel (`rt_trace_count`), per packet of 8 rays, in the
+/// order it writes them (generated as RT_C_*; RT_NCOUNT of them).
+pub const TRACE_COUNTERS: [(&str, &str); 8] = [
+    ("RT_C_TLAS_NODES", "TLAS interior nodes visited"),
+    (
+        "RT_C_TLAS_LANES",
+        "lanes hitting a child, summed over TLAS visits",
+    ),
+    ("RT_C_INST_TESTS", "instance boxes tested"),
+    ("RT_C_INST_ENTERED", "instances entered"),
+    ("RT_C_BLAS_NODES", "BLAS interior nodes visited"),
+    (
+        "RT_C_BLAS_LANES",
+        "lanes hitting a child, summed over BLAS visits",
+    ),
+    ("RT_C_TRIS", "triangles tested"),
+    ("RT_C_RAYS", "active rays"),
+];
+
 // obvhs's node must keep the size the kernels index by.
 const _: () = assert!(std::mem::size_of::<RtNode>() == 48);
 
 /// The ray-tracing layer's share of the program.
 pub fn kernel_parts() -> Parts {
-    Parts::default()
+    let counters = TRACE_COUNTERS
+        .iter()
+        .enumerate()
+        .fold(Parts::default(), |p, (k, (name, _))| p.define(name, k));
+    counters
         .shared::<RtNode>()
         .shared::<RtTri>()
         .shared::<RtTriAttr>()
@@ -114,6 +137,7 @@ pub fn kernel_parts() -> Parts {
         .define("RT_GROUND", format!("0x{GROUND:08X}u"))
         .define("RT_MISS", format!("0x{MISS:08X}u"))
         .define("RT_STACK", TRACE_STACK.to_string())
+        .define("RT_NCOUNT", TRACE_COUNTERS.len().to_string())
         .source("rt_types.cl", include_str!("../../kernels/rt_types.cl"))
         .source("trace.cl", include_str!("../../kernels/trace.cl"))
 }

@@ -63,6 +63,10 @@ pub struct RenderArgs {
     /// one rank.
     #[arg(long, value_enum, default_value = "static")]
     pub schedule: Schedule,
+    /// After the frame, trace its camera and shadow rays again with the counting kernel and
+    /// print what the traversal visited per packet of 8 rays (why a scene traces slowly).
+    #[arg(long)]
+    pub trace_stats: bool,
 }
 
 /// A switch on the command line.
@@ -222,5 +226,10 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
         forestcl::budget::peak_line()
     );
     println!("wrote {}", wrote.join(", "));
+    if a.trace_stats && root {
+        let (camera, shadow) = prep.count(&spec)?;
+        println!("trace stats: camera rays: {}", camera.summary());
+        println!("trace stats: shadow rays: {}", shadow.summary());
+    }
     Ok(())
 }

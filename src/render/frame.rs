@@ -10,7 +10,7 @@ use super::layout::{
     RtBake, RtCoarse, RtFrame, RtLight, CH_DEPTH, CH_INSTANCE, CH_NORMAL, SHADE_CHANNELS,
 };
 use super::lighting::BakeSet;
-use super::tracer::Tracer;
+use super::tracer::{TraceCounts, Tracer};
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::cl_err;
@@ -180,6 +180,50 @@ impl Renderer {
         self.lights.write(q, &l)
     }
 
+    /// Enqueues the shadow rays of `n` camera rays' closest hits toward the frame's sun.
+    fn shadow_rays(
+        &self,
+        rays: &DeviceBuffer<f32>,
+        n: usize,
+        hit_f: &DeviceBuffer<f32>,
+        hit_u: &DeviceBuffer<u32>,
+    ) -> Result<DeviceBuffer<f32>> {
+        let shadow_rays = DeviceBuffer::<f32>::new(&runtime()?.context, 7 * n)?;
+        Launch::new(&self.shadow)
+            .buf("rays", rays)
+            .scalar("n", &(n as u32))
+            .buf("hit_f", hit_f)
+            .buf("hit_u", hit_u)
+            .buf("tris", &self.tracer.tris)
+            .buf("insts", &self.tracer.insts)
+            .buf("fr", &self.frame)
+            .buf("out", &shadow_rays)
+            .run(&self.tracer.queue, &[n])?;
+        Ok(shadow_rays)
+    }
+
+    /// The counting build's traversal statistics of `tile`'s camera rays and of their shadow
+    /// rays (frame `f`, sun as last set by `set_frame`; benchmarks).
+    pub fn count_tile(
+        &self,
+        cam: &Camera,
+        tile: Tile,
+        f: &FrameSpec,
+    ) -> Result<(TraceCounts, TraceCounts)> {
+        let ctx = &runtime()?.context;
+        let q = &self.tracer.queue;
+        let (rays, _) = primary_rays(cam, tile, f.width, f.height, f.spp, f.seed);
+        let n = rays.n;
+        let rb = DeviceBuffer::from_slice(ctx, q, &rays.data)?;
+        let hit_f = DeviceBuffer::<f32>::new(ctx, 3 * n)?;
+        let hit_u = DeviceBuffer::<u32>::new(ctx, 2 * n)?;
+        self.tracer.enqueue_closest(&rb, n, &hit_f, &hit_u)?;
+        let camera = self.tracer.count_device(&rb, n, false)?;
+        let shadow_rays = self.shadow_rays(&rb, n, &hit_f, &hit_u)?;
+        let shadow = self.tracer.count_device(&shadow_rays, n, true)?;
+        Ok((camera, shadow))
+    }
+
     /// Renders `tile` of frame `f` (sun and lighting as last set by `set_frame`).
     pub fn render_tile(
         &self,
@@ -201,17 +245,7 @@ impl Renderer {
         self.tracer.enqueue_closest(&rb, n, &hit_f, &hit_u)?;
         let mut traced = n as u64;
         if sun_up {
-            let shadow_rays = DeviceBuffer::<f32>::new(ctx, 7 * n)?;
-            Launch::new(&self.shadow)
-                .buf("rays", &rb)
-                .scalar("n", &(n as u32))
-                .buf("hit_f", &hit_f)
-                .buf("hit_u", &hit_u)
-                .buf("tris", &self.tracer.tris)
-                .buf("insts", &self.tracer.insts)
-                .buf("fr", &self.frame)
-                .buf("out", &shadow_rays)
-                .run(q, &[n])?;
+            let shadow_rays = self.shadow_rays(&rb, n, &hit_f, &hit_u)?;
             self.tracer.enqueue_occluded(&shadow_rays, n, &occluded)?;
             traced += n as u64;
         } else {

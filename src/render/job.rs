@@ -12,6 +12,7 @@ use super::frame::{Pixels, Renderer, Timing};
 use super::global::{coarse_blend, coarse_buffers};
 use super::layout::{RtFrame, FRAME_BAKED, FRAME_GLOBAL};
 use super::lighting::{bake_set, instance_lights, BakeSet};
+use super::tracer::TraceCounts;
 use crate::accel::{build, Accel};
 use crate::bake::jobs::{JobRunner, LocalRunner};
 use crate::decision::Decision;
@@ -261,6 +262,14 @@ impl Prepared {
     /// Renders one tile of the frame last set by [`Prepared::set_frame`].
     pub fn render_tile(&self, f: &FrameSpec, tile: Tile, sun_up: bool) -> Result<(Pixels, Timing)> {
         self.renderer.render_tile(&self.camera, tile, f, sun_up)
+    }
+
+    /// The counting build's traversal statistics of frame `f`'s camera rays and their shadow
+    /// rays over the whole image (for benchmarks: the rays `render` traces, counted).
+    pub fn count(&mut self, f: &FrameSpec) -> Result<(TraceCounts, TraceCounts)> {
+        self.set_frame(f)?;
+        let tile = Tile::whole(f.width, f.height);
+        self.renderer.count_tile(&self.camera, tile, f)
     }
 
     /// Loads the frame's sun and per-instance lighting.

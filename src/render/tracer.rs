@@ -37,6 +37,57 @@ macro_rules! trace_sig {
 }
 const CLOSEST: KernelSig = trace_sig!("rt_closest", ("hit_f", "float*"), ("hit_u", "uint*"));
 const OCCLUDED: KernelSig = trace_sig!("rt_occluded", ("occluded", "uint*"));
+const COUNT: KernelSig = trace_sig!("rt_trace_count", ("anyhit", "uint"), ("counts", "uint*"));
+
+/// What the counting kernel measured over a batch: sums of [`TRACE_COUNTERS`] over its packets.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TraceCounts {
+    pub sums: [u64; TRACE_COUNTERS.len()],
+    pub packets: u64,
+}
+
+impl TraceCounts {
+    /// Counter `name` (an RT_C_* name) per active ray.
+    pub fn per_ray(&self, name: &str) -> f64 {
+        let rays = self.sums[TRACE_COUNTERS.len() - 1].max(1) as f64;
+        self.get(name) as f64 / rays
+    }
+
+    /// Counter `name` per packet of 8 rays.
+    pub fn per_packet(&self, name: &str) -> f64 {
+        self.get(name) as f64 / self.packets.max(1) as f64
+    }
+
+    /// The share of lanes that hit a child box where a node of `level` ("TLAS" or "BLAS") is
+    /// visited.
+    pub fn lane_share(&self, level: &str) -> f64 {
+        let lanes = self.get(&format!("RT_C_{level}_LANES")) as f64;
+        lanes / (8.0 * self.get(&format!("RT_C_{level}_NODES")).max(1) as f64)
+    }
+
+    /// One line: per packet, TLAS nodes (lanes active), instance boxes tested and entered, BLAS
+    /// nodes (lanes active) and triangle tests.
+    pub fn summary(&self) -> String {
+        format!(
+            "{:.1} TLAS nodes ({:.0} % lanes), {:.1} instance boxes, {:.1} entered, {:.1} BLAS nodes ({:.0} % lanes), {:.1} triangle tests per packet of 8",
+            self.per_packet("RT_C_TLAS_NODES"),
+            100.0 * self.lane_share("TLAS"),
+            self.per_packet("RT_C_INST_TESTS"),
+            self.per_packet("RT_C_INST_ENTERED"),
+            self.per_packet("RT_C_BLAS_NODES"),
+            100.0 * self.lane_share("BLAS"),
+            self.per_packet("RT_C_TRIS"),
+        )
+    }
+
+    pub fn get(&self, name: &str) -> u64 {
+        let k = TRACE_COUNTERS
+            .iter()
+            .position(|(n, _)| *n == name)
+            .expect("a TRACE_COUNTERS name");
+        self.sums[k]
+    }
+}
 
 /// Rays in the kernels' SoA layout: `data[c * n + i]`, c = ox, oy, oz, dx, dy, dz, tmax.
 #[derive(Clone, Debug)]
@@ -196,6 +247,51 @@ impl Tracer {
             inst: u[..n].to_vec(),
             prim: u[n..].to_vec(),
         })
+    }
+
+    /// The counting build's traversal statistics of a host batch, traced for closest hits or
+    /// (`anyhit`) as shadow rays (blocking; for benchmarks and tests).
+    pub fn count(&self, rays: &RayBatch, anyhit: bool) -> Result<TraceCounts> {
+        let ctx = &runtime()?.context;
+        let rb = DeviceBuffer::from_slice(ctx, &self.queue, &rays.data)?;
+        self.count_device(&rb, rays.n, anyhit)
+    }
+
+    /// [`Tracer::count`] of `n` device rays.
+    pub fn count_device(
+        &self,
+        rays: &DeviceBuffer<f32>,
+        n: usize,
+        anyhit: bool,
+    ) -> Result<TraceCounts> {
+        let rt = runtime()?;
+        let kernel = checked_kernel(&rt.program, &COUNT)?;
+        let packets = n / LANES;
+        let out = DeviceBuffer::<u32>::new(&rt.context, packets * TRACE_COUNTERS.len())?;
+        let (n32, any32) = (n as u32, anyhit as u32);
+        Launch::new(&kernel)
+            .buf("rays", rays)
+            .scalar("n", &n32)
+            .buf("nodes", &self.nodes)
+            .buf("tris", &self.tris)
+            .buf("attrs", &self.attrs)
+            .buf("mats", &self.mats)
+            .buf("texels", &self.texels)
+            .buf("insts", &self.insts)
+            .buf("sc", &self.scene)
+            .scalar("anyhit", &any32)
+            .buf("counts", &out)
+            .run(&self.queue, &[packets])?;
+        let mut c = TraceCounts {
+            packets: packets as u64,
+            ..Default::default()
+        };
+        for p in out.read(&self.queue)?.chunks(TRACE_COUNTERS.len()) {
+            for (s, &v) in c.sums.iter_mut().zip(p) {
+                *s += v as u64;
+            }
+        }
+        Ok(c)
     }
 
     /// Occlusion of a host batch (blocking).
