@@ -47,15 +47,16 @@ inline int8 rt_box(global const RtNode *n, const RtRays8 *r, float8 tmax, int8 a
     return active & (tn <= tf);
 }
 
-/* Entry distance of the first active lane (the packet's order key). */
-inline float rt_key(float8 tn, int8 m) {
-    float a[8];
-    int b[8];
-    vstore8(tn, 0, a);
-    vstore8(m, 0, b);
-    for (int k = 0; k < 8; k++)
-        if (b[k]) return a[k];
-    return INFINITY;
+/* Sum of a packet's lanes (its mean direction, up to scale). */
+inline float rt_hsum(float8 v) {
+    const float4 a = v.lo + v.hi;
+    return a.x + a.y + a.z + a.w;
+}
+
+/* 1 if the second of two sibling boxes lies nearer along direction `d` than the first. */
+inline int rt_behind(global const RtNode *c, float3 d) {
+    const float4 s = (c[1].min + c[1].max) - (c[0].min + c[0].max);
+    return s.x * d.x + s.y * d.y + s.z * d.z < 0.0f;
 }
 
 /* Hit state of a packet. */
@@ -91,6 +92,7 @@ inline void rt_blas(global const RtNode *nodes, global const RtTri *tris, global
     uint stack[RT_STACK];
     int sp = 0;
     uint node = root;
+    const float3 pd = (float3)(rt_hsum(r->dx), rt_hsum(r->dy), rt_hsum(r->dz));
     for (;;) {
         global const RtNode *n = nodes + node;
         if (n->prim_count == 0) {
@@ -101,7 +103,9 @@ inline void rt_blas(global const RtNode *nodes, global const RtTri *tris, global
             RT_COUNT(RT_C_BLAS_LANES, rt_lanes(m0 | m1));
             const int a0 = any(m0), a1 = any(m1);
             if (a0 && a1) {
-                const int near1 = rt_key(t1, m1) < rt_key(t0, m0);
+                /* Closest hits: the child nearer along the packet's direction first; shadow rays (any
+                 * hit) take the first child first, measured faster than either distance order. */
+                const int near1 = anyhit ? 0 : rt_behind(nodes + n->first_index, pd);
                 if (sp < RT_STACK) stack[sp++] = n->first_index + (near1 ? 0 : 1);
                 node = n->first_index + (near1 ? 1 : 0);
                 continue;
@@ -165,6 +169,7 @@ inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global con
     uint stack[RT_STACK];
     int sp = 0;
     uint node = sc->tlas_root;
+    const float3 pd = (float3)(rt_hsum(dx), rt_hsum(dy), rt_hsum(dz));
     float8 tn;
     if (any(active) && any(rt_box(nodes + node, &w, h.t, active, &tn))) {
         for (;;) {
@@ -177,7 +182,9 @@ inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global con
                 RT_COUNT(RT_C_TLAS_LANES, rt_lanes(m0 | m1));
                 const int a0 = any(m0), a1 = any(m1);
                 if (a0 && a1) {
-                    const int near1 = rt_key(t1, m1) < rt_key(t0, m0);
+                        /* Closest hits: the child nearer along the packet's direction first; shadow rays (any
+                     * hit) take the first child first, measured faster than either distance order. */
+                    const int near1 = anyhit ? 0 : rt_behind(nodes + nd->first_index, pd);
                     if (sp < RT_STACK) stack[sp++] = nd->first_index + (near1 ? 0 : 1);
                     node = nd->first_index + (near1 ? 1 : 0);
                     continue;
