@@ -17,11 +17,12 @@ use forestcl::render::job::{prepare_for, tiles, FrameSpec, Prepared};
 use forestcl::scene::Scene;
 use forestcl::solve::{Backend, TimeStepping};
 
-/// Two small trees, one turned and tilted, under ambient and indirect light.
+/// Two small trees, one turned and tilted, under ambient and indirect light, with the global
+/// grid.
 const SCENE: &str = "[bake]\nsize = 16\n[[model]]\nname = \"t\"\npreset = \"small\"\n\
     [[instance]]\nmodel = \"t\"\nposition = [0, 0, 0]\n\
     [[instance]]\nmodel = \"t\"\nposition = [2, 0, 0]\nyaw = 70.0\nrotation = { axis = [1, 0, 0], angle = 20.0 }\n\
-    [lighting]\nambient = 0.5\nindirect = 1.0\n\
+    [lighting]\nambient = 0.5\nindirect = 1.0\nglobal = true\n\
     [camera]\nposition = [1.0, -7.0, 1.5]\nlook_at = [1.0, 0.0, 1.0]\nfov = 50.0\n";
 
 fn load(dir: &Path) -> Scene {
@@ -74,6 +75,15 @@ fn a_partial_bake_renders_the_image_of_a_full_bake() {
     assert!(s.len() <= 7 && s.contains(&0), "{s:?}");
     // No instance is tilted far enough for light travelling up.
     assert!(s.iter().all(|&j| C[j][2] <= 0), "{s:?}");
+    // The device holds of the coarse grid only B_0 and the sun's three solutions.
+    assert!(part.global().is_some() && full.global().is_some());
+    assert_eq!(
+        part.coarse_solutions().len(),
+        4,
+        "{:?}",
+        part.coarse_solutions()
+    );
+    assert_eq!(full.coarse_solutions(), &all[..]);
     let f = spec(az, el);
     let a = part.render(&f, &tiles(40, 30, 64), |_| {}).unwrap().0;
     let b = full.render(&f, &tiles(40, 30, 64), |_| {}).unwrap().0;

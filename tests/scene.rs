@@ -239,6 +239,22 @@ fn builtin_and_example_scenes_load_and_summarise() {
         let s = Scene::load(&scenes.join(name)).unwrap();
         assert!(summarize(&s).unwrap().warnings.is_empty(), "{name}");
     }
+    // The benchmark canopy (>= 100 M instanced triangles from at most ten models) and the
+    // 2,251-tree plot.
+    for (name, trees, at_least) in [
+        ("canopy100m.toml", 410, 100e6),
+        ("plot2251.toml", 2251, 500e6),
+    ] {
+        let s = Scene::load(&scenes.join(name)).unwrap();
+        let sum = summarize(&s).unwrap();
+        assert_eq!(sum.instances, trees, "{name}");
+        assert!(s.models.len() <= 10, "{name}");
+        assert!(
+            sum.instanced_triangles as f64 >= at_least,
+            "{name}: {}",
+            sum.instanced_triangles
+        );
+    }
     // The catalpa's bake: 19 solutions x 3 bands x nodes x 4 bytes.
     let m = &sum.models[0];
     let nodes = (m.lattice[0] * m.lattice[1] * m.lattice[2]) as u64;

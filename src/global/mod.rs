@@ -289,6 +289,17 @@ pub struct GlobalGrid {
     pub solves: usize,
 }
 
+impl GlobalGrid {
+    /// Frees the coarse fields once the device holds them; headers, the density and the
+    /// counts stay (what reports read afterwards).
+    pub fn release_payloads(&mut self) {
+        self.world.payload = Vec::new();
+        for (_, b) in &mut self.alone {
+            b.payload = Vec::new();
+        }
+    }
+}
+
 fn coarse_settings(scene: &Scene, dims: Dims) -> BakeSettings {
     BakeSettings {
         size: dims.nx.max(dims.ny).max(dims.nz),

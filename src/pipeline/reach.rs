@@ -78,6 +78,22 @@ impl Reach {
         }
     }
 
+    /// The global grid's coarse solutions (world frame) that this reach's frames sample: B_0
+    /// (the sky term) and those each sun above the horizon selects, in ascending order. The
+    /// grid solves all 19; only these go to the device.
+    pub fn coarse(&self, scene: &Scene) -> Vec<usize> {
+        let Some(suns) = self.suns(scene) else {
+            return (0..Q).collect();
+        };
+        let mut keep = BTreeSet::from([0]);
+        for (az, el) in suns.into_iter().filter(|&(_, el)| el > 0.0) {
+            if let Ok(b) = select((-sun_direction(az, el)).to_array()) {
+                keep.extend(b.indices);
+            }
+        }
+        keep.into_iter().collect()
+    }
+
     /// Per model of `scene`, the base solutions its bake needs.
     pub fn per_model(&self, scene: &Scene) -> Vec<ModelReach> {
         let lighting = &scene.config.lighting;

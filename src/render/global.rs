@@ -29,19 +29,58 @@ fn entry(b: &Bake, offset: usize) -> RtCoarse {
     }
 }
 
-/// Table (forest first, then one window per instance in TLAS order) and payload.
-pub fn coarse_buffers(g: &GlobalGrid, accel: &Accel) -> (Vec<RtCoarse>, Vec<f32>) {
-    let mut payload = g.world.payload.clone();
-    let mut table = vec![entry(&g.world, 0)];
-    for inst in &accel.instances {
-        let (_, b) = &g.alone[inst.id as usize];
+/// Table (forest first, then one window per instance in TLAS order) and payload, holding of
+/// each coarse bake only the solutions in `keep` (ascending), so the kernels' slot k is
+/// solution keep[k].
+pub fn coarse_buffers(
+    g: &GlobalGrid,
+    accel: &Accel,
+    keep: &[usize],
+) -> Result<(Vec<RtCoarse>, Vec<f32>)> {
+    let bakes = || {
+        std::iter::once(&g.world).chain(accel.instances.iter().map(|i| &g.alone[i.id as usize].1))
+    };
+    let total: usize = bakes().map(|b| keep.len() * b.header.nodes()).sum();
+    let mut payload = Vec::with_capacity(total);
+    let mut table = Vec::with_capacity(accel.instances.len() + 1);
+    for b in bakes() {
         table.push(entry(b, payload.len()));
-        payload.extend_from_slice(&b.payload);
+        for &j in keep {
+            let field = b
+                .field(j, 0)
+                .ok_or_else(|| crate::error::Error::Unsupported {
+                    detail: format!(
+                        "coarse bake {} lacks solution {j} (the global grid solves all 19)",
+                        b.header.model
+                    ),
+                })?;
+            payload.extend_from_slice(field);
+        }
     }
-    (table, payload)
+    Ok((table, payload))
 }
 
-/// Slots and weights of the coarse solutions for photons travelling along `-to_sun` (world
+/// The kernels' slots of coarse solutions `slot` (solution ids; -1: none) when the device holds
+/// `keep`; an error names a solution the frame needs that was not uploaded.
+pub fn uploaded_slots(slot: [i32; 4], keep: &[usize]) -> Result<[i32; 4]> {
+    let mut out = [-1; 4];
+    for (o, &j) in out.iter_mut().zip(&slot) {
+        if j >= 0 {
+            let k = keep.iter().position(|&x| x == j as usize).ok_or_else(|| {
+                crate::error::Error::Unsupported {
+                    detail: format!(
+                        "the global grid's coarse solution {j} is not on the device (uploaded: {keep:?}): \
+                         prepare the scene for this sun"
+                    ),
+                }
+            })?;
+            *o = k as i32;
+        }
+    }
+    Ok(out)
+}
+
+/// Solution ids (slots before upload_slots) and weights of the coarse solutions for photons travelling along `-to_sun` (world
 /// frame), then B_0 (weight 1). Every coarse bake holds all 19 solutions in order.
 pub fn coarse_blend(to_sun: DVec3, sun_up: bool) -> Result<([i32; 4], [f32; 4])> {
     let mut slot = [-1, -1, -1, 0];

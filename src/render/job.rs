@@ -9,7 +9,7 @@ use glam::DVec3;
 
 use super::camera::{Camera, Tile};
 use super::frame::{Pixels, Renderer, Timing};
-use super::global::{coarse_blend, coarse_buffers};
+use super::global::{coarse_blend, coarse_buffers, uploaded_slots};
 use super::layout::{RtFrame, FRAME_BAKED, FRAME_GLOBAL};
 use super::lighting::{bake_set, instance_lights, BakeSet};
 use super::tracer::TraceCounts;
@@ -57,6 +57,8 @@ pub struct Prepared {
     set: BakeSet,
     renderer: Renderer,
     camera: Camera,
+    /// The coarse solutions on the device, in slot order (Reach::coarse).
+    coarse_keep: Vec<usize>,
     /// Frames use the global grid when it exists and this is true (default).
     global_enabled: bool,
     build_seconds: f64,
@@ -112,14 +114,20 @@ pub fn prepare_for(
             .map(|b| b.as_ref().map(|c| &c.bake))
             .collect::<Vec<_>>(),
     )?;
-    let coarse = baked
-        .global
-        .as_ref()
-        .map(|g| coarse_buffers(g, &accel))
-        .unwrap_or_default();
+    // Of the coarse grid, only the solutions the reach's suns sample go to the device.
+    let coarse_keep = reach.coarse(&scene);
+    let coarse = match &baked.global {
+        Some(g) => coarse_buffers(g, &accel, &coarse_keep)?,
+        None => Default::default(),
+    };
     let renderer = Renderer::new(&accel, &set, (&coarse.0, &coarse.1))?;
-    // The device holds the bake data now; the host keeps only the tables.
+    drop(coarse);
+    // The device holds the bake data now; the host keeps only the tables and headers.
     let set = set.tables_only();
+    let mut baked = baked;
+    if let Some(g) = baked.global.as_mut() {
+        g.release_payloads();
+    }
     let camera = Camera::for_scene(&scene);
     let upload_seconds = t.elapsed().as_secs_f64();
     Ok(Prepared {
@@ -129,6 +137,7 @@ pub fn prepare_for(
         set,
         renderer,
         camera,
+        coarse_keep,
         global_enabled: true,
         build_seconds,
         upload_seconds,
@@ -205,6 +214,11 @@ impl Prepared {
     }
 
     /// Whether the scene uses the global grid, and why.
+    /// The coarse solutions held on the device, in the kernels' slot order.
+    pub fn coarse_solutions(&self) -> &[usize] {
+        &self.coarse_keep
+    }
+
     pub fn global_decision(&self) -> &Decision<GlobalReason> {
         &self.baked.global_decision
     }
@@ -277,7 +291,13 @@ impl Prepared {
         let c = &self.scene.config;
         let to_sun = sun_direction(f.sun_azimuth, f.sun_elevation);
         let sun_up = f.sun_elevation > 0.0;
+        let lights = instance_lights(&self.accel, &self.set, to_sun, sun_up, &c.lighting)?;
         let (gslot, gw) = coarse_blend(to_sun, sun_up)?;
+        let gslot = if self.baked.global.is_some() {
+            uploaded_slots(gslot, &self.coarse_keep)?
+        } else {
+            gslot
+        };
         let frame = RtFrame {
             flags: if self.set.solutions.iter().any(|s| !s.is_empty()) {
                 FRAME_BAKED
@@ -292,7 +312,6 @@ impl Prepared {
             gw,
             ..frame_lights(&self.scene, f)
         };
-        let lights = instance_lights(&self.accel, &self.set, to_sun, sun_up, &c.lighting)?;
         self.renderer.set_frame(&frame, &lights)?;
         Ok(sun_up)
     }
