@@ -100,3 +100,20 @@ pub fn coarse_blend(to_sun: DVec3, sun_up: bool) -> Result<([i32; 4], [f32; 4])>
     }
     Ok((slot, w))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slots_follow_the_uploaded_solutions_and_a_missing_one_is_refused() {
+        let keep = [0, 3, 7, 12];
+        assert_eq!(uploaded_slots([7, 12, 3, 0], &keep).unwrap(), [2, 3, 1, 0]);
+        assert_eq!(
+            uploaded_slots([-1, -1, -1, 0], &keep).unwrap(),
+            [-1, -1, -1, 0]
+        );
+        let e = uploaded_slots([5, 3, 7, 0], &keep).unwrap_err().to_string();
+        assert!(e.contains("coarse solution 5"), "{e}");
+    }
+}
