@@ -173,6 +173,25 @@ impl Tracer {
         })
     }
 
+    /// A trace kernel with its common arguments (RT_TRACE_ARGS) set.
+    fn trace_args<'a>(
+        &'a self,
+        kernel: &'a CheckedKernel,
+        rays: &'a DeviceBuffer<f32>,
+        n: &'a u32,
+    ) -> Launch<'a> {
+        Launch::new(kernel)
+            .buf("rays", rays)
+            .scalar("n", n)
+            .buf("nodes", &self.nodes)
+            .buf("tris", &self.tris)
+            .buf("attrs", &self.attrs)
+            .buf("mats", &self.mats)
+            .buf("texels", &self.texels)
+            .buf("insts", &self.insts)
+            .buf("sc", &self.scene)
+    }
+
     fn launch(
         &self,
         kernel: &CheckedKernel,
@@ -182,16 +201,7 @@ impl Tracer {
         outs_u: &[(&str, &DeviceBuffer<u32>)],
     ) -> Result<()> {
         let n32 = n as u32;
-        let mut k = Launch::new(kernel)
-            .buf("rays", rays)
-            .scalar("n", &n32)
-            .buf("nodes", &self.nodes)
-            .buf("tris", &self.tris)
-            .buf("attrs", &self.attrs)
-            .buf("mats", &self.mats)
-            .buf("texels", &self.texels)
-            .buf("insts", &self.insts)
-            .buf("sc", &self.scene);
+        let mut k = self.trace_args(kernel, rays, &n32);
         for (name, o) in outs {
             k = k.buf(name, o);
         }
@@ -269,16 +279,7 @@ impl Tracer {
         let packets = n / LANES;
         let out = DeviceBuffer::<u32>::new(&rt.context, packets * TRACE_COUNTERS.len())?;
         let (n32, any32) = (n as u32, anyhit as u32);
-        Launch::new(&kernel)
-            .buf("rays", rays)
-            .scalar("n", &n32)
-            .buf("nodes", &self.nodes)
-            .buf("tris", &self.tris)
-            .buf("attrs", &self.attrs)
-            .buf("mats", &self.mats)
-            .buf("texels", &self.texels)
-            .buf("insts", &self.insts)
-            .buf("sc", &self.scene)
+        self.trace_args(&kernel, rays, &n32)
             .scalar("anyhit", &any32)
             .buf("counts", &out)
             .run(&self.queue, &[packets])?;
