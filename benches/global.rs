@@ -30,9 +30,11 @@ fn main() {
         .iter()
         .map(|m| forestcl::pipeline::plain::model_input(m).unwrap())
         .collect();
+    // All 19 coarse solutions (a render bakes only its sun's and B_0: Reach::coarse).
     let g = forestcl::pipeline::coarse::build(
         &scene,
         &inputs,
+        &forestcl::pipeline::Reach::All.coarse(&scene),
         &forestcl::pipeline::Cache::at(&fresh),
         &mut forestcl::bake::jobs::LocalRunner::default(),
         &mut |_, _, _| {},

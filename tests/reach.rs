@@ -84,6 +84,10 @@ fn a_partial_bake_renders_the_image_of_a_full_bake() {
         part.coarse_solutions()
     );
     assert_eq!(full.coarse_solutions(), &all[..]);
+    // and the coarse grid bakes no more than that.
+    let world = |p: &Prepared| p.global().unwrap().world.header.solutions.clone();
+    assert_eq!(world(&part), part.coarse_solutions());
+    assert_eq!(world(&full), all);
     let f = spec(az, el);
     let a = part.render(&f, &tiles(40, 30, 64), |_| {}).unwrap().0;
     let b = full.render(&f, &tiles(40, 30, 64), |_| {}).unwrap().0;

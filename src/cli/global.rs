@@ -76,10 +76,14 @@ fn grid(a: GridArgs) -> anyhow::Result<()> {
         .iter()
         .map(forestcl::pipeline::plain::model_input)
         .collect::<forestcl::error::Result<Vec<_>>>()?;
-    let g =
-        forestcl::pipeline::coarse::build(&scene, &inputs, &cache, &mut runner, &mut |_, _, _| {
-            bar.inc(1)
-        })?;
+    let g = forestcl::pipeline::coarse::build(
+        &scene,
+        &inputs,
+        &forestcl::pipeline::Reach::All.coarse(&scene),
+        &cache,
+        &mut runner,
+        &mut |_, _, _| bar.inc(1),
+    )?;
     bar.finish_and_clear();
     super::warn_unconverged(forestcl::pipeline::grid_unconverged(&g).as_slice());
     let d = g.grid.dims;

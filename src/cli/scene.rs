@@ -100,13 +100,14 @@ pub fn run(c: SceneCommand) -> anyhow::Result<()> {
     );
     if let Some(g) = &s.global_cost {
         println!(
-            "  predicted: {}x{}x{} cells of {:.2} m; {} coarse problems, {} solves over {:.1} M nodes; about {:.0} s on a 2-core CPU, {} of cache",
+            "  predicted: {}x{}x{} cells of {:.2} m; {} coarse problems, {} solves (of {}: the solutions the [sun] and [animation] path select, and B_0) over {:.1} M nodes; about {:.0} s on a 2-core CPU, {} of cache",
             g.cells[0],
             g.cells[1],
             g.cells[2],
             g.cell_m,
             g.problems,
             g.solves,
+            g.solves_all,
             g.nodes as f64 / 1e6,
             g.seconds,
             forestcl::budget::gb(g.cache_bytes as f64)
@@ -136,8 +137,11 @@ pub fn run(c: SceneCommand) -> anyhow::Result<()> {
             println!("      left out: {}", p.left_out_list());
         }
     }
-    if s.global_grid {
-        println!("  global grid: every coarse problem bakes all its solutions (not limited by the suns yet)");
+    if let (true, Some(g)) = (s.global_grid, &s.global_cost) {
+        println!(
+            "  global grid: {} of {} coarse solves (each problem: B_0 and the world-frame solutions the suns select; render bakes its own sun's)",
+            g.solves, g.solves_all
+        );
     }
     println!("compression: {}", s.compression_reason);
     println!(

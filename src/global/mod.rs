@@ -322,8 +322,10 @@ pub struct GridCost {
     pub cell_m: f64,
     /// Coarse problems: the forest and each instance alone.
     pub problems: usize,
-    /// Solves (one per base solution) over all problems.
+    /// Solves (one per base solution) over all problems, of the solutions kept.
     pub solves: usize,
+    /// Solves if every problem solved all 19.
+    pub solves_all: usize,
     /// Nodes over all problems.
     pub nodes: usize,
     pub seconds: f64,
@@ -348,17 +350,20 @@ fn scene_grid(scene: &Scene) -> Result<WorldGrid> {
     WorldGrid::fit(scene.bounds(), cell)
 }
 
-/// The grid's cost for `scene`, whether or not it is used.
-pub fn predict(scene: &Scene) -> Result<GridCost> {
+/// The grid's cost for `scene`, whether or not it is used, solving the coarse solutions
+/// `keep` (Reach::coarse) of each problem.
+pub fn predict(scene: &Scene, keep: &[usize]) -> Result<GridCost> {
     let grid = scene_grid(scene)?;
     let cell = grid.cell;
     let mut dims = vec![grid.dims];
     for i in &scene.instances {
         dims.push(grid.window(scene.instance_bounds(i))?.dims);
     }
-    let (mut solves, mut nodes, mut seconds, mut bytes) = (0, 0, 0.0, 0u64);
+    let (mut solves, mut solves_all, mut nodes, mut seconds, mut bytes) = (0, 0, 0, 0.0, 0u64);
     for d in &dims {
-        let p = crate::bake::plan(&coarse_settings(scene, *d));
+        let all = crate::bake::plan(&coarse_settings(scene, *d));
+        solves_all += all.solutions.len() * all.bands;
+        let p = all.only(keep);
         let n = p.solutions.len() * p.bands;
         // Steady state after a few crossings of the lattice.
         let steps = 4 * d.nx.max(d.ny).max(d.nz);
@@ -373,6 +378,7 @@ pub fn predict(scene: &Scene) -> Result<GridCost> {
         cell_m: cell,
         problems: dims.len(),
         solves,
+        solves_all,
         nodes,
         seconds,
         cache_bytes: bytes,

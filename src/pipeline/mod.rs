@@ -123,7 +123,14 @@ pub fn scene_bakes(
         .collect();
     let m = models::model_bakes(scene, &inputs, &want, cache, runner, on_unit)?;
     let global = if global_decision.used {
-        Some(coarse::build(scene, &inputs, cache, runner, on_unit)?)
+        Some(coarse::build(
+            scene,
+            &inputs,
+            &reach.coarse(scene),
+            cache,
+            runner,
+            on_unit,
+        )?)
     } else {
         None
     };

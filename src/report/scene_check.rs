@@ -152,7 +152,10 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
     }
     let global = crate::global::decide(scene);
     let global_cost = match global.used {
-        true => Some(crate::global::predict(scene)?),
+        true => Some(crate::global::predict(
+            scene,
+            &crate::pipeline::Reach::Scene.coarse(scene),
+        )?),
         false => None,
     };
     if let Some(g) = global_cost.as_ref().filter(|g| g.seconds > 600.0) {
