@@ -105,7 +105,7 @@ pub fn prepare_for(
     let t = Instant::now();
     let accel = build(&scene)?;
     let build_seconds = t.elapsed().as_secs_f64();
-    let baked = scene_bakes(&scene, reach, cache, runner, on_bake)?;
+    let mut baked = scene_bakes(&scene, reach, cache, runner, on_bake)?;
     let t = Instant::now();
     let set = bake_set(
         &baked
@@ -124,7 +124,6 @@ pub fn prepare_for(
     drop(coarse);
     // The device holds the bake data now; the host keeps only the tables and headers.
     let set = set.tables_only();
-    let mut baked = baked;
     if let Some(g) = baked.global.as_mut() {
         g.release_payloads();
     }
@@ -213,12 +212,12 @@ impl Prepared {
         self.baked.global.as_ref()
     }
 
-    /// Whether the scene uses the global grid, and why.
     /// The coarse solutions held on the device, in the kernels' slot order.
     pub fn coarse_solutions(&self) -> &[usize] {
         &self.coarse_keep
     }
 
+    /// Whether the scene uses the global grid, and why.
     pub fn global_decision(&self) -> &Decision<GlobalReason> {
         &self.baked.global_decision
     }
