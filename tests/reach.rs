@@ -220,3 +220,58 @@ fn scene_check_prints_and_writes_the_plan() {
     let t = text(&o);
     assert!(t.contains("bake plan") && t.contains("not selected"), "{t}");
 }
+
+/// Farm tasks sharing a cache: two renders of different suns run at once, each adding its
+/// solutions to the same model and coarse files; both finish, and the cache ends holding both
+/// (the merge holds the cache folder's lock, so neither write loses the other's; each merge
+/// pauses between reading and writing, so without the lock both would read the same file).
+#[test]
+fn concurrent_suns_into_one_cache_keep_each_others_solutions() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("s.toml"), SCENE).unwrap();
+    let start = |sun: &str, out: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_forestcl"))
+            .args(["render", "s.toml", "--sun", sun, "-o", out, "--no-preview"])
+            .current_dir(dir.path())
+            .env("FORESTCL_CACHE", dir.path().join("cache"))
+            .env("FORESTCL_TEST_MERGE_PAUSE_MS", "150")
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    // A first sun makes the files; two more then merge into them at the same time.
+    assert!(start("135,40", "a.exr")
+        .wait_with_output()
+        .unwrap()
+        .status
+        .success());
+    let suns = [(320.0, 25.0), (45.0, 60.0)];
+    let runs: Vec<_> = suns
+        .iter()
+        .enumerate()
+        .map(|(k, (az, el))| start(&format!("{az},{el}"), &format!("r{k}.exr")))
+        .collect();
+    for r in runs {
+        let o = r.wait_with_output().unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let scene = load(dir.path());
+    let mut want = Reach::Suns(vec![(135.0, 40.0)]).per_model(&scene)[0].solutions();
+    let mut coarse = Reach::Suns(vec![(135.0, 40.0)]).coarse(&scene);
+    for s in suns {
+        want.extend(Reach::Suns(vec![s]).per_model(&scene)[0].solutions());
+        coarse.extend(Reach::Suns(vec![s]).coarse(&scene));
+    }
+    let p = prep(dir.path(), &Reach::Suns(vec![(135.0, 40.0)]), "cache");
+    let have = solutions(&p);
+    assert!(
+        want.iter().all(|j| have.contains(j)),
+        "{want:?} in {have:?}"
+    );
+    let world = &p.global().unwrap().world.header.solutions;
+    assert!(
+        coarse.iter().all(|j| world.contains(j)),
+        "{coarse:?} in {world:?}"
+    );
+}

@@ -3,11 +3,11 @@
 //! ([`LocalRunner`]) or spread over MPI ranks (dist::MpiRunner); the file is the same either
 //! way, so everything after a runner simply loads from the cache.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use super::{assemble, plan, solve_unit, Bake, BakeInput, Quantity, SolveStat, Unit};
 use crate::config::BakeSettings;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::solve::{Backend, TimeStepping};
 
 #[derive(Clone)]
@@ -38,10 +38,20 @@ impl Job {
             &self.solutions,
             results,
         )?;
+        // Farm tasks sharing a cache may add different solutions to one file at once: the
+        // read, merge and write hold the cache folder's lock, so neither loses the other's.
+        let _lock = merge_lock(&self.path)?;
         let bake = match Bake::load_expecting(&self.path, &self.input, &self.settings) {
             Ok(old) => old.merge(new)?,
             Err(_) => new,
         };
+        // Tests widen the window between reading and writing (FORESTCL_TEST_MERGE_PAUSE_MS).
+        if let Some(ms) = std::env::var("FORESTCL_TEST_MERGE_PAUSE_MS")
+            .ok()
+            .and_then(|v| v.parse::<u64>().ok())
+        {
+            std::thread::sleep(std::time::Duration::from_millis(ms));
+        }
         bake.save(&self.path)
     }
 
@@ -50,6 +60,24 @@ impl Job {
         let d = self.input.dims;
         d.nodes() as f64 * d.nx.max(d.ny).max(d.nz) as f64
     }
+}
+
+/// The exclusive lock of the folder holding `path` (released when the file is dropped, or by
+/// the system when the process dies).
+fn merge_lock(path: &Path) -> Result<std::fs::File> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+    let lock = dir.unwrap_or(Path::new(".")).join(".merge.lock");
+    if let Some(d) = dir {
+        std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
+    }
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&lock)
+        .map_err(|e| Error::io(&lock, e))?;
+    f.lock().map_err(|e| Error::io(&lock, e))?;
+    Ok(f)
 }
 
 pub trait JobRunner {
