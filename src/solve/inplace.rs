@@ -216,7 +216,7 @@ impl Stepper for InPlaceStepper {
             .rho_padded
             .read_blocks(&self.queue, &lattice_blocks(self.dims, 1))?;
         // The sampling step was odd if the count is even now: boundary sums are meaningless.
-        if self.steps % 2 == 0 {
+        if self.steps.is_multiple_of(2) {
             self.hold_density(&mut rho, first);
         }
         Ok(rho)
@@ -241,7 +241,7 @@ impl Stepper for InPlaceStepper {
 
     fn state(&mut self) -> Result<Vec<f32>> {
         let d = self.dims;
-        if self.steps % 2 == 0 {
+        if self.steps.is_multiple_of(2) {
             return self.a.read_blocks(&self.queue, &lattice_blocks(d, Q));
         }
         // After an odd count, f_i(r) sits at (opp i, r - c_i): gather on the host (tests only).

@@ -134,7 +134,7 @@ impl ClStepper {
         let rho = DeviceBuffer::new(ctx, d.nodes())?;
         let max_wg = rt.info.max_work_group_size.max(1);
         let [lx, ly] = local.unwrap_or_else(|| default_local(d.nx, d.ny, max_wg));
-        if d.nx % lx != 0 || d.ny % ly != 0 || lx * ly > max_wg {
+        if !d.nx.is_multiple_of(lx) || !d.ny.is_multiple_of(ly) || lx * ly > max_wg {
             return Err(crate::error::Error::invalid(
                 "work-group size",
                 format!("{lx} x {ly}"),
@@ -225,7 +225,10 @@ pub(crate) fn enqueue_faces(
 pub(crate) fn lane_range(d: Dims, local: [usize; 3]) -> ([usize; 3], [usize; 3]) {
     let groups = d.nx.div_ceil(LANES);
     let lx = (local[0] / LANES).max(1);
-    let lx = (1..=lx).rev().find(|l| groups % l == 0).unwrap_or(1);
+    let lx = (1..=lx)
+        .rev()
+        .find(|l| groups.is_multiple_of(*l))
+        .unwrap_or(1);
     ([groups, d.ny, d.nz], [lx, local[1], 1])
 }
 
@@ -237,7 +240,7 @@ pub(crate) fn default_local(nx: usize, ny: usize, max_wg: usize) -> [usize; 2] {
     let divisor = |n: usize, limit: usize| {
         (1..=n.min(limit).max(1))
             .rev()
-            .find(|l| n % l == 0)
+            .find(|l| n.is_multiple_of(*l))
             .unwrap_or(1)
     };
     let lx = divisor(nx, cap.min(256));
