@@ -36,14 +36,13 @@ inline RtRays8 rt_rays(float8 ox, float8 oy, float8 oz, float8 dx, float8 dy, fl
     return r;
 }
 
-/* Lanes (of `active`) whose ray meets the node's box before `tmax`; entry distance in tnear. */
-inline int8 rt_box(global const RtNode *n, const RtRays8 *r, float8 tmax, int8 active, float8 *tnear) {
+/* Lanes (of `active`) whose ray meets the node's box before `tmax`. */
+inline int8 rt_box(global const RtNode *n, const RtRays8 *r, float8 tmax, int8 active) {
     const float8 ax = (n->min.x - r->ox) * r->ix, bx = (n->max.x - r->ox) * r->ix;
     const float8 ay = (n->min.y - r->oy) * r->iy, by = (n->max.y - r->oy) * r->iy;
     const float8 az = (n->min.z - r->oz) * r->iz, bz = (n->max.z - r->oz) * r->iz;
     const float8 tn = RT_MAX(RT_MAX(RT_MIN(ax, bx), RT_MIN(ay, by)), RT_MAX(RT_MIN(az, bz), (float8)(0.0f)));
     const float8 tf = RT_MIN(RT_MIN(RT_MAX(ax, bx), RT_MAX(ay, by)), RT_MIN(RT_MAX(az, bz), tmax));
-    *tnear = tn;
     return active & (tn <= tf);
 }
 
@@ -96,9 +95,8 @@ inline void rt_blas(global const RtNode *nodes, global const RtTri *tris, global
     for (;;) {
         global const RtNode *n = nodes + node;
         if (n->prim_count == 0) {
-            float8 t0, t1;
-            const int8 m0 = rt_box(nodes + n->first_index, r, h->t, active, &t0);
-            const int8 m1 = rt_box(nodes + n->first_index + 1, r, h->t, active, &t1);
+            const int8 m0 = rt_box(nodes + n->first_index, r, h->t, active);
+            const int8 m1 = rt_box(nodes + n->first_index + 1, r, h->t, active);
             RT_COUNT(RT_C_BLAS_NODES, 1);
             RT_COUNT(RT_C_BLAS_LANES, rt_lanes(m0 | m1));
             const int a0 = any(m0), a1 = any(m1);
@@ -170,20 +168,17 @@ inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global con
     int sp = 0;
     uint node = sc->tlas_root;
     const float3 pd = (float3)(rt_hsum(dx), rt_hsum(dy), rt_hsum(dz));
-    float8 tn;
-    if (any(active) && any(rt_box(nodes + node, &w, h.t, active, &tn))) {
+    if (any(active) && any(rt_box(nodes + node, &w, h.t, active))) {
         for (;;) {
             global const RtNode *nd = nodes + node;
             if (nd->prim_count == 0) {
-                float8 t0, t1;
-                const int8 m0 = rt_box(nodes + nd->first_index, &w, h.t, active, &t0);
-                const int8 m1 = rt_box(nodes + nd->first_index + 1, &w, h.t, active, &t1);
+                const int8 m0 = rt_box(nodes + nd->first_index, &w, h.t, active);
+                const int8 m1 = rt_box(nodes + nd->first_index + 1, &w, h.t, active);
                 RT_COUNT(RT_C_TLAS_NODES, 1);
                 RT_COUNT(RT_C_TLAS_LANES, rt_lanes(m0 | m1));
                 const int a0 = any(m0), a1 = any(m1);
                 if (a0 && a1) {
-                        /* Closest hits: the child nearer along the packet's direction first; shadow rays (any
-                     * hit) take the first child first, measured faster than either distance order. */
+                    /* Child order as in rt_blas. */
                     const int near1 = anyhit ? 0 : rt_behind(nodes + nd->first_index, pd);
                     if (sp < RT_STACK) stack[sp++] = nd->first_index + (near1 ? 0 : 1);
                     node = nd->first_index + (near1 ? 1 : 0);
@@ -195,13 +190,12 @@ inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global con
             } else {
                 for (uint k = nd->first_index; k < nd->first_index + nd->prim_count; k++) {
                     global const RtInstance *in = insts + k;
-                    float8 tb;
                     /* Object-space rays: same t, since the direction is not renormalised. */
                     const float4 a = in->w2o[0], b = in->w2o[1], c = in->w2o[2];
                     const RtRays8 o = rt_rays(a.x * ox + a.y * oy + a.z * oz + a.w, b.x * ox + b.y * oy + b.z * oz + b.w,
                                               c.x * ox + c.y * oy + c.z * oz + c.w, a.x * dx + a.y * dy + a.z * dz,
                                               b.x * dx + b.y * dy + b.z * dz, c.x * dx + c.y * dy + c.z * dz);
-                    const int8 in_box = rt_box(nodes + in->node_offset, &o, h.t, active, &tb);
+                    const int8 in_box = rt_box(nodes + in->node_offset, &o, h.t, active);
                     RT_COUNT(RT_C_INST_TESTS, 1);
                     if (!any(in_box)) continue;
                     RT_COUNT(RT_C_INST_ENTERED, 1);

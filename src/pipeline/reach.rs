@@ -79,8 +79,8 @@ impl Reach {
     }
 
     /// The global grid's coarse solutions (world frame) that this reach's frames sample: B_0
-    /// (the sky term) and those each sun above the horizon selects, in ascending order. The
-    /// grid solves all 19; only these go to the device.
+    /// (the sky term) and those each sun above the horizon selects, in ascending order: what
+    /// the grid solves and uploads.
     pub fn coarse(&self, scene: &Scene) -> Vec<usize> {
         let Some(suns) = self.suns(scene) else {
             return (0..Q).collect();

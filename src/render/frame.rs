@@ -10,7 +10,7 @@ use super::layout::{
     RtBake, RtCoarse, RtFrame, RtLight, CH_DEPTH, CH_INSTANCE, CH_NORMAL, SHADE_CHANNELS,
 };
 use super::lighting::BakeSet;
-use super::tracer::{TraceCounts, Tracer};
+use super::tracer::{RayBatch, TraceCounts, Tracer};
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::cl_err;
@@ -180,6 +180,20 @@ impl Renderer {
         self.lights.write(q, &l)
     }
 
+    /// Uploads camera rays and enqueues their closest hits: (rays, hit_f, hit_u) on the device.
+    fn camera_hits(
+        &self,
+        rays: &RayBatch,
+    ) -> Result<(DeviceBuffer<f32>, DeviceBuffer<f32>, DeviceBuffer<u32>)> {
+        let ctx = &runtime()?.context;
+        let n = rays.n;
+        let rb = DeviceBuffer::from_slice(ctx, &self.tracer.queue, &rays.data)?;
+        let hit_f = DeviceBuffer::<f32>::new(ctx, 3 * n)?;
+        let hit_u = DeviceBuffer::<u32>::new(ctx, 2 * n)?;
+        self.tracer.enqueue_closest(&rb, n, &hit_f, &hit_u)?;
+        Ok((rb, hit_f, hit_u))
+    }
+
     /// Enqueues the shadow rays of `n` camera rays' closest hits toward the frame's sun.
     fn shadow_rays(
         &self,
@@ -210,14 +224,9 @@ impl Renderer {
         tile: Tile,
         f: &FrameSpec,
     ) -> Result<(TraceCounts, TraceCounts)> {
-        let ctx = &runtime()?.context;
-        let q = &self.tracer.queue;
         let (rays, _) = primary_rays(cam, tile, f.width, f.height, f.spp, f.seed);
         let n = rays.n;
-        let rb = DeviceBuffer::from_slice(ctx, q, &rays.data)?;
-        let hit_f = DeviceBuffer::<f32>::new(ctx, 3 * n)?;
-        let hit_u = DeviceBuffer::<u32>::new(ctx, 2 * n)?;
-        self.tracer.enqueue_closest(&rb, n, &hit_f, &hit_u)?;
+        let (rb, hit_f, hit_u) = self.camera_hits(&rays)?;
         let camera = self.tracer.count_device(&rb, n, false)?;
         let shadow_rays = self.shadow_rays(&rb, n, &hit_f, &hit_u)?;
         let shadow = self.tracer.count_device(&shadow_rays, n, true)?;
@@ -238,11 +247,8 @@ impl Renderer {
         let (rays, pixel) = primary_rays(cam, tile, w, h, spp, seed);
         let n = rays.n;
         let t0 = Instant::now();
-        let rb = DeviceBuffer::from_slice(ctx, q, &rays.data)?;
-        let hit_f = DeviceBuffer::<f32>::new(ctx, 3 * n)?;
-        let hit_u = DeviceBuffer::<u32>::new(ctx, 2 * n)?;
+        let (rb, hit_f, hit_u) = self.camera_hits(&rays)?;
         let mut occluded = DeviceBuffer::<u32>::new(ctx, n)?;
-        self.tracer.enqueue_closest(&rb, n, &hit_f, &hit_u)?;
         let mut traced = n as u64;
         if sun_up {
             let shadow_rays = self.shadow_rays(&rb, n, &hit_f, &hit_u)?;

@@ -50,7 +50,7 @@ pub fn coarse_buffers(
                 .field(j, 0)
                 .ok_or_else(|| crate::error::Error::Unsupported {
                     detail: format!(
-                        "coarse bake {} lacks solution {j} (the global grid solves all 19)",
+                        "coarse bake {} lacks solution {j} (it was solved for other suns)",
                         b.header.model
                     ),
                 })?;
@@ -80,8 +80,8 @@ pub fn uploaded_slots(slot: [i32; 4], keep: &[usize]) -> Result<[i32; 4]> {
     Ok(out)
 }
 
-/// Solution ids (slots before upload_slots) and weights of the coarse solutions for photons travelling along `-to_sun` (world
-/// frame), then B_0 (weight 1). Every coarse bake holds all 19 solutions in order.
+/// Solution ids (the kernels' slots come from [`uploaded_slots`]) and weights of the coarse
+/// solutions for photons travelling along `-to_sun` (world frame), then B_0 (weight 1).
 pub fn coarse_blend(to_sun: DVec3, sun_up: bool) -> Result<([i32; 4], [f32; 4])> {
     let mut slot = [-1, -1, -1, 0];
     let mut w = [0.0, 0.0, 0.0, 1.0];
