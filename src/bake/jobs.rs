@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use super::{assemble, plan, solve_unit, Bake, BakeInput, Quantity, SolveStat, Unit};
 use crate::config::BakeSettings;
 use crate::error::{Error, Result};
-use crate::solve::{Backend, TimeStepping};
+use crate::solve::{Backend, ConfiguredSolver};
 
 #[derive(Clone)]
 pub struct Job {
@@ -92,13 +92,13 @@ pub trait JobRunner {
 
 /// Runs every unit here, in order, on one reused OpenCL stepper.
 pub struct LocalRunner {
-    solver: TimeStepping,
+    solver: ConfiguredSolver,
 }
 
 impl Default for LocalRunner {
     fn default() -> Self {
         LocalRunner {
-            solver: TimeStepping::new(Backend::OpenCl),
+            solver: ConfiguredSolver::new(Backend::OpenCl),
         }
     }
 }

@@ -10,7 +10,7 @@ use forestcl::bake::{bake, plan, preview::stage_preview, BakeInput};
 use forestcl::config::BakeSettings;
 use forestcl::kernels::runtime;
 use forestcl::pipeline::{scene_bakes, Cache, Reach};
-use forestcl::solve::{Backend, TimeStepping};
+use forestcl::solve::{Backend, ConfiguredSolver};
 
 #[derive(Args)]
 pub struct BakeArgs {
@@ -59,7 +59,7 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     );
     let bar = forestcl::progress::bar(units as u64, "bake");
     let t = Instant::now();
-    let mut solver = TimeStepping::new(backend);
+    let mut solver = ConfiguredSolver::new(backend);
     let names: Vec<String> = settings.bands.iter().map(|b| b.name.clone()).collect();
     let result = bake(&input, &settings, &mut solver, |s| {
         bar.inc(1);

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
-use forestcl::config::SolverSettings;
+use forestcl::config::{Method, SolverSettings};
 use forestcl::lattice::basis::select;
 use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{point_source, uniform, Boundary, Dims};
@@ -14,6 +14,7 @@ use forestcl::lattice::omega::{Medium, Omega, Transport};
 use forestcl::report::convergence as report;
 use forestcl::solve::opencl::{ClStepper, Collision};
 use forestcl::solve::steady::{new_stepper, run_to_steady, Backend};
+use forestcl::solve::sweep::{new_sweeper, run_sweeps};
 use forestcl::solve::{uncollided::uncollided_start, Problem};
 
 #[derive(Subcommand)]
@@ -92,6 +93,12 @@ pub struct RunArgs {
     until_converged: bool,
     #[arg(long, value_parser = super::values::positive, default_value_t = SolverSettings::default().tolerance)]
     tolerance: f64,
+    /// How the steady state is found (`sweep` needs a fixed boundary and runs to steady state).
+    #[arg(long, value_enum, default_value = "time-stepping")]
+    method: Method,
+    /// Sweep: stop at this estimated relative error of the density.
+    #[arg(long, value_parser = super::values::positive, default_value_t = SolverSettings::default().sweep_tolerance)]
+    sweep_tolerance: f64,
     /// Step cap for --until-converged (0: 8 x size).
     #[arg(long, value_parser = super::values::whole::<usize>, default_value_t = 0)]
     max_steps: usize,
@@ -135,6 +142,10 @@ fn basis(a: BasisArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn periodic_or_point(a: &RunArgs) -> bool {
+    matches!(a.boundary, BoundaryKind::Periodic) || a.source == "point"
+}
+
 fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
     // Validate everything before any work, so bad input writes nothing.
     let dims = Dims::cube(a.size)?;
@@ -148,7 +159,13 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
         max_steps: a.max_steps,
         check_every: 8,
         transport: a.transport,
+        method: a.method,
+        sweep_tolerance: a.sweep_tolerance,
+        max_passes: a.max_steps,
     };
+    if a.method == Method::Sweep && (periodic_or_point(&a) || a.steps.is_some()) {
+        bail!("--method sweep needs --boundary fixed, --source ambient or beam:J, and no --steps");
+    }
     settings.validate()?;
     let periodic = matches!(a.boundary, BoundaryKind::Periodic);
     if let Some(albedo) = a.ground {
@@ -227,6 +244,9 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
         );
     }
 
+    if a.method == Method::Sweep {
+        return run_sweep(&a, &problem, &settings);
+    }
     let mut stepper: Box<dyn forestcl::solve::Stepper> = match (backend, a.layout) {
         (Backend::OpenCl, Layout::Push) => Box::new(ClStepper::new(&problem)?),
         (Backend::OpenCl, Layout::PushDense) => {
@@ -278,6 +298,41 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
     if converged == Some(false) {
         // Still a valid result, but a script must be able to tell.
         eprintln!("forestcl: warning: steady state not reached within the step cap");
+    }
+    Ok(())
+}
+
+/// `lattice run --method sweep`: transport sweeps to steady state.
+fn run_sweep(a: &RunArgs, problem: &Problem, settings: &SolverSettings) -> anyhow::Result<()> {
+    let dims = problem.dims;
+    let mut sweeper = new_sweeper(a.backend, problem)?;
+    let bar = forestcl::progress::bar(settings.pass_cap(dims) as u64, "sweep");
+    let t = Instant::now();
+    let (s, _) = run_sweeps(sweeper.as_mut(), problem, settings, Some(&bar), None)?;
+    bar.finish_and_clear();
+    let secs = t.elapsed().as_secs_f64();
+    let rho = sweeper.density(0)?;
+    if rho.iter().any(|v| !v.is_finite()) {
+        bail!("the solve produced a non-finite density; nothing written");
+    }
+    if let Some(out) = &a.out {
+        forestcl::io::npy::write_f32(out, &dims.as_array(), &rho)?;
+    }
+    let status = match s.converged {
+        true => format!("converged, estimated error {:.2e}", s.residual),
+        false => format!(
+            "NOT converged: pass cap {} reached, estimated error {:.2e}",
+            settings.pass_cap(dims),
+            s.residual
+        ),
+    };
+    println!(
+        "{} passes, {status}, {secs:.3} s, total density {:.6e}",
+        s.steps,
+        rho.iter().map(|&v| v as f64).sum::<f64>()
+    );
+    if !s.converged {
+        eprintln!("forestcl: warning: steady state not reached within the pass cap");
     }
     Ok(())
 }

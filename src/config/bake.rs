@@ -24,6 +24,25 @@ pub struct SolverSettings {
     pub check_every: usize,
     /// `absorbing` (default: a true sink, as leaves need) or `seed` (literal to the paper).
     pub transport: Transport,
+    /// How the steady state is found: `time-stepping` (eq. 2 stepped until it stops changing)
+    /// or `sweep` (transport sweeps with the scattering source lagged, solve/sweep).
+    pub method: Method,
+    /// Sweep only: stop when the estimated relative error of the sampled field (max norm,
+    /// from the last two passes' changes as a geometric tail) falls below this.
+    pub sweep_tolerance: f64,
+    /// Sweep only: pass cap; 0 means 8 x the longest lattice edge. Reaching it is reported
+    /// as not converged.
+    pub max_passes: usize,
+}
+
+/// How a steady state is found (`[bake.solver] method`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Step eq. (2) in time until the sampled field stops changing.
+    TimeStepping,
+    /// Source iteration: sweep each direction upwind with the scattering source lagged.
+    Sweep,
 }
 
 impl Default for SolverSettings {
@@ -33,6 +52,9 @@ impl Default for SolverSettings {
             max_steps: 0,
             check_every: 8,
             transport: Transport::Absorbing,
+            method: Method::TimeStepping,
+            sweep_tolerance: 1e-4,
+            max_passes: 0,
         }
     }
 }
@@ -46,13 +68,23 @@ impl SolverSettings {
         }
     }
 
+    /// Pass cap of a sweep solve.
+    pub fn pass_cap(&self, dims: Dims) -> usize {
+        if self.max_passes > 0 {
+            self.max_passes
+        } else {
+            8 * dims.nx.max(dims.ny).max(dims.nz)
+        }
+    }
+
     pub fn validate(&self) -> Result<()> {
-        if !(self.tolerance > 0.0 && self.tolerance.is_finite()) {
-            return Err(Error::invalid(
-                "bake.solver.tolerance",
-                self.tolerance,
-                "must be a positive number",
-            ));
+        for (key, v) in [
+            ("bake.solver.tolerance", self.tolerance),
+            ("bake.solver.sweep_tolerance", self.sweep_tolerance),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(Error::invalid(key, v, "must be a positive number"));
+            }
         }
         Ok(())
     }

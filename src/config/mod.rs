@@ -11,7 +11,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-pub use bake::{BakeSettings, SolverSettings};
+pub use bake::{BakeSettings, Method, SolverSettings};
 pub use compression::{CompressMode, CompressionDef};
 pub use scene::*;
 

@@ -8,18 +8,18 @@ use super::{Comm, TAG_UNIT};
 use crate::bake::jobs::{Job, JobRunner};
 use crate::bake::{solve_unit, SolveStat};
 use crate::error::{Error, Result};
-use crate::solve::{Backend, TimeStepping};
+use crate::solve::{Backend, ConfiguredSolver};
 
 pub struct MpiRunner<'a> {
     pub comm: &'a Comm,
-    solver: TimeStepping,
+    solver: ConfiguredSolver,
 }
 
 impl<'a> MpiRunner<'a> {
     pub fn new(comm: &'a Comm) -> Self {
         MpiRunner {
             comm,
-            solver: TimeStepping::new(Backend::OpenCl),
+            solver: ConfiguredSolver::new(Backend::OpenCl),
         }
     }
 }

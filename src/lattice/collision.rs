@@ -207,6 +207,33 @@ fn sign_name(s: i32) -> &'static str {
 /// `G_<plane>_<axis><sign>`: the two edge densities in `plane` (the pair of axes it spans) with
 /// that sign on `axis`; `E_<axis><sign>`: the four edges with that sign on `axis`.
 pub fn collide_source() -> String {
+    as_macro(
+        "LB_COLLIDE(T, LOAD, NU, K, EMIT)",
+        &update_body(Update::Collide),
+    )
+}
+
+/// OpenCL C macro `LB_SCATTER(T, LOAD, NU, K, EMIT)` for the transport sweep (solve/sweep):
+/// the same class sums, but `EMIT(0, f_0)` gives f_0's local fixed point (`sigma_a` times the
+/// weighted moving sum where `NU > 0`, else f_0 unchanged) and `EMIT(i, s_i)` the scattering
+/// source of direction i: everything [`collide_source`] adds to `f_i` except its own term,
+/// `s_i = sum_{j != i} nu_j Omega_ij f_j`, with the new f_0. The own terms are taken out of the
+/// class sums symbolically, so s_i carries rounding at the scale of the scattered light, not of
+/// the beam. No clamp: the sweep clamps `a_i f_i + s_i`.
+pub fn scatter_source() -> String {
+    as_macro(
+        "LB_SCATTER(T, LOAD, NU, K, EMIT)",
+        &update_body(Update::Scatter),
+    )
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Update {
+    Collide,
+    Scatter,
+}
+
+fn update_body(mode: Update) -> String {
     let ax = ["x", "y", "z"];
     let edges: Vec<usize> = (7..Q).collect();
     let plane_name = |a: usize, b: usize| format!("{}{}", ax[a.min(b)], ax[a.max(b)]);
@@ -268,8 +295,13 @@ pub fn collide_source() -> String {
     }
     s.push_str("    const T base_a = k_AA0 * T_A + k_AE0 * T_E;\n");
     s.push_str("    const T base_e = k_EA0 * T_A + k_EE0 * T_E;\n");
-    s.push_str("    const T keep = 1.0f - (NU) * k_SIGMA_T;\n");
-    s.push_str("    EMIT(0, lb_pos(f0 * (1.0f - (NU)) + (NU) * (k_SIGMA_A * (T_A + T_E))));\n");
+    if mode == Update::Scatter {
+        s.push_str("    const T f0n = (NU) > 0.0f ? k_SIGMA_A * (T_A + T_E) : f0;\n");
+        s.push_str("    EMIT(0, f0n);\n");
+    } else {
+        s.push_str("    const T keep = 1.0f - (NU) * k_SIGMA_T;\n");
+        s.push_str("    EMIT(0, lb_pos(f0 * (1.0f - (NU)) + (NU) * (k_SIGMA_A * (T_A + T_E))));\n");
+    }
     let d = |a: &str| format!("k_{a}");
     for i in 1..Q {
         let c = comps(i);
@@ -310,6 +342,19 @@ pub fn collide_source() -> String {
             )
         };
         let rest = if is_axial(i) { "A_REST" } else { "E_REST" };
+        if mode == Update::Scatter {
+            // f_i's own share of the sums above: the cosine-1 entry of its class.
+            let own = if is_axial(i) {
+                "(k_AA0 + k_DAA1)"
+            } else {
+                "(k_EE0 + k_DEE1)"
+            };
+            let _ = writeln!(
+                s,
+                "    EMIT({i}, (NU) * ({acc} - {own} * f{i} + k_{rest} * f0n));"
+            );
+            continue;
+        }
         // An edge keeps u_e, less nu RHO sigma_t u_e: f_e keep + (1 - RHO) u_e.
         let own = if is_axial(i) {
             String::new()
@@ -321,7 +366,7 @@ pub fn collide_source() -> String {
             "    EMIT({i}, lb_pos(f{i} * keep + (NU) * ({acc} + k_{rest} * f0){own}));"
         );
     }
-    as_macro("LB_COLLIDE(T, LOAD, NU, K, EMIT)", &s)
+    s
 }
 
 /// OpenCL C macro `LB_COLLIDE_DENSE(T, LOAD, NU, K, EMIT)`: the same update with `K(c)` entry

@@ -226,9 +226,24 @@ pub fn for_each_boundary_node(dims: Dims, mut visit: impl FnMut(usize)) {
 pub fn impose_boundary(dims: Dims, boundary: &Boundary, f: &mut [f32]) {
     let Some(bc) = boundary.values() else { return };
     let n = dims.nodes();
+    // A ground node sends up only what the ground reflects of what arrives (held values
+    // included): starting it at an upward beam's held value would inject light that time
+    // stepping can take for converged while it crosses the lattice.
+    let reflected = boundary.ground().map(|a| {
+        let flux = down_flux(|i| bc[i]);
+        std::array::from_fn::<f32, Q, _>(|i| match C[i][2] > 0 {
+            true => ground_emission(a, flux, i),
+            false => bc[i],
+        })
+    });
     for_each_boundary_node(dims, |k| {
+        let [x, y, z] = dims.coords(k);
+        let v = match &reflected {
+            Some(r) if boundary.is_ground_node(dims, x, y, z) => r,
+            _ => bc,
+        };
         for i in 0..Q {
-            f[i * n + k] = bc[i];
+            f[i * n + k] = v[i];
         }
     });
 }

@@ -17,8 +17,9 @@ pub fn reference_settings(s: &SolverSettings, problem: &Problem) -> SolverSettin
     SolverSettings {
         tolerance: (s.tolerance * 1e-3).max(1e-10),
         max_steps: 4 * s.step_cap(problem.dims),
-        check_every: s.check_every,
-        transport: s.transport,
+        sweep_tolerance: (s.sweep_tolerance * 1e-3).max(1e-10),
+        max_passes: 4 * s.pass_cap(problem.dims),
+        ..s.clone()
     }
 }
 

@@ -1,4 +1,4 @@
-//! What the lattice kernels (kernels/lb_step.cl, lb_step_aa.cl) share with the host: the
+//! What the lattice kernels (kernels/lb_step.cl, lb_step_aa.cl, lb_sweep.cl) share with the host: the
 //! `LbParams` struct, the D3Q19 tables and the generated collision code, registered with the
 //! OpenCL program as one [`Parts`].
 
@@ -7,10 +7,12 @@ use bytemuck::{Pod, Zeroable};
 use crate::cl::prelude::Parts;
 use crate::kernel_struct;
 use crate::lattice::collision::{
-    collide_dense_source, collide_source, index_defines, K_MIXED, K_UNIFORM, POS_DEFINE,
+    collide_dense_source, collide_source, index_defines, scatter_source, K_MIXED, K_UNIFORM,
+    POS_DEFINE,
 };
 use crate::lattice::d3q19::{C, OPP, Q, W};
 use crate::lattice::grid::{GHOST, LANES};
+use crate::solve::sweep::lines::{LINE_LAST, LINE_LEN};
 
 /// Lattice geometry and boundary values for `lb_step_*` and `lb_density`.
 #[repr(C)]
@@ -54,7 +56,9 @@ pub fn kernel_parts() -> Parts {
         .shared::<LbParams>()
         .define("LB_Q", Q)
         .define("LB_GHOST", GHOST)
-        .define("LB_LANES", LANES);
+        .define("LB_LANES", LANES)
+        .define("LB_SW_LEN", format!("{LINE_LEN}u"))
+        .define("LB_SW_LAST", format!("{LINE_LAST}u"));
     for (axis, name) in ["LB_CX", "LB_CY", "LB_CZ"].iter().enumerate() {
         p = p.code(table(
             name,
@@ -78,6 +82,8 @@ pub fn kernel_parts() -> Parts {
     .code(K_MIXED)
     .code(collide_source())
     .code(collide_dense_source())
+    .code(scatter_source())
     .source("lb_step.cl", include_str!("../../kernels/lb_step.cl"))
     .source("lb_step_aa.cl", include_str!("../../kernels/lb_step_aa.cl"))
+    .source("lb_sweep.cl", include_str!("../../kernels/lb_sweep.cl"))
 }

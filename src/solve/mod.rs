@@ -1,8 +1,10 @@
 //! Lattice solves: the problem, the stepping back-ends (OpenCL kernel and plain-Rust
-//! reference), steady state behind the [`steady::SteadySolver`] interface, the uncollided beam,
+//! reference), steady state behind the [`steady::SteadySolver`] interface (time stepping, and
+//! transport sweeps in sweep/), the uncollided beam,
 //! and what the lattice kernels share with the host (layout.rs). The error-against-run-time
 //! report is in crate::report::convergence.
 
+pub mod configured;
 pub mod inplace;
 pub mod layout;
 pub mod opencl;
@@ -10,8 +12,10 @@ pub mod problem;
 pub mod reference;
 pub mod steady;
 pub mod stepper;
+pub mod sweep;
 pub mod uncollided;
 
+pub use configured::ConfiguredSolver;
 pub use problem::Problem;
 pub use steady::{Backend, SteadySolver, SteadyState, TimeStepping};
 pub use stepper::Stepper;

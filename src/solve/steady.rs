@@ -124,7 +124,7 @@ fn residual(new: &[f32], old: &[f32], interval: usize, region: Option<&[bool]>) 
 
 /// `(max |a - b|, max |b|)` over the nodes of `region` (all if None), in parallel: this runs
 /// on every convergence check.
-fn max_diff_and_scale(a: &[f32], b: &[f32], region: Option<&[bool]>) -> (f64, f64) {
+pub(crate) fn max_diff_and_scale(a: &[f32], b: &[f32], region: Option<&[bool]>) -> (f64, f64) {
     use rayon::prelude::*;
     const CHUNK: usize = 1 << 16;
     let (d, s) = a

@@ -1,0 +1,133 @@
+/* Transport sweep (source iteration) toward the steady state of eq. (2) on a fixed boundary:
+ *   f_i(r + c_i) = a_i(r) f_i(r) + s_i(r),  a_i = 1 + nu_i Omega_ii,  s_i = sum_{j != i} nu_j Omega_ij f_j.
+ * One pass: lb_sweep_source turns the state into the scattering sources s_i (and f_0 into its
+ * local fixed point), then lb_sweep_line carries each moving direction along its lines in
+ * upwind order with the newest f_i, so uncollided light crosses the lattice in one pass.
+ * Storage is the padded SoA layout of the time-stepping kernels (lb_store, LB_LANES rows). */
+
+#define LB_SW_LOAD(i) vload8(0, f + (i) * S + s)
+#define LB_SW_EMIT(i, v)                                        \
+    do {                                                        \
+        if ((i) == 0) vstore8((v), 0, f + s);                   \
+        else vstore8((v), 0, src + (i) * S + s);                \
+    } while (0)
+
+/* Sources of every moving direction and f_0's fixed point, from the state as it is. Also
+ * writes rho = sum_{i >= rho_first} f_i of the state it read (f_0 before its update), which
+ * lb_sweep_change compares between passes. Global size as lb_aa_even (LB_LANES x nodes). */
+#define LB_SWEEP_SOURCE(NAME, WOOD_ARG, WOOD_LOAD, KF)                                           \
+    kernel void NAME(global float *restrict f, global float *restrict src,                       \
+                     global const float *restrict nu WOOD_ARG, constant float *restrict k,       \
+                     constant LbParams *p, global float *restrict rho, const uint rho_first) {   \
+        const long x = get_global_id(0) * LB_LANES, y = get_global_id(1), z = get_global_id(2);  \
+        const long S = p->stride;                                                                \
+        const long s = lb_store(p, x, y, z);                                                     \
+        float8 r = (float8)(0.0f);                                                               \
+        for (uint i = rho_first; i < LB_Q; i++) r += LB_SW_LOAD(i);                              \
+        vstore8(r, 0, rho + s);                                                                  \
+        const float8 n = vload8(0, nu + s);                                                      \
+        WOOD_LOAD                                                                                \
+        LB_SCATTER(float8, LB_SW_LOAD, n, KF, LB_SW_EMIT)                                        \
+    }
+LB_SWEEP_SOURCE(lb_sweep_source, , , LB_K_UNIFORM)
+LB_SWEEP_SOURCE(lb_sweep_source_mixed, LB_WOOD_ARG, LB_WOOD_LOAD, LB_K_MIXED)
+
+/* Lines of direction i go in groups of LB_LANES parallel lines, next to each other along an
+ * axis c_i does not move on, so they have the same length and kind. Group word: the first
+ * lane's start (storage index of an upstream boundary node, held), then moves | LB_SW_LAST
+ * (the last node is a ground node taking a downward direction, updated; otherwise held and
+ * left). Every node between is updated from its upstream neighbour: a_i f_i + s_i, with
+ * `diag` the a_i of i's class. */
+
+/* c_i has no x component: lanes are consecutive x, as in the time-stepping rows (padded to
+ * whole lane groups). Lanes on the x faces or in the padding meet only held values with
+ * a = 1 and s = 0 there, so they store what is already there. Global size (groups of x
+ * lanes, count). */
+kernel void lb_sweep_rows(global float *restrict f, global const float *restrict src,
+                          global const float *restrict diag, global const uint *restrict lines,
+                          const uint count, const uint i, constant LbParams *p) {
+    const long x = get_global_id(0) * LB_LANES;
+    const uint w = get_global_id(1);
+    if (w >= count) return;
+    const long S = p->stride, px = p->px, py = p->py;
+    const long off = LB_CX[i] + px * (LB_CY[i] + py * LB_CZ[i]);
+    long at = lines[2 * w] + x;
+    const uint word = lines[2 * w + 1];
+    const uint moves = word & LB_SW_LEN, stored = (word & LB_SW_LAST) ? moves : moves - 1;
+    global float *fi = f + i * S;
+    global const float *si = src + i * S;
+    float8 v = vload8(0, fi + at);
+    for (uint t = 0; t < stored; t++) {
+        v = lb_pos(vload8(0, diag + at) * v + vload8(0, si + at));
+        at += off;
+        vstore8(v, 0, fi + at);
+    }
+}
+
+/* c_i moves along x: lanes are lines `step` apart along y or z (a still axis), gathered. A
+ * group's third word is its valid lanes; the others repeat the last valid one, so a
+ * work-item only ever writes its own lines. Global size: count. */
+#define LB_SW_AT(k) (at + min((uint)(k), valid - 1) * lane_step)
+#define LB_SW_GATHER(a) (float8)(a[LB_SW_AT(0)], a[LB_SW_AT(1)], a[LB_SW_AT(2)], a[LB_SW_AT(3)], \
+                                 a[LB_SW_AT(4)], a[LB_SW_AT(5)], a[LB_SW_AT(6)], a[LB_SW_AT(7)])
+#define LB_SW_SCATTER(a, v)                                                                \
+    do {                                                                                   \
+        a[LB_SW_AT(0)] = v.s0; a[LB_SW_AT(1)] = v.s1; a[LB_SW_AT(2)] = v.s2;               \
+        a[LB_SW_AT(3)] = v.s3; a[LB_SW_AT(4)] = v.s4; a[LB_SW_AT(5)] = v.s5;               \
+        a[LB_SW_AT(6)] = v.s6; a[LB_SW_AT(7)] = v.s7;                                      \
+    } while (0)
+kernel void lb_sweep_lanes(global float *restrict f, global const float *restrict src,
+                           global const float *restrict diag, global const uint *restrict lines,
+                           const uint count, const uint i, const uint lane_step,
+                           constant LbParams *p) {
+    const uint w = get_global_id(0);
+    if (w >= count) return;
+    const long S = p->stride, px = p->px, py = p->py;
+    const long off = LB_CX[i] + px * (LB_CY[i] + py * LB_CZ[i]);
+    long at = lines[3 * w];
+    const uint word = lines[3 * w + 1], valid = lines[3 * w + 2];
+    const uint moves = word & LB_SW_LEN, stored = (word & LB_SW_LAST) ? moves : moves - 1;
+    global float *fi = f + i * S;
+    global const float *si = src + i * S;
+    float8 v = LB_SW_GATHER(fi);
+    for (uint t = 0; t < stored; t++) {
+        v = lb_pos(LB_SW_GATHER(diag) * v + LB_SW_GATHER(si));
+        at += off;
+        LB_SW_SCATTER(fi, v);
+    }
+}
+
+/* After the downward directions: each ground node (off the side faces) sends up 4 a F w_i
+ * for the downward flux F it now holds (lattice/grid.rs, ground_emission). Global size
+ * (nx - 2, ny - 2). */
+kernel void lb_sweep_ground(global float *restrict f, constant LbParams *p) {
+    const long S = p->stride;
+    const long b = lb_store(p, get_global_id(0) + 1, get_global_id(1) + 1, 0);
+    float flux = 0.0f;
+    for (int i = 1; i < LB_Q; i++)
+        if (LB_CZ[i] < 0) flux += f[i * S + b];
+    for (int i = 1; i < LB_Q; i++)
+        if (LB_CZ[i] > 0) f[i * S + b] = 4.0f * p->ground * flux * LB_W[i];
+}
+
+/* Per row (y, z): max |rho - prev| and max |rho| over the row's sampled nodes (mask != 0),
+ * written to out[2 row], out[2 row + 1]; prev then takes rho. The host reduces the rows: the
+ * field itself is never read back. Global size (ny, nz). */
+kernel void lb_sweep_change(global const float *restrict rho, global float *restrict prev,
+                            global const uchar *restrict mask, global float *restrict out,
+                            constant LbParams *p) {
+    const long y = get_global_id(0), z = get_global_id(1);
+    const long s = lb_store(p, 0, y, z);
+    float d = 0.0f, m = 0.0f;
+    for (long x = 0; x < (long)p->nx; x++) {
+        const float v = rho[s + x], o = prev[s + x];
+        if (mask[s + x]) {
+            d = fmax(d, fabs(v - o));
+            m = fmax(m, fabs(v));
+        }
+        prev[s + x] = v;
+    }
+    const long row = y + (long)p->ny * z;
+    out[2 * row] = d;
+    out[2 * row + 1] = m;
+}

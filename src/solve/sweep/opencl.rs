@@ -1,0 +1,375 @@
+//! The OpenCL back-end of the sweep (kernels/lb_sweep.cl): state and sources on the device,
+//! one source launch, one line launch per moving direction and the ground's reflection per
+//! pass; the convergence check reduces on the device, so only two floats per row come back.
+
+use opencl3::command_queue::CommandQueue;
+
+use super::lines::{device_groups, lines, still_axis};
+use super::{diagonals, Sweeper};
+use crate::cl::buffer::DeviceBuffer;
+use crate::cl::cl_err;
+use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
+use crate::error::Result;
+use crate::kernels::runtime;
+use crate::lattice::collision::{Coefficients, COUNT};
+use crate::lattice::d3q19::{is_axial, C, Q};
+use crate::lattice::grid::{Dims, LANES};
+use crate::solve::layout::LbParams;
+use crate::solve::opencl::{default_local, lane_range, lattice_blocks, lb_params, DENSITY};
+use crate::solve::problem::Problem;
+
+const SOURCE: KernelSig = KernelSig::new(
+    "lb_sweep_source",
+    &[
+        ("f", "float*"),
+        ("src", "float*"),
+        ("nu", "float*"),
+        ("k", "float*"),
+        ("p", "LbParams*"),
+        ("rho", "float*"),
+        ("rho_first", "uint"),
+    ],
+);
+const SOURCE_MIXED: KernelSig = KernelSig::new(
+    "lb_sweep_source_mixed",
+    &[
+        ("f", "float*"),
+        ("src", "float*"),
+        ("nu", "float*"),
+        ("wood_share", "float*"),
+        ("k", "float*"),
+        ("p", "LbParams*"),
+        ("rho", "float*"),
+        ("rho_first", "uint"),
+    ],
+);
+const ROWS: KernelSig = KernelSig::new(
+    "lb_sweep_rows",
+    &[
+        ("f", "float*"),
+        ("src", "float*"),
+        ("diag", "float*"),
+        ("lines", "uint*"),
+        ("count", "uint"),
+        ("i", "uint"),
+        ("p", "LbParams*"),
+    ],
+);
+const LANES_SIG: KernelSig = KernelSig::new(
+    "lb_sweep_lanes",
+    &[
+        ("f", "float*"),
+        ("src", "float*"),
+        ("diag", "float*"),
+        ("lines", "uint*"),
+        ("count", "uint"),
+        ("i", "uint"),
+        ("lane_step", "uint"),
+        ("p", "LbParams*"),
+    ],
+);
+const GROUND: KernelSig = KernelSig::new("lb_sweep_ground", &[("f", "float*"), ("p", "LbParams*")]);
+const CHANGE: KernelSig = KernelSig::new(
+    "lb_sweep_change",
+    &[
+        ("rho", "float*"),
+        ("prev", "float*"),
+        ("mask", "uchar*"),
+        ("out", "float*"),
+        ("p", "LbParams*"),
+    ],
+);
+
+pub struct ClSweeper {
+    queue: CommandQueue,
+    source: CheckedKernel,
+    rows: CheckedKernel,
+    lanes: CheckedKernel,
+    ground: Option<CheckedKernel>,
+    change: CheckedKernel,
+    density: CheckedKernel,
+    dims: Dims,
+    first: usize,
+    f: DeviceBuffer<f32>,
+    src: DeviceBuffer<f32>,
+    nu: DeviceBuffer<f32>,
+    share: Option<DeviceBuffer<f32>>,
+    /// `1 + nu_i Omega_ii` for axial and edge directions.
+    diag: [DeviceBuffer<f32>; 2],
+    coef: DeviceBuffer<f32>,
+    params: DeviceBuffer<LbParams>,
+    /// Per direction (index 0 unused): group words, group count, lane step.
+    lines: Vec<(DeviceBuffer<u32>, u32, u32)>,
+    rho: DeviceBuffer<f32>,
+    prev: DeviceBuffer<f32>,
+    mask: DeviceBuffer<u8>,
+    row_out: DeviceBuffer<f32>,
+    compact: DeviceBuffer<f32>,
+    local: [usize; 3],
+    /// The density and wood share on the device (to skip re-uploading them).
+    matter: Option<(Vec<f32>, Option<Vec<f32>>)>,
+    /// The Omega entries the diagonals on the device were built from.
+    diag_key: Option<[u64; 4]>,
+}
+
+/// What [`diagonals`] depends on besides the matter: both materials' axial and edge entries.
+fn diagonal_key(problem: &Problem) -> [u64; 4] {
+    let m = &problem.omega.m;
+    let second = problem.mixture.as_ref().map(|x| x.omega.m).unwrap_or(*m);
+    [m[1][1], m[7][7], second[1][1], second[7][7]].map(f64::to_bits)
+}
+
+impl ClSweeper {
+    pub fn new(problem: &Problem) -> Result<Self> {
+        let rt = runtime()?;
+        let queue = rt.queue()?;
+        let d = problem.dims;
+        let ctx = &rt.context;
+        let stride = d.padded_nodes();
+        let mixed = problem.mixture.is_some();
+        let [lx, ly] = default_local(d.nx, d.ny, rt.info.max_work_group_size.max(1));
+        let mut lines_dev = vec![(DeviceBuffer::new(ctx, 1)?, 0, 0)];
+        for i in 1..Q {
+            let (w, step) = device_groups(d, i, &lines(d, i, &problem.boundary));
+            let mut buf = DeviceBuffer::new(ctx, w.len().max(1))?;
+            if !w.is_empty() {
+                buf.write(&queue, &w)?;
+            }
+            let per = if still_axis(i) == 0 { 2 } else { 3 };
+            lines_dev.push((buf, (w.len() / per) as u32, step as u32));
+        }
+        let mut s = ClSweeper {
+            source: checked_kernel(&rt.program, if mixed { &SOURCE_MIXED } else { &SOURCE })?,
+            rows: checked_kernel(&rt.program, &ROWS)?,
+            lanes: checked_kernel(&rt.program, &LANES_SIG)?,
+            ground: match problem.boundary.ground() {
+                Some(_) => Some(checked_kernel(&rt.program, &GROUND)?),
+                None => None,
+            },
+            change: checked_kernel(&rt.program, &CHANGE)?,
+            density: checked_kernel(&rt.program, &DENSITY)?,
+            dims: d,
+            first: problem.first_sampled_direction(),
+            f: DeviceBuffer::new(ctx, Q * stride)?,
+            src: DeviceBuffer::new(ctx, Q * stride)?,
+            nu: DeviceBuffer::new(ctx, stride)?,
+            share: match mixed {
+                true => Some(DeviceBuffer::new(ctx, stride)?),
+                false => None,
+            },
+            diag: [
+                DeviceBuffer::new(ctx, stride)?,
+                DeviceBuffer::new(ctx, stride)?,
+            ],
+            coef: DeviceBuffer::new(ctx, if mixed { 2 * COUNT } else { COUNT })?,
+            params: DeviceBuffer::new(ctx, 1)?,
+            lines: lines_dev,
+            rho: DeviceBuffer::new(ctx, stride)?,
+            prev: DeviceBuffer::new(ctx, stride)?,
+            mask: DeviceBuffer::new(ctx, stride)?,
+            row_out: DeviceBuffer::new(ctx, 2 * d.ny * d.nz)?,
+            compact: DeviceBuffer::new(ctx, d.nodes())?,
+            local: [lx, ly, 1],
+            matter: None,
+            diag_key: None,
+            queue,
+        };
+        s.clear()?;
+        s.load(problem)?;
+        Ok(s)
+    }
+
+    /// Device memory a sweep solve of `d` needs: state and sources, density, wood share, two
+    /// diagonals, two densities and the mask.
+    pub fn bytes(d: Dims) -> usize {
+        (2 * Q + 7) * d.padded_nodes() * 4
+    }
+
+    /// Zeros (ones for the diagonals) on every storage node, once: kernels read ghost and
+    /// padding nodes but never write them, and reloads write only the real nodes.
+    fn clear(&mut self) -> Result<()> {
+        let (q, stride) = (&self.queue, self.dims.padded_nodes());
+        let zeros = vec![0.0f32; Q * stride];
+        self.f.write(q, &zeros)?;
+        self.src.write(q, &zeros)?;
+        for b in [&mut self.nu, &mut self.rho, &mut self.prev] {
+            b.write(q, &zeros[..stride])?;
+        }
+        if let Some(b) = &mut self.share {
+            b.write(q, &zeros[..stride])?;
+        }
+        for b in &mut self.diag {
+            b.write(q, &vec![1.0f32; stride])?;
+        }
+        self.mask.write(q, &vec![0u8; stride])
+    }
+
+    fn load(&mut self, problem: &Problem) -> Result<()> {
+        let d = self.dims;
+        let (q, one) = (&self.queue, lattice_blocks(d, 1));
+        self.f
+            .write_blocks(q, &problem.initial, &lattice_blocks(d, Q))?;
+        // The matter (density, wood share, sampled region) is the same for every solve of one
+        // bake; the diagonals change with the optics.
+        let share = problem.mixture.as_ref().map(|m| &m.share);
+        let same_matter = self
+            .matter
+            .as_ref()
+            .is_some_and(|(nu, sh)| *nu == problem.nu && sh.as_ref() == share);
+        if !same_matter {
+            self.nu.write_blocks(q, &problem.nu, &one)?;
+            if let (Some(buf), Some(sh)) = (&mut self.share, share) {
+                buf.write_blocks(q, sh, &one)?;
+            }
+            let mask: Vec<u8> = match problem.sampled_region() {
+                Some(m) => m.iter().map(|&v| v as u8).collect(),
+                None => vec![1; d.nodes()],
+            };
+            self.mask.write_blocks(q, &mask, &one)?;
+            self.matter = Some((problem.nu.clone(), share.cloned()));
+        }
+        let key = diagonal_key(problem);
+        if !same_matter || self.diag_key != Some(key) {
+            for (buf, host) in self.diag.iter_mut().zip(diagonals(problem)) {
+                buf.write_blocks(q, &host, &one)?;
+            }
+            self.diag_key = Some(key);
+        }
+        let first = Coefficients::from_omega(&problem.omega)?;
+        match (&problem.mixture, &self.share) {
+            (Some(m), Some(_)) => {
+                let second = Coefficients::from_omega(&m.omega)?;
+                self.coef.write(q, &first.mixture(&second))?;
+            }
+            (None, None) => self.coef.write(q, &first.to_f32())?,
+            _ => unreachable!("reset() rebuilds a sweeper whose material count changed"),
+        }
+        self.params.write(q, &[lb_params(d, &problem.boundary)])?;
+        self.first = problem.first_sampled_direction();
+        Ok(())
+    }
+
+    fn sweep(&self, i: usize) -> Result<()> {
+        let (words, count, step) = &self.lines[i];
+        if *count == 0 {
+            return Ok(());
+        }
+        let dir = i as u32;
+        let diag = &self.diag[if is_axial(i) { 0 } else { 1 }];
+        let rows = still_axis(i) == 0;
+        let run = Launch::new(if rows { &self.rows } else { &self.lanes })
+            .buf("f", &self.f)
+            .buf("src", &self.src)
+            .buf("diag", diag)
+            .buf("lines", words)
+            .scalar("count", count)
+            .scalar("i", &dir);
+        if rows {
+            let groups = self.dims.nx.div_ceil(LANES);
+            run.buf("p", &self.params)
+                .run(&self.queue, &[groups, *count as usize])
+        } else {
+            run.scalar("lane_step", step)
+                .buf("p", &self.params)
+                .run(&self.queue, &[*count as usize])
+        }
+    }
+}
+
+impl Sweeper for ClSweeper {
+    fn pass(&mut self) -> Result<()> {
+        let (global, local) = lane_range(self.dims, self.local);
+        let first = self.first as u32;
+        let mut run = Launch::new(&self.source)
+            .buf("f", &self.f)
+            .buf("src", &self.src)
+            .buf("nu", &self.nu);
+        if let Some(share) = &self.share {
+            run = run.buf("wood_share", share);
+        }
+        run.buf("k", &self.coef)
+            .buf("p", &self.params)
+            .buf("rho", &self.rho)
+            .scalar("rho_first", &first)
+            .run_local(&self.queue, &global, &local)?;
+        let prof = std::env::var("SWEEP_PROF2").is_ok();
+        let mut t = std::time::Instant::now();
+        if prof {
+            self.queue.finish().unwrap();
+            eprintln!("source {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
+            t = std::time::Instant::now();
+        }
+        for i in (1..Q).filter(|&i| C[i][2] < 0) {
+            self.sweep(i)?;
+            if prof {
+                self.queue.finish().unwrap();
+                eprintln!("dir {i} {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
+                t = std::time::Instant::now();
+            }
+        }
+        if let Some(g) = &self.ground {
+            let d = self.dims;
+            Launch::new(g)
+                .buf("f", &self.f)
+                .buf("p", &self.params)
+                .run(&self.queue, &[d.nx - 2, d.ny - 2])?;
+        }
+        for i in (1..Q).filter(|&i| C[i][2] >= 0) {
+            self.sweep(i)?;
+            if prof {
+                self.queue.finish().unwrap();
+                eprintln!("dir {i} {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
+                t = std::time::Instant::now();
+            }
+        }
+        self.queue.flush().map_err(cl_err("flushing lb_sweep"))
+    }
+
+    fn change(&mut self) -> Result<(f64, f64)> {
+        let d = self.dims;
+        Launch::new(&self.change)
+            .buf("rho", &self.rho)
+            .buf("prev", &self.prev)
+            .buf("mask", &self.mask)
+            .buf("out", &self.row_out)
+            .buf("p", &self.params)
+            .run(&self.queue, &[d.ny, d.nz])?;
+        let rows = self.row_out.read(&self.queue)?;
+        Ok(rows.chunks_exact(2).fold((0.0, 0.0), |(a, b), r| {
+            (a.max(r[0] as f64), b.max(r[1] as f64))
+        }))
+    }
+
+    fn density(&mut self, first: usize) -> Result<Vec<f32>> {
+        let first = first as u32;
+        Launch::new(&self.density)
+            .buf("f", &self.f)
+            .buf("rho", &self.compact)
+            .buf("p", &self.params)
+            .scalar("first", &first)
+            .run(&self.queue, &self.dims.as_array())?;
+        self.compact.read(&self.queue)
+    }
+
+    fn state(&mut self) -> Result<Vec<f32>> {
+        self.f
+            .read_blocks(&self.queue, &lattice_blocks(self.dims, Q))
+    }
+
+    fn reset(&mut self, problem: &Problem) -> Result<bool> {
+        // Lines depend on the lattice and on whether the bottom is a ground.
+        if problem.dims != self.dims
+            || problem.mixture.is_some() != self.share.is_some()
+            || problem.boundary.ground().is_some() != self.ground.is_some()
+            || problem.boundary.values().is_none()
+        {
+            return Ok(false);
+        }
+        self.load(problem)?;
+        Ok(true)
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        self.queue.finish().map_err(cl_err("waiting for the queue"))
+    }
+}
