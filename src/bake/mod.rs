@@ -351,6 +351,26 @@ fn check_input(input: &BakeInput) -> Result<f64> {
     Ok(input.nu.iter().fold(0.0f32, |m, &v| m.max(v)) as f64)
 }
 
+/// The lattice problem of one unit: its band's medium (and the bark where the input has
+/// wood), its base solution's boundary, and the uncollided beams as the start state.
+pub fn unit_problem(input: &BakeInput, settings: &BakeSettings, u: Unit) -> Result<Problem> {
+    let nu_max = check_input(input)?.max(1e-6);
+    let medium = settings.bands[u.band].medium()?;
+    let omega = Omega::new(medium, settings.solver.transport, nu_max)?;
+    let boundary = match settings.ground_of(u.band) {
+        Some(a) => Boundary::base_over_ground(u.j, a as f32),
+        None => Boundary::base(u.j),
+    };
+    let init = uncollided_start(input.dims, &input.nu, medium.sigma_t(), &boundary);
+    let mut problem = Problem::new(input.dims, input.nu.clone(), omega, boundary, init);
+    problem.moment = settings.moments;
+    if let Some(share) = &input.wood_share {
+        let bark = Omega::new(bark_medium(), settings.solver.transport, nu_max)?;
+        problem = problem.with_mixture(share.clone(), bark)?;
+    }
+    Ok(problem)
+}
+
 /// Solves one unit: the stored field (its density, then with moments its flux vector
 /// `[axis][node]`) and its statistics.
 pub fn solve_unit(
@@ -360,24 +380,12 @@ pub fn solve_unit(
     u: Unit,
     solver: &mut dyn SteadySolver,
 ) -> Result<(Vec<f32>, SolveStat)> {
-    let nu_max = check_input(input)?.max(1e-6);
-    let (dims, n, j) = (input.dims, input.dims.nodes(), u.j);
-    let medium = settings.bands[u.band].medium()?;
-    let omega = Omega::new(medium, settings.solver.transport, nu_max)?;
     let t = Instant::now();
-    let boundary = match settings.ground_of(u.band) {
-        Some(a) => Boundary::base_over_ground(j, a as f32),
-        None => Boundary::base(j),
-    };
-    let init = uncollided_start(dims, &input.nu, medium.sigma_t(), &boundary);
-    let beam =
-        (j > 0 && quantity == Quantity::Scattered).then(|| init[j * n..(j + 1) * n].to_vec());
-    let mut problem = Problem::new(dims, input.nu.clone(), omega, boundary, init);
-    problem.moment = settings.moments;
-    if let Some(share) = &input.wood_share {
-        let bark = Omega::new(bark_medium(), settings.solver.transport, nu_max)?;
-        problem = problem.with_mixture(share.clone(), bark)?;
-    }
+    let (dims, n, j) = (input.dims, input.dims.nodes(), u.j);
+    let problem = unit_problem(input, settings, u)?;
+    let beam = (j > 0 && quantity == Quantity::Scattered)
+        .then(|| problem.initial[j * n..(j + 1) * n].to_vec());
+    let boundary = problem.boundary;
     let state = solver.solve(&problem, &settings.solver, None)?;
     let mut field: Vec<f32> = match &beam {
         Some(b) => state

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use clap::Args;
 use forestcl::bake::{bake, plan, preview::stage_preview, BakeInput};
-use forestcl::config::BakeSettings;
+use forestcl::config::{BakeSettings, Method};
 use forestcl::kernels::runtime;
 use forestcl::pipeline::{scene_bakes, Cache, Reach};
 use forestcl::solve::{Backend, ConfiguredSolver};
@@ -31,14 +31,28 @@ pub struct BakeArgs {
     /// Run the plain-Rust reference instead of the OpenCL kernel (slow; for checking).
     #[arg(long)]
     reference: bool,
+    /// How steady states are found (overrides `[bake.solver] method`).
+    #[arg(long, value_enum)]
+    method: Option<Method>,
+    /// Instead of baking: error against run time of both solvers on the built-in crown's
+    /// B_0, B_6 (straight down) and B_13 (an oblique downward edge) in its most scattering
+    /// band, each against one tightly converged reference (CSV, SVG beside it).
+    #[arg(long, conflicts_with = "scene")]
+    report: Option<PathBuf>,
 }
 
 pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     if let Some(scene) = a.scene.clone() {
         return super::ranks::with_ranks(|comm| bake_scene(&scene, &a, comm));
     }
-    let settings = BakeSettings::requested(a.config.as_deref(), a.size)?;
+    let mut settings = BakeSettings::requested(a.config.as_deref(), a.size)?;
+    if let Some(m) = a.method {
+        settings.solver.method = m;
+    }
     let input = BakeInput::crown(settings.size);
+    if let Some(csv) = &a.report {
+        return report(&input, &settings, csv);
+    }
     let p = plan(&settings);
     let units = p.fields();
     let backend = if a.reference {
@@ -171,5 +185,32 @@ fn bake_scene(
         super::warn_unconverged(&baked.unconverged);
         println!("done in {:.1} s", t.elapsed().as_secs_f64());
     }
+    Ok(())
+}
+
+/// `bake --report`: both solvers on three units of the crown's bake.
+fn report(input: &BakeInput, settings: &BakeSettings, csv: &std::path::Path) -> anyhow::Result<()> {
+    use forestcl::report::convergence as conv;
+    // The band that scatters most converges slowest.
+    let band = (0..settings.bands.len())
+        .max_by(|&a, &b| {
+            let s = |k: usize| settings.bands[k].medium().map(|m| m.sigma_s).unwrap_or(0.0);
+            s(a).total_cmp(&s(b))
+        })
+        .unwrap_or(0);
+    let name = &settings.bands[band].name;
+    let mut traces = Vec::new();
+    for j in [0, 6, 13] {
+        let unit = forestcl::bake::Unit { j, band };
+        let problem = forestcl::bake::unit_problem(input, settings, unit)?;
+        let t = conv::trace(&problem, &settings.solver, Backend::OpenCl)?;
+        let label = format!("B_{j} {name}");
+        println!("{label}:");
+        super::lattice::print_traces(csv, &t);
+        traces.push((label, t));
+    }
+    let cases: Vec<(String, &conv::Traces)> = traces.iter().map(|(l, t)| (l.clone(), t)).collect();
+    let title = format!("builtin:crown {}^3: error against run time", settings.size);
+    conv::write(csv, &cases, &title)?;
     Ok(())
 }

@@ -224,24 +224,13 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
     }
 
     if let Some(csv) = &a.report {
-        let (reference, run, rows) = report::trace(&problem, &settings, backend)?;
-        report::write(
-            csv,
-            &rows,
-            &format!(
-                "LB solve {}^3, sigma_s {}, sigma_a {}, g {}",
-                a.size, a.sigma_s, a.sigma_a, a.g
-            ),
-        )?;
-        println!(
-            "report: {} ({} rows; reference {} steps, residual {:.2e}); run {} steps, {:.3} s",
-            csv.display(),
-            rows.len(),
-            reference.steps,
-            reference.residual,
-            run.steps,
-            run.seconds
+        let t = report::trace(&problem, &settings, backend)?;
+        let title = format!(
+            "LB solve {}^3, sigma_s {}, sigma_a {}, g {}",
+            a.size, a.sigma_s, a.sigma_a, a.g
         );
+        report::write(csv, &[("lattice".into(), &t)], &title)?;
+        print_traces(csv, &t);
     }
 
     if a.method == Method::Sweep {
@@ -335,4 +324,38 @@ fn run_sweep(a: &RunArgs, problem: &Problem, settings: &SolverSettings) -> anyho
         eprintln!("forestcl: warning: steady state not reached within the pass cap");
     }
     Ok(())
+}
+
+/// What `--report` prints: the reference and each solver's run.
+pub fn print_traces(csv: &std::path::Path, t: &report::Traces) {
+    println!(
+        "report: {} (reference: {} to {:.1e}, {} {}); svg beside it",
+        csv.display(),
+        report::method_name(t.reference_method),
+        t.reference.residual,
+        t.reference.steps,
+        unit_of(t.reference_method)
+    );
+    for r in &t.runs {
+        let err = r.rows.last().and_then(|x| x.error).unwrap_or(f64::NAN);
+        println!(
+            "  {}: {} {}, {:.3} s, error {err:.2e}{}",
+            report::method_name(r.method),
+            r.state.steps,
+            unit_of(r.method),
+            r.state.seconds,
+            if r.state.converged {
+                ""
+            } else {
+                " (not converged)"
+            }
+        );
+    }
+}
+
+fn unit_of(m: Method) -> &'static str {
+    match m {
+        Method::TimeStepping => "steps",
+        Method::Sweep => "passes",
+    }
 }

@@ -52,8 +52,8 @@ impl Default for SolverSettings {
             max_steps: 0,
             check_every: 8,
             transport: Transport::Absorbing,
-            method: Method::TimeStepping,
-            sweep_tolerance: 1e-4,
+            method: Method::Sweep,
+            sweep_tolerance: 5e-4,
             max_passes: 0,
         }
     }

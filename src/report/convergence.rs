@@ -1,16 +1,18 @@
-//! Error against run time for the solver: a tightly converged run is the reference, then a
-//! fresh run records per step its residual, its error against the reference and the time
-//! spent stepping. Written as CSV with an SVG plot beside it.
+//! Error against run time for both solvers: a tightly converged run is the reference, then
+//! fresh runs of time stepping and of the sweep record per step (per pass) their residual
+//! (error estimate), their error against the reference and the time spent solving. Written as
+//! CSV with an SVG plot beside it.
 
 use std::fmt::Write;
 use std::path::Path;
 
-use crate::config::SolverSettings;
+use crate::config::{Method, SolverSettings};
 use crate::error::Result;
 use crate::io::atomic::write_atomic;
 use crate::io::svg::{log_plot, Series};
 use crate::solve::problem::Problem;
 use crate::solve::steady::{new_stepper, run_to_steady, Backend, SteadyState, TraceRow};
+use crate::solve::sweep::{new_sweeper, run_sweeps};
 
 /// The reference run's settings: 1000 x tighter tolerance, 4 x the step cap.
 pub fn reference_settings(s: &SolverSettings, problem: &Problem) -> SolverSettings {
@@ -23,70 +25,151 @@ pub fn reference_settings(s: &SolverSettings, problem: &Problem) -> SolverSettin
     }
 }
 
-/// Returns the reference and the traced run's rows.
-pub fn trace(
-    problem: &Problem,
-    settings: &SolverSettings,
-    backend: Backend,
-) -> Result<(SteadyState, SteadyState, Vec<TraceRow>)> {
-    let mut st = new_stepper(backend, problem)?;
-    let (reference, _) = run_to_steady(
-        st.as_mut(),
+/// One solver's traced run.
+pub struct Run {
+    pub method: Method,
+    pub state: SteadyState,
+    pub rows: Vec<TraceRow>,
+}
+
+/// The reference both runs are measured against, and the runs.
+pub struct Traces {
+    pub reference: SteadyState,
+    /// Which solver made the reference.
+    pub reference_method: Method,
+    pub runs: Vec<Run>,
+}
+
+/// Traces time stepping and, on a fixed boundary, the sweep, each with `settings`, against
+/// one tightly converged reference (the sweep's where it applies: it reaches a tighter fixed
+/// point in f32, docs/solver.md).
+pub fn trace(problem: &Problem, settings: &SolverSettings, backend: Backend) -> Result<Traces> {
+    let tight = reference_settings(settings, problem);
+    let sweeps = problem.boundary.values().is_some();
+    let (reference, reference_method) = if sweeps {
+        let mut sw = new_sweeper(backend, problem)?;
+        (
+            run_sweeps(sw.as_mut(), problem, &tight, None, None)?.0,
+            Method::Sweep,
+        )
+    } else {
+        let mut st = new_stepper(backend, problem)?;
+        let r = run_to_steady(st.as_mut(), problem, &tight, None, None)?.0;
+        (r, Method::TimeStepping)
+    };
+    // Warm-up: PoCL compiles a kernel at its first launch; neither timed run should pay it.
+    let brief = SolverSettings {
+        max_steps: 2,
+        max_passes: 1,
+        ..settings.clone()
+    };
+    run_to_steady(
+        new_stepper(backend, problem)?.as_mut(),
         problem,
-        &reference_settings(settings, problem),
+        &brief,
         None,
         None,
     )?;
-    drop(st);
+    let mut runs = Vec::new();
     let mut st = new_stepper(backend, problem)?;
-    let (run, rows) = run_to_steady(
+    let (state, rows) = run_to_steady(
         st.as_mut(),
         problem,
         settings,
         None,
         Some(&reference.density),
     )?;
-    Ok((reference, run, rows))
+    drop(st);
+    runs.push(Run {
+        method: Method::TimeStepping,
+        state,
+        rows,
+    });
+    if sweeps {
+        let mut sw = new_sweeper(backend, problem)?;
+        let (state, rows) = run_sweeps(
+            sw.as_mut(),
+            problem,
+            settings,
+            None,
+            Some(&reference.density),
+        )?;
+        runs.push(Run {
+            method: Method::Sweep,
+            state,
+            rows,
+        });
+    }
+    Ok(Traces {
+        reference,
+        reference_method,
+        runs,
+    })
 }
 
-/// Writes `rows` to `csv` and a plot to the same name with `.svg`.
-pub fn write(csv: &Path, rows: &[TraceRow], title: &str) -> Result<()> {
-    let mut s = String::from("step,elapsed_s,residual,error,error_all\n");
-    for r in rows {
+/// CSV rows of one traced run (`label` first), as [`write`] lays them out.
+pub fn csv_rows(label: &str, run: &Run) -> String {
+    let mut s = String::new();
+    let method = method_name(run.method);
+    for r in &run.rows {
         let (e, a) = (r.error.unwrap_or(f64::NAN), r.error_all.unwrap_or(f64::NAN));
         let _ = writeln!(
             s,
-            "{},{:.6},{:.6e},{e:.6e},{a:.6e}",
+            "{label},{method},{},{:.6},{:.6e},{e:.6e},{a:.6e}",
             r.step, r.elapsed, r.residual
         );
     }
+    s
+}
+
+pub const CSV_HEADER: &str = "case,method,step,elapsed_s,residual,error,error_all\n";
+
+pub fn method_name(m: Method) -> &'static str {
+    match m {
+        Method::TimeStepping => "time-stepping",
+        Method::Sweep => "sweep",
+    }
+}
+
+const COLOURS: [&str; 6] = [
+    "#c0392b", "#2471a3", "#1e8449", "#af601a", "#7d3c98", "#566573",
+];
+
+/// Writes `csv` and an SVG plot beside it: error (sampled region) against seconds, one line
+/// per case and method, for traces of one or more cases.
+pub fn write(csv: &Path, cases: &[(String, &Traces)], title: &str) -> Result<()> {
+    let mut s = String::from(CSV_HEADER);
+    let mut labels = Vec::new();
+    let mut points = Vec::new();
+    for (label, t) in cases {
+        for run in &t.runs {
+            s += &csv_rows(label, run);
+            labels.push(format!("{label} {}", method_name(run.method)));
+            points.push(
+                run.rows
+                    .iter()
+                    .map(|r| (r.elapsed, r.error.unwrap_or(0.0)))
+                    .collect::<Vec<_>>(),
+            );
+        }
+    }
     write_atomic(csv, s.as_bytes())?;
-    let series = [
-        Series {
-            dots: false,
-            label: "error (sampled region)",
-            colour: "#c0392b",
-            points: rows
-                .iter()
-                .map(|r| (r.elapsed, r.error.unwrap_or(0.0)))
-                .collect(),
-        },
-        Series {
-            dots: false,
-            label: "error (whole lattice)",
-            colour: "#e59866",
-            points: rows
-                .iter()
-                .map(|r| (r.elapsed, r.error_all.unwrap_or(0.0)))
-                .collect(),
-        },
-        Series {
-            dots: false,
-            label: "residual per step",
-            colour: "#2471a3",
-            points: rows.iter().map(|r| (r.elapsed, r.residual)).collect(),
-        },
-    ];
-    let svg = log_plot(title, "seconds of stepping", "relative max-norm", &series);
+    let series: Vec<Series> = labels
+        .iter()
+        .zip(points)
+        .enumerate()
+        .map(|(k, (label, points))| Series {
+            dots: true,
+            label,
+            colour: COLOURS[k % COLOURS.len()],
+            points,
+        })
+        .collect();
+    let svg = log_plot(
+        title,
+        "seconds of solving",
+        "error, relative max-norm",
+        &series,
+    );
     write_atomic(&csv.with_extension("svg"), svg.as_bytes())
 }

@@ -9,10 +9,11 @@
 //!
 //! Convergence: `d_k` is the max change of the sampled density a pass made, relative to its
 //! maximum, over the nodes a fragment can sample. Source iteration contracts geometrically,
-//! so with `q = d_k / d_{k-1} < 1` the error left is about `d_k q / (1 - q)`; the solve stops
-//! when that estimate is below `sweep_tolerance` (it is the `residual` a solve reports).
+//! so with `q = d_k / d_{k-1} < 1` the error left after pass k is about `d_k q / (1 - q)`.
 //! The density is recorded during a pass's source step, so the check trails the state by one
-//! pass, and the state returned is one pass better than the estimate says.
+//! pass: the state at hand carries about `d_k q^2 / (1 - q)`, the estimate a solve reports as
+//! its `residual` and stops on below `sweep_tolerance` (on the crown at 128^3 it is within
+//! 10 % of the measured error, docs/solver.md).
 
 pub mod lines;
 pub mod opencl;
@@ -136,9 +137,10 @@ pub const NOISE_FLOOR: f64 = 1e-5;
 /// What the changes `d` (newest last) of the passes so far say.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Assessment {
-    /// The error left: the geometric tail `d q / (1 - q)` with q the larger of the last two
-    /// contraction ratios (one alone is noisy near rounding); infinite while the passes do
-    /// not contract; once stalled, the largest of the last three changes.
+    /// The error left in the state at hand, one pass past the last measured change d: the
+    /// geometric tail `d q^2 / (1 - q)` with q the larger of the last two contraction ratios
+    /// (one alone is noisy near rounding); infinite while the passes do not contract; once
+    /// stalled, the largest of the last three changes.
     pub estimate: f64,
     /// The last three changes were below [`NOISE_FLOOR`] and did not contract.
     pub stalled: bool,
@@ -171,8 +173,10 @@ pub fn assess(d: &[f64]) -> Assessment {
         })
         .reduce(f64::max);
     match q {
+        // The tail after the last measured change, times q once more: the state at hand is
+        // one pass past it (the density is recorded at the start of a pass).
         Some(q) if q < 1.0 => Assessment {
-            estimate: last * q / (1.0 - q),
+            estimate: last * q * q / (1.0 - q),
             stalled: false,
         },
         _ if d.len() >= 3 && d[d.len() - 3..].iter().all(|&v| v <= NOISE_FLOOR) => Assessment {
@@ -272,10 +276,10 @@ mod tests {
         assert_eq!(e(&[]), f64::INFINITY);
         assert_eq!(e(&[0.3]), f64::INFINITY);
         assert_eq!(e(&[0.3, 0.0]), 0.0);
-        // Changes halving: what is left equals the last change.
-        assert!((e(&[0.4, 0.2, 0.1]) - 0.1).abs() < 1e-15);
+        // Changes halving: what is left one pass on is half the last change.
+        assert!((e(&[0.4, 0.2, 0.1]) - 0.05).abs() < 1e-15);
         // The slower of the last two ratios counts.
-        assert!((e(&[0.4, 0.1, 0.05]) - 0.05).abs() < 1e-15);
+        assert!((e(&[0.4, 0.1, 0.05]) - 0.025).abs() < 1e-15);
         assert_eq!(e(&[0.1, 0.2]), f64::INFINITY);
         // Stalled at rounding: the largest recent change is all that can be said.
         let a = assess(&[1e-3, 2e-6, 1e-6, 2e-6]);

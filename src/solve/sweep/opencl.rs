@@ -276,8 +276,12 @@ impl ClSweeper {
     }
 }
 
-impl Sweeper for ClSweeper {
-    fn pass(&mut self) -> Result<()> {
+impl ClSweeper {
+    /// One pass; after each launch `mark(what)` is called (the benchmark times them).
+    fn run_pass(
+        &mut self,
+        mark: &mut dyn FnMut(&CommandQueue, String) -> Result<()>,
+    ) -> Result<()> {
         let (global, local) = lane_range(self.dims, self.local);
         let first = self.first as u32;
         let mut run = Launch::new(&self.source)
@@ -292,20 +296,10 @@ impl Sweeper for ClSweeper {
             .buf("rho", &self.rho)
             .scalar("rho_first", &first)
             .run_local(&self.queue, &global, &local)?;
-        let prof = std::env::var("SWEEP_PROF2").is_ok();
-        let mut t = std::time::Instant::now();
-        if prof {
-            self.queue.finish().unwrap();
-            eprintln!("source {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
-            t = std::time::Instant::now();
-        }
+        mark(&self.queue, "source".into())?;
         for i in (1..Q).filter(|&i| C[i][2] < 0) {
             self.sweep(i)?;
-            if prof {
-                self.queue.finish().unwrap();
-                eprintln!("dir {i} {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
-                t = std::time::Instant::now();
-            }
+            mark(&self.queue, format!("sweep {i}"))?;
         }
         if let Some(g) = &self.ground {
             let d = self.dims;
@@ -313,16 +307,35 @@ impl Sweeper for ClSweeper {
                 .buf("f", &self.f)
                 .buf("p", &self.params)
                 .run(&self.queue, &[d.nx - 2, d.ny - 2])?;
+            mark(&self.queue, "ground".into())?;
         }
         for i in (1..Q).filter(|&i| C[i][2] >= 0) {
             self.sweep(i)?;
-            if prof {
-                self.queue.finish().unwrap();
-                eprintln!("dir {i} {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
-                t = std::time::Instant::now();
-            }
+            mark(&self.queue, format!("sweep {i}"))?;
         }
         self.queue.flush().map_err(cl_err("flushing lb_sweep"))
+    }
+
+    /// One pass with the queue drained after every launch: seconds per launch, in order.
+    pub fn timed_pass(&mut self) -> Result<Vec<(String, f64)>> {
+        let mut times = Vec::new();
+        self.queue
+            .finish()
+            .map_err(cl_err("waiting for the queue"))?;
+        let mut t = std::time::Instant::now();
+        self.run_pass(&mut |q, what| {
+            q.finish().map_err(cl_err("waiting for the queue"))?;
+            times.push((what, t.elapsed().as_secs_f64()));
+            t = std::time::Instant::now();
+            Ok(())
+        })?;
+        Ok(times)
+    }
+}
+
+impl Sweeper for ClSweeper {
+    fn pass(&mut self) -> Result<()> {
+        self.run_pass(&mut |_, _| Ok(()))
     }
 
     fn change(&mut self) -> Result<(f64, f64)> {
