@@ -99,22 +99,27 @@ fn lattice_run_writes_a_numpy_array_and_a_report() {
     // Light enters at the top (z = 11) travelling -z: the top layer holds the beam.
     assert!(rho[5 + 12 * (5 + 12 * 11)] >= 1.0 && rho[5 + 12 * (5 + 12 * 3)] < 0.5);
     let csv = std::fs::read_to_string(dir.path().join("conv.csv")).unwrap();
-    let rows: Vec<&str> = csv.lines().collect();
-    assert_eq!(rows[0], "step,elapsed_s,residual,error,error_all");
-    assert!(rows.len() > 5);
-    let last_err: f64 = rows
-        .last()
-        .unwrap()
-        .split(',')
-        .nth(3)
-        .unwrap()
-        .parse()
-        .unwrap();
-    let first_err: f64 = rows[1].split(',').nth(3).unwrap().parse().unwrap();
-    assert!(
-        last_err < first_err && last_err < 1e-3,
-        "error did not fall: {first_err} -> {last_err}"
+    let all: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        all[0],
+        "case,method,step,elapsed_s,residual,error,error_all"
     );
+    assert!(dir.path().join("conv.svg").exists());
+    // Both solvers are traced, each with its error falling below 1e-3.
+    for method in ["time-stepping", "sweep"] {
+        let rows: Vec<&str> = all[1..]
+            .iter()
+            .copied()
+            .filter(|r| r.split(',').nth(1) == Some(method))
+            .collect();
+        assert!(rows.len() >= 3, "{method}: {} rows", rows.len());
+        let err = |r: &str| -> f64 { r.split(',').nth(5).unwrap().parse().unwrap() };
+        let (first_err, last_err) = (err(rows[0]), err(rows[rows.len() - 1]));
+        assert!(
+            last_err < first_err && last_err < 1e-3,
+            "{method}: error {first_err} -> {last_err}"
+        );
+    }
     assert!(std::fs::read_to_string(dir.path().join("conv.svg"))
         .unwrap()
         .starts_with("<svg"));

@@ -15,7 +15,7 @@ use forestcl::lattice::d3q19::C;
 use forestcl::pipeline::{Cache, Reach};
 use forestcl::render::job::{prepare_for, tiles, FrameSpec, Prepared};
 use forestcl::scene::Scene;
-use forestcl::solve::{Backend, TimeStepping};
+use forestcl::solve::{Backend, ConfiguredSolver};
 
 /// Two small trees, one turned and tilted, under ambient and indirect light, with the global
 /// grid.
@@ -164,7 +164,7 @@ fn merged_partial_bakes_equal_the_whole_bake() {
     let whole = bake(
         &input,
         &settings,
-        &mut TimeStepping::new(Backend::OpenCl),
+        &mut ConfiguredSolver::new(Backend::OpenCl),
         |_| {},
     )
     .unwrap();

@@ -310,9 +310,21 @@ fn small_tree_matches_its_stored_reference_statistically() {
 
 #[test]
 fn solves_that_stop_at_the_step_cap_are_reported_not_used_silently() {
+    for (solver, says) in [
+        (
+            "method = \"time-stepping\"\nmax_steps = 4",
+            "stopped at the step cap",
+        ),
+        ("max_passes = 1", "stopped short of its tolerance"),
+    ] {
+        capped_solves_are_named(solver, says);
+    }
+}
+
+fn capped_solves_are_named(solver: &str, says: &str) {
     let dir = tempfile::tempdir().unwrap();
     let scene = format!(
-        "{}[bake.solver]\nmax_steps = 4\n",
+        "{}[bake.solver]\n{solver}\n",
         tree(0.0, ([2.0, -6.0, 1.5], [0.0, 0.0, 1.0]))
     );
     std::fs::write(dir.path().join("s.toml"), scene).unwrap();
@@ -328,9 +340,7 @@ fn solves_that_stop_at_the_step_cap_are_reported_not_used_silently() {
         let t = text(&o);
         assert!(o.status.success(), "{t}");
         assert!(
-            t.contains("warning: t: B_")
-                && t.contains("stopped at the step cap")
-                && t.contains("residual"),
+            t.contains("warning: t: B_") && t.contains(says) && t.contains("tolerance"),
             "{t}"
         );
     }

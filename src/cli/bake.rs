@@ -83,7 +83,7 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
         ));
         if !s.converged {
             bar.println(format!(
-                "warning: B_{} {} hit the step cap (residual {:.2e})",
+                "warning: B_{} {} did not converge (residual {:.2e})",
                 s.solution, names[s.band], s.residual
             ));
         }
@@ -110,11 +110,16 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     let solve_s: f64 = st.iter().map(|s| s.seconds).sum();
     let unconverged = st.iter().filter(|s| !s.converged).count();
     println!(
-        "{units} solves in {total:.1} s: mean {:.0} steps and {:.2} s per base solution per band, {:.1} MLUPs/s; {}",
+        "{units} solves in {total:.1} s ({}): mean {:.1} {} and {:.2} s per base solution per band, {:.1} MLUPs/s; {}",
+        forestcl::report::convergence::method_name(settings.solver.method),
         steps as f64 / units as f64,
+        match settings.solver.method {
+            Method::TimeStepping => "steps",
+            Method::Sweep => "passes",
+        },
         solve_s / units as f64,
         (steps * input.dims.nodes()) as f64 / solve_s / 1e6,
-        if unconverged == 0 { "all converged".to_string() } else { format!("{unconverged} hit the step cap") }
+        if unconverged == 0 { "all converged".to_string() } else { format!("{unconverged} did not converge") }
     );
     println!(
         "wrote {} ({:.1} MB), {}, {}",

@@ -91,7 +91,7 @@ fn warn_unconverged(lines: &[String]) {
     }
     if lines.len() > 12 {
         eprintln!(
-            "warning: ... and {} more solves stopped at the step cap",
+            "warning: ... and {} more solves did not converge",
             lines.len() - 12
         );
     }

@@ -68,6 +68,14 @@ impl SolverSettings {
         }
     }
 
+    /// Device bytes one solve on `dims` needs with this method.
+    pub fn device_bytes(&self, dims: Dims) -> usize {
+        match self.method {
+            Method::TimeStepping => dims.solve_bytes(),
+            Method::Sweep => dims.sweep_bytes(),
+        }
+    }
+
     /// Pass cap of a sweep solve.
     pub fn pass_cap(&self, dims: Dims) -> usize {
         if self.max_passes > 0 {

@@ -94,6 +94,13 @@ impl Dims {
     pub fn solve_bytes(&self) -> usize {
         (Q + 3) * self.padded_nodes() * 4 + self.nodes() * 4
     }
+
+    /// Bytes of device memory a sweep solve needs: state and sources (19 directions each),
+    /// density, wood share, two diagonals, two densities and the mask (padded, 4 bytes a
+    /// node at most), and the read-back density.
+    pub fn sweep_bytes(&self) -> usize {
+        (2 * Q + 7) * self.padded_nodes() * 4 + self.nodes() * 4
+    }
 }
 
 /// What happens at the outermost layer of nodes.

@@ -21,6 +21,7 @@ use std::time::Instant;
 
 use crate::bake::jobs::JobRunner;
 use crate::bake::BakeInput;
+use crate::config::Method;
 use crate::decision::Decision;
 use crate::error::Result;
 use crate::global::{decide, GlobalGrid, GlobalReason};
@@ -45,7 +46,7 @@ pub struct SceneBakes {
     pub unconverged: Vec<String>,
 }
 
-/// One line for the coarse solves of `g` that hit the step cap, if any did.
+/// One line for the coarse solves of `g` that did not converge, if any.
 pub fn grid_unconverged(g: &GlobalGrid) -> Option<String> {
     let all = std::iter::once(&g.world).chain(g.alone.iter().map(|(_, b)| b));
     let capped: Vec<String> = all
@@ -53,12 +54,12 @@ pub fn grid_unconverged(g: &GlobalGrid) -> Option<String> {
         .collect();
     let first = capped.first()?;
     Some(format!(
-        "global grid: {} coarse solve(s) stopped at the step cap, e.g. {first}",
+        "global grid: {} coarse solve(s) did not converge, e.g. {first}",
         capped.len()
     ))
 }
 
-/// One line per solve of `header` that hit the step cap; `what` names the bake.
+/// One line per solve of `header` that did not converge; `what` names the bake.
 pub fn unconverged(what: &str, header: &crate::bake::BakeHeader) -> Vec<String> {
     header
         .stats
@@ -69,10 +70,16 @@ pub fn unconverged(what: &str, header: &crate::bake::BakeHeader) -> Vec<String> 
                 .bands
                 .get(s.band)
                 .map_or("grey".to_string(), |b| b.name.clone());
-            format!(
-                "{what}: B_{} {band} stopped at the step cap after {} steps, residual {:.2e} (tolerance {:.1e})",
-                s.solution, s.steps, s.residual, header.solver.tolerance
-            )
+            match header.solver.method {
+                Method::TimeStepping => format!(
+                    "{what}: B_{} {band} stopped at the step cap after {} steps, residual {:.2e} (tolerance {:.1e})",
+                    s.solution, s.steps, s.residual, header.solver.tolerance
+                ),
+                Method::Sweep => format!(
+                    "{what}: B_{} {band} stopped short of its tolerance after {} sweep passes (pass cap or float rounding), estimated error {:.2e} (tolerance {:.1e})",
+                    s.solution, s.steps, s.residual, header.solver.sweep_tolerance
+                ),
+            }
         })
         .collect()
 }

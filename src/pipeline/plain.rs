@@ -24,7 +24,7 @@ pub fn model_input(m: &SceneModel) -> Result<BakeInput> {
             "model {:?}: its bake on {}x{}x{} nodes",
             m.name, d.nx, d.ny, d.nz
         ),
-        (crate::bake::plan(&m.bake).bytes(d.nodes()) + d.solve_bytes()) as f64,
+        (crate::bake::plan(&m.bake).bytes(d.nodes()) + m.bake.solver.device_bytes(d)) as f64,
         "use a smaller lattice ([bake] size or the model's lattice)",
     )?;
     let v = voxelize_in(&m.geometry.mesh, m.bake.size, ground)?;

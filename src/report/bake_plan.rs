@@ -5,7 +5,7 @@
 use serde::Serialize;
 
 use crate::bake::plan;
-use crate::config::BakeSettings;
+use crate::config::{BakeSettings, Method};
 use crate::lattice::grid::Dims;
 use crate::pipeline::reach::{ModelReach, Why};
 
@@ -40,10 +40,26 @@ pub struct BakePlan {
     pub bytes_all: u64,
 }
 
-/// Predicted seconds of one solve on lattice `d`.
-pub fn seconds_per_solve(d: Dims) -> f64 {
-    let steps = STEPS_PER_EDGE * d.nx.max(d.ny).max(d.nz) as f64;
-    steps * d.nodes() as f64 / UPDATES_PER_SECOND + SECONDS_PER_SOLVE
+/// Sweep passes to the default tolerance (3-4 on the crown's and the default scene's bakes).
+pub const SWEEP_PASSES: f64 = 4.0;
+/// Node updates per second of a sweep pass (one source and 18 line launches) on the
+/// development machine: 92 ms a pass at 128^3.
+pub const SWEEP_NODES_PER_SECOND: f64 = 2.3e7;
+/// Per sweep pass: its 20 launches and the convergence check.
+pub const SECONDS_PER_PASS: f64 = 0.002;
+
+/// Predicted seconds of one solve on lattice `d` with `method`.
+pub fn seconds_per_solve(d: Dims, method: Method) -> f64 {
+    match method {
+        Method::TimeStepping => {
+            let steps = STEPS_PER_EDGE * d.nx.max(d.ny).max(d.nz) as f64;
+            steps * d.nodes() as f64 / UPDATES_PER_SECOND + SECONDS_PER_SOLVE
+        }
+        Method::Sweep => {
+            let pass = d.nodes() as f64 / SWEEP_NODES_PER_SECOND + SECONDS_PER_PASS;
+            SWEEP_PASSES * pass + SECONDS_PER_SOLVE
+        }
+    }
 }
 
 /// The plan of a model with `settings` on lattice `d` for the base solutions `reach` keeps.
@@ -53,7 +69,7 @@ pub fn bake_plan(settings: &BakeSettings, d: Dims, reach: &ModelReach) -> BakePl
     let base = |&(solution, why): &(usize, Why)| Base { solution, why };
     // B_0 left out by `[bake] ambient = false` is not part of either plan.
     let (solves, solves_all) = (kept_plan.units().len(), all.units().len());
-    let per = seconds_per_solve(d);
+    let per = seconds_per_solve(d, settings.solver.method);
     BakePlan {
         kept: reach.kept.iter().map(base).collect(),
         left_out: reach.left_out.iter().map(base).collect(),

@@ -113,7 +113,7 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
             cell_m: frame.lambda,
             instances: count,
             bake_bytes,
-            solve_bytes: d.solve_bytes() as u64,
+            solve_bytes: m.bake.solver.device_bytes(d) as u64,
             plan: bake_plan(&m.bake, d, &reach[k]),
         });
     }

@@ -187,6 +187,15 @@ pub fn assess(d: &[f64]) -> Assessment {
     }
 }
 
+/// The estimate as written out (bake headers, reports): before the passes contract (or after
+/// one pass) the last relative change, or 1 with none measured.
+fn finite_estimate(estimate: f64, changes: &[f64]) -> f64 {
+    match estimate.is_finite() {
+        true => estimate,
+        false => changes.last().copied().unwrap_or(1.0),
+    }
+}
+
 /// Sweeps until the error estimate holds or the pass cap is hit. With `trace`, records per
 /// pass the estimate and the error against `trace` (read-backs for it are not timed).
 pub fn run_sweeps(
@@ -224,7 +233,7 @@ pub fn run_sweeps(
             rows.push(TraceRow {
                 step: passes,
                 elapsed,
-                residual: estimate,
+                residual: finite_estimate(estimate, &changes),
                 error: Some(relative_error_in(&rho, reference, region.as_deref())),
                 error_all: Some(relative_error(&rho, reference)),
             });
@@ -259,7 +268,12 @@ pub fn run_sweeps(
         density,
         moment,
         steps: passes,
-        residual: if passes == 0 { 0.0 } else { estimate },
+        // Written into bake headers: finite always.
+        residual: if passes == 0 {
+            0.0
+        } else {
+            finite_estimate(estimate, &changes)
+        },
         converged: converged || cap == 0,
         seconds: elapsed,
     };

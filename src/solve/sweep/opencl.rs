@@ -179,12 +179,6 @@ impl ClSweeper {
         Ok(s)
     }
 
-    /// Device memory a sweep solve of `d` needs: state and sources, density, wood share, two
-    /// diagonals, two densities and the mask.
-    pub fn bytes(d: Dims) -> usize {
-        (2 * Q + 7) * d.padded_nodes() * 4
-    }
-
     /// Zeros (ones for the diagonals) on every storage node, once: kernels read ghost and
     /// padding nodes but never write them, and reloads write only the real nodes.
     fn clear(&mut self) -> Result<()> {
