@@ -110,24 +110,28 @@ kernel void lb_sweep_ground(global float *restrict f, constant LbParams *p) {
         if (LB_CZ[i] > 0) f[i * S + b] = 4.0f * p->ground * flux * LB_W[i];
 }
 
-/* Per row (y, z): max |rho - prev| and max |rho| over the row's sampled nodes (mask != 0),
- * written to out[2 row], out[2 row + 1]; prev then takes rho. The host reduces the rows: the
- * field itself is never read back. Global size (ny, nz). */
+/* Per row (y, z), over the row's sampled nodes (mask != 0): max |rho - prev|, max |rho| and
+ * max |rho - start| (the light scattered since the start state), written to out[3 row ..];
+ * prev then takes rho, and on the first call (`first`) start does too. The host reduces the
+ * rows: the field itself is never read back. Global size (ny, nz). */
 kernel void lb_sweep_change(global const float *restrict rho, global float *restrict prev,
-                            global const uchar *restrict mask, global float *restrict out,
-                            constant LbParams *p) {
+                            global float *restrict start, global const uchar *restrict mask,
+                            global float *restrict out, constant LbParams *p, const uint first) {
     const long y = get_global_id(0), z = get_global_id(1);
     const long s = lb_store(p, 0, y, z);
-    float d = 0.0f, m = 0.0f;
+    float d = 0.0f, m = 0.0f, sc = 0.0f;
     for (long x = 0; x < (long)p->nx; x++) {
         const float v = rho[s + x], o = prev[s + x];
+        if (first) start[s + x] = v;
         if (mask[s + x]) {
             d = fmax(d, fabs(v - o));
             m = fmax(m, fabs(v));
+            sc = fmax(sc, fabs(v - start[s + x]));
         }
         prev[s + x] = v;
     }
     const long row = y + (long)p->ny * z;
-    out[2 * row] = d;
-    out[2 * row + 1] = m;
+    out[3 * row] = d;
+    out[3 * row + 1] = m;
+    out[3 * row + 2] = sc;
 }

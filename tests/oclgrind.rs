@@ -172,6 +172,25 @@ fn lattice_kernels_pass_oclgrind() {
     );
 }
 
+/// The transport sweep: sources (one material and leaf+wood), rows and gathered lanes, the
+/// ground's reflection and the on-device convergence reduction, on a lattice whose x extent
+/// is not a whole number of lane groups.
+#[test]
+fn sweep_kernels_pass_oclgrind() {
+    if !installed() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let base = "lattice run --size 11 --sigma-s 0.3 --sigma-a 0.2 --method sweep --max-steps 3";
+    all_pass(
+        dir.path(),
+        &[
+            &format!("{base} --g 0.6 --source ambient --transport seed"),
+            &format!("{base} --g 0.5 --source beam:13 --ground 0.3 --wood 0.2,0.6"),
+        ],
+    );
+}
+
 /// Closest and any-hit tracing, shadow rays, shading with plain and compressed bake sampling and
 /// the coarse grid's light, and the reference path tracer's kernels.
 #[test]

@@ -27,8 +27,10 @@ pub struct SolverSettings {
     /// How the steady state is found: `time-stepping` (eq. 2 stepped until it stops changing)
     /// or `sweep` (transport sweeps with the scattering source lagged, solve/sweep).
     pub method: Method,
-    /// Sweep only: stop when the estimated relative error of the sampled field (max norm,
-    /// from the last two passes' changes as a geometric tail) falls below this.
+    /// Sweep only: stop when the estimated error of the sampled field (max norm, from the
+    /// last passes' changes as a geometric tail), relative to the light scattered (what a bake
+    /// stores beside the exact beams), falls below this. Default 1e-3: on the catalpa's bake
+    /// every unit then lies within 1e-3 of the fixed point (benches/bake.rs, docs/solver.md).
     pub sweep_tolerance: f64,
     /// Sweep only: pass cap; 0 means 8 x the longest lattice edge. Reaching it is reported
     /// as not converged.
@@ -53,7 +55,7 @@ impl Default for SolverSettings {
             check_every: 8,
             transport: Transport::Absorbing,
             method: Method::Sweep,
-            sweep_tolerance: 5e-4,
+            sweep_tolerance: 1e-3,
             max_passes: 0,
         }
     }

@@ -7,13 +7,13 @@
 //! with the newest f_i: the uncollided transport crosses the whole lattice in one pass, so the
 //! number of passes follows the scattering order (leaves absorb 70-95 %), not the lattice size.
 //!
-//! Convergence: `d_k` is the max change of the sampled density a pass made, relative to its
-//! maximum, over the nodes a fragment can sample. Source iteration contracts geometrically,
-//! so with `q = d_k / d_{k-1} < 1` the error left after pass k is about `d_k q / (1 - q)`.
-//! The density is recorded during a pass's source step, so the check trails the state by one
-//! pass: the state at hand carries about `d_k q^2 / (1 - q)`, the estimate a solve reports as
-//! its `residual` and stops on below `sweep_tolerance` (on the crown at 128^3 it is within
-//! 10 % of the measured error, docs/solver.md).
+//! Convergence: `d_k` is the max change of the sampled density a pass made over the nodes a
+//! fragment can sample, relative to the light scattered so far (what a bake stores beside the
+//! exact beams; at least 1 % of all the light, [`SCATTERED_FLOOR`]). Source iteration
+//! contracts geometrically, so with `q` the larger of the last two ratios `d_k / d_{k-1}` the
+//! error left after pass k is about `d_k q / (1 - q)`: the estimate a solve reports as its
+//! `residual` and stops on below `sweep_tolerance`. The density is recorded as a pass starts,
+//! so the check trails by a pass and the state returned is one pass (about q) better.
 
 pub mod lines;
 pub mod opencl;
@@ -40,9 +40,9 @@ pub trait Sweeper {
     /// fixed point, and every moving direction swept (the downward ones first, then the
     /// ground's reflection, then the rest).
     fn pass(&mut self) -> Result<()>;
-    /// `(max |rho - rho_prev|, max |rho|)` over the sampled region between the densities the
-    /// last two passes recorded; the latest becomes the previous.
-    fn change(&mut self) -> Result<(f64, f64)>;
+    /// How the densities the last two passes recorded differ over the sampled region; the
+    /// latest becomes the previous. The first call also records the start state's density.
+    fn change(&mut self) -> Result<Change>;
     /// Sampled density `sum_{i >= first} f_i` of the state as it is, compact layout.
     fn density(&mut self, first: usize) -> Result<Vec<f32>>;
     /// The full state, compact SoA.
@@ -54,6 +54,34 @@ pub trait Sweeper {
         Ok(())
     }
 }
+
+/// What [`Sweeper::change`] measures over the sampled region.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Change {
+    /// `max |rho - rho_prev|`.
+    pub diff: f64,
+    /// `max |rho|`.
+    pub scale: f64,
+    /// `max |rho - rho_start|`: the light scattered so far (the start state holds the beams).
+    pub scattered: f64,
+}
+
+impl Change {
+    /// The change relative to the scattered light, which is what a bake stores beside the
+    /// exact beams, but never finer than [`SCATTERED_FLOOR`] of all the light.
+    pub fn relative(&self) -> f64 {
+        let scale = self.scattered.max(SCATTERED_FLOOR * self.scale);
+        if scale > 0.0 {
+            self.diff / scale
+        } else {
+            self.diff
+        }
+    }
+}
+
+/// Where the scattered light is below this share of all the light, errors are judged against
+/// this share instead: its own relative error would be float rounding of the beams.
+pub const SCATTERED_FLOOR: f64 = 0.01;
 
 pub fn new_sweeper(backend: Backend, problem: &Problem) -> Result<Box<dyn Sweeper>> {
     if problem.boundary.values().is_none() {
@@ -137,10 +165,10 @@ pub const NOISE_FLOOR: f64 = 1e-5;
 /// What the changes `d` (newest last) of the passes so far say.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Assessment {
-    /// The error left in the state at hand, one pass past the last measured change d: the
-    /// geometric tail `d q^2 / (1 - q)` with q the larger of the last two contraction ratios
-    /// (one alone is noisy near rounding); infinite while the passes do not contract; once
-    /// stalled, the largest of the last three changes.
+    /// The error left after the last measured change d: the geometric tail `d q / (1 - q)`
+    /// with q the larger of the last two contraction ratios (one alone is noisy near
+    /// rounding); infinite while the passes do not contract; once stalled, the largest of the
+    /// last three changes. The state at hand is one pass further on.
     pub estimate: f64,
     /// The last three changes were below [`NOISE_FLOOR`] and did not contract.
     pub stalled: bool,
@@ -160,23 +188,30 @@ pub fn assess(d: &[f64]) -> Assessment {
             stalled: false,
         };
     }
-    let q = d
-        .windows(2)
-        .rev()
-        .take(2)
-        .map(|w| {
-            if w[0] > 0.0 {
-                w[1] / w[0]
-            } else {
-                f64::INFINITY
-            }
-        })
-        .reduce(f64::max);
+    // Two ratios at least: the first pass also moves each beam by its forward self-scattering
+    // (the start state is the pure uncollided beam), so the first ratio alone is too small.
+    let q = match d.len() {
+        0..=2 => None,
+        _ => d
+            .windows(2)
+            .rev()
+            .take(2)
+            .map(|w| {
+                if w[0] > 0.0 {
+                    w[1] / w[0]
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .reduce(f64::max),
+    };
     match q {
-        // The tail after the last measured change, times q once more: the state at hand is
-        // one pass past it (the density is recorded at the start of a pass).
+        // The tail after the last measured change: the error of the state it was measured
+        // on. The state at hand is one pass past it, about q times better; that margin is
+        // kept, since q still grows while faster modes die out (measured: the q^2 tail
+        // underestimated the catalpa's green-band error by up to 2 x).
         Some(q) if q < 1.0 => Assessment {
-            estimate: last * q * q / (1.0 - q),
+            estimate: last * q / (1.0 - q),
             stalled: false,
         },
         _ if d.len() >= 3 && d[d.len() - 3..].iter().all(|&v| v <= NOISE_FLOOR) => Assessment {
@@ -217,9 +252,9 @@ pub fn run_sweeps(
         sweeper.pass()?;
         passes += 1;
         // The change the previous pass made (the first pass has nothing to compare with).
-        let (diff, scale) = sweeper.change()?;
+        let change = sweeper.change()?;
         if passes >= 2 {
-            changes.push(if scale > 0.0 { diff / scale } else { diff });
+            changes.push(change.relative());
             let a = assess(&changes);
             estimate = a.estimate;
             stalled = a.stalled;
@@ -290,10 +325,11 @@ mod tests {
         assert_eq!(e(&[]), f64::INFINITY);
         assert_eq!(e(&[0.3]), f64::INFINITY);
         assert_eq!(e(&[0.3, 0.0]), 0.0);
-        // Changes halving: what is left one pass on is half the last change.
-        assert!((e(&[0.4, 0.2, 0.1]) - 0.05).abs() < 1e-15);
+        assert_eq!(e(&[0.4, 0.1]), f64::INFINITY, "one ratio is not enough");
+        // Changes halving: what is left equals the last change.
+        assert!((e(&[0.4, 0.2, 0.1]) - 0.1).abs() < 1e-15);
         // The slower of the last two ratios counts.
-        assert!((e(&[0.4, 0.1, 0.05]) - 0.025).abs() < 1e-15);
+        assert!((e(&[0.4, 0.1, 0.05]) - 0.05).abs() < 1e-15);
         assert_eq!(e(&[0.1, 0.2]), f64::INFINITY);
         // Stalled at rounding: the largest recent change is all that can be said.
         let a = assess(&[1e-3, 2e-6, 1e-6, 2e-6]);

@@ -5,7 +5,7 @@
 use opencl3::command_queue::CommandQueue;
 
 use super::lines::{device_groups, lines, still_axis};
-use super::{diagonals, Sweeper};
+use super::{diagonals, Change, Sweeper};
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::cl_err;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
@@ -74,9 +74,11 @@ const CHANGE: KernelSig = KernelSig::new(
     &[
         ("rho", "float*"),
         ("prev", "float*"),
+        ("start", "float*"),
         ("mask", "uchar*"),
         ("out", "float*"),
         ("p", "LbParams*"),
+        ("first", "uint"),
     ],
 );
 
@@ -102,6 +104,10 @@ pub struct ClSweeper {
     lines: Vec<(DeviceBuffer<u32>, u32, u32)>,
     rho: DeviceBuffer<f32>,
     prev: DeviceBuffer<f32>,
+    /// Density of the start state (for the scale of the scattered light).
+    start: DeviceBuffer<f32>,
+    /// Whether `change` has recorded the start density since the last load.
+    started: bool,
     mask: DeviceBuffer<u8>,
     row_out: DeviceBuffer<f32>,
     compact: DeviceBuffer<f32>,
@@ -166,8 +172,10 @@ impl ClSweeper {
             lines: lines_dev,
             rho: DeviceBuffer::new(ctx, stride)?,
             prev: DeviceBuffer::new(ctx, stride)?,
+            start: DeviceBuffer::new(ctx, stride)?,
+            started: false,
             mask: DeviceBuffer::new(ctx, stride)?,
-            row_out: DeviceBuffer::new(ctx, 2 * d.ny * d.nz)?,
+            row_out: DeviceBuffer::new(ctx, 3 * d.ny * d.nz)?,
             compact: DeviceBuffer::new(ctx, d.nodes())?,
             local: [lx, ly, 1],
             matter: None,
@@ -186,7 +194,7 @@ impl ClSweeper {
         let zeros = vec![0.0f32; Q * stride];
         self.f.write(q, &zeros)?;
         self.src.write(q, &zeros)?;
-        for b in [&mut self.nu, &mut self.rho, &mut self.prev] {
+        for b in [&mut self.nu, &mut self.rho, &mut self.prev, &mut self.start] {
             b.write(q, &zeros[..stride])?;
         }
         if let Some(b) = &mut self.share {
@@ -240,6 +248,7 @@ impl ClSweeper {
         }
         self.params.write(q, &[lb_params(d, &problem.boundary)])?;
         self.first = problem.first_sampled_direction();
+        self.started = false;
         Ok(())
     }
 
@@ -332,18 +341,24 @@ impl Sweeper for ClSweeper {
         self.run_pass(&mut |_, _| Ok(()))
     }
 
-    fn change(&mut self) -> Result<(f64, f64)> {
+    fn change(&mut self) -> Result<Change> {
         let d = self.dims;
+        let first = u32::from(!self.started);
         Launch::new(&self.change)
             .buf("rho", &self.rho)
             .buf("prev", &self.prev)
+            .buf("start", &self.start)
             .buf("mask", &self.mask)
             .buf("out", &self.row_out)
             .buf("p", &self.params)
+            .scalar("first", &first)
             .run(&self.queue, &[d.ny, d.nz])?;
+        self.started = true;
         let rows = self.row_out.read(&self.queue)?;
-        Ok(rows.chunks_exact(2).fold((0.0, 0.0), |(a, b), r| {
-            (a.max(r[0] as f64), b.max(r[1] as f64))
+        Ok(rows.chunks_exact(3).fold(Change::default(), |c, r| Change {
+            diff: c.diff.max(r[0] as f64),
+            scale: c.scale.max(r[1] as f64),
+            scattered: c.scattered.max(r[2] as f64),
         }))
     }
 

@@ -4,7 +4,7 @@
 //! kernels to it, and both to time stepping's fixed point.
 
 use super::lines::{lines, Line};
-use super::{diagonals, Sweeper};
+use super::{diagonals, Change, Sweeper};
 use crate::error::Result;
 use crate::lattice::d3q19::W;
 use crate::lattice::d3q19::{is_axial, C, Q};
@@ -29,6 +29,8 @@ pub struct ReferenceSweeper {
     region: Option<Vec<bool>>,
     rho: Vec<f64>,
     prev: Vec<f64>,
+    /// Density of the start state, once the first pass recorded it.
+    start: Vec<f64>,
 }
 
 impl ReferenceSweeper {
@@ -57,6 +59,7 @@ impl ReferenceSweeper {
             region: problem.sampled_region(),
             rho: vec![0.0; n],
             prev: vec![0.0; n],
+            start: Vec::new(),
         }
     }
 
@@ -157,18 +160,20 @@ impl Sweeper for ReferenceSweeper {
         Ok(())
     }
 
-    fn change(&mut self) -> Result<(f64, f64)> {
+    fn change(&mut self) -> Result<Change> {
+        if self.start.is_empty() {
+            self.start = self.rho.clone();
+        }
         let inside = |k: usize| self.region.as_ref().is_none_or(|m| m[k]);
-        let r = (0..self.rho.len())
+        let c = (0..self.rho.len())
             .filter(|&k| inside(k))
-            .fold((0.0f64, 0.0f64), |(d, s), k| {
-                (
-                    d.max((self.rho[k] - self.prev[k]).abs()),
-                    s.max(self.rho[k].abs()),
-                )
+            .fold(Change::default(), |c, k| Change {
+                diff: c.diff.max((self.rho[k] - self.prev[k]).abs()),
+                scale: c.scale.max(self.rho[k].abs()),
+                scattered: c.scattered.max((self.rho[k] - self.start[k]).abs()),
             });
         std::mem::swap(&mut self.prev, &mut self.rho);
-        Ok(r)
+        Ok(c)
     }
 
     fn density(&mut self, first: usize) -> Result<Vec<f32>> {
