@@ -160,7 +160,10 @@ fn main() {
     write(&csv, Some(series));
 }
 
-fn write(csv: &str, series: Option<Vec<(&str, Vec<(f64, f64)>)>>) {
+/// Per solver: its name and (seconds, error) per unit.
+type Errors<'a> = Vec<(&'a str, Vec<(f64, f64)>)>;
+
+fn write(csv: &str, series: Option<Errors>) {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("bake.csv"), csv).unwrap();

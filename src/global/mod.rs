@@ -18,7 +18,7 @@ pub mod density;
 use glam::{DMat4, DVec3};
 
 use crate::bake::{Bake, BakeInput};
-use crate::config::BakeSettings;
+use crate::config::{BakeSettings, Method, SolverSettings};
 use crate::decision::Decision;
 use crate::error::{Error, Result};
 use crate::lattice::grid::Dims;
@@ -305,7 +305,13 @@ fn coarse_settings(scene: &Scene, dims: Dims) -> BakeSettings {
         size: dims.nx.max(dims.ny).max(dims.nz),
         ambient: true,
         bands: vec![luminance_band(&scene.config.bake.bands)],
-        solver: scene.config.bake.solver.clone(),
+        // Coarse windows are small (a few thousand nodes): there the sweep's 20 launches a
+        // pass cost more than time stepping's work (default scene: 13.6 s against 7.0 s for
+        // its 912 coarse solves, docs/solver.md).
+        solver: SolverSettings {
+            method: Method::TimeStepping,
+            ..scene.config.bake.solver.clone()
+        },
         // The coarse grid's ratios compare the forest with each instance alone on the same
         // cells; neither has a ground (docs/global.md).
         ground: false,

@@ -40,13 +40,14 @@ pub struct BakePlan {
     pub bytes_all: u64,
 }
 
-/// Sweep passes to the default tolerance (3-4 on the crown's and the default scene's bakes).
-pub const SWEEP_PASSES: f64 = 4.0;
-/// Node updates per second of a sweep pass (one source and 18 line launches) on the
-/// development machine: 92 ms a pass at 128^3.
-pub const SWEEP_NODES_PER_SECOND: f64 = 2.3e7;
-/// Per sweep pass: its 20 launches and the convergence check.
-pub const SECONDS_PER_PASS: f64 = 0.002;
+/// Sweep passes to the default tolerance (mean 4.5 on the catalpa's bake, benches/bake.rs).
+pub const SWEEP_PASSES: f64 = 4.5;
+/// Nodes per second of a sweep pass, host work per node (start state, upload) included,
+/// fitted with [`SWEEP_SECONDS_PER_SOLVE`] to the catalpa's bake at 128 (0.78 s a solve on
+/// 1.8 M nodes) and the default scene's (129 solves on 68K-230K nodes in 9.5 s).
+pub const SWEEP_NODES_PER_SECOND: f64 = 1.05e7;
+/// Per sweep solve, apart from its passes.
+pub const SWEEP_SECONDS_PER_SOLVE: f64 = 0.01;
 
 /// Predicted seconds of one solve on lattice `d` with `method`.
 pub fn seconds_per_solve(d: Dims, method: Method) -> f64 {
@@ -56,8 +57,7 @@ pub fn seconds_per_solve(d: Dims, method: Method) -> f64 {
             steps * d.nodes() as f64 / UPDATES_PER_SECOND + SECONDS_PER_SOLVE
         }
         Method::Sweep => {
-            let pass = d.nodes() as f64 / SWEEP_NODES_PER_SECOND + SECONDS_PER_PASS;
-            SWEEP_PASSES * pass + SECONDS_PER_SOLVE
+            SWEEP_PASSES * d.nodes() as f64 / SWEEP_NODES_PER_SECOND + SWEEP_SECONDS_PER_SOLVE
         }
     }
 }
