@@ -101,17 +101,32 @@ impl SteadySolver for TimeStepping {
         settings: &SolverSettings,
         progress: Option<&Progress>,
     ) -> Result<SteadyState> {
-        let reused = match self.stepper.as_mut() {
-            Some(st) => st.reset(problem)?,
-            None => false,
-        };
-        if !reused {
-            self.stepper = None; // free the old device memory first
-            self.stepper = Some(new_stepper(self.backend, problem)?);
-        }
-        let stepper = self.stepper.as_mut().expect("stepper");
-        run_to_steady(stepper.as_mut(), problem, settings, progress, None).map(|(s, _)| s)
+        let backend = self.backend;
+        let stepper = reuse_or_new(
+            &mut self.stepper,
+            |s| s.reset(problem),
+            || new_stepper(backend, problem),
+        )?;
+        run_to_steady(stepper, problem, settings, progress, None).map(|(s, _)| s)
     }
+}
+
+/// The back-end in `slot` reset for a new problem, or where it cannot take it a new one (the
+/// old one, and its device memory, freed first).
+pub(crate) fn reuse_or_new<T: ?Sized>(
+    slot: &mut Option<Box<T>>,
+    reset: impl FnOnce(&mut T) -> Result<bool>,
+    make: impl FnOnce() -> Result<Box<T>>,
+) -> Result<&mut T> {
+    let reused = match slot.as_deref_mut() {
+        Some(s) => reset(s)?,
+        None => false,
+    };
+    if !reused {
+        *slot = None;
+        *slot = Some(make()?);
+    }
+    Ok(slot.as_deref_mut().expect("set above"))
 }
 
 fn residual(new: &[f32], old: &[f32], interval: usize, region: Option<&[bool]>) -> f64 {

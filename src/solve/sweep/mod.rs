@@ -25,7 +25,7 @@ use rayon::prelude::*;
 
 use super::problem::Problem;
 use super::steady::{
-    relative_error, relative_error_in, Backend, SteadySolver, SteadyState, TraceRow,
+    relative_error, relative_error_in, reuse_or_new, Backend, SteadySolver, SteadyState, TraceRow,
 };
 use super::stepper::flux_of;
 use crate::config::SolverSettings;
@@ -144,16 +144,13 @@ impl SteadySolver for TransportSweep {
         settings: &SolverSettings,
         progress: Option<&Progress>,
     ) -> Result<SteadyState> {
-        let reused = match self.sweeper.as_mut() {
-            Some(s) => s.reset(problem)?,
-            None => false,
-        };
-        if !reused {
-            self.sweeper = None;
-            self.sweeper = Some(new_sweeper(self.backend, problem)?);
-        }
-        let sweeper = self.sweeper.as_mut().expect("sweeper");
-        run_sweeps(sweeper.as_mut(), problem, settings, progress, None).map(|(s, _)| s)
+        let backend = self.backend;
+        let sweeper = reuse_or_new(
+            &mut self.sweeper,
+            |s| s.reset(problem),
+            || new_sweeper(backend, problem),
+        )?;
+        run_sweeps(sweeper, problem, settings, progress, None).map(|(s, _)| s)
     }
 }
 
