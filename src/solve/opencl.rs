@@ -1,6 +1,6 @@
 //! The push OpenCL back-end: fused collide-and-push from one SoA buffer into another
 //! (kernels/lb_step.cl). It runs periodic lattices, and on fixed boundaries it is the baseline
-//! the in-place back-end (solve/inplace.rs), which every bake uses, is benchmarked against.
+//! the in-place back-end (solve/inplace.rs), which time-stepping bakes use, is benchmarked against.
 
 use opencl3::command_queue::CommandQueue;
 
