@@ -66,9 +66,25 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
     /// buffer (padding, ghost nodes) becomes zero. One full write rather than rectangles:
     /// every byte the kernels may read is then initialised (Oclgrind checks this).
     pub fn write_blocks(&mut self, queue: &CommandQueue, data: &[T], b: &Blocks) -> Result<()> {
+        self.write_blocks_staged(queue, data, b, &mut Vec::new())
+    }
+
+    /// [`DeviceBuffer::write_blocks`] through a host staging copy kept by the caller between
+    /// writes of one layout: only the blocks are copied into it (its padding stays zero), so
+    /// a frequent write does not allocate and clear a full-size buffer each time. Still one
+    /// full write: Oclgrind takes rectangle writes as leaving memory uninitialised.
+    pub fn write_blocks_staged(
+        &mut self,
+        queue: &CommandQueue,
+        data: &[T],
+        b: &Blocks,
+        full: &mut Vec<T>,
+    ) -> Result<()> {
         assert_eq!(data.len(), b.host_len());
         assert!(self.len >= b.device_len());
-        let mut full = vec![T::zeroed(); self.len];
+        if full.len() != self.len {
+            *full = vec![T::zeroed(); self.len];
+        }
         let (e, p, o) = (b.extent, b.pitch, b.origin);
         let field = p[0] * p[1] * p[2];
         for k in 0..b.fields {
@@ -80,7 +96,7 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
                 }
             }
         }
-        self.write(queue, &full)
+        self.write(queue, full)
     }
 
     /// Reads the device layout `b` describes back into compact host blocks.

@@ -112,6 +112,8 @@ pub struct ClSweeper {
     row_out: DeviceBuffer<f32>,
     compact: DeviceBuffer<f32>,
     local: [usize; 3],
+    /// Host staging copy of the state's device layout, kept between loads.
+    staging: Vec<f32>,
     /// The density and wood share on the device (to skip re-uploading them).
     matter: Option<(Vec<f32>, Option<Vec<f32>>)>,
     /// The Omega entries the diagonals on the device were built from.
@@ -178,6 +180,7 @@ impl ClSweeper {
             row_out: DeviceBuffer::new(ctx, 3 * d.ny * d.nz)?,
             compact: DeviceBuffer::new(ctx, d.nodes())?,
             local: [lx, ly, 1],
+            staging: Vec::new(),
             matter: None,
             diag_key: None,
             queue,
@@ -209,8 +212,9 @@ impl ClSweeper {
     fn load(&mut self, problem: &Problem) -> Result<()> {
         let d = self.dims;
         let (q, one) = (&self.queue, lattice_blocks(d, 1));
+        let staging = &mut self.staging;
         self.f
-            .write_blocks(q, &problem.initial, &lattice_blocks(d, Q))?;
+            .write_blocks_staged(q, &problem.initial, &lattice_blocks(d, Q), staging)?;
         // The matter (density, wood share, sampled region) is the same for every solve of one
         // bake; the diagonals change with the optics.
         let share = problem.mixture.as_ref().map(|m| &m.share);
