@@ -1,8 +1,9 @@
 /* Transport sweep (source iteration) toward the steady state of eq. (2) on a fixed boundary:
  *   f_i(r + c_i) = a_i(r) f_i(r) + s_i(r),  a_i = 1 + nu_i Omega_ii,  s_i = sum_{j != i} nu_j Omega_ij f_j.
  * One pass: lb_sweep_source turns the state into the scattering sources s_i (and f_0 into its
- * local fixed point), then lb_sweep_line carries each moving direction along its lines in
- * upwind order with the newest f_i, so uncollided light crosses the lattice in one pass.
+ * local fixed point), then lb_sweep_rows or lb_sweep_lanes carries each moving direction
+ * along its lines in upwind order with the newest f_i, so uncollided light crosses the
+ * lattice in one pass.
  * Storage is the padded SoA layout of the time-stepping kernels (lb_store, LB_LANES rows). */
 
 #define LB_SW_LOAD(i) vload8(0, f + (i) * S + s)
@@ -14,7 +15,8 @@
 
 /* Sources of every moving direction and f_0's fixed point, from the state as it is. Also
  * writes rho = sum_{i >= rho_first} f_i of the state it read (f_0 before its update), which
- * lb_sweep_change compares between passes. Global size as lb_aa_even (LB_LANES x nodes). */
+ * lb_sweep_change compares between passes. Global size as lb_aa_even (LB_LANES x nodes);
+ * the wood arguments are lb_step_aa.cl's (LB_WOOD_ARG, LB_WOOD_LOAD). */
 #define LB_SWEEP_SOURCE(NAME, WOOD_ARG, WOOD_LOAD, KF)                                           \
     kernel void NAME(global float *restrict f, global float *restrict src,                       \
                      global const float *restrict nu WOOD_ARG, constant float *restrict k,       \
