@@ -14,7 +14,6 @@ use std::time::Instant;
 use forestcl::bake::{bake, Bake};
 use forestcl::config::{Method, SolverSettings};
 use forestcl::io::svg::{log_plot, Series};
-use forestcl::report::convergence::method_name;
 use forestcl::solve::steady::relative_error_in;
 use forestcl::solve::{Backend, ConfiguredSolver};
 
@@ -86,21 +85,17 @@ fn main() {
         });
         let work: usize = b.header.stats.iter().map(|s| s.steps).sum();
         let units = b.header.stats.len();
-        let unit = if m == Method::Sweep {
-            "passes"
-        } else {
-            "steps"
-        };
+        let unit = m.unit();
         println!(
             "{:>14}: {units} solves in {secs:.1} s ({:.2} s a solve), mean {:.1} {unit}",
-            method_name(m),
+            m.name(),
             secs / units as f64,
             work as f64 / units as f64
         );
         csv += &format!(
             "{},bake,{secs:.2},s\n{},{unit} per solve,{:.2},count\n",
-            method_name(m),
-            method_name(m),
+            m.name(),
+            m.name(),
             work as f64 / units as f64
         );
         bakes.push((m, b, secs));
@@ -117,6 +112,7 @@ fn main() {
         sw.2 / ts.2,
         ratio(&ts.1) / ratio(&sw.1)
     );
+    csv += &pass_breakdown(&input, model);
     if quick {
         write(&csv, None);
         return;
@@ -140,7 +136,7 @@ fn main() {
             points.push((st.seconds, e));
             csv += &format!(
                 "{},error B_{} band {} ({} {:.3} s),{e:.3e},relative\n",
-                method_name(*m),
+                m.name(),
                 st.solution,
                 st.band,
                 st.steps,
@@ -149,15 +145,54 @@ fn main() {
         }
         println!(
             "{:>14}: largest unit error against the reference {worst:.2e} (target <= 1e-3)",
-            method_name(*m)
+            m.name()
         );
-        csv += &format!(
-            "{},largest unit error,{worst:.3e},relative\n",
-            method_name(*m)
-        );
-        series.push((method_name(*m), points));
+        csv += &format!("{},largest unit error,{worst:.3e},relative\n", m.name());
+        series.push((m.name(), points));
     }
     write(&csv, Some(series));
+}
+
+/// Where a sweep pass spends its time: B_6 in the second band, each launch timed with the
+/// queue drained after it, the median of five passes per launch kind.
+fn pass_breakdown(
+    input: &forestcl::bake::BakeInput,
+    model: &forestcl::scene::SceneModel,
+) -> String {
+    use forestcl::lattice::d3q19::C;
+    use forestcl::solve::sweep::{opencl::ClSweeper, Sweeper};
+    let p =
+        forestcl::bake::unit_problem(input, &model.bake, forestcl::bake::Unit { j: 6, band: 1 })
+            .unwrap();
+    let mut sw = ClSweeper::new(&p).unwrap();
+    sw.pass().unwrap();
+    let kinds = ["source", "rows", "gathered", "ground", "pass"];
+    let mut samples: Vec<Vec<f64>> = vec![Vec::new(); kinds.len()];
+    for _ in 0..5 {
+        let mut sums = [0.0f64; 5];
+        for ((what, i), secs) in sw.timed_pass().unwrap() {
+            let k = match what {
+                "sweep" if C[i][0] == 0 => 1,
+                "sweep" => 2,
+                "ground" => 3,
+                _ => 0,
+            };
+            sums[k] += secs;
+            sums[4] += secs;
+        }
+        for (s, v) in samples.iter_mut().zip(sums) {
+            s.push(v);
+        }
+    }
+    let mut csv = String::new();
+    print!("sweep pass on this lattice (median of 5, ms):");
+    for (kind, s) in kinds.iter().zip(samples) {
+        let ms = common::median(s) * 1e3;
+        print!(" {kind} {ms:.1}");
+        csv += &format!("sweep pass,{kind},{ms:.2},ms\n");
+    }
+    println!(" (rows: the 8 directions without an x component; gathered: the other 10)");
+    csv
 }
 
 /// Per solver: its name and (seconds, error) per unit.

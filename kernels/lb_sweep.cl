@@ -42,9 +42,9 @@ LB_SWEEP_SOURCE(lb_sweep_source_mixed, LB_WOOD_ARG, LB_WOOD_LOAD, LB_K_MIXED)
  * `diag` the a_i of i's class. */
 
 /* c_i has no x component: lanes are consecutive x, as in the time-stepping rows (padded to
- * whole lane groups). Lanes on the x faces or in the padding meet only held values with
- * a = 1 and s = 0 there, so they store what is already there. Global size (groups of x
- * lanes, count). */
+ * whole lane groups). Lanes on the x faces meet only held values with a = 1 and s = 0 there,
+ * lanes in the padding only zeros, so both store what is already there. Global size (groups
+ * of x lanes, count). */
 kernel void lb_sweep_rows(global float *restrict f, global const float *restrict src,
                           global const float *restrict diag, global const uint *restrict lines,
                           const uint count, const uint i, constant LbParams *p) {

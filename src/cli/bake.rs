@@ -111,12 +111,9 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     let unconverged = st.iter().filter(|s| !s.converged).count();
     println!(
         "{units} solves in {total:.1} s ({}): mean {:.1} {} and {:.2} s per base solution per band, {:.1} MLUPs/s; {}",
-        forestcl::report::convergence::method_name(settings.solver.method),
+        settings.solver.method.name(),
         steps as f64 / units as f64,
-        match settings.solver.method {
-            Method::TimeStepping => "steps",
-            Method::Sweep => "passes",
-        },
+        settings.solver.method.unit(),
         solve_s / units as f64,
         (steps * input.dims.nodes()) as f64 / solve_s / 1e6,
         if unconverged == 0 { "all converged".to_string() } else { format!("{unconverged} did not converge") }

@@ -265,12 +265,7 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
     };
     let secs = t.elapsed().as_secs_f64();
     let rho = stepper.density(0)?;
-    if rho.iter().any(|v| !v.is_finite()) {
-        bail!("the solve produced a non-finite density; nothing written");
-    }
-    if let Some(out) = &a.out {
-        forestcl::io::npy::write_f32(out, &dims.as_array(), &rho)?;
-    }
+    write_density(a.out.as_deref(), dims, &rho)?;
     let mlups = (dims.nodes() * steps) as f64 / secs / 1e6;
     let status = match converged {
         Some(true) => format!("converged, residual {residual:.2e}"),
@@ -291,6 +286,17 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Refuses a non-finite density, else writes it to `out` (if given) as .npy.
+fn write_density(out: Option<&std::path::Path>, dims: Dims, rho: &[f32]) -> anyhow::Result<()> {
+    if rho.iter().any(|v| !v.is_finite()) {
+        bail!("the solve produced a non-finite density; nothing written");
+    }
+    if let Some(out) = out {
+        forestcl::io::npy::write_f32(out, &dims.as_array(), rho)?;
+    }
+    Ok(())
+}
+
 /// `lattice run --method sweep`: transport sweeps to steady state.
 fn run_sweep(a: &RunArgs, problem: &Problem, settings: &SolverSettings) -> anyhow::Result<()> {
     let dims = problem.dims;
@@ -301,16 +307,11 @@ fn run_sweep(a: &RunArgs, problem: &Problem, settings: &SolverSettings) -> anyho
     bar.finish_and_clear();
     let secs = t.elapsed().as_secs_f64();
     let rho = sweeper.density(0)?;
-    if rho.iter().any(|v| !v.is_finite()) {
-        bail!("the solve produced a non-finite density; nothing written");
-    }
-    if let Some(out) = &a.out {
-        forestcl::io::npy::write_f32(out, &dims.as_array(), &rho)?;
-    }
+    write_density(a.out.as_deref(), dims, &rho)?;
     let status = match s.converged {
         true => format!("converged, estimated error {:.2e}", s.residual),
         false => format!(
-            "NOT converged: pass cap {} reached, estimated error {:.2e}",
+            "NOT converged (pass cap {} or float rounding), estimated error {:.2e}",
             settings.pass_cap(dims),
             s.residual
         ),
@@ -321,7 +322,7 @@ fn run_sweep(a: &RunArgs, problem: &Problem, settings: &SolverSettings) -> anyho
         rho.iter().map(|&v| v as f64).sum::<f64>()
     );
     if !s.converged {
-        eprintln!("forestcl: warning: steady state not reached within the pass cap");
+        eprintln!("forestcl: warning: steady state not reached (pass cap or float rounding)");
     }
     Ok(())
 }
@@ -331,18 +332,18 @@ pub fn print_traces(csv: &std::path::Path, t: &report::Traces) {
     println!(
         "report: {} (reference: {} to {:.1e}, {} {}); svg beside it",
         csv.display(),
-        report::method_name(t.reference_method),
+        t.reference_method.name(),
         t.reference.residual,
         t.reference.steps,
-        unit_of(t.reference_method)
+        t.reference_method.unit()
     );
     for r in &t.runs {
         let err = r.rows.last().and_then(|x| x.error).unwrap_or(f64::NAN);
         println!(
             "  {}: {} {}, {:.3} s, error {err:.2e}{}",
-            report::method_name(r.method),
+            r.method.name(),
             r.state.steps,
-            unit_of(r.method),
+            r.method.unit(),
             r.state.seconds,
             if r.state.converged {
                 ""
@@ -350,12 +351,5 @@ pub fn print_traces(csv: &std::path::Path, t: &report::Traces) {
                 " (not converged)"
             }
         );
-    }
-}
-
-fn unit_of(m: Method) -> &'static str {
-    match m {
-        Method::TimeStepping => "steps",
-        Method::Sweep => "passes",
     }
 }

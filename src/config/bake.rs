@@ -47,6 +47,24 @@ pub enum Method {
     Sweep,
 }
 
+impl Method {
+    /// The name as configuration and reports spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::TimeStepping => "time-stepping",
+            Method::Sweep => "sweep",
+        }
+    }
+
+    /// What a solve counts (`SteadyState::steps`): time steps or sweep passes.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Method::TimeStepping => "steps",
+            Method::Sweep => "passes",
+        }
+    }
+}
+
 impl Default for SolverSettings {
     fn default() -> Self {
         SolverSettings {

@@ -110,7 +110,7 @@ pub fn trace(problem: &Problem, settings: &SolverSettings, backend: Backend) -> 
 /// CSV rows of one traced run (`label` first), as [`write`] lays them out.
 pub fn csv_rows(label: &str, run: &Run) -> String {
     let mut s = String::new();
-    let method = method_name(run.method);
+    let method = run.method.name();
     for r in &run.rows {
         let (e, a) = (r.error.unwrap_or(f64::NAN), r.error_all.unwrap_or(f64::NAN));
         let _ = writeln!(
@@ -123,13 +123,6 @@ pub fn csv_rows(label: &str, run: &Run) -> String {
 }
 
 pub const CSV_HEADER: &str = "case,method,step,elapsed_s,residual,error,error_all\n";
-
-pub fn method_name(m: Method) -> &'static str {
-    match m {
-        Method::TimeStepping => "time-stepping",
-        Method::Sweep => "sweep",
-    }
-}
 
 const COLOURS: [&str; 6] = [
     "#c0392b", "#2471a3", "#1e8449", "#af601a", "#7d3c98", "#566573",
@@ -144,7 +137,7 @@ pub fn write(csv: &Path, cases: &[(String, &Traces)], title: &str) -> Result<()>
     for (label, t) in cases {
         for run in &t.runs {
             s += &csv_rows(label, run);
-            labels.push(format!("{label} {}", method_name(run.method)));
+            labels.push(format!("{label} {}", run.method.name()));
             points.push(
                 run.rows
                     .iter()

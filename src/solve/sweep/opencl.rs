@@ -120,6 +120,9 @@ pub struct ClSweeper {
     diag_key: Option<[u64; 4]>,
 }
 
+/// A launch of a pass: its kind (`source`, `sweep`, `ground`) and, for a sweep, the direction.
+pub type Launched = (&'static str, usize);
+
 /// What [`diagonals`] depends on besides the matter: both materials' axial and edge entries.
 fn diagonal_key(problem: &Problem) -> [u64; 4] {
     let m = &problem.omega.m;
@@ -190,23 +193,17 @@ impl ClSweeper {
         Ok(s)
     }
 
-    /// Zeros (ones for the diagonals) on every storage node, once: kernels read ghost and
-    /// padding nodes but never write them, and reloads write only the real nodes.
+    /// Zeros in the buffers no load writes whole: the sources (every real node is written by
+    /// the source launch before a line reads it, the ghosts never) and the densities. Loads
+    /// write the others whole, padding included.
     fn clear(&mut self) -> Result<()> {
         let (q, stride) = (&self.queue, self.dims.padded_nodes());
         let zeros = vec![0.0f32; Q * stride];
-        self.f.write(q, &zeros)?;
         self.src.write(q, &zeros)?;
-        for b in [&mut self.nu, &mut self.rho, &mut self.prev, &mut self.start] {
+        for b in [&mut self.rho, &mut self.prev, &mut self.start] {
             b.write(q, &zeros[..stride])?;
         }
-        if let Some(b) = &mut self.share {
-            b.write(q, &zeros[..stride])?;
-        }
-        for b in &mut self.diag {
-            b.write(q, &vec![1.0f32; stride])?;
-        }
-        self.mask.write(q, &vec![0u8; stride])
+        Ok(())
     }
 
     fn load(&mut self, problem: &Problem) -> Result<()> {
@@ -284,10 +281,11 @@ impl ClSweeper {
 }
 
 impl ClSweeper {
-    /// One pass; after each launch `mark(what)` is called (the benchmark times them).
+    /// One pass; after each launch `mark` is told what it was (`("sweep", i)` for direction
+    /// i), so [`ClSweeper::timed_pass`] can time them.
     fn run_pass(
         &mut self,
-        mark: &mut dyn FnMut(&CommandQueue, String) -> Result<()>,
+        mark: &mut dyn FnMut(&CommandQueue, Launched) -> Result<()>,
     ) -> Result<()> {
         let (global, local) = lane_range(self.dims, self.local);
         let first = self.first as u32;
@@ -303,10 +301,10 @@ impl ClSweeper {
             .buf("rho", &self.rho)
             .scalar("rho_first", &first)
             .run_local(&self.queue, &global, &local)?;
-        mark(&self.queue, "source".into())?;
+        mark(&self.queue, ("source", 0))?;
         for i in (1..Q).filter(|&i| C[i][2] < 0) {
             self.sweep(i)?;
-            mark(&self.queue, format!("sweep {i}"))?;
+            mark(&self.queue, ("sweep", i))?;
         }
         if let Some(g) = &self.ground {
             let d = self.dims;
@@ -314,17 +312,18 @@ impl ClSweeper {
                 .buf("f", &self.f)
                 .buf("p", &self.params)
                 .run(&self.queue, &[d.nx - 2, d.ny - 2])?;
-            mark(&self.queue, "ground".into())?;
+            mark(&self.queue, ("ground", 0))?;
         }
         for i in (1..Q).filter(|&i| C[i][2] >= 0) {
             self.sweep(i)?;
-            mark(&self.queue, format!("sweep {i}"))?;
+            mark(&self.queue, ("sweep", i))?;
         }
         self.queue.flush().map_err(cl_err("flushing lb_sweep"))
     }
 
-    /// One pass with the queue drained after every launch: seconds per launch, in order.
-    pub fn timed_pass(&mut self) -> Result<Vec<(String, f64)>> {
+    /// One pass with the queue drained after every launch: seconds per launch, in order
+    /// (benches/bake.rs prints them).
+    pub fn timed_pass(&mut self) -> Result<Vec<(Launched, f64)>> {
         let mut times = Vec::new();
         self.queue
             .finish()
