@@ -378,3 +378,31 @@ fn negative_values_parse_and_are_refused_only_where_they_must_be_positive() {
         assert!(!dir.path().join("bad.exr").exists());
     }
 }
+
+#[test]
+fn bake_method_overrides_the_scene_and_keys_the_cache() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scene = std::fs::read_to_string(root.join("scenes/single.toml")).unwrap();
+    std::fs::write(
+        dir.path().join("s.toml"),
+        format!("{scene}\n[bake]\nsize = 16\n"),
+    )
+    .unwrap();
+    let bake = |extra: &[&str]| {
+        let mut args = vec!["bake", "s.toml", "--cache", "c"];
+        args.extend_from_slice(extra);
+        let o = forestcl(&args, dir.path());
+        assert!(o.status.success(), "{}", text(&o));
+        text(&o)
+    };
+    assert!(bake(&["--method", "time-stepping"]).contains("catalpa: baked"));
+    // The default (sweep) is another bake, not the cached time-stepping one.
+    assert!(bake(&[]).contains("catalpa: baked"));
+    assert!(bake(&["--method", "time-stepping"]).contains("catalpa: cached"));
+    let files = std::fs::read_dir(dir.path().join("c"))
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().path().extension() == Some("bake".as_ref()))
+        .count();
+    assert_eq!(files, 2);
+}

@@ -134,9 +134,12 @@ fn bake_scene(
     comm: &forestcl::dist::Comm,
 ) -> anyhow::Result<()> {
     let mut scene = forestcl::scene::Scene::load(path)?;
-    if let Some(n) = a.size {
-        for m in &mut scene.models {
+    for m in &mut scene.models {
+        if let Some(n) = a.size {
             m.bake.size = n;
+        }
+        if let Some(method) = a.method {
+            m.bake.solver.method = method;
         }
     }
     let cache = Cache::locate(a.cache.as_deref());
