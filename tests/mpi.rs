@@ -105,9 +105,15 @@ fn one_two_and_three_ranks_give_identical_bakes_and_images() {
         .map(|e| e.unwrap().file_name())
         .collect();
     names.sort();
+    let named = |end: &str| {
+        names
+            .iter()
+            .filter(|n| n.to_string_lossy().ends_with(end))
+            .count()
+    };
     assert!(
-        names.len() >= 5,
-        "two plant bakes and the global grid: {names:?}"
+        named(".bake") == 2 && named(".fclg") == 1,
+        "two plant bakes and one global grid file: {names:?}"
     );
     for n in &names {
         for c in ["c2", "c3"] {

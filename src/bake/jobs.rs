@@ -64,7 +64,7 @@ impl Job {
 
 /// The exclusive lock of the folder holding `path` (released when the file is dropped, or by
 /// the system when the process dies).
-fn merge_lock(path: &Path) -> Result<std::fs::File> {
+pub(crate) fn merge_lock(path: &Path) -> Result<std::fs::File> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
     let lock = dir.unwrap_or(Path::new(".")).join(".merge.lock");
     if let Some(d) = dir {
@@ -88,6 +88,10 @@ pub trait JobRunner {
     fn writes(&self) -> bool {
         true
     }
+
+    /// Waits until every process of the runner gets here (under MPI, a barrier): after the
+    /// writer's files are complete, before the others read them.
+    fn barrier(&mut self) {}
 }
 
 /// Runs every unit here, in order, on one reused OpenCL stepper.

@@ -101,6 +101,10 @@ impl JobRunner for MpiRunner<'_> {
         self.comm.is_root()
     }
 
+    fn barrier(&mut self) {
+        self.comm.barrier();
+    }
+
     fn run(&mut self, jobs: &[Job], on_unit: &mut dyn FnMut(&str, usize, usize)) -> Result<()> {
         let comm = self.comm;
         // No rank writes before every rank has planned, and all must plan the same jobs.

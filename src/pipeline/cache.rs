@@ -1,8 +1,9 @@
 //! The bake cache: one folder, and the one place that names what lies in it. Plain bakes are
 //! named by their key (the model's lattice content and the bake settings, bake::key), their
-//! compressions by that key plus a hash of the codec and the stored blocks, coarse global-grid
-//! bakes by their own key. Nothing else invalidates a file, so moving, rotating or re-lighting
-//! instances never re-bakes.
+//! compressions by that key plus a hash of the codec and the stored blocks, a scene's global
+//! grid by the scene and its world grid (the coarse bakes inside carry their own keys).
+//! Nothing else invalidates a plain bake, so moving, rotating or re-lighting instances never
+//! re-bakes a model.
 
 use std::path::{Path, PathBuf};
 
@@ -71,7 +72,19 @@ impl Cache {
         ))
     }
 
-    /// Where the coarse (global grid) bake of `input` with `settings` lies.
+    /// Where a scene's global grid lies: one file (global::file) named by `identity` (the
+    /// scene and its world grid), holding each coarse problem's bake under its own key, so an
+    /// edit to a few instances re-solves only their windows and the forest.
+    pub fn grid(&self, identity: &str) -> PathBuf {
+        let mut h = xxhash_rust::xxh3::Xxh3::new();
+        h.update(identity.as_bytes());
+        h.update(&crate::global::file::FORMAT_VERSION.to_le_bytes());
+        self.dir
+            .join(format!("coarse-grid-{:016x}.fclg", h.digest()))
+    }
+
+    /// Where the coarse bake of one problem of a grid (`input` with `settings`) is staged while
+    /// the grid is baked, until [`Cache::grid`]'s file takes it in.
     pub fn coarse(&self, input: &BakeInput, settings: &BakeSettings) -> PathBuf {
         self.dir
             .join(format!("coarse-total-{}.bake", key(input, settings)))

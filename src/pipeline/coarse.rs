@@ -1,21 +1,71 @@
-//! The coarse global grid's bakes in the cache: the forest's and every instance's alone,
-//! found (and read once) or baked by the job runner, then assembled into a [`GlobalGrid`].
+//! The coarse global grid's bakes in the cache: the forest's and every window's alone, in one
+//! grid file (global::file), found there or baked by the job runner, then assembled into a
+//! [`GlobalGrid`]. Jobs stage each problem's bake in its own file; the writing process merges
+//! them into the grid file, under the cache's lock, and removes them.
 
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::cache::Cache;
 use super::plain::holds;
-use crate::bake::jobs::{Job, JobRunner};
-use crate::bake::{Bake, BakeInput, Quantity};
+use crate::bake::jobs::{merge_lock, Job, JobRunner};
+use crate::bake::{key, Bake, BakeInput, Quantity};
 use crate::config::BakeSettings;
 use crate::error::{Error, Result};
-use crate::global::{layout, GlobalGrid};
+use crate::global::{file, layout, GlobalGrid, Layout};
 use crate::scene::Scene;
 
-fn cached(path: &std::path::Path, input: &BakeInput, s: &BakeSettings) -> Option<Bake> {
+fn staged(path: &Path, input: &BakeInput, s: &BakeSettings) -> Option<Bake> {
     Bake::load_expecting(path, input, s)
         .ok()
         .filter(|b| b.header.quantity == Quantity::Total)
+}
+
+/// Per problem of `layout`, its bake in the grid file at `path`, if the file holds one under
+/// the problem's key.
+fn from_grid(path: &Path, layout: &Layout) -> Vec<Option<Bake>> {
+    let mut held: Vec<Bake> = if path.exists() {
+        file::read(path).unwrap_or_default()
+    } else {
+        Vec::new()
+    };
+    layout
+        .problems
+        .iter()
+        .map(|(i, s)| {
+            let k = key(i, s);
+            let at = held
+                .iter()
+                .position(|b| b.header.key == k && b.header.quantity == Quantity::Total)?;
+            Some(held.swap_remove(at))
+        })
+        .collect()
+}
+
+/// Merges the staged bakes into the grid file (with what it already holds for these
+/// problems), writes it and removes the staged files; under the cache's lock, so processes
+/// sharing a cache lose none of each other's solves.
+fn merge_into_grid(grid: &Path, layout: &Layout, stage: &[PathBuf]) -> Result<()> {
+    let _lock = merge_lock(grid)?;
+    let mut bakes = Vec::with_capacity(stage.len());
+    for ((held, (i, s)), p) in from_grid(grid, layout)
+        .into_iter()
+        .zip(&layout.problems)
+        .zip(stage)
+    {
+        bakes.push(match (held, staged(p, i, s)) {
+            (Some(h), Some(n)) => Some(n.merge(h)?),
+            (h, n) => h.or(n),
+        });
+    }
+    let all: Vec<&Bake> = bakes.iter().flatten().collect();
+    file::write(grid, &all)?;
+    for p in stage {
+        if p.exists() {
+            std::fs::remove_file(p).map_err(|e| Error::io(p, e))?;
+        }
+    }
+    Ok(())
 }
 
 /// Lays out the grid, bakes (with `runner`) the coarse solutions `need` (Reach::coarse) that
@@ -31,15 +81,29 @@ pub fn build(
 ) -> Result<GlobalGrid> {
     let t = Instant::now();
     let layout = layout(scene, inputs)?;
-    let paths: Vec<_> = layout
+    let g = &layout.grid;
+    // Named by the world grid and the models, not by the instances: moving a few trees finds
+    // the same file and re-solves only their windows and the forest. (Two scenes of the same
+    // models over the same ground share the name; each rewrites it with its own problems.)
+    let models: Vec<String> = inputs
+        .iter()
+        .map(|i| format!("{}:{}", i.model, i.content_hash().0))
+        .collect();
+    let grid = cache.grid(&format!(
+        "{:?}|{:?}|{}|{}",
+        g.dims,
+        g.origin,
+        g.cell,
+        models.join(",")
+    ));
+    let stage: Vec<_> = layout
         .problems
         .iter()
         .map(|(i, s)| cache.coarse(i, s))
         .collect();
-    let mut found: Vec<Option<Bake>> = Vec::new();
+    let mut found = from_grid(&grid, &layout);
     let mut jobs = Vec::new();
-    for ((i, s), p) in layout.problems.iter().zip(&paths) {
-        let f = cached(p, i, s);
+    for (((i, s), p), f) in layout.problems.iter().zip(&stage).zip(&found) {
         let have = f.as_ref().map_or(&[][..], |b| &b.header.solutions[..]);
         let missing = crate::bake::plan(s)
             .only(need)
@@ -47,9 +111,7 @@ pub fn build(
             .into_iter()
             .filter(|j| !have.contains(j))
             .collect::<Vec<_>>();
-        if missing.is_empty() {
-            found.push(f);
-        } else {
+        if !missing.is_empty() {
             jobs.push(Job {
                 label: "global grid".into(),
                 input: i.clone(),
@@ -58,24 +120,29 @@ pub fn build(
                 path: p.clone(),
                 solutions: missing,
             });
-            found.push(None);
         }
     }
-    runner.run(&jobs, on_unit)?;
     let solves = jobs.iter().map(|j| j.units().len()).sum();
-    let mut bakes = Vec::new();
-    for (((i, s), p), f) in layout.problems.iter().zip(&paths).zip(found) {
-        bakes.push(match f {
-            Some(b) => b,
-            None => cached(p, i, s)
-                .filter(|b| holds(&b.header.solutions, need))
-                .ok_or_else(|| {
-                Error::bad_file(
-                    p,
-                    "coarse bake missing or unusable after baking (is the cache shared by all ranks?)",
-                )
-            })?,
-        });
+    if !jobs.is_empty() {
+        runner.run(&jobs, on_unit)?;
+        // Every rank reaches the barrier, the writer's error included, before any returns.
+        let merged = if runner.writes() {
+            merge_into_grid(&grid, &layout, &stage)
+        } else {
+            Ok(())
+        };
+        runner.barrier();
+        merged?;
+        found = from_grid(&grid, &layout);
+    }
+    let mut bakes = Vec::with_capacity(found.len());
+    for f in found {
+        bakes.push(f.filter(|b| holds(&b.header.solutions, need)).ok_or_else(|| {
+            Error::bad_file(
+                &grid,
+                "global grid missing or incomplete after baking (is the cache shared by all ranks?)",
+            )
+        })?);
     }
     let mut bakes = bakes.into_iter();
     let world = bakes.next().expect("the forest's bake");
@@ -83,7 +150,8 @@ pub fn build(
         grid: layout.grid,
         nu: layout.nu,
         world,
-        alone: layout.regions.into_iter().zip(bakes).collect(),
+        windows: layout.regions.into_iter().zip(bakes).collect(),
+        alone: layout.alone,
         seconds: t.elapsed().as_secs_f64(),
         solves,
     })

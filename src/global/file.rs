@@ -1,0 +1,77 @@
+//! A scene's global grid in the cache as one file: the coarse bakes of the forest and of every
+//! alone window, their headers as JSON and their fields as half floats. Half precision (11
+//! significant bits, 2.4e-4 relative on average) is far inside the grid's own error and halves
+//! the cache; the scale factors divide two such values, so they move by under 1e-3. Every
+//! process reads the grid back from this file, so a first render and a cached one see the
+//! same values.
+
+use std::path::Path;
+
+use half::f16;
+use serde::{Deserialize, Serialize};
+
+use crate::bake::file::{read_container, write_container, BakeHeader};
+use crate::bake::Bake;
+use crate::error::{Error, Result};
+
+pub const MAGIC: &[u8; 8] = b"FCLGRID\0";
+pub const FORMAT_VERSION: u32 = 1;
+
+#[derive(Serialize, Deserialize)]
+struct Header {
+    bakes: Vec<BakeHeader>,
+}
+
+/// Writes `bakes` to `path` (atomically); values must be finite and within half range.
+pub fn write(path: &Path, bakes: &[&Bake]) -> Result<()> {
+    let mut bytes = Vec::new();
+    for b in bakes {
+        if let Some(v) = b
+            .payload
+            .iter()
+            .find(|v| !v.is_finite() || v.abs() > f16::MAX.to_f32())
+        {
+            return Err(Error::NotFinite {
+                path: path.into(),
+                detail: format!(
+                    "coarse bake {} holds {v}, outside half-float range: nothing was written",
+                    b.header.model
+                ),
+            });
+        }
+        bytes.extend(
+            b.payload
+                .iter()
+                .flat_map(|&v| f16::from_f32(v).to_le_bytes()),
+        );
+    }
+    let header = Header {
+        bakes: bakes.iter().map(|b| b.header.clone()).collect(),
+    };
+    let json = serde_json::to_vec(&header).expect("grid header serialises");
+    write_container(path, MAGIC, FORMAT_VERSION, &json, &[&bytes])
+}
+
+/// Reads the bakes of a grid file.
+pub fn read(path: &Path) -> Result<Vec<Bake>> {
+    let (header, bytes) = read_container(path, MAGIC, FORMAT_VERSION, "global grid", |json| {
+        let h: Header = serde_json::from_slice(json).map_err(|e| format!("corrupt header: {e}"))?;
+        let floats: usize = h.bakes.iter().map(|b| b.payload_floats()).sum();
+        Ok((h, 2 * floats))
+    })?;
+    let mut values = bytes
+        .chunks_exact(2)
+        .map(|c| f16::from_le_bytes([c[0], c[1]]).to_f32());
+    let mut out = Vec::with_capacity(header.bakes.len());
+    for h in header.bakes {
+        let payload: Vec<f32> = values.by_ref().take(h.payload_floats()).collect();
+        if let Some(detail) = crate::bake::file::non_finite(&payload) {
+            return Err(Error::NotFinite {
+                path: path.into(),
+                detail: format!("the grid holds {detail}: bake again"),
+            });
+        }
+        out.push(Bake { header: h, payload });
+    }
+    Ok(out)
+}
