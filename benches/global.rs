@@ -42,7 +42,7 @@ fn main() {
     .unwrap();
     let coarse_s = t.elapsed().as_secs_f64();
     let d = g.grid.dims;
-    let window_nodes: usize = g.alone.iter().map(|(r, _)| r.dims.nodes()).sum();
+    let window_nodes: usize = g.windows.iter().map(|(r, _)| r.dims.nodes()).sum();
     println!(
         "canopy: {} instances; coarse grid {}x{}x{} cells of {:.2} m, {} window nodes; coarse bake {coarse_s:.1} s ({} solves, {:.0} ms each)",
         scene.instances.len(), d.nx, d.ny, d.nz, g.grid.cell, window_nodes, g.solves, coarse_s / g.solves as f64 * 1e3

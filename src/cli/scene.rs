@@ -100,12 +100,14 @@ pub fn run(c: SceneCommand) -> anyhow::Result<()> {
     );
     if let Some(g) = &s.global_cost {
         println!(
-            "  predicted: {}x{}x{} cells of {:.2} m; {} coarse problems, {} solves (of {}: the solutions the [sun] and [animation] path select, and B_0) over {:.1} M nodes; about {:.0} s on a 2-core CPU, {} of cache",
+            "  predicted: {}x{}x{} cells of {:.2} m; {} coarse problems (the forest and {} alone windows for {} instances), {} solves (of {}: the solutions the [sun] and [animation] path select, and B_0) over {:.1} M nodes; about {:.0} s on a 2-core CPU, {} of cache",
             g.cells[0],
             g.cells[1],
             g.cells[2],
             g.cell_m,
             g.problems,
+            g.problems - 1,
+            g.instances,
             g.solves,
             g.solves_all,
             g.nodes as f64 / 1e6,

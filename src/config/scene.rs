@@ -316,6 +316,42 @@ pub struct LightingDef {
     /// (1 m for an 8 m tree), or the forest's longest edge / 256 if that is larger.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub grid_cell: Option<f64>,
+    /// Instances of one model whose yaw, scale and position within a coarse cell agree to the
+    /// steps below share one "alone" coarse solve (docs/global.md). false: every instance
+    /// gets its own window, exact but one solve per instance. Default false.
+    pub share_windows: bool,
+    /// Yaw step of window sharing, degrees. Default 15.
+    pub share_yaw_step: f64,
+    /// Scale step of window sharing, relative (0.1: bins of 10 %). Default 0.1.
+    pub share_scale_step: f64,
+    /// Bins per axis of an instance's position within a coarse cell. Default 2.
+    pub share_phase_bins: u32,
+}
+
+/// How instances' alone windows are shared ([`LightingDef::alone_windows`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AloneWindows {
+    /// One window per instance.
+    Exact,
+    Shared {
+        yaw_step: f64,
+        scale_step: f64,
+        phase_bins: u32,
+    },
+}
+
+impl LightingDef {
+    pub fn alone_windows(&self) -> AloneWindows {
+        if self.share_windows {
+            AloneWindows::Shared {
+                yaw_step: self.share_yaw_step,
+                scale_step: self.share_scale_step,
+                phase_bins: self.share_phase_bins,
+            }
+        } else {
+            AloneWindows::Exact
+        }
+    }
 }
 
 impl Default for LightingDef {
@@ -325,6 +361,10 @@ impl Default for LightingDef {
             indirect: 1.0,
             global: None,
             grid_cell: None,
+            share_windows: false,
+            share_yaw_step: 15.0,
+            share_scale_step: 0.1,
+            share_phase_bins: 2,
         }
     }
 }

@@ -8,12 +8,15 @@
 //! The instance's fine bake already holds its self-occlusion; C_forest holds self plus
 //! neighbours; their ratio keeps only what the neighbours take away (or add), so nothing is
 //! counted twice, and an isolated instance gets S = 1 exactly. C_alone_i is solved on a window
-//! of the world grid around the instance (its bounds plus two nodes): with empty nodes around,
+//! of the world grid around the instance (its bounds plus one node): with empty nodes around,
 //! the window's fixed boundary is exactly what the world grid would deliver there.
 //! Coarse solves use luminance optics (the paper's choice) and store total density (the ratio
 //! scales the light arriving at a plant, beam and scattered alike). Wood counts as leaf area.
 
 pub mod density;
+pub mod file;
+pub mod ratio;
+pub mod share;
 
 use glam::{DMat4, DVec3};
 
@@ -51,9 +54,13 @@ pub const SCALE_EPS_SKY: f32 = 18e-3;
 /// that sees a neighbour's leaves as its own.
 pub const SCALE_MAX: f32 = 2.0;
 
-/// Empty nodes around matter: trilinear splats reach one node out, and boundary nodes hold no
-/// matter.
+/// Empty nodes around the world grid's matter: trilinear splats reach one node out, and
+/// boundary nodes hold no matter.
 const PAD: usize = 2;
+/// Nodes around an instance's bounds in its window: splats end at the bounds' enclosing nodes,
+/// so one more layer is empty and can be the held boundary (light reaches it from empty
+/// space, as in the world grid, and light leaving never returns).
+const WINDOW_PAD: usize = 1;
 
 /// Most cells of a global grid (a solve holds 22 floats per cell: 5.9 GB at this size).
 pub const MAX_NODES: usize = 64 << 20;
@@ -101,7 +108,7 @@ impl WorldGrid {
         }
     }
 
-    /// The nodes around world box `b`, grown by the padding, clipped to the grid.
+    /// The nodes around world box `b`, grown by the window padding, clipped to the grid.
     pub fn window(&self, b: (DVec3, DVec3)) -> Result<Region> {
         let m = self.world_to_lattice();
         let (lo, hi) = (m.transform_point3(b.0), m.transform_point3(b.1));
@@ -109,8 +116,8 @@ impl WorldGrid {
         let mut off = [0; 3];
         let mut ext = [0; 3];
         for a in 0..3 {
-            let l = (lo[a].floor() as i64 - PAD as i64).max(0) as usize;
-            let h = ((hi[a].ceil() as i64 + PAD as i64) as usize).min(d[a] - 1);
+            let l = (lo[a].floor() as i64 - WINDOW_PAD as i64).max(0) as usize;
+            let h = ((hi[a].ceil() as i64 + WINDOW_PAD as i64) as usize).min(d[a] - 1);
             off[a] = l;
             ext[a] = h - l + 1;
         }
@@ -277,13 +284,15 @@ fn close_pairs(fp: &[(DVec3, f64, f64)]) -> usize {
     pairs
 }
 
-/// The solved grid: the forest's solutions on the world grid, and each instance's own.
+/// The solved grid: the forest's solutions on the world grid, and the instances' alone.
 pub struct GlobalGrid {
     pub grid: WorldGrid,
     pub nu: Vec<f32>,
     pub world: Bake,
-    /// Per scene instance: its window and its coarse solutions standing alone.
-    pub alone: Vec<(Region, Bake)>,
+    /// Per window (share::Classes): its region and its coarse solutions standing alone.
+    pub windows: Vec<(Region, Bake)>,
+    /// Per scene instance: the window it reads and world to that window's lattice.
+    pub alone: Vec<(usize, DMat4)>,
     pub seconds: f64,
     /// Solves run now (0 when everything came from the cache).
     pub solves: usize,
@@ -294,22 +303,29 @@ impl GlobalGrid {
     /// counts stay (what reports read afterwards).
     pub fn release_payloads(&mut self) {
         self.world.payload = Vec::new();
-        for (_, b) in &mut self.alone {
+        for (_, b) in &mut self.windows {
             b.payload = Vec::new();
         }
     }
 }
+
+/// Coarse problems at least this large are swept, smaller ones stepped: on the small windows
+/// the sweep's 20 launches a pass cost more than time stepping's work (the default scene's
+/// 912 coarse solves: 13.6 s swept, 7.0 s stepped), on the forest's lattice the sweep's few
+/// passes win (docs/global.md).
+pub const SWEEP_FROM_NODES: usize = 100_000;
 
 fn coarse_settings(scene: &Scene, dims: Dims) -> BakeSettings {
     BakeSettings {
         size: dims.nx.max(dims.ny).max(dims.nz),
         ambient: true,
         bands: vec![luminance_band(&scene.config.bake.bands)],
-        // Coarse windows are small (a few thousand nodes): there the sweep's 20 launches a
-        // pass cost more than time stepping's work (default scene: 13.6 s against 7.0 s for
-        // its 912 coarse solves, docs/solver.md).
         solver: SolverSettings {
-            method: Method::TimeStepping,
+            method: if dims.nodes() >= SWEEP_FROM_NODES {
+                Method::Sweep
+            } else {
+                Method::TimeStepping
+            },
             ..scene.config.bake.solver.clone()
         },
         // The coarse grid's ratios compare the forest with each instance alone on the same
@@ -326,8 +342,10 @@ fn coarse_settings(scene: &Scene, dims: Dims) -> BakeSettings {
 pub struct GridCost {
     pub cells: [usize; 3],
     pub cell_m: f64,
-    /// Coarse problems: the forest and each instance alone.
+    /// Coarse problems: the forest and each shared window alone.
     pub problems: usize,
+    /// Instances reading those windows.
+    pub instances: usize,
     /// Solves (one per base solution) over all problems, of the solutions kept.
     pub solves: usize,
     /// Solves if every problem solved all 19.
@@ -339,12 +357,25 @@ pub struct GridCost {
     pub memory_bytes: u64,
 }
 
-/// Per coarse solve, on this project's 2-core reference machine with PoCL: start-up, march,
-/// upload and read-back dominate the small windows (the default scene: 912 solves in 2.8 s;
-/// a 2,251-tree plot: 42,788 in 322 s, 7.5 ms each with its steps).
-pub const SECONDS_PER_COARSE_SOLVE: f64 = 3e-3;
+/// Per stepped coarse solve, on this project's 2-core reference machine with PoCL: start-up,
+/// march, upload and read-back dominate the small windows (a 2,251-tree plot: 9,004 window
+/// solves of about 1.8K nodes in about 18 s, benches/grid.rs).
+pub const SECONDS_PER_COARSE_SOLVE: f64 = 1.6e-3;
+/// Bytes per coarse problem in the grid file beside its half-float fields (its JSON header).
+const GRID_FILE_BYTES_PER_PROBLEM: u64 = 1024;
 /// Lattice updates per second of the time-stepping kernel on that machine (19 directions).
 pub const COARSE_UPDATES_PER_SECOND: f64 = 2e8;
+
+/// Predicted seconds of one coarse solve on `d` (its method as [`SWEEP_FROM_NODES`] picks).
+fn coarse_seconds_per_solve(d: Dims) -> f64 {
+    if d.nodes() >= SWEEP_FROM_NODES {
+        crate::report::bake_plan::seconds_per_solve(d, Method::Sweep)
+    } else {
+        // Steady state after a few crossings of the lattice.
+        let steps = 4 * d.nx.max(d.ny).max(d.nz);
+        SECONDS_PER_COARSE_SOLVE + (steps * d.nodes()) as f64 / COARSE_UPDATES_PER_SECOND
+    }
+}
 
 /// The scene's world grid: `[lighting] grid_cell`, else the default cell.
 fn scene_grid(scene: &Scene) -> Result<WorldGrid> {
@@ -362,42 +393,52 @@ pub fn predict(scene: &Scene, keep: &[usize]) -> Result<GridCost> {
     let grid = scene_grid(scene)?;
     let cell = grid.cell;
     let mut dims = vec![grid.dims];
-    for i in &scene.instances {
-        dims.push(grid.window(scene.instance_bounds(i))?.dims);
+    let classes = share::classes(scene, &grid, &scene.config.lighting.alone_windows());
+    for &k in &classes.reps {
+        dims.push(
+            grid.window(scene.instance_bounds(&scene.instances[k]))?
+                .dims,
+        );
     }
     let (mut solves, mut solves_all, mut nodes, mut seconds, mut bytes) = (0, 0, 0, 0.0, 0u64);
+    let mut fields = 0u64;
     for d in &dims {
         let all = crate::bake::plan(&coarse_settings(scene, *d));
         solves_all += all.solutions.len() * all.bands;
         let p = all.only(keep);
         let n = p.solutions.len() * p.bands;
-        // Steady state after a few crossings of the lattice.
-        let steps = 4 * d.nx.max(d.ny).max(d.nz);
         solves += n;
         nodes += d.nodes();
-        seconds += n as f64
-            * (SECONDS_PER_COARSE_SOLVE + (steps * d.nodes()) as f64 / COARSE_UPDATES_PER_SECOND);
-        bytes += p.bytes(d.nodes()) as u64 + 4096;
+        seconds += n as f64 * coarse_seconds_per_solve(*d);
+        // Half floats in one file (file.rs).
+        bytes += p.bytes(d.nodes()) as u64 / 2 + GRID_FILE_BYTES_PER_PROBLEM;
+        fields += p.bytes(d.nodes()) as u64;
     }
     Ok(GridCost {
         cells: grid.dims.as_array(),
         cell_m: cell,
         problems: dims.len(),
+        instances: scene.instances.len(),
         solves,
         solves_all,
         nodes,
         seconds,
         cache_bytes: bytes,
-        memory_bytes: BYTES_PER_CELL * grid.dims.nodes() as u64 + bytes,
+        // The fields in f32 on the host while they load.
+        memory_bytes: BYTES_PER_CELL * grid.dims.nodes() as u64 + fields,
     })
 }
 
-/// The grid's layout and its coarse problems: the forest's, then each instance's alone.
+/// The grid's layout and its coarse problems: the forest's, then each window's alone.
 pub struct Layout {
     pub grid: WorldGrid,
     pub nu: Vec<f32>,
+    /// Per window (class of instances).
     pub regions: Vec<Region>,
-    /// Coarse problems: forest first, then one per scene instance.
+    pub classes: share::Classes,
+    /// Per scene instance: its window and world to that window's lattice.
+    pub alone: Vec<(usize, DMat4)>,
+    /// Coarse problems: forest first, then one per window.
     pub problems: Vec<(BakeInput, BakeSettings)>,
 }
 
@@ -416,6 +457,17 @@ pub fn layout(scene: &Scene, inputs: &[BakeInput]) -> Result<Layout> {
         "use larger cells (lighting.grid_cell) or turn the grid off (lighting.global = false)",
     )?;
     let points: Vec<_> = inputs.iter().map(leaf_points).collect();
+    let problem = |name: String, dims: Dims, nu: Vec<f32>, m: DMat4| {
+        let input = BakeInput {
+            model: name,
+            dims,
+            nu,
+            wood_share: None,
+            model_to_lattice: m.as_mat4(),
+        };
+        let s = coarse_settings(scene, dims);
+        (input, s)
+    };
     let mut area = vec![0.0f64; grid.dims.nodes()];
     let whole = grid.whole();
     for i in &scene.instances {
@@ -429,40 +481,42 @@ pub fn layout(scene: &Scene, inputs: &[BakeInput]) -> Result<Layout> {
         );
     }
     let nu = to_density(&area, grid.cell);
-    let problem = |name: String, dims: Dims, nu: Vec<f32>, m: DMat4| {
-        let input = BakeInput {
-            model: name,
-            dims,
-            nu,
-            wood_share: None,
-            model_to_lattice: m.as_mat4(),
-        };
-        let s = coarse_settings(scene, dims);
-        (input, s)
-    };
     let mut problems = vec![problem(
         "coarse:forest".into(),
         grid.dims,
         nu.clone(),
         grid.world_to_lattice(),
     )];
+    let classes = share::classes(scene, &grid, &scene.config.lighting.alone_windows());
     let mut regions = Vec::new();
-    for (k, i) in scene.instances.iter().enumerate() {
+    let mut w2l = Vec::new();
+    for &k in &classes.reps {
+        let i = &scene.instances[k];
         let r = grid.window(scene.instance_bounds(i))?;
         let mut a = vec![0.0f64; r.dims.nodes()];
         deposit(&grid, &r, &points[i.model], i.to_world(), i.scale, &mut a);
+        let m = grid.region_to_lattice(&r);
         problems.push(problem(
             format!("coarse:instance {k}"),
             r.dims,
             to_density(&a, grid.cell),
-            grid.region_to_lattice(&r),
+            m,
         ));
         regions.push(r);
+        w2l.push(m);
     }
+    let alone = classes
+        .of
+        .iter()
+        .copied()
+        .zip(classes.lookups(scene, &w2l))
+        .collect();
     Ok(Layout {
         grid,
         nu,
         regions,
+        classes,
+        alone,
         problems,
     })
 }

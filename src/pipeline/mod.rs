@@ -48,7 +48,7 @@ pub struct SceneBakes {
 
 /// One line for the coarse solves of `g` that did not converge, if any.
 pub fn grid_unconverged(g: &GlobalGrid) -> Option<String> {
-    let all = std::iter::once(&g.world).chain(g.alone.iter().map(|(_, b)| b));
+    let all = std::iter::once(&g.world).chain(g.windows.iter().map(|(_, b)| b));
     let capped: Vec<String> = all
         .flat_map(|b| unconverged(&b.header.model, &b.header))
         .collect();

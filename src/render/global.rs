@@ -12,9 +12,8 @@ use crate::global::GlobalGrid;
 use crate::lattice::basis::select;
 use crate::lattice::d3q19::is_axial;
 
-fn entry(b: &Bake, offset: usize) -> RtCoarse {
-    let m = glam::Mat4::from_cols_array(&b.header.model_to_lattice);
-    let row = |i: usize| m.row(i).to_array();
+fn entry(b: &Bake, w2l: glam::Mat4, offset: usize) -> RtCoarse {
+    let row = |i: usize| w2l.row(i).to_array();
     let d = b.header.dims;
     RtCoarse {
         w2l: [row(0), row(1), row(2)],
@@ -29,22 +28,19 @@ fn entry(b: &Bake, offset: usize) -> RtCoarse {
     }
 }
 
-/// Table (forest first, then one window per instance in TLAS order) and payload, holding of
-/// each coarse bake only the solutions in `keep` (ascending), so the kernels' slot k is
-/// solution keep[k].
+/// Table (forest first, then one entry per instance in TLAS order, each with its own map into
+/// the window it reads) and payload (the forest, then each window read, once), holding of each
+/// coarse bake only the solutions in `keep` (ascending), so the kernels' slot k is solution
+/// keep[k].
 pub fn coarse_buffers(
     g: &GlobalGrid,
     accel: &Accel,
     keep: &[usize],
 ) -> Result<(Vec<RtCoarse>, Vec<f32>)> {
-    let bakes = || {
-        std::iter::once(&g.world).chain(accel.instances.iter().map(|i| &g.alone[i.id as usize].1))
-    };
-    let total: usize = bakes().map(|b| keep.len() * b.header.nodes()).sum();
-    let mut payload = Vec::with_capacity(total);
+    let mut payload = Vec::new();
     let mut table = Vec::with_capacity(accel.instances.len() + 1);
-    for b in bakes() {
-        table.push(entry(b, payload.len()));
+    let put = |b: &Bake, payload: &mut Vec<f32>| -> Result<usize> {
+        let at = payload.len();
         for &j in keep {
             let field = b
                 .field(j, 0)
@@ -56,6 +52,24 @@ pub fn coarse_buffers(
                 })?;
             payload.extend_from_slice(field);
         }
+        Ok(at)
+    };
+    let w = &g.world;
+    let at = put(w, &mut payload)?;
+    table.push(entry(
+        w,
+        glam::Mat4::from_cols_array(&w.header.model_to_lattice),
+        at,
+    ));
+    let mut placed: Vec<Option<usize>> = vec![None; g.windows.len()];
+    for i in &accel.instances {
+        let (k, w2l) = g.alone[i.id as usize];
+        let b = &g.windows[k].1;
+        let at = match placed[k] {
+            Some(at) => at,
+            None => *placed[k].insert(put(b, &mut payload)?),
+        };
+        table.push(entry(b, w2l.as_mat4(), at));
     }
     Ok((table, payload))
 }

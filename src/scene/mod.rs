@@ -363,6 +363,22 @@ fn validate(c: &Config) -> Result<()> {
     if let Some(g) = c.lighting.grid_cell {
         positive("lighting.grid_cell", g)?;
     }
+    let l = &c.lighting;
+    if !(l.share_yaw_step > 0.0 && l.share_yaw_step <= 360.0) {
+        return Err(Error::invalid(
+            "lighting.share_yaw_step",
+            l.share_yaw_step,
+            "must be more than 0 and at most 360 degrees",
+        ));
+    }
+    positive("lighting.share_scale_step", l.share_scale_step)?;
+    if !(1..=64).contains(&l.share_phase_bins) {
+        return Err(Error::invalid(
+            "lighting.share_phase_bins",
+            l.share_phase_bins,
+            "must be 1 to 64",
+        ));
+    }
     if c.lighting.ambient > 0.0 && !c.bake.ambient {
         return Err(Error::invalid(
             "lighting.ambient",
