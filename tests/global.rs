@@ -208,3 +208,63 @@ fn global_commands_write_the_pair_the_ratios_and_the_density() {
     let t = run(&["scene", "check", "s.toml"]);
     assert!(t.contains("global grid: used"), "{t}");
 }
+
+/// The grid is one cache file, named by the world grid and the models: moving one tree finds
+/// it and re-solves only that tree's window and the forest, and the file then holds only the
+/// scene's current problems.
+#[test]
+fn moving_one_tree_re_solves_only_its_window_and_the_forest() {
+    use forestcl::bake::jobs::LocalRunner;
+    use forestcl::pipeline::{coarse, plain::model_input, Cache, Reach};
+    let dir = tempfile::tempdir().unwrap();
+    let place = |x: f64| {
+        format!(
+            "{TREES}[[instance]]\nmodel = \"t\"\n[[instance]]\nmodel = \"t\"\nposition = [2.4, 0, 0]\nyaw = 70\n\
+             [[instance]]\nmodel = \"t\"\nposition = [{x}, 1.0, 0]\nyaw = 140\n[[instance]]\nmodel = \"t\"\nposition = [6, 0, 0]\n"
+        )
+    };
+    let build = |text: &str| {
+        let s = Scene::from_config(
+            Config::parse(text, &dir.path().join("g.toml")).unwrap(),
+            "g",
+            dir.path(),
+        )
+        .unwrap();
+        let inputs: Vec<_> = s.models.iter().map(|m| model_input(m).unwrap()).collect();
+        coarse::build(
+            &s,
+            &inputs,
+            &Reach::Suns(vec![(100.0, 30.0)]).coarse(&s),
+            &Cache::at(dir.path().join("cache")),
+            &mut LocalRunner::default(),
+            &mut |_, _, _| {},
+        )
+        .unwrap()
+    };
+    let first = build(&place(3.0));
+    let per = first.world.header.solutions.len();
+    assert_eq!(first.solves, 5 * per);
+    let files = || {
+        let mut v: Vec<String> = std::fs::read_dir(dir.path().join("cache"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with("coarse"))
+            .collect();
+        v.sort();
+        v
+    };
+    let before = files();
+    assert!(
+        before.len() == 1 && before[0].ends_with(".fclg"),
+        "{before:?}"
+    );
+    // Inside the same grid bounds: the same file, two problems re-solved.
+    let moved = build(&place(3.5));
+    assert_eq!(
+        moved.solves,
+        2 * per,
+        "the forest and the moved tree's window"
+    );
+    assert_eq!(files(), before);
+    assert_eq!(build(&place(3.5)).solves, 0);
+}

@@ -75,3 +75,53 @@ pub fn read(path: &Path) -> Result<Vec<Bake>> {
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bake::{bake_quantity, BakeInput, Quantity};
+    use crate::config::BakeSettings;
+    use crate::lattice::grid::Dims;
+    use crate::solve::{Backend, TimeStepping};
+
+    fn small() -> Bake {
+        let s = BakeSettings {
+            size: 6,
+            bands: vec![super::super::luminance_band(&BakeSettings::default().bands)],
+            ..Default::default()
+        };
+        let mut input = BakeInput::empty(Dims::new(6, 5, 4).unwrap());
+        input.nu[40] = 0.6;
+        let mut solver = TimeStepping::new(Backend::Reference);
+        bake_quantity(&input, &s, &mut solver, Quantity::Total, |_| {}).unwrap()
+    }
+
+    #[test]
+    fn a_grid_file_reads_back_to_half_precision_and_refuses_damage() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("g.fclg");
+        let b = small();
+        write(&p, &[&b, &b]).unwrap();
+        let back = read(&p).unwrap();
+        assert_eq!(back.len(), 2);
+        assert_eq!(back[1].header, b.header);
+        for (x, y) in b.payload.iter().zip(&back[0].payload) {
+            assert!(
+                (x - y).abs() <= 5e-4 * x.abs() + 1e-7,
+                "{x} read back as {y}"
+            );
+        }
+        let mut bytes = std::fs::read(&p).unwrap();
+        bytes.truncate(bytes.len() - 9);
+        std::fs::write(&p, &bytes).unwrap();
+        let e = read(&p)
+            .err()
+            .expect("a truncated file is refused")
+            .to_string();
+        assert!(e.contains("g.fclg") && e.contains("truncated"), "{e}");
+        let mut big = small();
+        big.payload[3] = 1e6;
+        let e = write(&p, &[&big]).unwrap_err().to_string();
+        assert!(e.contains("half-float range"), "{e}");
+    }
+}
