@@ -19,6 +19,7 @@ pub mod ratio;
 pub mod share;
 
 use glam::{DMat4, DVec3};
+use rayon::prelude::*;
 
 use crate::bake::{Bake, BakeInput};
 use crate::config::{BakeSettings, Method, SolverSettings};
@@ -442,6 +443,20 @@ pub struct Layout {
     pub problems: Vec<(BakeInput, BakeSettings)>,
 }
 
+/// Adds window `r`'s leaf area `a` to the whole grid's `area`.
+fn add_region(grid: &WorldGrid, r: &Region, a: &[f64], area: &mut [f64]) {
+    let (g, d) = (grid.dims, r.dims);
+    for z in 0..d.nz {
+        for y in 0..d.ny {
+            let row = g.index(r.offset[0], r.offset[1] + y, r.offset[2] + z);
+            let src = d.index(0, y, z);
+            for (o, v) in area[row..row + d.nx].iter_mut().zip(&a[src..src + d.nx]) {
+                *o += v;
+            }
+        }
+    }
+}
+
 /// Builds the density of the forest and of every instance alone (cheap: a few splats per
 /// fine node). `inputs` are the models' fine lattices (pipeline::plain::model_input), in
 /// scene order.
@@ -468,17 +483,21 @@ pub fn layout(scene: &Scene, inputs: &[BakeInput]) -> Result<Layout> {
         let s = coarse_settings(scene, dims);
         (input, s)
     };
+    // Each instance's leaf area on its own window (in parallel); the forest is their sum, the
+    // same splats as depositing each instance on the whole grid.
+    let deposits: Vec<(Region, Vec<f64>)> = scene
+        .instances
+        .par_iter()
+        .map(|i| {
+            let r = grid.window(scene.instance_bounds(i))?;
+            let mut a = vec![0.0f64; r.dims.nodes()];
+            deposit(&grid, &r, &points[i.model], i.to_world(), i.scale, &mut a);
+            Ok((r, a))
+        })
+        .collect::<Result<_>>()?;
     let mut area = vec![0.0f64; grid.dims.nodes()];
-    let whole = grid.whole();
-    for i in &scene.instances {
-        deposit(
-            &grid,
-            &whole,
-            &points[i.model],
-            i.to_world(),
-            i.scale,
-            &mut area,
-        );
+    for (r, a) in &deposits {
+        add_region(&grid, r, a, &mut area);
     }
     let nu = to_density(&area, grid.cell);
     let mut problems = vec![problem(
@@ -491,18 +510,15 @@ pub fn layout(scene: &Scene, inputs: &[BakeInput]) -> Result<Layout> {
     let mut regions = Vec::new();
     let mut w2l = Vec::new();
     for &k in &classes.reps {
-        let i = &scene.instances[k];
-        let r = grid.window(scene.instance_bounds(i))?;
-        let mut a = vec![0.0f64; r.dims.nodes()];
-        deposit(&grid, &r, &points[i.model], i.to_world(), i.scale, &mut a);
-        let m = grid.region_to_lattice(&r);
+        let (r, a) = &deposits[k];
+        let m = grid.region_to_lattice(r);
         problems.push(problem(
             format!("coarse:instance {k}"),
             r.dims,
-            to_density(&a, grid.cell),
+            to_density(a, grid.cell),
             m,
         ));
-        regions.push(r);
+        regions.push(*r);
         w2l.push(m);
     }
     let alone = classes
