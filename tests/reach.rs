@@ -176,6 +176,7 @@ fn merged_partial_bakes_equal_the_whole_bake() {
         quantity: Quantity::Scattered,
         path: path.clone(),
         solutions,
+        durable: true,
     };
     let mut runner = LocalRunner::default();
     runner

@@ -110,6 +110,13 @@ pub fn write(path: &Path, header: &BakeHeader, payload: &[f32]) -> Result<()> {
     out.commit()
 }
 
+/// [`write`] without the sync to disk (Outputs::unsynced): for staged parts a merge consumes.
+pub fn write_unsynced(path: &Path, header: &BakeHeader, payload: &[f32]) -> Result<()> {
+    let mut out = Outputs::unsynced();
+    stage(&mut out, path, header, payload)?;
+    out.commit()
+}
+
 /// [`write`] staged into `out`, to be committed with the command's other files.
 pub fn stage(out: &mut Outputs, path: &Path, header: &BakeHeader, payload: &[f32]) -> Result<()> {
     assert_eq!(payload.len(), header.payload_floats());

@@ -21,6 +21,9 @@ pub struct Job {
     /// The base solutions to solve: all the settings plan, or those a scene reaches that the
     /// cached bake at `path` lacks.
     pub solutions: Vec<usize>,
+    /// Whether `path` is synced to disk when written: false for staged parts that a merge
+    /// consumes (the global grid's), which a crash at worst leaves to be solved again.
+    pub durable: bool,
 }
 
 impl Job {
@@ -52,7 +55,11 @@ impl Job {
         {
             std::thread::sleep(std::time::Duration::from_millis(ms));
         }
-        bake.save(&self.path)
+        if self.durable {
+            bake.save(&self.path)
+        } else {
+            super::file::write_unsynced(&self.path, &bake.header, &bake.payload)
+        }
     }
 
     /// Relative cost of one unit: nodes times the longest edge (steps grow with it).

@@ -195,6 +195,7 @@ mod tests {
             quantity: Quantity::Scattered,
             path: "x".into(),
             solutions: (0..19).collect(),
+            durable: true,
         };
         let jobs = vec![job(16), job(8), job(12)];
         let a = super::assign(&jobs, 3);

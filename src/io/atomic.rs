@@ -94,9 +94,20 @@ pub fn write_atomic_with(
 #[derive(Default)]
 pub struct Outputs {
     staged: Vec<(PathBuf, PathBuf)>,
+    unsynced: bool,
 }
 
 impl Outputs {
+    /// Outputs renamed into place without a sync to disk first: for scratch files that a later
+    /// step consumes and that carry a checksum, so one torn by a crash is refused and made
+    /// again rather than used.
+    pub fn unsynced() -> Self {
+        Outputs {
+            staged: Vec::new(),
+            unsynced: true,
+        }
+    }
+
     pub fn stage(&mut self, path: &Path, bytes: &[u8]) -> Result<()> {
         self.stage_with(path, |w| w.write_all(bytes))
     }
@@ -127,7 +138,11 @@ impl Outputs {
             let mut w = std::io::BufWriter::new(file);
             fill(&mut w)?;
             let file = w.into_inner().map_err(|e| e.into_error())?;
-            file.sync_all()
+            if self.unsynced {
+                Ok(())
+            } else {
+                file.sync_all()
+            }
         })();
         if let Err(e) = result {
             let _ = fs::remove_file(&tmp);

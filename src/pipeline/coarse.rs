@@ -119,9 +119,13 @@ pub fn build(
                 quantity: Quantity::Total,
                 path: p.clone(),
                 solutions: missing,
+                durable: false,
             });
         }
     }
+    // Windows of one shape in a row: the stepper keeps its device buffers and queue between
+    // lattices of equal dims (reset), which many windows of one model share.
+    jobs.sort_by_key(|j| std::cmp::Reverse(j.input.dims.as_array()));
     let solves = jobs.iter().map(|j| j.units().len()).sum();
     if !jobs.is_empty() {
         runner.run(&jobs, on_unit)?;

@@ -151,6 +151,7 @@ pub fn plan_model(
         quantity: Quantity::Scattered,
         path: path.clone(),
         solutions,
+        durable: true,
     };
     ModelPlan {
         path,
