@@ -82,7 +82,10 @@ fn grid(a: GridArgs) -> anyhow::Result<()> {
         &forestcl::pipeline::Reach::All.coarse(&scene),
         &cache,
         &mut runner,
-        &mut |_, _, _| bar.inc(1),
+        &mut |_, done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        },
     )?;
     bar.finish_and_clear();
     super::warn_unconverged(forestcl::pipeline::grid_unconverged(&g).as_slice());
@@ -94,6 +97,7 @@ fn grid(a: GridArgs) -> anyhow::Result<()> {
         "cell_m": g.grid.cell,
         "origin_m": g.grid.origin.to_array(),
         "instances": scene.instances.len(),
+        "alone_windows": g.windows.len(),
         "seconds": g.seconds,
         "coarse_solves_run": g.solves,
         "world_steps": g.world.header.stats.iter().map(|s| s.steps).collect::<Vec<_>>(),
@@ -103,7 +107,7 @@ fn grid(a: GridArgs) -> anyhow::Result<()> {
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
     println!(
-        "global grid of {}: {}x{}x{} cells of {:.2} m; {} coarse solves run in {:.1} s ({} instances); wrote {}",
+        "global grid of {}: {}x{}x{} cells of {:.2} m; {} coarse solves run in {:.1} s ({} instances, {} alone windows); wrote {}",
         scene.source,
         d.nx,
         d.ny,
@@ -112,6 +116,7 @@ fn grid(a: GridArgs) -> anyhow::Result<()> {
         g.solves,
         g.seconds,
         scene.instances.len(),
+        g.windows.len(),
         a.out.join("nu.npy").display()
     );
     Ok(())
