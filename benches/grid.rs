@@ -1,9 +1,9 @@
 //! The global grid of a 2,251-tree plot (scenes/plot2251.toml) from an empty coarse cache for
 //! the scene's sun, with one exact alone window per instance (the default) and with windows
 //! shared at three quantisation steps, and the error sharing makes: each instance's leaf-area
-//! mean of the scale factor S_sun (global::ratio, the shading kernel's formula), shared against
-//! exact. Targets (issue 16): <= 30 s, <= 50 MB of cache, per-instance ratios within 1 % of
-//! the exact windows'.
+//! mean of the scale factors S_sun and S_sky (global::ratio, the shading kernel's formula),
+//! shared against exact. Targets (issue 16): <= 30 s, <= 50 MB of cache, per-instance ratios
+//! within 1 % of the exact windows'.
 //!
 //! Run: `cargo bench --bench grid`. The two plant bakes come from the bake cache
 //! (FORESTCL_CACHE or ~/.cache/forestcl). Writes target/bench/grid.csv and grid.svg.
@@ -90,24 +90,25 @@ fn main() {
         .collect();
     let (slot, w) = coarse_blend(sun_direction(SUN.0, SUN.1), true).unwrap();
     let means = |g: &GlobalGrid| instance_means(&scene, g, &points, 400, &slot, &w).unwrap();
-    let mut csv = String::from("windows,yaw_step,scale_step,phase_bins,count,solves,seconds,files,cache_bytes,median,p99,worst\n");
+    let mut csv = String::from("windows,yaw_step,scale_step,phase_bins,count,solves,seconds,files,cache_bytes,sun_median,sun_p99,sun_worst,sky_median,sky_p99,sky_worst\n");
     let exact = run(&path, None);
     let reference = means(&exact.grid);
-    let line = |name: &str, r: &Run, err: [f64; 3], steps: (f64, f64, u32)| {
+    let line = |name: &str, r: &Run, err: [[f64; 3]; 2], steps: (f64, f64, u32)| {
+        let q = |e: [f64; 3]| format!("median {:.2e}, p99 {:.2e}, worst {:.2e}", e[0], e[1], e[2]);
         println!(
-            "{name}: {} windows for {} instances, {} solves in {:.1} s; {} cache file(s), {:.1} MB; per-instance mean S_sun against exact: median {:.2e}, p99 {:.2e}, worst {:.2e}",
+            "{name}: {} windows for {} instances, {} solves in {:.1} s; {} cache file(s), {:.1} MB; per-instance mean against exact: S_sun {}; S_sky {}",
             r.grid.windows.len(),
             scene.instances.len(),
             r.grid.solves,
             r.seconds,
             r.files,
             r.bytes as f64 / 1e6,
-            err[0],
-            err[1],
-            err[2]
+            q(err[0]),
+            q(err[1])
         );
+        let [a, b] = err;
         format!(
-            "{},{},{},{},{},{},{:.3},{},{},{:.3e},{:.3e},{:.3e}\n",
+            "{},{},{},{},{},{},{:.3},{},{},{:.3e},{:.3e},{:.3e},{:.3e},{:.3e},{:.3e}\n",
             name.split(' ').next().unwrap_or(name),
             steps.0,
             steps.1,
@@ -117,34 +118,40 @@ fn main() {
             r.seconds,
             r.files,
             r.bytes,
-            err[0],
-            err[1],
-            err[2]
+            a[0],
+            a[1],
+            a[2],
+            b[0],
+            b[1],
+            b[2]
         )
     };
-    csv += &line("exact", &exact, [0.0; 3], (0.0, 0.0, 0));
+    csv += &line("exact", &exact, [[0.0; 3]; 2], (0.0, 0.0, 0));
     let mut dots = Vec::new();
     for steps in [(15.0, 0.1, 2), (5.0, 0.05, 2), (15.0, 0.1, 1)] {
         let r = run(&path, Some(steps));
         let m = means(&r.grid);
-        let mut err: Vec<f64> = m
-            .iter()
-            .zip(&reference)
-            .map(|(s, e)| (s[0] - e[0]).abs() / e[0].max(1e-6))
-            .collect();
-        if dots.is_empty() {
-            dots = reference
+        let mut q = [[0.0; 3]; 2];
+        for (c, q) in q.iter_mut().enumerate() {
+            let mut err: Vec<f64> = m
                 .iter()
-                .zip(&err)
-                .map(|(e, r)| (e[0], *r))
+                .zip(&reference)
+                .map(|(s, e)| (s[c] - e[c]).abs() / e[c].max(1e-6))
                 .collect();
+            if c == 0 && dots.is_empty() {
+                dots = reference
+                    .iter()
+                    .zip(&err)
+                    .map(|(e, r)| (e[0], *r))
+                    .collect();
+            }
+            err.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            *q = [
+                err[err.len() / 2],
+                err[err.len() * 99 / 100],
+                err[err.len() - 1],
+            ];
         }
-        err.sort_by(|a, b| a.partial_cmp(b).unwrap());
-        let q = [
-            err[err.len() / 2],
-            err[err.len() * 99 / 100],
-            err[err.len() - 1],
-        ];
         csv += &line(&format!("shared {steps:?}"), &r, q, steps);
     }
     let ok = |b: bool| if b { "met" } else { "MISSED" };
