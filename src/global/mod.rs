@@ -316,17 +316,22 @@ impl GlobalGrid {
 /// passes win (docs/global.md).
 pub const SWEEP_FROM_NODES: usize = 100_000;
 
+/// The solver of a coarse problem on `d` ([`SWEEP_FROM_NODES`]).
+fn coarse_method(d: Dims) -> Method {
+    if d.nodes() >= SWEEP_FROM_NODES {
+        Method::Sweep
+    } else {
+        Method::TimeStepping
+    }
+}
+
 fn coarse_settings(scene: &Scene, dims: Dims) -> BakeSettings {
     BakeSettings {
         size: dims.nx.max(dims.ny).max(dims.nz),
         ambient: true,
         bands: vec![luminance_band(&scene.config.bake.bands)],
         solver: SolverSettings {
-            method: if dims.nodes() >= SWEEP_FROM_NODES {
-                Method::Sweep
-            } else {
-                Method::TimeStepping
-            },
+            method: coarse_method(dims),
             ..scene.config.bake.solver.clone()
         },
         // The coarse grid's ratios compare the forest with each instance alone on the same
@@ -343,7 +348,7 @@ fn coarse_settings(scene: &Scene, dims: Dims) -> BakeSettings {
 pub struct GridCost {
     pub cells: [usize; 3],
     pub cell_m: f64,
-    /// Coarse problems: the forest and each shared window alone.
+    /// Coarse problems: the forest and each alone window.
     pub problems: usize,
     /// Instances reading those windows.
     pub instances: usize,
@@ -367,14 +372,15 @@ const GRID_FILE_BYTES_PER_PROBLEM: u64 = 1024;
 /// Lattice updates per second of the time-stepping kernel on that machine (19 directions).
 pub const COARSE_UPDATES_PER_SECOND: f64 = 2e8;
 
-/// Predicted seconds of one coarse solve on `d` (its method as [`SWEEP_FROM_NODES`] picks).
+/// Predicted seconds of one coarse solve on `d` with its [`coarse_method`].
 fn coarse_seconds_per_solve(d: Dims) -> f64 {
-    if d.nodes() >= SWEEP_FROM_NODES {
-        crate::report::bake_plan::seconds_per_solve(d, Method::Sweep)
-    } else {
-        // Steady state after a few crossings of the lattice.
-        let steps = 4 * d.nx.max(d.ny).max(d.nz);
-        SECONDS_PER_COARSE_SOLVE + (steps * d.nodes()) as f64 / COARSE_UPDATES_PER_SECOND
+    match coarse_method(d) {
+        Method::Sweep => crate::report::bake_plan::seconds_per_solve(d, Method::Sweep),
+        Method::TimeStepping => {
+            // Steady state after a few crossings of the lattice.
+            let steps = 4 * d.nx.max(d.ny).max(d.nz);
+            SECONDS_PER_COARSE_SOLVE + (steps * d.nodes()) as f64 / COARSE_UPDATES_PER_SECOND
+        }
     }
 }
 
@@ -436,7 +442,6 @@ pub struct Layout {
     pub nu: Vec<f32>,
     /// Per window (class of instances).
     pub regions: Vec<Region>,
-    pub classes: share::Classes,
     /// Per scene instance: its window and world to that window's lattice.
     pub alone: Vec<(usize, DMat4)>,
     /// Coarse problems: forest first, then one per window.
@@ -531,7 +536,6 @@ pub fn layout(scene: &Scene, inputs: &[BakeInput]) -> Result<Layout> {
         grid,
         nu,
         regions,
-        classes,
         alone,
         problems,
     })

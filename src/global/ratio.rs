@@ -1,36 +1,24 @@
 //! The scale factors S on the host: a plain-Rust twin of the shading kernel's
-//! `rt_coarse_sample` and `rt_global_scale` (kernels/shade.cl), and each instance's mean S over
-//! its leaf area, the figure by which shared windows are measured against exact ones.
+//! `rt_coarse_sample` (through the bakes' trilinear reference, compress::blocks::sample_plain)
+//! and `rt_global_scale` (kernels/shade.cl), and each instance's mean S over its leaf area, the
+//! figure by which shared windows are measured against exact ones.
 
 use glam::{DMat4, DVec3};
 
 use super::density::LeafPoints;
 use super::{GlobalGrid, SCALE_EPS_SKY, SCALE_EPS_SUN, SCALE_MAX};
 use crate::bake::Bake;
+use crate::compress::blocks::sample_plain;
+use crate::lattice::grid::Dims;
 use crate::scene::Scene;
 
 /// Trilinear sample of solution `j` of `b` at world point `p` (world to lattice `w2l`),
 /// clamped to the lattice as the kernel clamps; None if `b` lacks `j`.
 pub fn sample(b: &Bake, j: usize, w2l: &DMat4, p: DVec3) -> Option<f64> {
-    let v = b.field(j, 0)?;
-    let d = b.header.dims;
-    let hi = DVec3::new(d[0] as f64 - 1.0, d[1] as f64 - 1.0, d[2] as f64 - 1.0);
-    let q = w2l.transform_point3(p).clamp(DVec3::ZERO, hi);
-    let f0 = q.floor();
-    let t = q - f0;
-    let (x0, y0, z0) = (f0.x as usize, f0.y as usize, f0.z as usize);
-    let (x1, y1, z1) = (
-        (x0 + 1).min(d[0] - 1),
-        (y0 + 1).min(d[1] - 1),
-        (z0 + 1).min(d[2] - 1),
-    );
-    let at = |x: usize, y: usize, z: usize| v[x + d[0] * (y + d[1] * z)] as f64;
-    let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
-    let c00 = lerp(at(x0, y0, z0), at(x1, y0, z0), t.x);
-    let c10 = lerp(at(x0, y1, z0), at(x1, y1, z0), t.x);
-    let c01 = lerp(at(x0, y0, z1), at(x1, y0, z1), t.x);
-    let c11 = lerp(at(x0, y1, z1), at(x1, y1, z1), t.x);
-    Some(lerp(lerp(c00, c10, t.y), lerp(c01, c11, t.y), t.z))
+    let [nx, ny, nz] = b.header.dims;
+    let d = Dims::new(nx, ny, nz).ok()?;
+    let q = w2l.transform_point3(p).as_vec3().to_array();
+    Some(sample_plain(b.field(j, 0)?, d, q) as f64)
 }
 
 /// The sun blend (solution ids `slot`, -1 for none, and weights `w`, as

@@ -9,8 +9,7 @@
 //! is, its window holds the representative (a yaw, scale and cell phase up to a step away),
 //! and on coarse cells a crown is only a few cells across, so the self-occlusion cancels only
 //! approximately (docs/global.md: several per cent on a dense stand). A class of one is
-//! exact, and `exact` sharing puts every
-//! instance in a class of its own. docs/global.md gives the measured error of the default.
+//! exact, and without sharing (the default) every instance is a class of its own.
 
 use std::collections::HashMap;
 
@@ -50,58 +49,57 @@ impl Classes {
     }
 }
 
-/// Bin coordinates of an instance and its distance from their centre, in bins.
-fn bins(i: &Placement, grid: &WorldGrid, s: &AloneWindows) -> (Vec<i64>, f64) {
-    let mut key = Vec::with_capacity(6);
-    let mut off = 0.0f64;
-    let mut put = |x: f64, key: &mut Vec<i64>| {
+/// Bin coordinates of an instance (yaw, scale, then the cell phase per axis) and its distance
+/// from their centre, in bins.
+fn bins(
+    i: &Placement,
+    grid: &WorldGrid,
+    yaw_step: f64,
+    scale_step: f64,
+    phase_bins: u32,
+) -> (Vec<i64>, f64) {
+    let (mut key, mut off) = (Vec::with_capacity(5), 0.0f64);
+    // Bin of x (in bins), wrapped into 0..wrap where it is periodic.
+    let mut put = |x: f64, wrap: Option<i64>| {
         let r = x.round();
         off += (x - r) * (x - r);
-        key.push(r as i64);
+        key.push(wrap.map_or(r as i64, |w| (r as i64).rem_euclid(w)));
     };
-    match *s {
-        AloneWindows::Exact => return (Vec::new(), 0.0),
-        AloneWindows::Shared {
-            yaw_step,
-            scale_step,
-            phase_bins,
-        } => {
-            let turns = (360.0 / yaw_step).round().max(1.0);
-            let y = (i.yaw.rem_euclid(360.0) / 360.0) * turns;
-            put(y, &mut key);
-            let n = key.len() - 1;
-            key[n] = key[n].rem_euclid(turns as i64);
-            put(i.scale.ln() / (1.0 + scale_step).ln(), &mut key);
-            let q: DVec3 = (i.position - grid.origin) / grid.cell;
-            for a in 0..3 {
-                let f = q[a] - q[a].floor();
-                // Phases wrap: 0.99 of a cell is next to 0.0.
-                let p = f * phase_bins as f64;
-                put(p, &mut key);
-                let n = key.len() - 1;
-                key[n] = key[n].rem_euclid(phase_bins as i64);
-            }
-        }
+    let turns = (360.0 / yaw_step).round().max(1.0);
+    put(i.yaw.rem_euclid(360.0) / 360.0 * turns, Some(turns as i64));
+    put(i.scale.ln() / (1.0 + scale_step).ln(), None);
+    let q: DVec3 = (i.position - grid.origin) / grid.cell;
+    for a in 0..3 {
+        // Phases wrap: 0.99 of a cell is next to 0.0.
+        put(
+            (q[a] - q[a].floor()) * phase_bins as f64,
+            Some(phase_bins as i64),
+        );
     }
     (key, off.sqrt())
 }
 
 /// The classes of `scene`'s instances on `grid` under `sharing`.
 pub fn classes(scene: &Scene, grid: &WorldGrid, sharing: &AloneWindows) -> Classes {
-    if *sharing == AloneWindows::Exact {
+    let AloneWindows::Shared {
+        yaw_step,
+        scale_step,
+        phase_bins,
+    } = *sharing
+    else {
         let n = scene.instances.len();
         return Classes {
             reps: (0..n).collect(),
             of: (0..n).collect(),
         };
-    }
+    };
     // Tilted instances share only with the same tilt, bit for bit.
     type Key = (usize, Option<[u64; 4]>, Vec<i64>);
     let mut index: HashMap<Key, usize> = HashMap::new();
     let mut reps: Vec<(usize, f64)> = Vec::new();
     let mut of = Vec::with_capacity(scene.instances.len());
     for (k, i) in scene.instances.iter().enumerate() {
-        let (b, off) = bins(i, grid, sharing);
+        let (b, off) = bins(i, grid, yaw_step, scale_step, phase_bins);
         let tilt = i.rotation.as_ref().map(|r| {
             [
                 r.axis[0].to_bits(),
