@@ -5,7 +5,9 @@
 use opencl3::command_queue::CommandQueue;
 
 use super::layout::LbParams;
-use super::opencl::{default_local, enqueue_faces, lane_range, lattice_blocks, lb_params, DENSITY};
+use super::opencl::{
+    default_local, enqueue_faces, lane_range, lattice_blocks, lb_params, CollisionArgs, DENSITY,
+};
 use super::problem::Problem;
 use super::stepper::Stepper;
 use crate::cl::buffer::DeviceBuffer;
@@ -166,17 +168,16 @@ impl InPlaceStepper {
         let (global, local) = lane_range(self.dims, self.local);
         let odd = self.steps % 2 == 1;
         let rho_first = sample.map(|f| f as u32).unwrap_or(u32::MAX);
-        let mut run = Launch::new(if odd { &self.odd } else { &self.even })
-            .buf("a", &self.a)
-            .buf("nu", &self.nu);
-        if let Some(share) = &self.share {
-            run = run.buf("wood_share", share);
+        CollisionArgs {
+            nu: &self.nu,
+            share: self.share.as_ref(),
+            coef: &self.coef,
+            params: &self.params,
+            rho: &self.rho_padded,
+            rho_first,
         }
-        run.buf("k", &self.coef)
-            .buf("p", &self.params)
-            .buf("rho", &self.rho_padded)
-            .scalar("rho_first", &rho_first)
-            .run_local(&self.queue, &global, &local)?;
+        .set(Launch::new(if odd { &self.odd } else { &self.even }).buf("a", &self.a))
+        .run_local(&self.queue, &global, &local)?;
         if odd {
             // The holds first: the ground reads what held side nodes sent it.
             enqueue_faces(&self.queue, &self.hold, &self.a, &self.params, self.dims)?;

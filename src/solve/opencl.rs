@@ -221,6 +221,31 @@ pub(crate) fn enqueue_faces(
     Ok(())
 }
 
+/// The arguments the collision kernels (in-place steps, the sweep's source) take after their
+/// state buffer, by name: density, the wood share where there is one, coefficients,
+/// parameters, and where to sum the density from direction `rho_first` (LB_Q: nowhere).
+pub(crate) struct CollisionArgs<'b> {
+    pub nu: &'b DeviceBuffer<f32>,
+    pub share: Option<&'b DeviceBuffer<f32>>,
+    pub coef: &'b DeviceBuffer<f32>,
+    pub params: &'b DeviceBuffer<LbParams>,
+    pub rho: &'b DeviceBuffer<f32>,
+    pub rho_first: u32,
+}
+
+impl CollisionArgs<'_> {
+    pub(crate) fn set<'a>(&self, run: Launch<'a>) -> Launch<'a> {
+        let mut run = run.buf("nu", self.nu);
+        if let Some(share) = self.share {
+            run = run.buf("wood_share", share);
+        }
+        run.buf("k", self.coef)
+            .buf("p", self.params)
+            .buf("rho", self.rho)
+            .scalar("rho_first", &self.rho_first)
+    }
+}
+
 /// Global and local size of a float8-lane kernel for a node work-group shape `local`.
 pub(crate) fn lane_range(d: Dims, local: [usize; 3]) -> ([usize; 3], [usize; 3]) {
     let groups = d.nx.div_ceil(LANES);

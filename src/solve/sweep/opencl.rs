@@ -15,7 +15,9 @@ use crate::lattice::collision::{Coefficients, COUNT};
 use crate::lattice::d3q19::{is_axial, C, Q};
 use crate::lattice::grid::{Dims, LANES};
 use crate::solve::layout::LbParams;
-use crate::solve::opencl::{default_local, lane_range, lattice_blocks, lb_params, DENSITY};
+use crate::solve::opencl::{
+    default_local, lane_range, lattice_blocks, lb_params, CollisionArgs, DENSITY,
+};
 use crate::solve::problem::Problem;
 
 const SOURCE: KernelSig = KernelSig::new(
@@ -289,18 +291,20 @@ impl ClSweeper {
     ) -> Result<()> {
         let (global, local) = lane_range(self.dims, self.local);
         let first = self.first as u32;
-        let mut run = Launch::new(&self.source)
-            .buf("f", &self.f)
-            .buf("src", &self.src)
-            .buf("nu", &self.nu);
-        if let Some(share) = &self.share {
-            run = run.buf("wood_share", share);
+        CollisionArgs {
+            nu: &self.nu,
+            share: self.share.as_ref(),
+            coef: &self.coef,
+            params: &self.params,
+            rho: &self.rho,
+            rho_first: first,
         }
-        run.buf("k", &self.coef)
-            .buf("p", &self.params)
-            .buf("rho", &self.rho)
-            .scalar("rho_first", &first)
-            .run_local(&self.queue, &global, &local)?;
+        .set(
+            Launch::new(&self.source)
+                .buf("f", &self.f)
+                .buf("src", &self.src),
+        )
+        .run_local(&self.queue, &global, &local)?;
         mark(&self.queue, ("source", 0))?;
         for i in (1..Q).filter(|&i| C[i][2] < 0) {
             self.sweep(i)?;
