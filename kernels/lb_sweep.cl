@@ -34,6 +34,19 @@
 LB_SWEEP_SOURCE(lb_sweep_source, , , LB_K_UNIFORM)
 LB_SWEEP_SOURCE(lb_sweep_source_mixed, LB_WOOD_ARG, LB_WOOD_LOAD, LB_K_MIXED)
 
+/* What a node passes on along an axial and an edge direction, a_i = 1 + n Omega_ii (n: nu,
+ * or its edge density), with the wood's entries mixed in by the node's share where `mixed`
+ * (solve/sweep/mod.rs, diagonals, is the f64 reference). k: the leaf's axial and edge entries,
+ * then the wood's. Global size: storage nodes (padding holds nu = 0, so a = 1 there). */
+kernel void lb_sweep_diagonals(global const float *restrict nu, global const float *restrict nu_edge,
+                               global const float *restrict share, global float *restrict axial,
+                               global float *restrict edge, const float4 k, const uint mixed) {
+    const long s = get_global_id(0);
+    const float w = mixed ? share[s] : 0.0f;
+    axial[s] = 1.0f + nu[s] * ((1.0f - w) * k.x + w * k.z);
+    edge[s] = 1.0f + nu_edge[s] * ((1.0f - w) * k.y + w * k.w);
+}
+
 /* Lines of direction i go in groups of LB_LANES parallel lines, next to each other along an
  * axis c_i does not move on, so they have the same length and kind. Group word: the first
  * lane's start (storage index of an upstream boundary node, held), then moves | LB_SW_LAST
@@ -97,6 +110,88 @@ kernel void lb_sweep_lanes(global float *restrict f, global const float *restric
         at += off;
         LB_SW_SCATTER(fi, v);
     }
+}
+
+/* c_i moves along y or z: planes in upwind order along the march axis m (z where c_i moves
+ * along z, else y). Along a line the id k = t - c_t c_m m over the tile axis t (y for m = z,
+ * z for m = y) stays the same, so a work-item that owns `tile` ids owns whole lines and needs
+ * nothing another writes; at each plane it updates its rows whole along x from the previous
+ * plane. Rows are contiguous, so every access streams (the line kernels step 60 KB apart on a
+ * 128^3 lattice, where prefetchers give up). Updated: interior nodes, and the ground's nodes
+ * for a downward i where `ground_lo` = 1 (the march then reaches z = 0). UPDATE(LD, u) is the
+ * new value from upstream storage index u (LD: vload8 or a scalar load). Global size:
+ * ceil(ids / tile) (`plane_ids` in solve/sweep/opencl.rs). */
+#define LB_SW_SCALAR(o, ptr) (ptr)[o]
+#define LB_SW_PLANES(NAME, ARGS, UPDATE)                                                         \
+    kernel void NAME(global float *restrict f, ARGS, const uint i, const uint tile,              \
+                     const uint ground_lo, constant LbParams *p) {                               \
+        const int cx = LB_CX[i], cy = LB_CY[i], cz = LB_CZ[i];                                   \
+        const int mz = cz != 0;                                                                  \
+        const long nx = p->nx, nm = mz ? p->nz : p->ny, nt = mz ? p->ny : p->nz;                 \
+        const long cm = mz ? cz : cy, s = mz ? (long)cy * cz : 0;                                \
+        const long lo = (mz && cz < 0 && ground_lo) ? 0 : 1, hi = nm - 2;                        \
+        const long k0 = 1 - max(s * lo, s * hi) + (long)get_global_id(0) * tile;                 \
+        const long S = p->stride;                                                                \
+        const long off = cx + (long)p->px * (cy + (long)p->py * cz);                             \
+        global float *fi = f + i * S;                                                            \
+        for (long n = 0; n <= hi - lo; n++) {                                                    \
+            const long m = cm > 0 ? lo + n : hi - n;                                             \
+            const long t0 = max(1L, k0 + s * m), t1 = min(nt - 2, k0 + (long)tile - 1 + s * m);  \
+            for (long t = t0; t <= t1; t++) {                                                    \
+                const long at = mz ? lb_store(p, 0, t, m) : lb_store(p, 0, m, t);                \
+                long x = 1;                                                                      \
+                for (; x + LB_LANES <= nx - 1; x += LB_LANES)                                    \
+                    vstore8(lb_pos(UPDATE(vload8, at - off + x)), 0, fi + at + x);               \
+                for (; x < nx - 1; x++) fi[at + x] = lb_pos(UPDATE(LB_SW_SCALAR, at - off + x)); \
+            }                                                                                    \
+        }                                                                                        \
+    }
+
+/* The sweep: a_i f_i + s_i, `diag` the a_i of i's class. */
+#define LB_SW_PLANE_SWEEP(LD, u) (LD(0, diag + (u)) * LD(0, fi + (u)) + LD(0, src + i * S + (u)))
+#define LB_SW_SWEEP_ARGS global const float *restrict src, global const float *restrict diag
+LB_SW_PLANES(lb_sweep_planes, LB_SW_SWEEP_ARGS, LB_SW_PLANE_SWEEP)
+
+/* The start state's uncollided beam (solve/uncollided.rs): f_i (1 - n sigma_t), n the density
+ * for i's step (nu, or the edge density for an edge direction; 0 on held nodes). */
+#define LB_SW_PLANE_BEAM(LD, u) (LD(0, fi + (u)) * (1.0f - sigma_t * LD(0, dens + (u))))
+#define LB_SW_BEAM_ARGS global const float *restrict dens, const float sigma_t
+LB_SW_PLANES(lb_sweep_beam_planes, LB_SW_BEAM_ARGS, LB_SW_PLANE_BEAM)
+
+/* The uncollided beam along c_i = (+-1, 0, 0): one interior row per work-item, serial along
+ * x (one direction, once a solve). Global size (ny - 2, nz - 2). */
+kernel void lb_sweep_beam_x(global float *restrict f, global const float *restrict dens,
+                            const float sigma_t, const uint i, constant LbParams *p) {
+    const long nx = p->nx, cx = LB_CX[i];
+    const long at = lb_store(p, 0, get_global_id(0) + 1, get_global_id(1) + 1);
+    global float *fi = f + i * p->stride + at;
+    global const float *n = dens + at;
+    for (long k = 1; k < nx - 1; k++) {
+        const long x = cx > 0 ? k : nx - 1 - k;
+        fi[x] = lb_pos(fi[x - cx] * (1.0f - sigma_t * n[x - cx]));
+    }
+}
+
+/* Before the beams: held values on the faces (the ground's nodes 0, as no beam leaves them),
+ * zeros everywhere else, ghosts and padding included. Global size: storage (px, py, pz). */
+kernel void lb_sweep_beam_start(global float *restrict f, constant LbParams *p) {
+    const long x = (long)get_global_id(0) - LB_GHOST, y = (long)get_global_id(1) - LB_GHOST;
+    const long z = (long)get_global_id(2) - LB_GHOST;
+    const long nx = p->nx, ny = p->ny, nz = p->nz;
+    const int real = x >= 0 && x < nx && y >= 0 && y < ny && z >= 0 && z < nz;
+    const int face = real && (x == 0 || y == 0 || z == 0 || x == nx - 1 || y == ny - 1 || z == nz - 1);
+    const int ground = p->ground >= 0.0f && z == 0 && x > 0 && y > 0 && x < nx - 1 && y < ny - 1;
+    const long s = get_global_id(0) + (long)p->px * (get_global_id(1) + (long)p->py * get_global_id(2));
+    for (int i = 0; i < LB_Q; i++) f[i * p->stride + s] = (face && !ground) ? p->bc[i] : 0.0f;
+}
+
+/* After the beams: the ground's nodes take their held values (`held`, lattice/grid.rs
+ * ground_held: what the ground reflects of the held downward values). Global size
+ * (nx - 2, ny - 2). */
+kernel void lb_sweep_beam_ground(global float *restrict f, global const float *restrict held,
+                                 constant LbParams *p) {
+    const long b = lb_store(p, get_global_id(0) + 1, get_global_id(1) + 1, 0);
+    for (int i = 0; i < LB_Q; i++) f[i * p->stride + b] = held[i];
 }
 
 /* After the downward directions: each ground node (off the side faces) sends up 4 a F w_i

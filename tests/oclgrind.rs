@@ -172,7 +172,8 @@ fn lattice_kernels_pass_oclgrind() {
     );
 }
 
-/// The transport sweep: sources (one material and leaf+wood), rows and gathered lanes, the
+/// The transport sweep: sources (one material and leaf+wood), the diagonals, rows and gathered
+/// lanes (GPUs' line kernels) and planes (CPUs'), the uncollided start's march, the
 /// ground's reflection and the on-device convergence reduction, on a lattice whose x extent
 /// is not a whole number of lane groups.
 #[test]
@@ -185,8 +186,13 @@ fn sweep_kernels_pass_oclgrind() {
     all_pass(
         dir.path(),
         &[
-            &format!("{base} --g 0.6 --source ambient --transport seed"),
-            &format!("{base} --g 0.5 --source beam:13 --ground 0.3 --wood 0.2,0.6"),
+            &format!("{base} --g 0.6 --source ambient --transport seed --layout lines"),
+            &format!("{base} --g 0.5 --source beam:13 --ground 0.3 --wood 0.2,0.6 --layout lines"),
+            &format!("{base} --g 0.6 --source ambient --transport seed --layout planes"),
+            &format!("{base} --g 0.5 --source beam:13 --ground 0.3 --wood 0.2,0.6 --layout planes"),
+            // The uncollided start marched on the device: B_0's 18 beams, a +-x beam.
+            &format!("{base} --source ambient --ground 0.3 --start uncollided --layout lines"),
+            &format!("{base} --source beam:2 --start uncollided"),
         ],
     );
 }

@@ -95,7 +95,7 @@ fn seed_variant_conserves_mass_on_a_periodic_lattice() {
         3,
     );
     let total = |f: &[f32]| f.iter().map(|&v| v as f64).sum::<f64>();
-    let m0 = total(&p.initial);
+    let m0 = total(&p.initial());
     let mut st = ClStepper::new(&p).unwrap();
     st.step(50).unwrap();
     let m = total(&st.state().unwrap());
@@ -132,7 +132,7 @@ fn absorbing_variant_decays_at_the_predicted_rate() {
     let m = &p.omega.m;
     let into = |rows: std::ops::Range<usize>, j: usize| rows.map(|i| m[i][j]).sum::<f64>();
     let (na, ne) = (nu as f64, edge_density(nu) as f64);
-    let (mut ca, mut ce) = class(&p.initial);
+    let (mut ca, mut ce) = class(&p.initial());
     for _ in 0..20 {
         (ca, ce) = (
             ca * (1.0 + na * into(1..7, 1)) + ce * ne * into(1..7, 7),
@@ -142,7 +142,7 @@ fn absorbing_variant_decays_at_the_predicted_rate() {
     let mut st = ClStepper::new(&p).unwrap();
     st.step(20).unwrap();
     let (ga, ge) = class(&st.state().unwrap());
-    let (m0, want) = (class(&p.initial), ca + ce);
+    let (m0, want) = (class(&p.initial()), ca + ce);
     let got = ga + ge;
     assert!(
         (got / want - 1.0).abs() < 1e-4,

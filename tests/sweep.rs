@@ -10,7 +10,8 @@ use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{Boundary, Dims};
 use forestcl::lattice::omega::{Medium, Omega, Transport};
 use forestcl::solve::steady::{Backend, SteadySolver, TimeStepping};
-use forestcl::solve::sweep::{new_sweeper, run_sweeps, TransportSweep};
+use forestcl::solve::sweep::opencl::{ClSweeper, LineKernels};
+use forestcl::solve::sweep::{new_sweeper, run_sweeps, Sweeper, TransportSweep};
 use forestcl::solve::uncollided::uncollided_start;
 use forestcl::solve::Problem;
 
@@ -197,18 +198,22 @@ fn sweep_kernels_match_the_plain_rust_sweep() {
         ),
     ];
     for (what, p) in cases {
-        let mut states = Vec::new();
-        for backend in [Backend::OpenCl, Backend::Reference] {
-            let mut sw = new_sweeper(backend, &p).unwrap();
-            let (st, _) = run_sweeps(sw.as_mut(), &p, &fixed, None, None).unwrap();
+        let mut reference = new_sweeper(Backend::Reference, &p).unwrap();
+        let (st, _) = run_sweeps(reference.as_mut(), &p, &fixed, None, None).unwrap();
+        assert_eq!(st.steps, 3);
+        let want = reference.state().unwrap();
+        // Both line kernels (lines for GPUs, planes for CPUs) on whatever device runs this.
+        for kernels in [LineKernels::Lines, LineKernels::Planes] {
+            let mut sw = ClSweeper::with_kernels(&p, kernels).unwrap();
+            let (st, _) = run_sweeps(&mut sw, &p, &fixed, None, None).unwrap();
             assert_eq!(st.steps, 3);
-            states.push(sw.state().unwrap());
+            let got = sw.state().unwrap();
+            assert_eq!(got.len(), Q * d.nodes());
+            // Moving directions (f_0 is stored only under `seed` and follows the sources).
+            let e = rel_max_diff(&got[d.nodes()..], &want[d.nodes()..]);
+            eprintln!("{what}, {kernels:?}: kernel vs reference {e:.2e}");
+            assert!(e < 2e-6, "{what}, {kernels:?}: kernel vs reference {e:.2e}");
         }
-        // Moving directions (f_0 is stored only under `seed` and follows the sources).
-        let e = rel_max_diff(&states[0][d.nodes()..], &states[1][d.nodes()..]);
-        eprintln!("{what}: kernel vs reference {e:.2e}");
-        assert!(e < 2e-6, "{what}: kernel vs reference {e:.2e}");
-        assert_eq!(states[0].len(), Q * d.nodes());
     }
 }
 
@@ -300,4 +305,39 @@ fn obj_plant_bakes_agree_between_the_solvers() {
     let e = rel_max_diff(&fields[1], &fields[0]);
     eprintln!("aspen 28: difference {e:.2e}");
     assert!(e < FIXED_POINT_TOL, "aspen bakes differ by {e:.2e}");
+}
+
+#[test]
+fn the_device_marches_the_uncollided_start_the_host_builds() {
+    // A lattice whose x extent is not a whole number of lanes; beams along every kind of
+    // direction (+-x rows, planes along y and z, edges), over a ground and not, and B_0's
+    // eighteen at once. The host builds the start in f64, the device in f32.
+    let d = Dims::new(21, 13, 11).unwrap();
+    let leaf = omega(0.35, 0.55, 0.6, Transport::Absorbing);
+    for (k, j) in [0, 1, 2, 3, 6, 8, 11, 14, 15, 18].into_iter().enumerate() {
+        for ground in [false, true] {
+            let boundary = match ground {
+                true => Boundary::base_over_ground(j, 0.4),
+                false => Boundary::base(j),
+            };
+            let nu = ball(d, 0.9, 10 + k as u64);
+            let keep = (j > 0).then_some(j);
+            let sigma_t = leaf.medium.sigma_t();
+            let p = Problem::from_beams(d, nu, leaf.clone(), boundary, sigma_t, keep).unwrap();
+            let want = p.initial().into_owned();
+            assert!(
+                want[d.nodes()..].iter().any(|&v| v > 0.0 && v < 0.5),
+                "B_{j}: no shade"
+            );
+            for kernels in [LineKernels::Lines, LineKernels::Planes] {
+                let mut sw = ClSweeper::with_kernels(&p, kernels).unwrap();
+                let got = sw.state().unwrap();
+                let e = rel_max_diff(&got, &want);
+                assert!(e < 1e-6, "B_{j}, ground {ground}, {kernels:?}: {e:.2e}");
+                let n = d.nodes();
+                let kept = sw.kept_start();
+                assert_eq!(kept.as_deref(), keep.map(|j| &got[j * n..(j + 1) * n]));
+            }
+        }
+    }
 }

@@ -37,7 +37,6 @@ use crate::lattice::omega::Omega;
 use crate::scene::optics::bark_medium;
 use crate::solve::problem::Problem;
 use crate::solve::steady::SteadySolver;
-use crate::solve::uncollided::uncollided_start;
 
 /// What a bake needs of a model: its lattice density and where the lattice sits.
 #[derive(Clone, Debug)]
@@ -361,8 +360,14 @@ pub fn unit_problem(input: &BakeInput, settings: &BakeSettings, u: Unit) -> Resu
         Some(a) => Boundary::base_over_ground(u.j, a as f32),
         None => Boundary::base(u.j),
     };
-    let init = uncollided_start(input.dims, &input.nu, medium.sigma_t(), &boundary);
-    let mut problem = Problem::new(input.dims, input.nu.clone(), omega, boundary, init);
+    let mut problem = Problem::from_beams(
+        input.dims,
+        input.nu.clone(),
+        omega,
+        boundary,
+        medium.sigma_t(),
+        (u.j > 0).then_some(u.j),
+    )?;
     problem.moment = settings.moments;
     if let Some(share) = &input.wood_share {
         let bark = Omega::new(bark_medium(), settings.solver.transport, nu_max)?;
@@ -383,10 +388,14 @@ pub fn solve_unit(
     let t = Instant::now();
     let (dims, n, j) = (input.dims, input.dims.nodes(), u.j);
     let problem = unit_problem(input, settings, u)?;
-    let beam = (j > 0 && quantity == Quantity::Scattered)
-        .then(|| problem.initial[j * n..(j + 1) * n].to_vec());
     let boundary = problem.boundary;
-    let state = solver.solve(&problem, &settings.solver, None)?;
+    let mut state = solver.solve(&problem, &settings.solver, None)?;
+    // The beam the solve started from: direction j's start field as the solver kept it (the
+    // sweep marches it on the device), else as the host builds it.
+    let beam = (j > 0 && quantity == Quantity::Scattered).then(|| match state.start.take() {
+        Some(b) => b,
+        None => problem.initial()[j * n..(j + 1) * n].to_vec(),
+    });
     let mut field: Vec<f32> = match &beam {
         Some(b) => state
             .density

@@ -32,6 +32,9 @@ pub struct DeviceInfo {
     pub compute_units: u32,
     pub global_mem_bytes: u64,
     pub max_work_group_size: usize,
+    /// A CPU device (PoCL's pthread driver): kernels that stream whole rows per work-item
+    /// beat wide launches there (solve/sweep/opencl.rs).
+    pub cpu: bool,
     #[serde(skip)]
     id: usize,
 }
@@ -63,6 +66,9 @@ pub fn list_devices() -> Result<Vec<DeviceInfo>> {
                 compute_units: d.max_compute_units().unwrap_or(0),
                 global_mem_bytes: d.global_mem_size().unwrap_or(0),
                 max_work_group_size: d.max_work_group_size().unwrap_or(0),
+                cpu: d
+                    .dev_type()
+                    .is_ok_and(|t| t & opencl3::device::CL_DEVICE_TYPE_CPU != 0),
                 id: id as usize,
             });
         }

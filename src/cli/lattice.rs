@@ -14,8 +14,9 @@ use forestcl::lattice::omega::{Medium, Omega, Transport};
 use forestcl::report::convergence as report;
 use forestcl::solve::opencl::{ClStepper, Collision};
 use forestcl::solve::steady::{new_stepper, run_to_steady, Backend};
-use forestcl::solve::sweep::{new_sweeper, run_sweeps};
-use forestcl::solve::{uncollided::uncollided_start, Problem};
+use forestcl::solve::sweep::opencl::{ClSweeper, LineKernels};
+use forestcl::solve::sweep::{new_sweeper, run_sweeps, Sweeper};
+use forestcl::solve::Problem;
 
 #[derive(Subcommand)]
 pub enum LatticeCommand {
@@ -40,6 +41,10 @@ enum Layout {
     Push,
     /// Push with the dense 19 x 19 collision (the benchmark's baseline; fixed boundaries).
     PushDense,
+    /// Sweep: a work-item per group of parallel lines (the default on GPUs).
+    Lines,
+    /// Sweep: plane by plane along y or z, streaming whole rows (the default on CPUs).
+    Planes,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -106,7 +111,8 @@ pub struct RunArgs {
     start: Start,
     #[arg(long, value_enum, default_value = "opencl")]
     backend: Backend,
-    /// OpenCL kernel layout (with `--backend opencl`).
+    /// OpenCL kernel layout (with `--backend opencl`): push or push-dense for time stepping,
+    /// lines or planes for the sweep.
     #[arg(long, value_enum, default_value = "auto")]
     layout: Layout,
     /// Total density rho = sum of all 19 f_i, float32 .npy of shape (N, N, N) indexed [x, y, z].
@@ -166,6 +172,10 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
     if a.method == Method::Sweep && (periodic_or_point(&a) || a.steps.is_some()) {
         bail!("--method sweep needs --boundary fixed, --source ambient or beam:J, and no --steps");
     }
+    let sweep_layout = matches!(a.layout, Layout::Lines | Layout::Planes);
+    if a.layout != Layout::Auto && sweep_layout != (a.method == Method::Sweep) {
+        bail!("--layout lines and planes are the sweep's, push and push-dense time stepping's");
+    }
     settings.validate()?;
     let periodic = matches!(a.boundary, BoundaryKind::Periodic);
     if let Some(albedo) = a.ground {
@@ -179,7 +189,7 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
     if !(0.0..=1.0).contains(&a.wood_share) {
         bail!("invalid --wood-share {}: must lie in [0, 1]", a.wood_share);
     }
-    let (boundary, mut initial) = match a.source.as_str() {
+    let (boundary, initial) = match a.source.as_str() {
         "point" => (
             if periodic {
                 Boundary::Periodic
@@ -213,11 +223,12 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
         }
     };
     let nu = vec![a.nu as f32; dims.nodes()];
-    if a.start == Start::Uncollided && boundary.values().is_some() {
-        initial = uncollided_start(dims, &nu, medium.sigma_t(), &boundary);
-    }
     let backend = a.backend;
-    let mut problem = Problem::new(dims, nu, omega, boundary, initial);
+    // The uncollided start as bakes build it (on the device, for the OpenCL sweep).
+    let mut problem = match a.start == Start::Uncollided && boundary.values().is_some() {
+        true => Problem::from_beams(dims, nu, omega, boundary, medium.sigma_t(), None)?,
+        false => Problem::new(dims, nu, omega, boundary, initial),
+    };
     if let Some((sigma_s, sigma_a)) = a.wood {
         let wood = Omega::new(Medium::new(sigma_s, sigma_a, 0.0)?, a.transport, a.nu)?;
         problem = problem.with_mixture(vec![a.wood_share as f32; dims.nodes()], wood)?;
@@ -300,7 +311,15 @@ fn write_density(out: Option<&std::path::Path>, dims: Dims, rho: &[f32]) -> anyh
 /// `lattice run --method sweep`: transport sweeps to steady state.
 fn run_sweep(a: &RunArgs, problem: &Problem, settings: &SolverSettings) -> anyhow::Result<()> {
     let dims = problem.dims;
-    let mut sweeper = new_sweeper(a.backend, problem)?;
+    let mut sweeper: Box<dyn Sweeper> = match (a.backend, a.layout) {
+        (Backend::OpenCl, Layout::Lines) => {
+            Box::new(ClSweeper::with_kernels(problem, LineKernels::Lines)?)
+        }
+        (Backend::OpenCl, Layout::Planes) => {
+            Box::new(ClSweeper::with_kernels(problem, LineKernels::Planes)?)
+        }
+        _ => new_sweeper(a.backend, problem)?,
+    };
     let bar = forestcl::progress::bar(settings.pass_cap(dims) as u64, "sweep");
     let t = Instant::now();
     let (s, _) = run_sweeps(sweeper.as_mut(), problem, settings, Some(&bar), None)?;

@@ -96,10 +96,11 @@ impl Dims {
     }
 
     /// Bytes of device memory a sweep solve needs: state and sources (19 directions each),
-    /// density, wood share, two diagonals, two densities and the mask (padded, 4 bytes a
-    /// node at most), and the read-back density.
+    /// density and its edge density, wood share, two diagonals, three densities (this pass,
+    /// the last, the start) and the mask (padded, 4 bytes a node at most), and the read-back
+    /// density.
     pub fn sweep_bytes(&self) -> usize {
-        (2 * Q + 7) * self.padded_nodes() * 4 + self.nodes() * 4
+        (2 * Q + 9) * self.padded_nodes() * 4 + self.nodes() * 4
     }
 }
 
@@ -229,20 +230,25 @@ pub fn for_each_boundary_node(dims: Dims, mut visit: impl FnMut(usize)) {
     }
 }
 
+/// What a ground's nodes hold at the start, per direction, under a fixed boundary with a
+/// ground: what the ground reflects of the held downward values going up, those values going
+/// down. A ground node sends up only what the ground reflects of what arrives: starting it at
+/// an upward beam's held value would inject light that time stepping can take for converged
+/// while it crosses the lattice.
+pub fn ground_held(boundary: &Boundary) -> Option<[f32; Q]> {
+    let (bc, a) = (boundary.values()?, boundary.ground()?);
+    let flux = down_flux(|i| bc[i]);
+    Some(std::array::from_fn(|i| match C[i][2] > 0 {
+        true => ground_emission(a, flux, i),
+        false => bc[i],
+    }))
+}
+
 /// Overwrites boundary nodes of `f` with the fixed values (no-op for periodic).
 pub fn impose_boundary(dims: Dims, boundary: &Boundary, f: &mut [f32]) {
     let Some(bc) = boundary.values() else { return };
     let n = dims.nodes();
-    // A ground node sends up only what the ground reflects of what arrives (held values
-    // included): starting it at an upward beam's held value would inject light that time
-    // stepping can take for converged while it crosses the lattice.
-    let reflected = boundary.ground().map(|a| {
-        let flux = down_flux(|i| bc[i]);
-        std::array::from_fn::<f32, Q, _>(|i| match C[i][2] > 0 {
-            true => ground_emission(a, flux, i),
-            false => bc[i],
-        })
-    });
+    let reflected = ground_held(boundary);
     for_each_boundary_node(dims, |k| {
         let [x, y, z] = dims.coords(k);
         let v = match &reflected {

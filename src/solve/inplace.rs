@@ -159,7 +159,7 @@ impl InPlaceStepper {
         self.params
             .write(&self.queue, &[lb_params(d, &problem.boundary)])?;
         self.a
-            .write_blocks(&self.queue, &problem.initial, &lattice_blocks(d, Q))?;
+            .write_blocks(&self.queue, &problem.initial(), &lattice_blocks(d, Q))?;
         self.steps = 0;
         Ok(())
     }

@@ -16,6 +16,6 @@ pub mod sweep;
 pub mod uncollided;
 
 pub use configured::ConfiguredSolver;
-pub use problem::Problem;
+pub use problem::{Problem, Start};
 pub use steady::{Backend, SteadySolver, SteadyState, TimeStepping};
 pub use stepper::Stepper;

@@ -178,7 +178,7 @@ impl ClStepper {
         }
         self.params
             .write(&self.queue, &[lb_params(d, &problem.boundary)])?;
-        self.bufs[0].write_blocks(&self.queue, &problem.initial, &lattice_blocks(d, Q))?;
+        self.bufs[0].write_blocks(&self.queue, &problem.initial(), &lattice_blocks(d, Q))?;
         self.steps = 0;
         Ok(())
     }

@@ -1,9 +1,23 @@
 //! What a lattice solve is asked to do: geometry, matter, optics, boundary and start state.
 
+use std::borrow::Cow;
+
 use crate::error::{Error, Result};
 use crate::lattice::d3q19::Q;
 use crate::lattice::grid::{effective_density, impose_boundary, Boundary, Dims};
 use crate::lattice::omega::{Omega, Transport};
+use crate::solve::uncollided::uncollided_start;
+
+/// Where a solve starts.
+#[derive(Clone, Debug)]
+pub enum Start {
+    /// A given state, compact SoA, boundary nodes at their held values.
+    State(Vec<f32>),
+    /// The uncollided beams of the fixed boundary (solve/uncollided.rs) for this extinction;
+    /// the solve hands back direction `keep`'s start field (SteadyState::start), the beam a
+    /// bake subtracts.
+    Uncollided { sigma_t: f64, keep: Option<usize> },
+}
 
 /// One linear transport problem at one wavelength.
 #[derive(Clone, Debug)]
@@ -15,9 +29,7 @@ pub struct Problem {
     /// A second material (wood beside leaves); None when every node holds one material.
     pub mixture: Option<Mixture>,
     pub boundary: Boundary,
-    /// Start state, compact SoA `f[i * nodes + n]`; boundary nodes are overwritten with the
-    /// fixed values.
-    pub initial: Vec<f32>,
+    pub start: Start,
     /// Also return the steady state's flux vector (SteadyState::moment).
     pub moment: bool,
 }
@@ -48,8 +60,69 @@ impl Problem {
             omega,
             mixture: None,
             boundary,
-            initial,
+            start: Start::State(initial),
             moment: false,
+        }
+    }
+
+    /// A problem that starts from the uncollided beams of its fixed boundary through a medium
+    /// of extinction `sigma_t` (what bakes use): [`Problem::initial`] builds them on the host,
+    /// the OpenCL sweep marches them on the device instead (no 19-field upload per solve).
+    pub fn from_beams(
+        dims: Dims,
+        nu: Vec<f32>,
+        omega: Omega,
+        boundary: Boundary,
+        sigma_t: f64,
+        keep: Option<usize>,
+    ) -> Result<Self> {
+        if boundary.values().is_none() {
+            return Err(Error::invalid(
+                "boundary",
+                "periodic",
+                "uncollided beams start from a fixed boundary",
+            ));
+        }
+        if keep.is_some_and(|j| j >= Q) {
+            return Err(Error::invalid(
+                "kept direction",
+                keep.unwrap_or(0),
+                "must be < 19",
+            ));
+        }
+        if !(sigma_t.is_finite() && sigma_t >= 0.0) {
+            return Err(Error::invalid(
+                "extinction sigma_t",
+                sigma_t,
+                "must be >= 0",
+            ));
+        }
+        assert_eq!(
+            nu.len(),
+            dims.nodes(),
+            "density field does not match the lattice"
+        );
+        let nu = effective_density(dims, &boundary, nu);
+        Ok(Problem {
+            dims,
+            nu,
+            omega,
+            mixture: None,
+            boundary,
+            start: Start::Uncollided { sigma_t, keep },
+            moment: false,
+        })
+    }
+
+    /// The start state, compact SoA `f[i * nodes + n]`, boundary nodes at their held values.
+    pub fn initial(&self) -> Cow<'_, [f32]> {
+        match &self.start {
+            Start::State(f) => Cow::Borrowed(f),
+            Start::Uncollided { sigma_t, .. } => {
+                let mut f = uncollided_start(self.dims, &self.nu, *sigma_t, &self.boundary);
+                impose_boundary(self.dims, &self.boundary, &mut f);
+                Cow::Owned(f)
+            }
         }
     }
 

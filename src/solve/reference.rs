@@ -40,8 +40,8 @@ impl ReferenceStepper {
             m,
             mix,
             boundary: problem.boundary,
-            f: problem.initial.clone(),
-            g: vec![0.0; problem.initial.len()],
+            f: problem.initial().into_owned(),
+            g: vec![0.0; Q * problem.dims.nodes()],
             steps: 0,
         }
     }

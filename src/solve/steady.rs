@@ -26,6 +26,10 @@ pub struct SteadyState {
     pub density: Vec<f32>,
     /// The flux vector `sum_i f_i c_i`, `[axis][node]`, when the problem asked for it.
     pub moment: Option<Vec<f32>>,
+    /// The start field of the direction [`crate::solve::Start::Uncollided`] keeps, from
+    /// solvers that build the start themselves (the OpenCL sweep, on the device): the beam a
+    /// bake subtracts, exactly as the solve started from it.
+    pub start: Option<Vec<f32>>,
     pub steps: usize,
     pub residual: f64,
     pub converged: bool,
@@ -255,6 +259,7 @@ pub fn run_to_steady(
     let state = SteadyState {
         density,
         moment,
+        start: None,
         steps: stepper.steps_taken(),
         residual: res,
         converged,

@@ -24,6 +24,8 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::problem::Problem;
+#[cfg(doc)]
+use super::problem::Start;
 use super::steady::{
     relative_error, relative_error_in, reuse_or_new, Backend, SteadySolver, SteadyState, TraceRow,
 };
@@ -47,6 +49,9 @@ pub trait Sweeper {
     fn density(&mut self, first: usize) -> Result<Vec<f32>>;
     /// The full state, compact SoA.
     fn state(&mut self) -> Result<Vec<f32>>;
+    /// The start field of the direction [`Start::Uncollided`] keeps, as loaded (compact);
+    /// taken, so a second call returns None.
+    fn kept_start(&mut self) -> Option<Vec<f32>>;
     /// Starts over on a new problem of the same kind; `false` if this sweeper cannot.
     fn reset(&mut self, problem: &Problem) -> Result<bool>;
     /// Blocks until queued work is done (for timing).
@@ -295,10 +300,12 @@ pub fn run_sweeps(
         }
         false => None,
     };
+    let start = sweeper.kept_start();
     elapsed += t.elapsed().as_secs_f64();
     let state = SteadyState {
         density,
         moment,
+        start,
         steps: passes,
         // Written into bake headers: finite always.
         residual: if passes == 0 {

@@ -3,9 +3,10 @@
 //! pass; the convergence check reduces on the device, so only two floats per row come back.
 
 use opencl3::command_queue::CommandQueue;
+use rayon::prelude::*;
 
 use super::lines::{device_groups, lines, still_axis};
-use super::{diagonals, Change, Sweeper};
+use super::{Change, Sweeper};
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::cl_err;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
@@ -13,12 +14,13 @@ use crate::error::Result;
 use crate::kernels::runtime;
 use crate::lattice::collision::{Coefficients, COUNT};
 use crate::lattice::d3q19::{is_axial, C, Q};
-use crate::lattice::grid::{Dims, LANES};
+use crate::lattice::grid::{ground_held, Boundary, Dims, LANES};
+use crate::lattice::oblique::edge_density;
 use crate::solve::layout::LbParams;
 use crate::solve::opencl::{
     default_local, lane_range, lattice_blocks, lb_params, CollisionArgs, DENSITY,
 };
-use crate::solve::problem::Problem;
+use crate::solve::problem::{Problem, Start};
 
 const SOURCE: KernelSig = KernelSig::new(
     "lb_sweep_source",
@@ -70,6 +72,60 @@ const LANES_SIG: KernelSig = KernelSig::new(
         ("p", "LbParams*"),
     ],
 );
+const PLANES: KernelSig = KernelSig::new(
+    "lb_sweep_planes",
+    &[
+        ("f", "float*"),
+        ("src", "float*"),
+        ("diag", "float*"),
+        ("i", "uint"),
+        ("tile", "uint"),
+        ("ground_lo", "uint"),
+        ("p", "LbParams*"),
+    ],
+);
+const DIAGONALS: KernelSig = KernelSig::new(
+    "lb_sweep_diagonals",
+    &[
+        ("nu", "float*"),
+        ("nu_edge", "float*"),
+        ("share", "float*"),
+        ("axial", "float*"),
+        ("edge", "float*"),
+        ("k", "float4"),
+        ("mixed", "uint"),
+    ],
+);
+const BEAM_PLANES: KernelSig = KernelSig::new(
+    "lb_sweep_beam_planes",
+    &[
+        ("f", "float*"),
+        ("dens", "float*"),
+        ("sigma_t", "float"),
+        ("i", "uint"),
+        ("tile", "uint"),
+        ("ground_lo", "uint"),
+        ("p", "LbParams*"),
+    ],
+);
+const BEAM_X: KernelSig = KernelSig::new(
+    "lb_sweep_beam_x",
+    &[
+        ("f", "float*"),
+        ("dens", "float*"),
+        ("sigma_t", "float"),
+        ("i", "uint"),
+        ("p", "LbParams*"),
+    ],
+);
+const BEAM_START: KernelSig = KernelSig::new(
+    "lb_sweep_beam_start",
+    &[("f", "float*"), ("p", "LbParams*")],
+);
+const BEAM_GROUND: KernelSig = KernelSig::new(
+    "lb_sweep_beam_ground",
+    &[("f", "float*"), ("held", "float*"), ("p", "LbParams*")],
+);
 const GROUND: KernelSig = KernelSig::new("lb_sweep_ground", &[("f", "float*"), ("p", "LbParams*")]);
 const CHANGE: KernelSig = KernelSig::new(
     "lb_sweep_change",
@@ -89,6 +145,11 @@ pub struct ClSweeper {
     source: CheckedKernel,
     rows: CheckedKernel,
     lanes: CheckedKernel,
+    planes: CheckedKernel,
+    kernels: LineKernels,
+    diagonals: CheckedKernel,
+    /// The uncollided start's march (Start::Uncollided): planes, +-x rows, faces, ground.
+    beam: [CheckedKernel; 4],
     ground: Option<CheckedKernel>,
     change: CheckedKernel,
     density: CheckedKernel,
@@ -97,6 +158,10 @@ pub struct ClSweeper {
     f: DeviceBuffer<f32>,
     src: DeviceBuffer<f32>,
     nu: DeviceBuffer<f32>,
+    /// The edge density of `nu` (lattice/oblique.rs), for the uncollided march.
+    nu_edge: DeviceBuffer<f32>,
+    /// What the ground's nodes hold at the start (lattice/grid.rs, ground_held).
+    held: DeviceBuffer<f32>,
     share: Option<DeviceBuffer<f32>>,
     /// `1 + nu_i Omega_ii` for axial and edge directions.
     diag: [DeviceBuffer<f32>; 2],
@@ -110,6 +175,8 @@ pub struct ClSweeper {
     start: DeviceBuffer<f32>,
     /// Whether `change` has recorded the start density since the last load.
     started: bool,
+    /// The start field of the direction the problem keeps (Start::Uncollided).
+    kept: Option<Vec<f32>>,
     mask: DeviceBuffer<u8>,
     row_out: DeviceBuffer<f32>,
     compact: DeviceBuffer<f32>,
@@ -122,10 +189,45 @@ pub struct ClSweeper {
     diag_key: Option<[u64; 4]>,
 }
 
+/// How a sweep carries the directions along their lines on the device.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LineKernels {
+    /// A work-item per group of [`LANES`] lines (`lb_sweep_rows`, `lb_sweep_lanes`): wide
+    /// launches, for GPUs.
+    Lines,
+    /// Plane by plane (`lb_sweep_planes`) for every direction that moves along y or z, lanes
+    /// for +-x: every access streams whole rows, for CPUs (2.4 x faster a pass on the
+    /// catalpa's lattice).
+    Planes,
+}
+
+impl LineKernels {
+    /// Whether direction `i` goes plane by plane.
+    fn by_planes(self, i: usize) -> bool {
+        self == LineKernels::Planes && (C[i][1] != 0 || C[i][2] != 0)
+    }
+}
+
+/// Line ids a `lb_sweep_planes` work-item owns.
+const PLANE_TILE: usize = 4;
+
+/// How many line ids `lb_sweep_planes` covers for direction `i` (see the kernel).
+fn plane_ids(d: Dims, i: usize, ground: bool) -> usize {
+    let c = C[i];
+    let mz = c[2] != 0;
+    let (nm, nt) = if mz { (d.nz, d.ny) } else { (d.ny, d.nz) };
+    let s = if mz { (c[1] * c[2]) as i64 } else { 0 };
+    let lo = if mz && c[2] < 0 && ground { 0 } else { 1 };
+    let hi = nm as i64 - 2;
+    let (a, b) = (s * lo, s * hi);
+    (nt as i64 - 2 - a.min(b) - (1 - a.max(b)) + 1).max(0) as usize
+}
+
 /// A launch of a pass: its kind (`source`, `sweep`, `ground`) and, for a sweep, the direction.
 pub type Launched = (&'static str, usize);
 
-/// What [`diagonals`] depends on besides the matter: both materials' axial and edge entries.
+/// What the diagonals depend on besides the matter: both materials' axial and edge entries
+/// (the leaf's twice without wood), in the order `lb_sweep_diagonals` takes them.
 fn diagonal_key(problem: &Problem) -> [u64; 4] {
     let m = &problem.omega.m;
     let second = problem.mixture.as_ref().map(|x| x.omega.m).unwrap_or(*m);
@@ -133,7 +235,20 @@ fn diagonal_key(problem: &Problem) -> [u64; 4] {
 }
 
 impl ClSweeper {
+    /// A sweeper with the line kernels for the device's kind.
     pub fn new(problem: &Problem) -> Result<Self> {
+        let cpu = runtime()?.info.cpu;
+        Self::with_kernels(
+            problem,
+            if cpu {
+                LineKernels::Planes
+            } else {
+                LineKernels::Lines
+            },
+        )
+    }
+
+    pub fn with_kernels(problem: &Problem, kernels: LineKernels) -> Result<Self> {
         let rt = runtime()?;
         let queue = rt.queue()?;
         let d = problem.dims;
@@ -143,7 +258,10 @@ impl ClSweeper {
         let [lx, ly] = default_local(d.nx, d.ny, rt.info.max_work_group_size.max(1));
         let mut lines_dev = vec![(DeviceBuffer::new(ctx, 1)?, 0, 0)];
         for i in 1..Q {
-            let (w, step) = device_groups(d, i, &lines(d, i, &problem.boundary));
+            let (w, step) = match kernels.by_planes(i) {
+                true => (Vec::new(), 0),
+                false => device_groups(d, i, &lines(d, i, &problem.boundary)),
+            };
             let mut buf = DeviceBuffer::new(ctx, w.len().max(1))?;
             if !w.is_empty() {
                 buf.write(&queue, &w)?;
@@ -155,6 +273,15 @@ impl ClSweeper {
             source: checked_kernel(&rt.program, if mixed { &SOURCE_MIXED } else { &SOURCE })?,
             rows: checked_kernel(&rt.program, &ROWS)?,
             lanes: checked_kernel(&rt.program, &LANES_SIG)?,
+            planes: checked_kernel(&rt.program, &PLANES)?,
+            kernels,
+            diagonals: checked_kernel(&rt.program, &DIAGONALS)?,
+            beam: [
+                checked_kernel(&rt.program, &BEAM_PLANES)?,
+                checked_kernel(&rt.program, &BEAM_X)?,
+                checked_kernel(&rt.program, &BEAM_START)?,
+                checked_kernel(&rt.program, &BEAM_GROUND)?,
+            ],
             ground: match problem.boundary.ground() {
                 Some(_) => Some(checked_kernel(&rt.program, &GROUND)?),
                 None => None,
@@ -166,6 +293,8 @@ impl ClSweeper {
             f: DeviceBuffer::new(ctx, Q * stride)?,
             src: DeviceBuffer::new(ctx, Q * stride)?,
             nu: DeviceBuffer::new(ctx, stride)?,
+            nu_edge: DeviceBuffer::new(ctx, stride)?,
+            held: DeviceBuffer::new(ctx, Q)?,
             share: match mixed {
                 true => Some(DeviceBuffer::new(ctx, stride)?),
                 false => None,
@@ -181,6 +310,7 @@ impl ClSweeper {
             prev: DeviceBuffer::new(ctx, stride)?,
             start: DeviceBuffer::new(ctx, stride)?,
             started: false,
+            kept: None,
             mask: DeviceBuffer::new(ctx, stride)?,
             row_out: DeviceBuffer::new(ctx, 3 * d.ny * d.nz)?,
             compact: DeviceBuffer::new(ctx, d.nodes())?,
@@ -211,9 +341,7 @@ impl ClSweeper {
     fn load(&mut self, problem: &Problem) -> Result<()> {
         let d = self.dims;
         let (q, one) = (&self.queue, lattice_blocks(d, 1));
-        let staging = &mut self.staging;
-        self.f
-            .write_blocks_staged(q, &problem.initial, &lattice_blocks(d, Q), staging)?;
+        self.params.write(q, &[lb_params(d, &problem.boundary)])?;
         // The matter (density, wood share, sampled region) is the same for every solve of one
         // bake; the diagonals change with the optics.
         let share = problem.mixture.as_ref().map(|m| &m.share);
@@ -223,6 +351,8 @@ impl ClSweeper {
             .is_some_and(|(nu, sh)| *nu == problem.nu && sh.as_ref() == share);
         if !same_matter {
             self.nu.write_blocks(q, &problem.nu, &one)?;
+            let edge: Vec<f32> = problem.nu.par_iter().map(|&v| edge_density(v)).collect();
+            self.nu_edge.write_blocks(q, &edge, &one)?;
             if let (Some(buf), Some(sh)) = (&mut self.share, share) {
                 buf.write_blocks(q, sh, &one)?;
             }
@@ -235,9 +365,19 @@ impl ClSweeper {
         }
         let key = diagonal_key(problem);
         if !same_matter || self.diag_key != Some(key) {
-            for (buf, host) in self.diag.iter_mut().zip(diagonals(problem)) {
-                buf.write_blocks(q, &host, &one)?;
-            }
+            // On the device: the bands of a bake alternate, and the host's f64 version
+            // (`diagonals`, the reference's) cost more than a pass's line launch each time.
+            let k = key.map(|b| f64::from_bits(b) as f32);
+            let [axial, edge] = &self.diag;
+            Launch::new(&self.diagonals)
+                .buf("nu", &self.nu)
+                .buf("nu_edge", &self.nu_edge)
+                .buf("share", self.share.as_ref().unwrap_or(&self.nu))
+                .buf("axial", axial)
+                .buf("edge", edge)
+                .scalar("k", &k)
+                .scalar("mixed", &u32::from(self.share.is_some()))
+                .run(q, &[d.padded_nodes()])?;
             self.diag_key = Some(key);
         }
         let first = Coefficients::from_omega(&problem.omega)?;
@@ -249,19 +389,106 @@ impl ClSweeper {
             (None, None) => self.coef.write(q, &first.to_f32())?,
             _ => unreachable!("reset() rebuilds a sweeper whose material count changed"),
         }
-        self.params.write(q, &[lb_params(d, &problem.boundary)])?;
+        match &problem.start {
+            Start::State(f) => {
+                let blocks = lattice_blocks(d, Q);
+                self.f
+                    .write_blocks_staged(&self.queue, f, &blocks, &mut self.staging)?
+            }
+            Start::Uncollided { sigma_t, keep } => {
+                self.march_beams(&problem.boundary, *sigma_t as f32)?;
+                self.kept = match keep {
+                    // Direction j's field is the block j lattices of storage along z on.
+                    Some(j) => {
+                        let mut b = lattice_blocks(d, 1);
+                        b.origin[2] += j * d.padded()[2];
+                        Some(self.f.read_blocks(&self.queue, &b)?)
+                    }
+                    None => None,
+                };
+            }
+        }
         self.first = problem.first_sampled_direction();
         self.started = false;
         Ok(())
     }
 
+    /// The uncollided start on the device, as solve/uncollided.rs builds it on the host: held
+    /// faces (the ground's nodes dark), one march per direction with a held value, then the
+    /// ground's held values. Planes for every device (at most 18 launches a solve).
+    fn march_beams(&mut self, boundary: &Boundary, sigma_t: f32) -> Result<()> {
+        let (d, q) = (self.dims, &self.queue);
+        let [planes, xrows, start, ground] = &self.beam;
+        Launch::new(start)
+            .buf("f", &self.f)
+            .buf("p", &self.params)
+            .run(q, &d.padded())?;
+        let bc = boundary.values().expect("a sweep has a fixed boundary");
+        for i in (1..Q).filter(|&i| bc[i] != 0.0) {
+            let dens = if is_axial(i) { &self.nu } else { &self.nu_edge };
+            let dir = i as u32;
+            if C[i][1] == 0 && C[i][2] == 0 {
+                if d.ny < 3 || d.nz < 3 {
+                    continue;
+                }
+                Launch::new(xrows)
+                    .buf("f", &self.f)
+                    .buf("dens", dens)
+                    .scalar("sigma_t", &sigma_t)
+                    .scalar("i", &dir)
+                    .buf("p", &self.params)
+                    .run(q, &[d.ny - 2, d.nz - 2])?;
+                continue;
+            }
+            // The ground's nodes stay dark in the march (no beam leaves them).
+            let groups = plane_ids(d, i, false).div_ceil(PLANE_TILE);
+            if groups == 0 || d.nx < 3 {
+                continue;
+            }
+            Launch::new(planes)
+                .buf("f", &self.f)
+                .buf("dens", dens)
+                .scalar("sigma_t", &sigma_t)
+                .scalar("i", &dir)
+                .scalar("tile", &(PLANE_TILE as u32))
+                .scalar("ground_lo", &0u32)
+                .buf("p", &self.params)
+                .run(q, &[groups])?;
+        }
+        if let (Some(held), true) = (ground_held(boundary), d.nx > 2 && d.ny > 2) {
+            self.held.write(q, &held)?;
+            Launch::new(ground)
+                .buf("f", &self.f)
+                .buf("held", &self.held)
+                .buf("p", &self.params)
+                .run(q, &[d.nx - 2, d.ny - 2])?;
+        }
+        Ok(())
+    }
+
     fn sweep(&self, i: usize) -> Result<()> {
+        let dir = i as u32;
+        let diag = &self.diag[if is_axial(i) { 0 } else { 1 }];
+        if self.kernels.by_planes(i) {
+            let ground = self.ground.is_some();
+            let groups = plane_ids(self.dims, i, ground).div_ceil(PLANE_TILE);
+            if groups == 0 {
+                return Ok(());
+            }
+            return Launch::new(&self.planes)
+                .buf("f", &self.f)
+                .buf("src", &self.src)
+                .buf("diag", diag)
+                .scalar("i", &dir)
+                .scalar("tile", &(PLANE_TILE as u32))
+                .scalar("ground_lo", &u32::from(ground))
+                .buf("p", &self.params)
+                .run(&self.queue, &[groups]);
+        }
         let (words, count, step) = &self.lines[i];
         if *count == 0 {
             return Ok(());
         }
-        let dir = i as u32;
-        let diag = &self.diag[if is_axial(i) { 0 } else { 1 }];
         let rows = still_axis(i) == 0;
         let run = Launch::new(if rows { &self.rows } else { &self.lanes })
             .buf("f", &self.f)
@@ -383,6 +610,10 @@ impl Sweeper for ClSweeper {
     fn state(&mut self) -> Result<Vec<f32>> {
         self.f
             .read_blocks(&self.queue, &lattice_blocks(self.dims, Q))
+    }
+
+    fn kept_start(&mut self) -> Option<Vec<f32>> {
+        self.kept.take()
     }
 
     fn reset(&mut self, problem: &Problem) -> Result<bool> {

@@ -10,7 +10,7 @@ use crate::lattice::d3q19::W;
 use crate::lattice::d3q19::{is_axial, C, Q};
 use crate::lattice::grid::{Boundary, Dims};
 use crate::lattice::oblique::edge_density;
-use crate::solve::problem::Problem;
+use crate::solve::problem::{Problem, Start};
 
 pub struct ReferenceSweeper {
     dims: Dims,
@@ -31,12 +31,19 @@ pub struct ReferenceSweeper {
     prev: Vec<f64>,
     /// Density of the start state, once the first pass recorded it.
     start: Vec<f64>,
+    /// The start field of the direction the problem keeps.
+    kept: Option<Vec<f32>>,
 }
 
 impl ReferenceSweeper {
     pub fn new(problem: &Problem) -> Self {
         let d = problem.dims;
         let n = d.nodes();
+        let f = problem.initial();
+        let kept = match problem.start {
+            Start::Uncollided { keep: Some(j), .. } => Some(f[j * n..(j + 1) * n].to_vec()),
+            _ => None,
+        };
         ReferenceSweeper {
             dims: d,
             nu: problem.nu.clone(),
@@ -53,13 +60,14 @@ impl ReferenceSweeper {
                     _ => lines(d, i, &problem.boundary),
                 })
                 .collect(),
-            f: problem.initial.iter().map(|&v| v as f64).collect(),
+            f: f.iter().map(|&v| v as f64).collect(),
             s: vec![0.0; Q * n],
             first: problem.first_sampled_direction(),
             region: problem.sampled_region(),
             rho: vec![0.0; n],
             prev: vec![0.0; n],
             start: Vec::new(),
+            kept,
         }
     }
 
@@ -186,6 +194,10 @@ impl Sweeper for ReferenceSweeper {
 
     fn state(&mut self) -> Result<Vec<f32>> {
         Ok(self.f.iter().map(|&v| v as f32).collect())
+    }
+
+    fn kept_start(&mut self) -> Option<Vec<f32>> {
+        self.kept.take()
     }
 
     fn reset(&mut self, problem: &Problem) -> Result<bool> {
