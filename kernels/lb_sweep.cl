@@ -173,16 +173,30 @@ kernel void lb_sweep_beam_x(global float *restrict f, global const float *restri
 }
 
 /* Before the beams: held values on the faces (the ground's nodes 0, as no beam leaves them),
- * zeros everywhere else, ghosts and padding included. Global size: storage (px, py, pz). */
-kernel void lb_sweep_beam_start(global float *restrict f, constant LbParams *p) {
-    const long x = (long)get_global_id(0) - LB_GHOST, y = (long)get_global_id(1) - LB_GHOST;
-    const long z = (long)get_global_id(2) - LB_GHOST;
+ * zeros everywhere else, ghosts and padding included: LB_LANES consecutive storage nodes per
+ * work-item, stored as vectors (the store bandwidth is the cost). Global size:
+ * ceil(stride / LB_LANES). */
+inline float lb_sw_held_at(constant LbParams *p, const long s) {
+    const long px = p->px, py = p->py;
+    const long x = s % px - LB_GHOST, y = (s / px) % py - LB_GHOST, z = s / (px * py) - LB_GHOST;
     const long nx = p->nx, ny = p->ny, nz = p->nz;
     const int real = x >= 0 && x < nx && y >= 0 && y < ny && z >= 0 && z < nz;
-    const int face = real && (x == 0 || y == 0 || z == 0 || x == nx - 1 || y == ny - 1 || z == nz - 1);
+    const int face = x == 0 || y == 0 || z == 0 || x == nx - 1 || y == ny - 1 || z == nz - 1;
     const int ground = p->ground >= 0.0f && z == 0 && x > 0 && y > 0 && x < nx - 1 && y < ny - 1;
-    const long s = get_global_id(0) + (long)p->px * (get_global_id(1) + (long)p->py * get_global_id(2));
-    for (int i = 0; i < LB_Q; i++) f[i * p->stride + s] = (face && !ground) ? p->bc[i] : 0.0f;
+    return (real && face && !ground) ? 1.0f : 0.0f;
+}
+kernel void lb_sweep_beam_start(global float *restrict f, constant LbParams *p) {
+    const long S = p->stride, s = get_global_id(0) * LB_LANES;
+    if (s + LB_LANES <= S) {
+        const float8 held = (float8)(lb_sw_held_at(p, s), lb_sw_held_at(p, s + 1),
+                                     lb_sw_held_at(p, s + 2), lb_sw_held_at(p, s + 3),
+                                     lb_sw_held_at(p, s + 4), lb_sw_held_at(p, s + 5),
+                                     lb_sw_held_at(p, s + 6), lb_sw_held_at(p, s + 7));
+        for (int i = 0; i < LB_Q; i++) vstore8(held * p->bc[i], 0, f + i * S + s);
+    } else {
+        for (long k = s; k < S; k++)
+            for (int i = 0; i < LB_Q; i++) f[i * S + k] = lb_sw_held_at(p, k) * p->bc[i];
+    }
 }
 
 /* After the beams: the ground's nodes take their held values (`held`, lattice/grid.rs
@@ -192,6 +206,24 @@ kernel void lb_sweep_beam_ground(global float *restrict f, global const float *r
                                  constant LbParams *p) {
     const long b = lb_store(p, get_global_id(0) + 1, get_global_id(1) + 1, 0);
     for (int i = 0; i < LB_Q; i++) f[i * p->stride + b] = held[i];
+}
+
+/* rho = sum_{i >= first} f_i into a compact field, LB_LANES nodes along x per work-item (the
+ * scalar lb_density's 19 strided loads a node cost the sweep's read-back more than a pass's
+ * line launch). Global size (ceil(nx / LB_LANES), ny, nz). */
+kernel void lb_sweep_density(global const float *restrict f, global float *restrict rho,
+                             constant LbParams *p, const uint first) {
+    const long x = get_global_id(0) * LB_LANES, y = get_global_id(1), z = get_global_id(2);
+    const long S = p->stride, nx = p->nx, s = lb_store(p, x, y, z);
+    float8 r = (float8)(0.0f);
+    for (uint i = first; i < LB_Q; i++) r += vload8(0, f + i * S + s);
+    global float *out = rho + x + nx * (y + (long)p->ny * z);
+    if (x + LB_LANES <= nx) {
+        vstore8(r, 0, out);
+    } else {
+        const float v[LB_LANES] = {r.s0, r.s1, r.s2, r.s3, r.s4, r.s5, r.s6, r.s7};
+        for (long k = 0; k < nx - x; k++) out[k] = v[k];
+    }
 }
 
 /* After the downward directions: each ground node (off the side faces) sends up 4 a F w_i

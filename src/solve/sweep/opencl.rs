@@ -17,9 +17,7 @@ use crate::lattice::d3q19::{is_axial, C, Q};
 use crate::lattice::grid::{ground_held, Boundary, Dims, LANES};
 use crate::lattice::oblique::edge_density;
 use crate::solve::layout::LbParams;
-use crate::solve::opencl::{
-    default_local, lane_range, lattice_blocks, lb_params, CollisionArgs, DENSITY,
-};
+use crate::solve::opencl::{default_local, lane_range, lattice_blocks, lb_params, CollisionArgs};
 use crate::solve::problem::{Problem, Start};
 
 const SOURCE: KernelSig = KernelSig::new(
@@ -82,6 +80,15 @@ const PLANES: KernelSig = KernelSig::new(
         ("tile", "uint"),
         ("ground_lo", "uint"),
         ("p", "LbParams*"),
+    ],
+);
+const SWEEP_DENSITY: KernelSig = KernelSig::new(
+    "lb_sweep_density",
+    &[
+        ("f", "float*"),
+        ("rho", "float*"),
+        ("p", "LbParams*"),
+        ("first", "uint"),
     ],
 );
 const DIAGONALS: KernelSig = KernelSig::new(
@@ -226,6 +233,13 @@ fn plane_ids(d: Dims, i: usize, ground: bool) -> usize {
 /// A launch of a pass: its kind (`source`, `sweep`, `ground`) and, for a sweep, the direction.
 pub type Launched = (&'static str, usize);
 
+/// Bitwise equality of two fields, as one memory compare (float `==` per element costs a
+/// few milliseconds a solve on a 128^3 lattice); a field differing only by the sign of a zero
+/// counts as changed and is uploaded again.
+fn same_bits(a: &[f32], b: &[f32]) -> bool {
+    bytemuck::cast_slice::<f32, u8>(a) == bytemuck::cast_slice::<f32, u8>(b)
+}
+
 /// What the diagonals depend on besides the matter: both materials' axial and edge entries
 /// (the leaf's twice without wood), in the order `lb_sweep_diagonals` takes them.
 fn diagonal_key(problem: &Problem) -> [u64; 4] {
@@ -287,7 +301,7 @@ impl ClSweeper {
                 None => None,
             },
             change: checked_kernel(&rt.program, &CHANGE)?,
-            density: checked_kernel(&rt.program, &DENSITY)?,
+            density: checked_kernel(&rt.program, &SWEEP_DENSITY)?,
             dims: d,
             first: problem.first_sampled_direction(),
             f: DeviceBuffer::new(ctx, Q * stride)?,
@@ -345,10 +359,13 @@ impl ClSweeper {
         // The matter (density, wood share, sampled region) is the same for every solve of one
         // bake; the diagonals change with the optics.
         let share = problem.mixture.as_ref().map(|m| &m.share);
-        let same_matter = self
-            .matter
-            .as_ref()
-            .is_some_and(|(nu, sh)| *nu == problem.nu && sh.as_ref() == share);
+        let same_matter = self.matter.as_ref().is_some_and(|(nu, sh)| {
+            same_bits(nu, &problem.nu)
+                && match (sh, share) {
+                    (Some(a), Some(b)) => same_bits(a, b),
+                    (a, b) => a.is_none() && b.is_none(),
+                }
+        });
         if !same_matter {
             self.nu.write_blocks(q, &problem.nu, &one)?;
             let edge: Vec<f32> = problem.nu.par_iter().map(|&v| edge_density(v)).collect();
@@ -422,7 +439,7 @@ impl ClSweeper {
         Launch::new(start)
             .buf("f", &self.f)
             .buf("p", &self.params)
-            .run(q, &d.padded())?;
+            .run(q, &[d.padded_nodes().div_ceil(LANES)])?;
         let bc = boundary.values().expect("a sweep has a fixed boundary");
         for i in (1..Q).filter(|&i| bc[i] != 0.0) {
             let dens = if is_axial(i) { &self.nu } else { &self.nu_edge };
@@ -597,13 +614,13 @@ impl Sweeper for ClSweeper {
     }
 
     fn density(&mut self, first: usize) -> Result<Vec<f32>> {
-        let first = first as u32;
+        let (d, first) = (self.dims, first as u32);
         Launch::new(&self.density)
             .buf("f", &self.f)
             .buf("rho", &self.compact)
             .buf("p", &self.params)
             .scalar("first", &first)
-            .run(&self.queue, &self.dims.as_array())?;
+            .run(&self.queue, &[d.nx.div_ceil(LANES), d.ny, d.nz])?;
         self.compact.read(&self.queue)
     }
 
