@@ -160,19 +160,25 @@ fn pass_breakdown(
     model: &forestcl::scene::SceneModel,
 ) -> String {
     use forestcl::lattice::d3q19::C;
-    use forestcl::solve::sweep::{opencl::ClSweeper, Sweeper};
+    use forestcl::solve::sweep::opencl::{ClSweeper, LineKernels};
+    use forestcl::solve::sweep::Sweeper;
     let p =
         forestcl::bake::unit_problem(input, &model.bake, forestcl::bake::Unit { j: 6, band: 1 })
             .unwrap();
     let mut sw = ClSweeper::new(&p).unwrap();
     sw.pass().unwrap();
-    let kinds = ["source", "rows", "gathered", "ground", "pass"];
+    let planes = sw.kernels() == LineKernels::Planes;
+    let kinds = match planes {
+        true => ["source", "planes", "x lanes", "ground", "pass"],
+        false => ["source", "rows", "gathered", "ground", "pass"],
+    };
     let mut samples: Vec<Vec<f64>> = vec![Vec::new(); kinds.len()];
     for _ in 0..5 {
         let mut sums = [0.0f64; 5];
         for ((what, i), secs) in sw.timed_pass().unwrap() {
             let k = match what {
-                "sweep" if C[i][0] == 0 => 1,
+                "sweep" if planes && sw.kernels().by_planes(i) => 1,
+                "sweep" if !planes && C[i][0] == 0 => 1,
                 "sweep" => 2,
                 "ground" => 3,
                 _ => 0,
@@ -191,7 +197,12 @@ fn pass_breakdown(
         print!(" {kind} {ms:.1}");
         csv += &format!("sweep pass,{kind},{ms:.2},ms\n");
     }
-    println!(" (rows: the 8 directions without an x component; gathered: the other 10)");
+    match planes {
+        true => println!(" (planes: the 16 directions along y or z; x lanes: +-x)"),
+        false => {
+            println!(" (rows: the 8 directions without an x component; gathered: the other 10)")
+        }
+    }
     csv
 }
 

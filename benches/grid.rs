@@ -82,6 +82,7 @@ fn main() {
     let mut warm = Scene::load(&path).unwrap();
     warm.config.lighting.global = Some(false);
     drop(prepare(warm, &Cache::locate(None).dir, |_, _, _| {}).unwrap());
+    common::warm_up_solvers();
     let scene = Scene::load(&path).unwrap();
     let points: Vec<_> = scene
         .models

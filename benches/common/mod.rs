@@ -59,3 +59,32 @@ pub fn canopy_frame() -> (
     };
     (spec, forestcl::render::job::tiles(960, 540, 64))
 }
+
+/// PoCL compiles a kernel at its first launch (seconds, after a kernel change): a step and a
+/// pass of both steady solvers from the uncollided start (as bakes and the coarse grid solve)
+/// on a small lattice, with and without a ground, before timing.
+#[allow(dead_code)]
+pub fn warm_up_solvers() {
+    use forestcl::config::{Method, SolverSettings};
+    use forestcl::lattice::grid::{Boundary, Dims};
+    use forestcl::lattice::omega::{Medium, Omega, Transport};
+    use forestcl::solve::{Backend, ConfiguredSolver, Problem, SteadySolver};
+    let d = Dims::cube(16).unwrap();
+    let medium = Medium::new(0.3, 0.7, 0.0).unwrap();
+    let omega = Omega::new(medium, Transport::Absorbing, 1.0).unwrap();
+    for method in [Method::TimeStepping, Method::Sweep] {
+        for boundary in [Boundary::base(6), Boundary::base_over_ground(6, 0.2)] {
+            let nu = vec![0.5; d.nodes()];
+            let p = Problem::from_beams(d, nu, omega.clone(), boundary, 1.0, Some(6)).unwrap();
+            let s = SolverSettings {
+                method,
+                max_steps: 1,
+                max_passes: 1,
+                ..SolverSettings::default()
+            };
+            ConfiguredSolver::new(Backend::OpenCl)
+                .solve(&p, &s, None)
+                .unwrap();
+        }
+    }
+}

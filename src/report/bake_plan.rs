@@ -42,10 +42,11 @@ pub struct BakePlan {
 
 /// Sweep passes to the default tolerance (mean 4.5 on the catalpa's bake, benches/bake.rs).
 pub const SWEEP_PASSES: f64 = 4.5;
-/// Nodes per second of a sweep pass, host work per node (start state, upload) included,
-/// fitted with [`SWEEP_SECONDS_PER_SOLVE`] to the catalpa's bake at 128 (0.78 s a solve on
-/// 1.8 M nodes) and the default scene's (129 solves on 68K-230K nodes in 9.5 s).
-pub const SWEEP_NODES_PER_SECOND: f64 = 1.05e7;
+/// Nodes per second of a sweep pass, the work per node of setting a solve up and reading it
+/// back included, fitted with [`SWEEP_SECONDS_PER_SOLVE`] to the catalpa's bake at 128 (0.32 s
+/// a solve on 1.8 M nodes, benches/bake.rs) and the default scene's (129 solves on 68K-230K
+/// nodes in 3.0 s).
+pub const SWEEP_NODES_PER_SECOND: f64 = 2.6e7;
 /// Per sweep solve, apart from its passes.
 pub const SWEEP_SECONDS_PER_SOLVE: f64 = 0.01;
 

@@ -210,7 +210,7 @@ pub enum LineKernels {
 
 impl LineKernels {
     /// Whether direction `i` goes plane by plane.
-    fn by_planes(self, i: usize) -> bool {
+    pub fn by_planes(self, i: usize) -> bool {
         self == LineKernels::Planes && (C[i][1] != 0 || C[i][2] != 0)
     }
 }
@@ -567,6 +567,11 @@ impl ClSweeper {
             mark(&self.queue, ("sweep", i))?;
         }
         self.queue.flush().map_err(cl_err("flushing lb_sweep"))
+    }
+
+    /// The line kernels this sweeper runs.
+    pub fn kernels(&self) -> LineKernels {
+        self.kernels
     }
 
     /// One pass with the queue drained after every launch: seconds per launch, in order
