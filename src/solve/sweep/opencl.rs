@@ -444,33 +444,27 @@ impl ClSweeper {
         for i in (1..Q).filter(|&i| bc[i] != 0.0) {
             let dens = if is_axial(i) { &self.nu } else { &self.nu_edge };
             let dir = i as u32;
-            if C[i][1] == 0 && C[i][2] == 0 {
-                if d.ny < 3 || d.nz < 3 {
-                    continue;
-                }
-                Launch::new(xrows)
-                    .buf("f", &self.f)
-                    .buf("dens", dens)
-                    .scalar("sigma_t", &sigma_t)
-                    .scalar("i", &dir)
-                    .buf("p", &self.params)
-                    .run(q, &[d.ny - 2, d.nz - 2])?;
+            let along_x = C[i][1] == 0 && C[i][2] == 0;
+            // Rows along +-x; planes otherwise, the ground's nodes dark (no beam leaves them).
+            let (kernel, global) = match along_x {
+                true => (xrows, vec![d.ny.saturating_sub(2), d.nz.saturating_sub(2)]),
+                false => (planes, vec![plane_ids(d, i, false).div_ceil(PLANE_TILE)]),
+            };
+            if d.nx < 3 || global.contains(&0) {
                 continue;
             }
-            // The ground's nodes stay dark in the march (no beam leaves them).
-            let groups = plane_ids(d, i, false).div_ceil(PLANE_TILE);
-            if groups == 0 || d.nx < 3 {
-                continue;
-            }
-            Launch::new(planes)
+            let run = Launch::new(kernel)
                 .buf("f", &self.f)
                 .buf("dens", dens)
                 .scalar("sigma_t", &sigma_t)
-                .scalar("i", &dir)
-                .scalar("tile", &(PLANE_TILE as u32))
-                .scalar("ground_lo", &0u32)
-                .buf("p", &self.params)
-                .run(q, &[groups])?;
+                .scalar("i", &dir);
+            let run = match along_x {
+                true => run,
+                false => run
+                    .scalar("tile", &(PLANE_TILE as u32))
+                    .scalar("ground_lo", &0u32),
+            };
+            run.buf("p", &self.params).run(q, &global)?;
         }
         if let (Some(held), true) = (ground_held(boundary), d.nx > 2 && d.ny > 2) {
             self.held.write(q, &held)?;
