@@ -86,10 +86,15 @@ kernel void lb_hold_faces(global float *restrict g, constant LbParams *p, const 
         for (int i = 0; i < LB_Q; i++) g[i * p->stride + b[side]] = p->bc[i];
 }
 
-/* rho(r) = sum_{i = first..LB_Q-1} f_i(r) into a compact (ghost-free) field. */
+/* rho(r) = sum_{i = first..LB_Q-1} f_i(r) into a compact (ghost-free) field; batch members as
+ * in lb_step_aa.cl (global z = m nz + z). */
 kernel void lb_density(global const float *restrict f, global float *restrict rho,
                        constant LbParams *p, const uint first) {
-    const long x = get_global_id(0), y = get_global_id(1), z = get_global_id(2);
+    const long m = get_global_id(2) / (long)p->nz;
+    const long x = get_global_id(0), y = get_global_id(1), z = get_global_id(2) - m * (long)p->nz;
+    p += m;
+    f += m * LB_Q * (long)p->stride;
+    rho += m * (long)p->nx * p->ny * p->nz;
     const ulong s = lb_store(p, x, y, z);
     float sum = 0.0f;
     for (uint i = first; i < LB_Q; i++) sum += f[i * p->stride + s];

@@ -8,7 +8,11 @@
  * After an odd step lb_aa_hold() restores the held boundary: each boundary node's own slots
  * and what it streams into its neighbours. After an even step nothing is needed: boundary nodes
  * hold no matter, so their collision returns their held values exactly.
- * Same float8 lanes and padding as the push kernels (lb_step.cl). */
+ * Same float8 lanes and padding as the push kernels (lb_step.cl).
+ * Batches (solve/inplace.rs): members of equal dims one after another in every buffer, each
+ * with its own LbParams (p[m]): member m's state starts m Q S floats in, its node fields m S,
+ * its compact densities m nodes. The step kernels take m from the global z (m nz + z), the
+ * face kernels from their third global index; one member is the plain lattice. */
 
 #define LB_OFF(i) (LB_CX[i] + px * (LB_CY[i] + py * LB_CZ[i]))
 #define LB_AA_LOAD_EVEN(i) vload8(0, a + (i) * S + s)
@@ -23,12 +27,20 @@
  * node's wood share of interactions and LB_K_MIXED (k holds 2 x LB_NCOEF coefficients). */
 #define LB_WOOD_ARG , global const float *restrict wood_share
 #define LB_WOOD_LOAD const float8 wood = vload8(0, wood_share + s);
-#define LB_AA_KERNEL(NAME, LOAD, EMIT, WOOD_ARG, WOOD_LOAD, KF)                                   \
+#define LB_WOOD_SHIFT wood_share += m * S;
+#define LB_AA_KERNEL(NAME, LOAD, EMIT, WOOD_ARG, WOOD_SHIFT, WOOD_LOAD, KF)                       \
     kernel void NAME(global float *a, global const float *restrict nu WOOD_ARG,                  \
                      constant float *restrict k, constant LbParams *p,                           \
                      global float *restrict rho, const uint rho_first) {                         \
-        const long x = get_global_id(0) * LB_LANES, y = get_global_id(1), z = get_global_id(2);  \
+        const long m = get_global_id(2) / (long)p->nz;                                           \
+        const long x = get_global_id(0) * LB_LANES, y = get_global_id(1);                        \
+        const long z = get_global_id(2) - m * (long)p->nz;                                       \
         const long S = p->stride, px = p->px, py = p->py;                                        \
+        p += m;                                                                                  \
+        a += m * LB_Q * S;                                                                       \
+        nu += m * S;                                                                             \
+        rho += m * S;                                                                            \
+        WOOD_SHIFT                                                                               \
         const long s = lb_store(p, x, y, z);                                                     \
         if (rho_first < LB_Q) {                                                                  \
             float8 r = (float8)(0.0f);                                                           \
@@ -39,15 +51,19 @@
         WOOD_LOAD                                                                                \
         LB_COLLIDE(float8, LOAD, n, KF, EMIT)                                                    \
     }
-LB_AA_KERNEL(lb_aa_even, LB_AA_LOAD_EVEN, LB_AA_EMIT_EVEN, , , LB_K_UNIFORM)
-LB_AA_KERNEL(lb_aa_odd, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD, , , LB_K_UNIFORM)
-LB_AA_KERNEL(lb_aa_even_mixed, LB_AA_LOAD_EVEN, LB_AA_EMIT_EVEN, LB_WOOD_ARG, LB_WOOD_LOAD, LB_K_MIXED)
-LB_AA_KERNEL(lb_aa_odd_mixed, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD, LB_WOOD_ARG, LB_WOOD_LOAD, LB_K_MIXED)
+LB_AA_KERNEL(lb_aa_even, LB_AA_LOAD_EVEN, LB_AA_EMIT_EVEN, , , , LB_K_UNIFORM)
+LB_AA_KERNEL(lb_aa_odd, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD, , , , LB_K_UNIFORM)
+LB_AA_KERNEL(lb_aa_even_mixed, LB_AA_LOAD_EVEN, LB_AA_EMIT_EVEN, LB_WOOD_ARG, LB_WOOD_SHIFT,
+             LB_WOOD_LOAD, LB_K_MIXED)
+LB_AA_KERNEL(lb_aa_odd_mixed, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD, LB_WOOD_ARG, LB_WOOD_SHIFT,
+             LB_WOOD_LOAD, LB_K_MIXED)
 
 /* After an odd step: on the two faces normal to `axis`, set each boundary node's own slots and
  * the slots it streams into (i, b + c_i) to the held values. */
 kernel void lb_aa_hold(global float *restrict a, constant LbParams *p, const uint axis) {
     const long S = p->stride, px = p->px, py = p->py;
+    p += get_global_id(2);
+    a += (long)get_global_id(2) * LB_Q * S;
     long b[2];
     lb_face_pair(p, axis, b);
     /* A ground bottom face is lb_aa_ground's (its edges are held by the side faces). */
@@ -63,9 +79,11 @@ kernel void lb_aa_hold(global float *restrict a, constant LbParams *p, const uin
  * off the side faces: the odd step pushed into the ghost below what b gathered from above, and
  * left in b's own slots what arrived from above after it. From each downward flux F the ground
  * sends up f_i = 4 a F w_i: into (i, b + c_i), what b + c_i receives now, and into (i, b), what
- * it receives at the next odd step. Global size: (nx - 2, ny - 2). */
+ * it receives at the next odd step. Global size: (nx - 2, ny - 2, members). */
 kernel void lb_aa_ground(global float *restrict a, constant LbParams *p) {
     const long S = p->stride, px = p->px, py = p->py;
+    p += get_global_id(2);
+    a += (long)get_global_id(2) * LB_Q * S;
     const long x = get_global_id(0) + 1, y = get_global_id(1) + 1;
     const long b = lb_store(p, x, y, 0);
     float gathered = 0.0f, arrived = 0.0f;
@@ -89,8 +107,12 @@ kernel void lb_aa_ground(global float *restrict a, constant LbParams *p) {
  * an odd number the values sit swapped at the upstream neighbour. Boundary nodes: held values. */
 kernel void lb_aa_density_odd(global const float *restrict a, global float *restrict rho,
                               constant LbParams *p, const uint first) {
-    const long x = get_global_id(0), y = get_global_id(1), z = get_global_id(2);
+    const long m = get_global_id(2) / (long)p->nz;
+    const long x = get_global_id(0), y = get_global_id(1), z = get_global_id(2) - m * (long)p->nz;
     const long S = p->stride, px = p->px, py = p->py;
+    p += m;
+    a += m * LB_Q * S;
+    rho += m * (long)p->nx * p->ny * p->nz;
     const long s = lb_store(p, x, y, z);
     const int held = x == 0 || y == 0 || z == 0 || x == (long)p->nx - 1 || y == (long)p->ny - 1 || z == (long)p->nz - 1;
     float sum = 0.0f;

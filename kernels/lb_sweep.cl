@@ -16,7 +16,7 @@
 /* Sources of every moving direction and f_0's fixed point, from the state as it is. Also
  * writes rho = sum_{i >= rho_first} f_i of the state it read (f_0 before its update), which
  * lb_sweep_change compares between passes. Global size as lb_aa_even (LB_LANES x nodes);
- * the wood arguments are lb_step_aa.cl's (LB_WOOD_ARG, LB_WOOD_LOAD). */
+ * the wood arguments are lb_step_aa.cl's (LB_WOOD_ARG, LB_WOOD_LOAD; one lattice, no shift). */
 #define LB_SWEEP_SOURCE(NAME, WOOD_ARG, WOOD_LOAD, KF)                                           \
     kernel void NAME(global float *restrict f, global float *restrict src,                       \
                      global const float *restrict nu WOOD_ARG, constant float *restrict k,       \

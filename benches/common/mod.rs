@@ -61,8 +61,8 @@ pub fn canopy_frame() -> (
 }
 
 /// PoCL compiles a kernel at its first launch (seconds, after a kernel change): a step and a
-/// pass of both steady solvers from the uncollided start (as bakes and the coarse grid solve)
-/// on a small lattice, with and without a ground, before timing.
+/// pass of both steady solvers from the uncollided start (as bakes and the coarse grid solve),
+/// alone and in a batch, on a small lattice, with and without a ground, before timing.
 #[allow(dead_code)]
 pub fn warm_up_solvers() {
     use forestcl::config::{Method, SolverSettings};
@@ -82,9 +82,10 @@ pub fn warm_up_solvers() {
                 max_passes: 1,
                 ..SolverSettings::default()
             };
-            ConfiguredSolver::new(Backend::OpenCl)
-                .solve(&p, &s, None)
-                .unwrap();
+            let mut solver = ConfiguredSolver::new(Backend::OpenCl);
+            solver.solve(&p, &s, None).unwrap();
+            // Batches (the coarse grid's windows) launch over larger ranges.
+            solver.solve_batch(&[p.clone(), p], &s).unwrap();
         }
     }
 }

@@ -5,7 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{assemble, plan, solve_unit, Bake, BakeInput, Quantity, SolveStat, Unit};
+use super::batch::{solve_units, Item};
+use super::{assemble, plan, Bake, BakeInput, Quantity, SolveStat, Unit};
 use crate::config::BakeSettings;
 use crate::error::{Error, Result};
 use crate::solve::{Backend, ConfiguredSolver};
@@ -116,24 +117,30 @@ impl Default for LocalRunner {
 
 impl JobRunner for LocalRunner {
     fn run(&mut self, jobs: &[Job], on_unit: &mut dyn FnMut(&str, usize, usize)) -> Result<()> {
-        let total: usize = jobs.iter().map(|j| j.units().len()).sum();
-        let mut done = 0;
         for job in jobs {
             job.settings.validate()?;
-            let mut results = Vec::new();
-            for u in job.units() {
-                results.push(solve_unit(
-                    &job.input,
-                    &job.settings,
-                    job.quantity,
-                    u,
-                    &mut self.solver,
-                )?);
-                done += 1;
-                on_unit(&job.label, done, total);
-            }
-            job.complete(results)?;
         }
-        Ok(())
+        // Every unit in job order (small ones batched); a job completes with its last unit.
+        let owner: Vec<(usize, Unit)> = jobs
+            .iter()
+            .enumerate()
+            .flat_map(|(j, job)| job.units().into_iter().map(move |u| (j, u)))
+            .collect();
+        let items: Vec<Item> = owner
+            .iter()
+            .map(|&(j, u)| (&jobs[j].input, &jobs[j].settings, jobs[j].quantity, u))
+            .collect();
+        let mut results: Vec<Vec<(Vec<f32>, SolveStat)>> =
+            jobs.iter().map(|_| Vec::new()).collect();
+        let total = items.len();
+        solve_units(&items, &mut self.solver, &mut |k, r| {
+            let j = owner[k].0;
+            results[j].push(r);
+            on_unit(&jobs[j].label, k + 1, total);
+            match results[j].len() == jobs[j].units().len() {
+                true => jobs[j].complete(std::mem::take(&mut results[j])),
+                false => Ok(()),
+            }
+        })
     }
 }

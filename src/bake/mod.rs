@@ -17,6 +17,7 @@
 //! Left out when not needed: B_0 when `[bake] ambient = false`; all but one band when the optics
 //! are grey.
 
+pub mod batch;
 pub mod file;
 pub mod jobs;
 pub mod preview;
@@ -36,7 +37,7 @@ use crate::lattice::grid::{Boundary, Dims};
 use crate::lattice::omega::Omega;
 use crate::scene::optics::bark_medium;
 use crate::solve::problem::Problem;
-use crate::solve::steady::SteadySolver;
+use crate::solve::steady::{SteadySolver, SteadyState};
 
 /// What a bake needs of a model: its lattice density and where the lattice sits.
 #[derive(Clone, Debug)]
@@ -386,10 +387,29 @@ pub fn solve_unit(
     solver: &mut dyn SteadySolver,
 ) -> Result<(Vec<f32>, SolveStat)> {
     let t = Instant::now();
-    let (dims, n, j) = (input.dims, input.dims.nodes(), u.j);
     let problem = unit_problem(input, settings, u)?;
+    let state = solver.solve(&problem, &settings.solver, None)?;
+    Ok(finish_unit(
+        input,
+        quantity,
+        u,
+        &problem,
+        state,
+        t.elapsed().as_secs_f64(),
+    ))
+}
+
+/// A unit's stored field and statistics from its problem's steady state.
+pub(crate) fn finish_unit(
+    input: &BakeInput,
+    quantity: Quantity,
+    u: Unit,
+    problem: &Problem,
+    mut state: SteadyState,
+    seconds: f64,
+) -> (Vec<f32>, SolveStat) {
+    let (dims, n, j) = (input.dims, input.dims.nodes(), u.j);
     let boundary = problem.boundary;
-    let mut state = solver.solve(&problem, &settings.solver, None)?;
     // The beam the solve started from: direction j's start field as the solver kept it (the
     // sweep marches it on the device), else as the host builds it.
     let beam = (j > 0 && quantity == Quantity::Scattered).then(|| match state.start.take() {
@@ -428,9 +448,9 @@ pub fn solve_unit(
         steps: state.steps,
         residual: state.residual,
         converged: state.converged,
-        seconds: t.elapsed().as_secs_f64(),
+        seconds,
     };
-    Ok((field, stat))
+    (field, stat)
 }
 
 /// The bake of base solutions `solutions` from their units' results, in [`Plan::units`] order

@@ -5,8 +5,9 @@
 //! so a large message never stalls a rank that still has work.
 
 use super::{Comm, TAG_UNIT};
+use crate::bake::batch::{solve_units, Item};
 use crate::bake::jobs::{Job, JobRunner};
-use crate::bake::{solve_unit, SolveStat};
+use crate::bake::SolveStat;
 use crate::error::{Error, Result};
 use crate::solve::{Backend, ConfiguredSolver};
 
@@ -130,23 +131,26 @@ impl JobRunner for MpiRunner<'_> {
             jobs.iter().map(|j| vec![None; j.units().len()]).collect();
         let mut done = 0;
         let mut outgoing = Vec::new();
-        for &(j, u) in &plan[comm.rank] {
-            let job = &jobs[j];
-            let r = solve_unit(
-                &job.input,
-                &job.settings,
-                job.quantity,
-                job.units()[u],
-                &mut self.solver,
-            )?;
+        // This rank's units in plan order (equal shapes run together, so small ones batch).
+        let mine = &plan[comm.rank];
+        let items: Vec<Item> = mine
+            .iter()
+            .map(|&(j, u)| {
+                let job = &jobs[j];
+                (&job.input, &job.settings, job.quantity, job.units()[u])
+            })
+            .collect();
+        solve_units(&items, &mut self.solver, &mut |k, r| {
+            let (j, u) = mine[k];
             done += 1;
             if comm.is_root() {
-                on_unit(&job.label, done, total);
+                on_unit(&jobs[j].label, done, total);
                 results[j][u] = Some(r);
             } else {
                 outgoing.push(encode(j, u, &r.0, &r.1));
             }
-        }
+            Ok(())
+        })?;
         if comm.is_root() {
             let expected: usize = plan[1..].iter().map(|p| p.len()).sum();
             for _ in 0..expected {

@@ -363,14 +363,15 @@ pub struct GridCost {
     pub memory_bytes: u64,
 }
 
-/// Per stepped coarse solve, on this project's 2-core reference machine with PoCL: start-up,
-/// march, upload and read-back dominate the small windows (a 2,251-tree plot: 9,004 window
-/// solves of about 1.8K nodes in about 18 s, benches/grid.rs).
-pub const SECONDS_PER_COARSE_SOLVE: f64 = 1.6e-3;
+/// Per stepped coarse solve, on this project's 2-core reference machine with PoCL: its share
+/// of a batch's launches, checks and read-backs. Fitted to a 2,251-tree plot's windows (about
+/// 2.7K nodes, in batches of up to 64): 9,004 solves for one sun in 11 s (benches/grid.rs),
+/// 24,772 for its 24-sun path in 44 s (`forestcl bake scenes/plot2251.toml`).
+pub const SECONDS_PER_COARSE_SOLVE: f64 = 1e-3;
 /// Bytes per coarse problem in the grid file beside its half-float fields (its JSON header).
 const GRID_FILE_BYTES_PER_PROBLEM: u64 = 1024;
 /// Lattice updates per second of the time-stepping kernel on that machine (19 directions).
-pub const COARSE_UPDATES_PER_SECOND: f64 = 2e8;
+pub const COARSE_UPDATES_PER_SECOND: f64 = 2.7e8;
 
 /// Predicted seconds of one coarse solve on `d` with its [`coarse_method`].
 fn coarse_seconds_per_solve(d: Dims) -> f64 {

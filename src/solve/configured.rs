@@ -34,4 +34,15 @@ impl SteadySolver for ConfiguredSolver {
             Method::Sweep => self.sweep.solve(problem, settings, progress),
         }
     }
+
+    fn solve_batch(
+        &mut self,
+        problems: &[Problem],
+        settings: &SolverSettings,
+    ) -> Result<Vec<SteadyState>> {
+        match settings.method {
+            Method::TimeStepping => self.time.solve_batch(problems, settings),
+            Method::Sweep => self.sweep.solve_batch(problems, settings),
+        }
+    }
 }

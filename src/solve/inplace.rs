@@ -1,6 +1,11 @@
 //! The in-place OpenCL back-end for fixed boundaries (kernels/lb_step_aa.cl): one buffer, even
 //! and odd steps alternating, so stores hit the lines their loads fetched. Same collision code,
 //! lanes and ghost padding as the push back-end ([`super::opencl::ClStepper`]).
+//!
+//! A stepper may hold a batch: several problems of equal dims and optics (windows of the
+//! coarse grid), each a member with its own block of every buffer and its own parameters, all
+//! stepped by the same launches (kernels/lb_step_aa.cl). Small lattices are launch-bound, so a
+//! batch of B costs about what one member does. One member is the plain lattice.
 
 use opencl3::command_queue::CommandQueue;
 
@@ -68,7 +73,10 @@ pub struct InPlaceStepper {
     density_even: CheckedKernel,
     density_odd: CheckedKernel,
     dims: Dims,
-    bc: [f32; Q],
+    /// Members of the batch (1: one lattice).
+    members: usize,
+    /// Held values per member.
+    bc: Vec<[f32; Q]>,
     a: DeviceBuffer<f32>,
     nu: DeviceBuffer<f32>,
     /// Second material's share per node, when the problem has one (the `_mixed` kernels).
@@ -88,26 +96,44 @@ impl InPlaceStepper {
 
     /// `local`: work-group extent in nodes along x and y.
     pub fn with_local_size(problem: &Problem, local: Option<[usize; 2]>) -> Result<Self> {
-        let Some(&bc) = problem.boundary.values() else {
+        Self::build(std::slice::from_ref(problem), local)
+    }
+
+    /// A batch of problems stepped together; see [`batchable`] for what they must share.
+    pub fn batch(problems: &[Problem]) -> Result<Self> {
+        Self::build(problems, None)
+    }
+
+    fn build(problems: &[Problem], local: Option<[usize; 2]>) -> Result<Self> {
+        let problem = problems.first().expect("a batch has a member");
+        if problem.boundary.values().is_none() {
             return Err(Error::invalid(
                 "boundary",
                 "periodic",
                 "the in-place update is for fixed boundaries",
             ));
-        };
+        }
+        if let Some(p) = problems.iter().find(|p| !batchable(problem, p)) {
+            return Err(Error::invalid(
+                "batch member",
+                format!("{:?}", p.dims),
+                "differs from the first in dims, optics, materials or boundary kind",
+            ));
+        }
+        let members = problems.len();
         let rt = runtime()?;
         let queue = rt.queue()?;
         let d = problem.dims;
         let ctx = &rt.context;
         let stride = d.padded_nodes();
         // load() writes all of `a`, `nu` and `share`, ghost and padding nodes as zeros.
-        let a = DeviceBuffer::new(ctx, Q * stride)?;
-        let nu = DeviceBuffer::new(ctx, stride)?;
+        let a = DeviceBuffer::new(ctx, members * Q * stride)?;
+        let nu = DeviceBuffer::new(ctx, members * stride)?;
         let [lx, ly] =
             local.unwrap_or_else(|| default_local(d.nx, d.ny, rt.info.max_work_group_size.max(1)));
         let mixed = problem.mixture.is_some();
         let share = match mixed {
-            true => Some(DeviceBuffer::new(ctx, stride)?),
+            true => Some(DeviceBuffer::new(ctx, members * stride)?),
             false => None,
         };
         let (even, odd) = if mixed {
@@ -126,46 +152,83 @@ impl InPlaceStepper {
             density_even: checked_kernel(&rt.program, &DENSITY)?,
             density_odd: checked_kernel(&rt.program, &DENSITY_ODD)?,
             dims: d,
-            bc,
+            members,
+            bc: Vec::new(),
             a,
             nu,
             share,
             coef: DeviceBuffer::new(ctx, if mixed { 2 * COUNT } else { COUNT })?,
-            params: DeviceBuffer::new(ctx, 1)?,
-            rho: DeviceBuffer::new(ctx, d.nodes())?,
-            rho_padded: DeviceBuffer::new(ctx, stride)?,
+            params: DeviceBuffer::new(ctx, members)?,
+            rho: DeviceBuffer::new(ctx, members * d.nodes())?,
+            rho_padded: DeviceBuffer::new(ctx, members * stride)?,
             local: [lx, ly, 1],
             steps: 0,
             queue,
         };
-        st.load(problem)?;
+        st.load(problems)?;
         Ok(st)
     }
 
-    fn load(&mut self, problem: &Problem) -> Result<()> {
-        let d = self.dims;
-        self.nu
-            .write_blocks(&self.queue, &problem.nu, &lattice_blocks(d, 1))?;
+    /// The members' matter, optics (the first's: all share them), held values and start
+    /// states, each into its own block.
+    fn load(&mut self, problems: &[Problem]) -> Result<()> {
+        let (d, b, q) = (self.dims, problems.len(), &self.queue);
+        assert_eq!(b, self.members);
+        let nu: Vec<f32> = problems.iter().flat_map(|p| p.nu.iter().copied()).collect();
+        self.nu.write_blocks(q, &nu, &lattice_blocks(d, b))?;
+        let problem = &problems[0];
         let first = Coefficients::from_omega(&problem.omega)?;
         match (&problem.mixture, &mut self.share) {
             (Some(m), Some(buf)) => {
-                buf.write_blocks(&self.queue, &m.share, &lattice_blocks(d, 1))?;
+                let share: Vec<f32> = problems
+                    .iter()
+                    .flat_map(|p| p.mixture.as_ref().expect("batchable").share.iter().copied())
+                    .collect();
+                buf.write_blocks(q, &share, &lattice_blocks(d, b))?;
                 let second = Coefficients::from_omega(&m.omega)?;
-                self.coef.write(&self.queue, &first.mixture(&second))?;
+                self.coef.write(q, &first.mixture(&second))?;
             }
-            (None, None) => self.coef.write(&self.queue, &first.to_f32())?,
+            (None, None) => self.coef.write(q, &first.to_f32())?,
             _ => unreachable!("reset() rebuilds a stepper whose material count changed"),
         }
-        self.params
-            .write(&self.queue, &[lb_params(d, &problem.boundary)])?;
-        self.a
-            .write_blocks(&self.queue, &problem.initial(), &lattice_blocks(d, Q))?;
+        let params: Vec<LbParams> = problems.iter().map(|p| lb_params(d, &p.boundary)).collect();
+        self.params.write(q, &params)?;
+        self.bc = problems
+            .iter()
+            .map(|p| *p.boundary.values().expect("fixed"))
+            .collect();
+        let mut start = Vec::with_capacity(b * Q * d.nodes());
+        for p in problems {
+            start.extend_from_slice(&p.initial());
+        }
+        self.a.write_blocks(q, &start, &lattice_blocks(d, b * Q))?;
         self.steps = 0;
         Ok(())
     }
 
+    /// Starts over on a new batch of as many members of the same kind; `false` if this
+    /// stepper cannot take it.
+    pub fn reset_batch(&mut self, problems: &[Problem]) -> Result<bool> {
+        let p = &problems[0];
+        let fits = problems.len() == self.members
+            && p.dims == self.dims
+            && p.boundary.values().is_some()
+            && p.mixture.is_some() == self.share.is_some()
+            && p.boundary.ground().is_some() == self.ground.is_some()
+            && problems.iter().all(|q| batchable(p, q));
+        if fits {
+            self.load(problems)?;
+        }
+        Ok(fits)
+    }
+
+    pub fn members(&self) -> usize {
+        self.members
+    }
+
     fn launch(&mut self, sample: Option<usize>) -> Result<()> {
-        let (global, local) = lane_range(self.dims, self.local);
+        let (mut global, local) = lane_range(self.dims, self.local);
+        global[2] *= self.members;
         let odd = self.steps % 2 == 1;
         let rho_first = sample.map(|f| f as u32).unwrap_or(u32::MAX);
         CollisionArgs {
@@ -180,24 +243,44 @@ impl InPlaceStepper {
         .run_local(&self.queue, &global, &local)?;
         if odd {
             // The holds first: the ground reads what held side nodes sent it.
-            enqueue_faces(&self.queue, &self.hold, &self.a, &self.params, self.dims)?;
+            let (d, b) = (self.dims, self.members);
+            enqueue_faces(&self.queue, &self.hold, &self.a, &self.params, d, b)?;
             if let Some(g) = &self.ground {
-                let d = self.dims;
                 Launch::new(g)
                     .buf("a", &self.a)
                     .buf("p", &self.params)
-                    .run(&self.queue, &[d.nx - 2, d.ny - 2])?;
+                    .run(&self.queue, &[d.nx - 2, d.ny - 2, b])?;
             }
         }
         self.steps += 1;
         Ok(())
     }
 
-    /// Sets boundary nodes of a compact density to their held sum.
+    /// Sets boundary nodes of each member's compact density to their held sum.
     fn hold_density(&self, rho: &mut [f32], first: usize) {
-        let held: f32 = self.bc[first..].iter().sum();
-        for_each_boundary_node(self.dims, |k| rho[k] = held);
+        for (r, bc) in rho.chunks_exact_mut(self.dims.nodes()).zip(&self.bc) {
+            let held: f32 = bc[first..].iter().sum();
+            for_each_boundary_node(self.dims, |k| r[k] = held);
+        }
     }
+}
+
+/// Whether `b` can step in one batch with `a`: equal dims, the same optics (one collision
+/// table), the same second material, fixed boundaries of the same kind (a ground or not).
+pub fn batchable(a: &Problem, b: &Problem) -> bool {
+    let omega = |p: &Problem| p.omega.m.map(|r| r.map(f64::to_bits));
+    let second = |p: &Problem| {
+        p.mixture
+            .as_ref()
+            .map(|m| m.omega.m.map(|r| r.map(f64::to_bits)))
+    };
+    a.dims == b.dims
+        && a.omega.transport == b.omega.transport
+        && omega(a) == omega(b)
+        && second(a) == second(b)
+        && a.boundary.values().is_some()
+        && b.boundary.values().is_some()
+        && a.boundary.ground().is_some() == b.boundary.ground().is_some()
 }
 
 impl Stepper for InPlaceStepper {
@@ -215,7 +298,7 @@ impl Stepper for InPlaceStepper {
         }
         let mut rho = self
             .rho_padded
-            .read_blocks(&self.queue, &lattice_blocks(self.dims, 1))?;
+            .read_blocks(&self.queue, &lattice_blocks(self.dims, self.members))?;
         // The sampling step was odd if the count is even now: boundary sums are meaningless.
         if self.steps.is_multiple_of(2) {
             self.hold_density(&mut rho, first);
@@ -236,33 +319,38 @@ impl Stepper for InPlaceStepper {
             .buf("rho", &self.rho)
             .buf("p", &self.params)
             .scalar("first", &first)
-            .run(&self.queue, &d.as_array())?;
+            .run(&self.queue, &[d.nx, d.ny, d.nz * self.members])?;
         self.rho.read(&self.queue)
     }
 
     fn state(&mut self) -> Result<Vec<f32>> {
         let d = self.dims;
         if self.steps.is_multiple_of(2) {
-            return self.a.read_blocks(&self.queue, &lattice_blocks(d, Q));
+            return self
+                .a
+                .read_blocks(&self.queue, &lattice_blocks(d, self.members * Q));
         }
         // After an odd count, f_i(r) sits at (opp i, r - c_i): gather on the host (tests only).
         let raw = self.a.read(&self.queue)?;
         let (n, s) = (d.nodes(), d.padded_nodes());
-        let mut f = vec![0.0f32; Q * n];
-        for k in 0..n {
-            let [x, y, z] = d.coords(k);
-            for i in 0..Q {
-                f[i * n + k] = if d.is_boundary(x, y, z) {
-                    self.bc[i]
-                } else {
-                    let c = C[i];
-                    let src = d.padded_index(
-                        (x as i64 - c[0] as i64) as usize,
-                        (y as i64 - c[1] as i64) as usize,
-                        (z as i64 - c[2] as i64) as usize,
-                    );
-                    raw[OPP[i] * s + src]
-                };
+        let mut f = vec![0.0f32; self.members * Q * n];
+        for (m, bc) in self.bc.iter().enumerate() {
+            let (f, raw) = (&mut f[m * Q * n..], &raw[m * Q * s..]);
+            for k in 0..n {
+                let [x, y, z] = d.coords(k);
+                for i in 0..Q {
+                    f[i * n + k] = if d.is_boundary(x, y, z) {
+                        bc[i]
+                    } else {
+                        let c = C[i];
+                        let src = d.padded_index(
+                            (x as i64 - c[0] as i64) as usize,
+                            (y as i64 - c[1] as i64) as usize,
+                            (z as i64 - c[2] as i64) as usize,
+                        );
+                        raw[OPP[i] * s + src]
+                    };
+                }
             }
         }
         Ok(f)
@@ -273,14 +361,16 @@ impl Stepper for InPlaceStepper {
     }
 
     fn reset(&mut self, problem: &Problem) -> Result<bool> {
+        if self.members != 1 {
+            return Ok(false);
+        }
         match problem.boundary.values() {
-            Some(&bc)
+            Some(_)
                 if problem.dims == self.dims
                     && problem.mixture.is_some() == self.share.is_some()
                     && problem.boundary.ground().is_some() == self.ground.is_some() =>
             {
-                self.bc = bc;
-                self.load(problem)?;
+                self.load(std::slice::from_ref(problem))?;
                 Ok(true)
             }
             _ => Ok(false),

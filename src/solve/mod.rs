@@ -4,6 +4,7 @@
 //! and what the lattice kernels share with the host (layout.rs). The error-against-run-time
 //! report is in crate::report::convergence.
 
+pub mod batch;
 pub mod configured;
 pub mod inplace;
 pub mod layout;

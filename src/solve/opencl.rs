@@ -205,9 +205,10 @@ pub(crate) fn enqueue_faces(
     buf: &DeviceBuffer<f32>,
     params: &DeviceBuffer<LbParams>,
     d: Dims,
+    members: usize,
 ) -> Result<()> {
-    for (axis, face) in [[d.ny, d.nz], [d.nx, d.nz], [d.nx, d.ny]]
-        .iter()
+    for (axis, [u, v]) in [[d.ny, d.nz], [d.nx, d.nz], [d.nx, d.ny]]
+        .into_iter()
         .enumerate()
     {
         let axis = axis as u32;
@@ -216,7 +217,7 @@ pub(crate) fn enqueue_faces(
             .buf(first, buf)
             .buf("p", params)
             .scalar("axis", &axis)
-            .run(queue, face)?;
+            .run(queue, &[u, v, members])?;
     }
     Ok(())
 }
@@ -319,7 +320,7 @@ impl ClStepper {
             .buf("p", &self.params)
             .run_local(&self.queue, &global, &local)?;
         if let Some(hold) = &self.hold_kernel {
-            enqueue_faces(&self.queue, hold, dst, &self.params, self.dims)?;
+            enqueue_faces(&self.queue, hold, dst, &self.params, self.dims, 1)?;
         }
         self.steps += 1;
         Ok(())

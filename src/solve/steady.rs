@@ -10,7 +10,8 @@ use std::time::Instant;
 
 use crate::progress::Progress;
 
-use super::inplace::InPlaceStepper;
+use super::batch::run_batch_to_steady;
+use super::inplace::{batchable, InPlaceStepper};
 use super::opencl::ClStepper;
 use super::problem::Problem;
 use super::reference::ReferenceStepper;
@@ -60,6 +61,19 @@ pub trait SteadySolver {
         settings: &SolverSettings,
         progress: Option<&Progress>,
     ) -> Result<SteadyState>;
+
+    /// Several problems, their steady states in order; solvers that can step small lattices
+    /// together override it (time stepping on OpenCL: [`crate::solve::batch`]).
+    fn solve_batch(
+        &mut self,
+        problems: &[Problem],
+        settings: &SolverSettings,
+    ) -> Result<Vec<SteadyState>> {
+        problems
+            .iter()
+            .map(|p| self.solve(p, settings, None))
+            .collect()
+    }
 }
 
 /// Which stepper runs the update.
@@ -87,6 +101,8 @@ pub fn new_stepper(backend: Backend, problem: &Problem) -> Result<Box<dyn Steppe
 pub struct TimeStepping {
     backend: Backend,
     stepper: Option<Box<dyn Stepper>>,
+    /// The batch stepper, kept between batches of one shape.
+    batch: Option<Box<InPlaceStepper>>,
 }
 
 impl TimeStepping {
@@ -94,6 +110,7 @@ impl TimeStepping {
         TimeStepping {
             backend,
             stepper: None,
+            batch: None,
         }
     }
 }
@@ -112,6 +129,28 @@ impl SteadySolver for TimeStepping {
             || new_stepper(backend, problem),
         )?;
         run_to_steady(stepper, problem, settings, progress, None).map(|(s, _)| s)
+    }
+
+    fn solve_batch(
+        &mut self,
+        problems: &[Problem],
+        settings: &SolverSettings,
+    ) -> Result<Vec<SteadyState>> {
+        let one_batch = problems.len() > 1
+            && self.backend == Backend::OpenCl
+            && problems.iter().all(|p| batchable(&problems[0], p));
+        if !one_batch {
+            return problems
+                .iter()
+                .map(|p| self.solve(p, settings, None))
+                .collect();
+        }
+        let stepper = reuse_or_new(
+            &mut self.batch,
+            |s| s.reset_batch(problems),
+            || Ok(Box::new(InPlaceStepper::batch(problems)?)),
+        )?;
+        run_batch_to_steady(stepper, problems, settings)
     }
 }
 
@@ -133,7 +172,7 @@ pub(crate) fn reuse_or_new<T: ?Sized>(
     Ok(slot.as_deref_mut().expect("set above"))
 }
 
-fn residual(new: &[f32], old: &[f32], interval: usize, region: Option<&[bool]>) -> f64 {
+pub(crate) fn residual(new: &[f32], old: &[f32], interval: usize, region: Option<&[bool]>) -> f64 {
     let (diff, scale) = max_diff_and_scale(new, old, region);
     if scale == 0.0 {
         return 0.0;
