@@ -18,6 +18,7 @@
 pub mod lines;
 pub mod opencl;
 pub mod reference;
+mod signatures;
 
 use std::time::Instant;
 

@@ -6,10 +6,11 @@ use opencl3::command_queue::CommandQueue;
 use rayon::prelude::*;
 
 use super::lines::{device_groups, lines, still_axis};
+use super::signatures::*;
 use super::{Change, Sweeper};
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::cl_err;
-use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
+use crate::cl::kernel::{checked_kernel, CheckedKernel, Launch};
 use crate::error::Result;
 use crate::kernels::runtime;
 use crate::lattice::collision::{Coefficients, COUNT};
@@ -19,133 +20,6 @@ use crate::lattice::oblique::edge_density;
 use crate::solve::layout::LbParams;
 use crate::solve::opencl::{default_local, lane_range, lattice_blocks, lb_params, CollisionArgs};
 use crate::solve::problem::{Problem, Start};
-
-const SOURCE: KernelSig = KernelSig::new(
-    "lb_sweep_source",
-    &[
-        ("f", "float*"),
-        ("src", "float*"),
-        ("nu", "float*"),
-        ("k", "float*"),
-        ("p", "LbParams*"),
-        ("rho", "float*"),
-        ("rho_first", "uint"),
-    ],
-);
-const SOURCE_MIXED: KernelSig = KernelSig::new(
-    "lb_sweep_source_mixed",
-    &[
-        ("f", "float*"),
-        ("src", "float*"),
-        ("nu", "float*"),
-        ("wood_share", "float*"),
-        ("k", "float*"),
-        ("p", "LbParams*"),
-        ("rho", "float*"),
-        ("rho_first", "uint"),
-    ],
-);
-const ROWS: KernelSig = KernelSig::new(
-    "lb_sweep_rows",
-    &[
-        ("f", "float*"),
-        ("src", "float*"),
-        ("diag", "float*"),
-        ("lines", "uint*"),
-        ("count", "uint"),
-        ("i", "uint"),
-        ("p", "LbParams*"),
-    ],
-);
-const LANES_SIG: KernelSig = KernelSig::new(
-    "lb_sweep_lanes",
-    &[
-        ("f", "float*"),
-        ("src", "float*"),
-        ("diag", "float*"),
-        ("lines", "uint*"),
-        ("count", "uint"),
-        ("i", "uint"),
-        ("lane_step", "uint"),
-        ("p", "LbParams*"),
-    ],
-);
-const PLANES: KernelSig = KernelSig::new(
-    "lb_sweep_planes",
-    &[
-        ("f", "float*"),
-        ("src", "float*"),
-        ("diag", "float*"),
-        ("i", "uint"),
-        ("tile", "uint"),
-        ("ground_lo", "uint"),
-        ("p", "LbParams*"),
-    ],
-);
-const SWEEP_DENSITY: KernelSig = KernelSig::new(
-    "lb_sweep_density",
-    &[
-        ("f", "float*"),
-        ("rho", "float*"),
-        ("p", "LbParams*"),
-        ("first", "uint"),
-    ],
-);
-const DIAGONALS: KernelSig = KernelSig::new(
-    "lb_sweep_diagonals",
-    &[
-        ("nu", "float*"),
-        ("nu_edge", "float*"),
-        ("share", "float*"),
-        ("axial", "float*"),
-        ("edge", "float*"),
-        ("k", "float4"),
-        ("mixed", "uint"),
-    ],
-);
-const BEAM_PLANES: KernelSig = KernelSig::new(
-    "lb_sweep_beam_planes",
-    &[
-        ("f", "float*"),
-        ("dens", "float*"),
-        ("sigma_t", "float"),
-        ("i", "uint"),
-        ("tile", "uint"),
-        ("ground_lo", "uint"),
-        ("p", "LbParams*"),
-    ],
-);
-const BEAM_X: KernelSig = KernelSig::new(
-    "lb_sweep_beam_x",
-    &[
-        ("f", "float*"),
-        ("dens", "float*"),
-        ("sigma_t", "float"),
-        ("i", "uint"),
-        ("p", "LbParams*"),
-    ],
-);
-const BEAM_START: KernelSig = KernelSig::new(
-    "lb_sweep_beam_start",
-    &[("f", "float*"), ("p", "LbParams*")],
-);
-const BEAM_GROUND: KernelSig = KernelSig::new(
-    "lb_sweep_beam_ground",
-    &[("f", "float*"), ("held", "float*"), ("p", "LbParams*")],
-);
-const GROUND: KernelSig = KernelSig::new("lb_sweep_ground", &[("f", "float*"), ("p", "LbParams*")]);
-const CHANGE: KernelSig = KernelSig::new(
-    "lb_sweep_change",
-    &[
-        ("rho", "float*"),
-        ("prev", "float*"),
-        ("start", "float*"),
-        ("mask", "uchar*"),
-        ("out", "float*"),
-        ("p", "LbParams*"),
-        ("first", "uint"),
-    ],
-);
 
 pub struct ClSweeper {
     queue: CommandQueue,
