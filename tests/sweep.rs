@@ -197,7 +197,31 @@ fn sweep_kernels_match_the_plain_rust_sweep() {
                 .unwrap(),
         ),
     ];
+    // Taller lattices tile the planes by up to four line ids a work-item (a 2-core device;
+    // many cores tile finer); plane ids reach past one tile along both march axes.
+    let tall = Dims::new(21, 40, 37).unwrap();
+    let cases = cases.into_iter().chain([
+        (
+            "tall, ground, B_15",
+            problem(
+                tall,
+                ball(tall, 0.9, 6),
+                omega(0.35, 0.55, 0.6, Transport::Absorbing),
+                Boundary::base_over_ground(15, 0.3),
+            ),
+        ),
+        (
+            "tall, B_4",
+            problem(
+                tall,
+                ball(tall, 0.9, 7),
+                omega(0.35, 0.55, 0.6, Transport::Absorbing),
+                Boundary::base(4),
+            ),
+        ),
+    ]);
     for (what, p) in cases {
+        let d = p.dims;
         let mut reference = new_sweeper(Backend::Reference, &p).unwrap();
         let (st, _) = run_sweeps(reference.as_mut(), &p, &fixed, None, None).unwrap();
         assert_eq!(st.steps, 3);

@@ -28,6 +28,8 @@ pub struct ClSweeper {
     lanes: CheckedKernel,
     planes: CheckedKernel,
     kernels: LineKernels,
+    /// The device's compute units (how finely planes are tiled).
+    units: usize,
     diagonals: CheckedKernel,
     /// The uncollided start's march (Start::Uncollided): planes, +-x rows, faces, ground.
     beam: [CheckedKernel; 4],
@@ -89,8 +91,16 @@ impl LineKernels {
     }
 }
 
-/// Line ids a `lb_sweep_planes` work-item owns.
+/// Most line ids a `lb_sweep_planes` work-item owns.
 const PLANE_TILE: usize = 4;
+
+/// Line ids per work-item and work-items for `ids` line ids on a device of `units` compute
+/// units: up to [`PLANE_TILE`], fewer where that leaves under four work-items a unit (thin
+/// lattices such as a forest's 18 layers, many-core CPUs).
+fn plane_tiling(ids: usize, units: usize) -> (u32, usize) {
+    let tile = (ids / (4 * units.max(1))).clamp(1, PLANE_TILE);
+    (tile as u32, ids.div_ceil(tile))
+}
 
 /// How many line ids `lb_sweep_planes` covers for direction `i` (see the kernel).
 fn plane_ids(d: Dims, i: usize, ground: bool) -> usize {
@@ -163,6 +173,7 @@ impl ClSweeper {
             lanes: checked_kernel(&rt.program, &LANES_SIG)?,
             planes: checked_kernel(&rt.program, &PLANES)?,
             kernels,
+            units: rt.info.compute_units.max(1) as usize,
             diagonals: checked_kernel(&rt.program, &DIAGONALS)?,
             beam: [
                 checked_kernel(&rt.program, &BEAM_PLANES)?,
@@ -308,7 +319,7 @@ impl ClSweeper {
     /// faces (the ground's nodes dark), one march per direction with a held value, then the
     /// ground's held values. Planes for every device (at most 18 launches a solve).
     fn march_beams(&mut self, boundary: &Boundary, sigma_t: f32) -> Result<()> {
-        let (d, q) = (self.dims, &self.queue);
+        let (d, q, units) = (self.dims, &self.queue, self.units);
         let [planes, xrows, start, ground] = &self.beam;
         Launch::new(start)
             .buf("f", &self.f)
@@ -320,9 +331,10 @@ impl ClSweeper {
             let dir = i as u32;
             let along_x = C[i][1] == 0 && C[i][2] == 0;
             // Rows along +-x; planes otherwise, the ground's nodes dark (no beam leaves them).
+            let (tile, groups) = plane_tiling(plane_ids(d, i, false), units);
             let (kernel, global) = match along_x {
                 true => (xrows, vec![d.ny.saturating_sub(2), d.nz.saturating_sub(2)]),
-                false => (planes, vec![plane_ids(d, i, false).div_ceil(PLANE_TILE)]),
+                false => (planes, vec![groups]),
             };
             if d.nx < 3 || global.contains(&0) {
                 continue;
@@ -334,9 +346,7 @@ impl ClSweeper {
                 .scalar("i", &dir);
             let run = match along_x {
                 true => run,
-                false => run
-                    .scalar("tile", &(PLANE_TILE as u32))
-                    .scalar("ground_lo", &0u32),
+                false => run.scalar("tile", &tile).scalar("ground_lo", &0u32),
             };
             run.buf("p", &self.params).run(q, &global)?;
         }
@@ -356,7 +366,7 @@ impl ClSweeper {
         let diag = &self.diag[if is_axial(i) { 0 } else { 1 }];
         if self.kernels.by_planes(i) {
             let ground = self.ground.is_some();
-            let groups = plane_ids(self.dims, i, ground).div_ceil(PLANE_TILE);
+            let (tile, groups) = plane_tiling(plane_ids(self.dims, i, ground), self.units);
             if groups == 0 {
                 return Ok(());
             }
@@ -365,7 +375,7 @@ impl ClSweeper {
                 .buf("src", &self.src)
                 .buf("diag", diag)
                 .scalar("i", &dir)
-                .scalar("tile", &(PLANE_TILE as u32))
+                .scalar("tile", &tile)
                 .scalar("ground_lo", &u32::from(ground))
                 .buf("p", &self.params)
                 .run(&self.queue, &[groups]);
