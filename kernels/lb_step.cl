@@ -86,18 +86,28 @@ kernel void lb_hold_faces(global float *restrict g, constant LbParams *p, const 
         for (int i = 0; i < LB_Q; i++) g[i * p->stride + b[side]] = p->bc[i];
 }
 
-/* rho(r) = sum_{i = first..LB_Q-1} f_i(r) into a compact (ghost-free) field; batch members as
- * in lb_step_aa.cl (global z = m nz + z). */
+/* rho(r) = sum_{i = first..LB_Q-1} f_i(r) into a compact (ghost-free) field, LB_LANES nodes
+ * along x per work-item (a scalar sum costs 19 strided loads a node: 27 against 12 ms on
+ * 128^3); batch members as in lb_step_aa.cl (global z = m nz + z). Global size
+ * (ceil(nx / LB_LANES), ny, members nz): density_range in solve/opencl.rs. */
 kernel void lb_density(global const float *restrict f, global float *restrict rho,
                        constant LbParams *p, const uint first) {
     const long m = get_global_id(2) / (long)p->nz;
-    const long x = get_global_id(0), y = get_global_id(1), z = get_global_id(2) - m * (long)p->nz;
+    const long x = get_global_id(0) * LB_LANES, y = get_global_id(1);
+    const long z = get_global_id(2) - m * (long)p->nz;
+    const long S = p->stride, nx = p->nx;
     p += m;
-    f += m * LB_Q * (long)p->stride;
-    rho += m * (long)p->nx * p->ny * p->nz;
-    const ulong s = lb_store(p, x, y, z);
-    float sum = 0.0f;
-    for (uint i = first; i < LB_Q; i++) sum += f[i * p->stride + s];
-    rho[x + (long)p->nx * (y + (long)p->ny * z)] = sum;
+    f += m * LB_Q * S;
+    rho += m * nx * p->ny * p->nz;
+    const long s = lb_store(p, x, y, z);
+    float8 r = (float8)(0.0f);
+    for (uint i = first; i < LB_Q; i++) r += vload8(0, f + i * S + s);
+    global float *out = rho + x + nx * (y + (long)p->ny * z);
+    if (x + LB_LANES <= nx) {
+        vstore8(r, 0, out);
+    } else {
+        const float v[LB_LANES] = {r.s0, r.s1, r.s2, r.s3, r.s4, r.s5, r.s6, r.s7};
+        for (long k = 0; k < nx - x; k++) out[k] = v[k];
+    }
 }
 

@@ -208,24 +208,6 @@ kernel void lb_sweep_beam_ground(global float *restrict f, global const float *r
     for (int i = 0; i < LB_Q; i++) f[i * p->stride + b] = held[i];
 }
 
-/* rho = sum_{i >= first} f_i into a compact field, LB_LANES nodes along x per work-item (the
- * scalar lb_density's 19 strided loads a node cost the sweep's read-back more than a pass's
- * line launch). Global size (ceil(nx / LB_LANES), ny, nz). */
-kernel void lb_sweep_density(global const float *restrict f, global float *restrict rho,
-                             constant LbParams *p, const uint first) {
-    const long x = get_global_id(0) * LB_LANES, y = get_global_id(1), z = get_global_id(2);
-    const long S = p->stride, nx = p->nx, s = lb_store(p, x, y, z);
-    float8 r = (float8)(0.0f);
-    for (uint i = first; i < LB_Q; i++) r += vload8(0, f + i * S + s);
-    global float *out = rho + x + nx * (y + (long)p->ny * z);
-    if (x + LB_LANES <= nx) {
-        vstore8(r, 0, out);
-    } else {
-        const float v[LB_LANES] = {r.s0, r.s1, r.s2, r.s3, r.s4, r.s5, r.s6, r.s7};
-        for (long k = 0; k < nx - x; k++) out[k] = v[k];
-    }
-}
-
 /* After the downward directions: each ground node (off the side faces) sends up 4 a F w_i
  * for the downward flux F it now holds (lattice/grid.rs, ground_emission). Global size
  * (nx - 2, ny - 2). */

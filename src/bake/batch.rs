@@ -43,10 +43,7 @@ pub fn solve_units(
             }
             problems.push(p);
         }
-        let states = match problems.len() {
-            1 => vec![solver.solve(&problems[0], &settings.solver, None)?],
-            _ => solver.solve_batch(&problems, &settings.solver)?,
-        };
+        let states = solver.solve_batch(&problems, &settings.solver)?;
         let share = t.elapsed().as_secs_f64() / problems.len() as f64;
         for (m, (problem, state)) in problems.iter().zip(states).enumerate() {
             let (input, _, quantity, u) = items[k + m];

@@ -11,7 +11,8 @@ use opencl3::command_queue::CommandQueue;
 
 use super::layout::LbParams;
 use super::opencl::{
-    default_local, enqueue_faces, lane_range, lattice_blocks, lb_params, CollisionArgs, DENSITY,
+    default_local, density_range, enqueue_faces, lane_range, lattice_blocks, lb_params,
+    CollisionArgs, DENSITY,
 };
 use super::problem::Problem;
 use super::stepper::Stepper;
@@ -209,10 +210,10 @@ impl InPlaceStepper {
     /// Starts over on a new batch of as many members of the same kind; `false` if this
     /// stepper cannot take it.
     pub fn reset_batch(&mut self, problems: &[Problem]) -> Result<bool> {
+        // batchable(p, p) holds only for a fixed boundary.
         let p = &problems[0];
         let fits = problems.len() == self.members
             && p.dims == self.dims
-            && p.boundary.values().is_some()
             && p.mixture.is_some() == self.share.is_some()
             && p.boundary.ground().is_some() == self.ground.is_some()
             && problems.iter().all(|q| batchable(p, q));
@@ -307,11 +308,10 @@ impl Stepper for InPlaceStepper {
     }
 
     fn density(&mut self, first: usize) -> Result<Vec<f32>> {
-        let d = self.dims;
-        let kernel = if self.steps % 2 == 1 {
-            &self.density_odd
-        } else {
-            &self.density_even
+        let (d, b) = (self.dims, self.members);
+        let (kernel, global) = match self.steps % 2 == 1 {
+            true => (&self.density_odd, [d.nx, d.ny, d.nz * b]),
+            false => (&self.density_even, density_range(d, b)),
         };
         let first = first as u32;
         Launch::new(kernel)
@@ -319,7 +319,7 @@ impl Stepper for InPlaceStepper {
             .buf("rho", &self.rho)
             .buf("p", &self.params)
             .scalar("first", &first)
-            .run(&self.queue, &[d.nx, d.ny, d.nz * self.members])?;
+            .run(&self.queue, &global)?;
         self.rho.read(&self.queue)
     }
 
@@ -361,20 +361,7 @@ impl Stepper for InPlaceStepper {
     }
 
     fn reset(&mut self, problem: &Problem) -> Result<bool> {
-        if self.members != 1 {
-            return Ok(false);
-        }
-        match problem.boundary.values() {
-            Some(_)
-                if problem.dims == self.dims
-                    && problem.mixture.is_some() == self.share.is_some()
-                    && problem.boundary.ground().is_some() == self.ground.is_some() =>
-            {
-                self.load(std::slice::from_ref(problem))?;
-                Ok(true)
-            }
-            _ => Ok(false),
-        }
+        self.reset_batch(std::slice::from_ref(problem))
     }
 
     fn finish(&mut self) -> Result<()> {

@@ -222,6 +222,11 @@ pub(crate) fn enqueue_faces(
     Ok(())
 }
 
+/// Global size of `lb_density` over `members` lattices of `d`.
+pub(crate) fn density_range(d: Dims, members: usize) -> [usize; 3] {
+    [d.nx.div_ceil(LANES), d.ny, d.nz * members]
+}
+
 /// The arguments the collision kernels (in-place steps, the sweep's source) take after their
 /// state buffer, by name: density, the wood share where there is one, coefficients,
 /// parameters, and where to sum the density from direction `rho_first` (LB_Q: nowhere).
@@ -345,7 +350,7 @@ impl Stepper for ClStepper {
             .buf("rho", &self.rho)
             .buf("p", &self.params)
             .scalar("first", &first)
-            .run_local(&self.queue, &self.global(), &self.local)?;
+            .run(&self.queue, &density_range(self.dims, 1))?;
         self.rho.read(&self.queue)
     }
 

@@ -69,11 +69,20 @@ pub trait SteadySolver {
         problems: &[Problem],
         settings: &SolverSettings,
     ) -> Result<Vec<SteadyState>> {
-        problems
-            .iter()
-            .map(|p| self.solve(p, settings, None))
-            .collect()
+        solve_each(self, problems, settings)
     }
+}
+
+/// `problems` solved one after another (what a solver without batches does).
+pub fn solve_each<S: SteadySolver + ?Sized>(
+    solver: &mut S,
+    problems: &[Problem],
+    settings: &SolverSettings,
+) -> Result<Vec<SteadyState>> {
+    problems
+        .iter()
+        .map(|p| solver.solve(p, settings, None))
+        .collect()
 }
 
 /// Which stepper runs the update.
@@ -140,10 +149,7 @@ impl SteadySolver for TimeStepping {
             && self.backend == Backend::OpenCl
             && problems.iter().all(|p| batchable(&problems[0], p));
         if !one_batch {
-            return problems
-                .iter()
-                .map(|p| self.solve(p, settings, None))
-                .collect();
+            return solve_each(self, problems, settings);
         }
         let stepper = reuse_or_new(
             &mut self.batch,

@@ -18,7 +18,9 @@ use crate::lattice::d3q19::{is_axial, C, Q};
 use crate::lattice::grid::{ground_held, Boundary, Dims, LANES};
 use crate::lattice::oblique::edge_density;
 use crate::solve::layout::LbParams;
-use crate::solve::opencl::{default_local, lane_range, lattice_blocks, lb_params, CollisionArgs};
+use crate::solve::opencl::{
+    default_local, density_range, lane_range, lattice_blocks, lb_params, CollisionArgs, DENSITY,
+};
 use crate::solve::problem::{Problem, Start};
 
 pub struct ClSweeper {
@@ -186,7 +188,7 @@ impl ClSweeper {
                 None => None,
             },
             change: checked_kernel(&rt.program, &CHANGE)?,
-            density: checked_kernel(&rt.program, &SWEEP_DENSITY)?,
+            density: checked_kernel(&rt.program, &DENSITY)?,
             dims: d,
             first: problem.first_sampled_direction(),
             f: DeviceBuffer::new(ctx, Q * stride)?,
@@ -291,15 +293,16 @@ impl ClSweeper {
             (None, None) => self.coef.write(q, &first.to_f32())?,
             _ => unreachable!("reset() rebuilds a sweeper whose material count changed"),
         }
-        match &problem.start {
+        self.kept = match &problem.start {
             Start::State(f) => {
                 let blocks = lattice_blocks(d, Q);
                 self.f
-                    .write_blocks_staged(&self.queue, f, &blocks, &mut self.staging)?
+                    .write_blocks_staged(&self.queue, f, &blocks, &mut self.staging)?;
+                None
             }
             Start::Uncollided { sigma_t, keep } => {
                 self.march_beams(&problem.boundary, *sigma_t as f32)?;
-                self.kept = match keep {
+                match keep {
                     // Direction j's field is the block j lattices of storage along z on.
                     Some(j) => {
                         let mut b = lattice_blocks(d, 1);
@@ -307,9 +310,9 @@ impl ClSweeper {
                         Some(self.f.read_blocks(&self.queue, &b)?)
                     }
                     None => None,
-                };
+                }
             }
-        }
+        };
         self.first = problem.first_sampled_direction();
         self.started = false;
         Ok(())
@@ -331,10 +334,16 @@ impl ClSweeper {
             let dir = i as u32;
             let along_x = C[i][1] == 0 && C[i][2] == 0;
             // Rows along +-x; planes otherwise, the ground's nodes dark (no beam leaves them).
-            let (tile, groups) = plane_tiling(plane_ids(d, i, false), units);
-            let (kernel, global) = match along_x {
-                true => (xrows, vec![d.ny.saturating_sub(2), d.nz.saturating_sub(2)]),
-                false => (planes, vec![groups]),
+            let (kernel, global, tile) = match along_x {
+                true => (
+                    xrows,
+                    vec![d.ny.saturating_sub(2), d.nz.saturating_sub(2)],
+                    0,
+                ),
+                false => {
+                    let (tile, groups) = plane_tiling(plane_ids(d, i, false), units);
+                    (planes, vec![groups], tile)
+                }
             };
             if d.nx < 3 || global.contains(&0) {
                 continue;
@@ -497,13 +506,13 @@ impl Sweeper for ClSweeper {
     }
 
     fn density(&mut self, first: usize) -> Result<Vec<f32>> {
-        let (d, first) = (self.dims, first as u32);
+        let first = first as u32;
         Launch::new(&self.density)
             .buf("f", &self.f)
             .buf("rho", &self.compact)
             .buf("p", &self.params)
             .scalar("first", &first)
-            .run(&self.queue, &[d.nx.div_ceil(LANES), d.ny, d.nz])?;
+            .run(&self.queue, &density_range(self.dims, 1))?;
         self.compact.read(&self.queue)
     }
 

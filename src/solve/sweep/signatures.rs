@@ -65,15 +65,6 @@ pub(super) const PLANES: KernelSig = KernelSig::new(
         ("p", "LbParams*"),
     ],
 );
-pub(super) const SWEEP_DENSITY: KernelSig = KernelSig::new(
-    "lb_sweep_density",
-    &[
-        ("f", "float*"),
-        ("rho", "float*"),
-        ("p", "LbParams*"),
-        ("first", "uint"),
-    ],
-);
 pub(super) const DIAGONALS: KernelSig = KernelSig::new(
     "lb_sweep_diagonals",
     &[
