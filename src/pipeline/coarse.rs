@@ -123,8 +123,8 @@ pub fn build(
             });
         }
     }
-    // Windows of one shape in a row: the stepper keeps its device buffers and queue between
-    // lattices of equal dims (reset), which many windows of one model share.
+    // Windows of one shape in a row: runs of them are solved in batches (bake::batch), and a
+    // stepper keeps its device buffers and queue between lattices of equal dims (reset).
     jobs.sort_by_key(|j| std::cmp::Reverse(j.input.dims.as_array()));
     let solves = jobs.iter().map(|j| j.units().len()).sum();
     if !jobs.is_empty() {
