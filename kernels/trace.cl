@@ -58,6 +58,24 @@ inline int rt_behind(global const RtNode *c, float3 d) {
     return s.x * d.x + s.y * d.y + s.z * d.z < 0.0f;
 }
 
+/* Traversal is bound by the latency of fetching nodes and triangles (the BVH outgrows the
+ * L2 cache): a child whose box the packet enters gets its own children (or its triangles)
+ * requested now, a step before they are tested. */
+#if defined(__clang__) && defined(__x86_64__)
+#define RT_PREFETCH(p) __builtin_prefetch(p) /* PoCL's prefetch() emits nothing */
+#else
+#define RT_PREFETCH(p) prefetch((global const char *)(p), 64)
+#endif
+inline void rt_prefetch_child(global const RtNode *nodes, global const RtTri *tris, global const RtNode *c, int hit) {
+    if (!hit) return;
+    /* The cache lines of a node pair (96 bytes) or of up to 256 bytes of a leaf's triangles. */
+    const int inner = c->prim_count == 0;
+    global const char *p = inner ? (global const char *)(nodes + c->first_index) : (global const char *)(tris + c->first_index);
+    const uint bytes = inner ? 2 * (uint)sizeof(RtNode) : min(c->prim_count * (uint)sizeof(RtTri), 256u);
+    for (uint k = 0; k < bytes; k += 64) RT_PREFETCH(p + k);
+    RT_PREFETCH(p + bytes - 1);
+}
+
 /* Hit state of a packet. */
 typedef struct {
     float8 t, u, v;
@@ -100,6 +118,8 @@ inline void rt_blas(global const RtNode *nodes, global const RtTri *tris, global
             RT_COUNT(RT_C_BLAS_NODES, 1);
             RT_COUNT(RT_C_BLAS_LANES, rt_lanes(m0 | m1));
             const int a0 = any(m0), a1 = any(m1);
+            rt_prefetch_child(nodes, tris, nodes + n->first_index, a0);
+            rt_prefetch_child(nodes, tris, nodes + n->first_index + 1, a1);
             if (a0 && a1) {
                 /* Closest hits: the child nearer along the packet's direction first; shadow rays (any
                  * hit) take the first child first, measured faster than either distance order. */
