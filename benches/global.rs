@@ -54,6 +54,7 @@ fn main() {
         |_, _, _| {},
     )
     .unwrap();
+    p.set_keep_camera_hits(false); // the global term's share of a frame that traces everything
     let (spec, list) = common::canopy_frame();
     p.render(&spec, &list, |_| {}).unwrap();
     let (mut on, mut off) = (Vec::new(), Vec::new());

@@ -139,8 +139,11 @@ impl Grid {
 
 /// The paper's protocol on one prepared scene: 512 x 512 at `spp`, one frame per sun of the
 /// 24 positions spanning 90 degrees about the zenith (after a warm-up frame); per sun the
-/// frame, trace and shade seconds and the rays traced (camera + shadow).
-fn protocol(prep: &mut Prepared, spp: u32) -> Vec<(f64, f64, f64, u64)> {
+/// frame, trace and shade seconds and the rays traced (camera + shadow). `keep`: frames reuse
+/// the camera rays' hits of the warm-up frame (relighting a fixed shot: only shadow rays are
+/// traced); otherwise every frame traces its camera rays.
+fn protocol(prep: &mut Prepared, spp: u32, keep: bool) -> Vec<(f64, f64, f64, u64)> {
+    prep.set_keep_camera_hits(keep);
     let list = tiles(512, 512, 128);
     let spec = |(az, el): (f64, f64)| FrameSpec {
         width: 512,
@@ -354,6 +357,7 @@ fn main() {
     // FORESTCL_BENCH_QUICK: counts and 1 spp only, no CPU comparison (for trying changes).
     let quick = std::env::var_os("FORESTCL_BENCH_QUICK").is_some();
     let mut series = Vec::new();
+    let mut relit = Vec::new();
     let mut rate = [[0.0f64; 2]; 2];
     let mut prep = prepared(single);
     let mut runs: Vec<(String, Prepared)> = Vec::new();
@@ -402,7 +406,25 @@ fn main() {
             .enumerate()
             .take(if quick { 1 } else { 2 })
         {
-            let r = protocol(prep, spp);
+            // Relit: the camera's hits kept from the warm-up frame, shadow rays traced per sun.
+            let r = protocol(prep, spp, true);
+            let n = r.len() as f64;
+            let (f, tr) = (
+                r.iter().map(|x| x.0).sum::<f64>() / n,
+                r.iter().map(|x| x.1).sum::<f64>() / n,
+            );
+            println!("  {name:>6} {spp} spp, relit (camera hits kept, shadow rays traced): frame {f:.3} s (trace {tr:.3})");
+            csv += &format!(
+                "relit frame,{name} {spp} spp,{f:.4},s\nrelit trace,{name} {spp} spp,{tr:.4},s\n"
+            );
+            relit.push((
+                format!("{name} {spp} spp relit (s)"),
+                r.iter()
+                    .enumerate()
+                    .map(|(i, x)| ((i + 1) as f64, x.0))
+                    .collect::<Vec<_>>(),
+            ));
+            let r = protocol(prep, spp, false);
             let n = r.len() as f64;
             let mean = |f: fn(&(f64, f64, f64, u64)) -> f64| r.iter().map(f).sum::<f64>() / n;
             let (f, tr, sh) = (mean(|x| x.0), mean(|x| x.1), mean(|x| x.2));
@@ -450,7 +472,10 @@ fn main() {
         std::fs::write(dir.join("render-quick.csv"), csv).unwrap();
         return;
     }
-    let colours = ["#2166ac", "#67a9cf", "#b2182b", "#ef8a62"];
+    series.extend(relit);
+    let colours = [
+        "#2166ac", "#67a9cf", "#b2182b", "#ef8a62", "#1b7837", "#7fbf7b", "#762a83", "#c2a5cf",
+    ];
     let plot: Vec<forestcl::io::svg::Series> = series
         .iter()
         .zip(colours)

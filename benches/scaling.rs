@@ -120,6 +120,8 @@ fn main() {
                         "1",
                         "--repeat",
                         "5",
+                        "--keep-camera-hits",
+                        "off",
                         "--schedule",
                         sched,
                         "--cache",

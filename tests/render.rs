@@ -174,6 +174,45 @@ fn tiles_do_not_change_the_image_and_bakes_are_cached() {
         .all(|px| px[4] == 0.0 && px[5] == 0.0 && px[6] == 0.0));
 }
 
+/// Camera hits kept from an earlier frame (render::primary) give every sun the image its frame
+/// traced anew gives; another sample count traces again.
+#[test]
+fn kept_camera_hits_relight_exactly_what_tracing_anew_gives() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut p = prep(&tree(20.0, ([2.0, -6.0, 1.5], [0.0, 0.0, 1.0])), dir.path());
+    let spec = |spp: u32, az: f64, el: f64| FrameSpec {
+        width: 40,
+        height: 24,
+        spp,
+        seed: 1,
+        sun_azimuth: az,
+        sun_elevation: el,
+    };
+    let list = tiles(40, 24, 16);
+    let (_, first) = p.render(&spec(1, 120.0, 30.0), &list, |_| {}).unwrap();
+    assert_eq!(first.kept, 0, "the first frame traces its camera rays");
+    let mut kept = Vec::new();
+    for (az, el) in [(200.0, 60.0), (40.0, 15.0), (0.0, -5.0)] {
+        let (img, tm) = p.render(&spec(1, az, el), &list, |_| {}).unwrap();
+        assert_eq!(tm.kept, 40 * 24, "camera hits kept for sun {az}, {el}");
+        kept.push(img);
+    }
+    let (_, other) = p.render(&spec(4, 200.0, 60.0), &list, |_| {}).unwrap();
+    assert_eq!(other.kept, 0, "another sample count traces anew");
+    p.set_keep_camera_hits(false);
+    for ((az, el), img) in [(200.0, 60.0), (40.0, 15.0), (0.0, -5.0)]
+        .into_iter()
+        .zip(&kept)
+    {
+        let (fresh, tm) = p.render(&spec(1, az, el), &list, |_| {}).unwrap();
+        assert_eq!(tm.kept, 0);
+        assert_eq!(
+            &fresh, img,
+            "sun {az}, {el}: kept hits and a fresh trace differ"
+        );
+    }
+}
+
 #[test]
 fn render_command_writes_exr_layers_and_png() {
     let dir = tempfile::tempdir().unwrap();

@@ -58,6 +58,11 @@ pub struct RenderArgs {
     /// Render the frame this many times and report the median frame time (benchmarks).
     #[arg(long, value_parser = super::values::count::<usize>, default_value_t = 1)]
     pub repeat: usize,
+    /// Keep the camera rays' hits on the device for the next frame of the same camera, size,
+    /// samples and seed (they do not depend on the sun): on (default) or off, to time frames
+    /// that trace their camera rays every time (`--repeat`).
+    #[arg(long, value_enum, default_value = "on")]
+    pub keep_camera_hits: OnOff,
     /// How tiles are shared among MPI ranks: static (interleaved; the default, measured faster
     /// here: docs/distributed.md) or dynamic (handed out by rank 0). Without mpirun there is
     /// one rank.
@@ -149,6 +154,7 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     );
     bar.finish_and_clear();
     let mut prep = prep?;
+    prep.set_keep_camera_hits(a.keep_camera_hits == OnOff::On);
     super::ranks::injected_failure(comm, "render")?;
     if root {
         match prep.global() {
@@ -207,7 +213,7 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     let (build_s, bake_s) = prep.seconds();
     let global_s = prep.global().map_or(0.0, |g| g.seconds);
     println!(
-        "timing: load {:.2} s, build {:.2} s (BLAS {:.2}, TLAS {:.3}), bakes {:.1} s (global grid {:.1}), upload {:.2} s, frame {:.4} s x {} (rank 0: trace {:.2}, shade {:.2}, {:.2} Mrays/s) over {:.1} M instanced triangles, write {:.2} s; total {:.1} s; rank 0 {}",
+        "timing: load {:.2} s, build {:.2} s (BLAS {:.2}, TLAS {:.3}), bakes {:.1} s (global grid {:.1}), upload {:.2} s, frame {:.4} s x {} (rank 0: trace {:.2}, shade {:.2}, {:.2} Mrays/s{}) over {:.1} M instanced triangles, write {:.2} s; total {:.1} s; rank 0 {}",
         load_s,
         build_s,
         prep.accel().blas_seconds,
@@ -220,6 +226,11 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
         timing.trace,
         timing.shade,
         timing.rays as f64 / timing.trace.max(1e-9) / 1e6,
+        if timing.kept > 0 {
+            "; camera hits kept from the first frame"
+        } else {
+            ""
+        },
         tris as f64 / 1e6,
         write_s,
         t_all.elapsed().as_secs_f64(),

@@ -4,13 +4,14 @@
 
 use std::time::Instant;
 
-use super::camera::{primary_rays, Camera, Tile};
+use super::camera::{Camera, Tile};
 use super::job::FrameSpec;
 use super::layout::{
     RtBake, RtCoarse, RtFrame, RtLight, CH_DEPTH, CH_INSTANCE, CH_NORMAL, SHADE_CHANNELS,
 };
 use super::lighting::BakeSet;
-use super::tracer::{RayBatch, TraceCounts, Tracer};
+use super::primary::{trace, KeptPrimary};
+use super::tracer::{TraceCounts, Tracer};
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::cl_err;
@@ -96,6 +97,8 @@ pub struct Timing {
     pub trace: f64,
     pub shade: f64,
     pub rays: u64,
+    /// Camera rays whose hits were kept from an earlier frame (not traced again).
+    pub kept: u64,
 }
 
 impl std::ops::AddAssign for Timing {
@@ -103,6 +106,7 @@ impl std::ops::AddAssign for Timing {
         self.trace += o.trace;
         self.shade += o.shade;
         self.rays += o.rays;
+        self.kept += o.kept;
     }
 }
 
@@ -118,6 +122,8 @@ pub struct Renderer {
     frame: DeviceBuffer<RtFrame>,
     coarse: DeviceBuffer<RtCoarse>,
     gpayload: DeviceBuffer<f32>,
+    /// Camera rays and hits kept between frames (they do not depend on the sun).
+    pub primary: KeptPrimary,
 }
 
 impl Renderer {
@@ -156,6 +162,7 @@ impl Renderer {
                     coarse.1
                 },
             )?,
+            primary: KeptPrimary::new(crate::budget::Budget::current()?.bytes / 4),
             tracer,
         })
     }
@@ -178,20 +185,6 @@ impl Renderer {
         let mut l = lights.to_vec();
         l.resize(self.lights.len(), RtLight::default());
         self.lights.write(q, &l)
-    }
-
-    /// Uploads camera rays and enqueues their closest hits: (rays, hit_f, hit_u) on the device.
-    fn camera_hits(
-        &self,
-        rays: &RayBatch,
-    ) -> Result<(DeviceBuffer<f32>, DeviceBuffer<f32>, DeviceBuffer<u32>)> {
-        let ctx = &runtime()?.context;
-        let n = rays.n;
-        let rb = DeviceBuffer::from_slice(ctx, &self.tracer.queue, &rays.data)?;
-        let hit_f = DeviceBuffer::<f32>::new(ctx, 3 * n)?;
-        let hit_u = DeviceBuffer::<u32>::new(ctx, 2 * n)?;
-        self.tracer.enqueue_closest(&rb, n, &hit_f, &hit_u)?;
-        Ok((rb, hit_f, hit_u))
     }
 
     /// Enqueues the shadow rays of `n` camera rays' closest hits toward the frame's sun.
@@ -224,11 +217,11 @@ impl Renderer {
         tile: Tile,
         f: &FrameSpec,
     ) -> Result<(TraceCounts, TraceCounts)> {
-        let (rays, _) = primary_rays(cam, tile, f.width, f.height, f.spp, f.seed);
-        let n = rays.n;
-        let (rb, hit_f, hit_u) = self.camera_hits(&rays)?;
-        let camera = self.tracer.count_device(&rb, n, false)?;
-        let shadow_rays = self.shadow_rays(&rb, n, &hit_f, &hit_u)?;
+        // Traced anew, whatever is kept: the counts are of a frame's whole work.
+        let p = trace(&self.tracer, cam, tile, f)?;
+        let n = p.n;
+        let camera = self.tracer.count_device(&p.rays, n, false)?;
+        let shadow_rays = self.shadow_rays(&p.rays, n, &p.hit_f, &p.hit_u)?;
         let shadow = self.tracer.count_device(&shadow_rays, n, true)?;
         Ok((camera, shadow))
     }
@@ -241,17 +234,15 @@ impl Renderer {
         f: &FrameSpec,
         sun_up: bool,
     ) -> Result<(Pixels, Timing)> {
-        let (w, h, spp, seed) = (f.width, f.height, f.spp, f.seed);
         let ctx = &runtime()?.context;
         let q = &self.tracer.queue;
-        let (rays, pixel) = primary_rays(cam, tile, w, h, spp, seed);
-        let n = rays.n;
         let t0 = Instant::now();
-        let (rb, hit_f, hit_u) = self.camera_hits(&rays)?;
+        let (prim, traced_now) = self.primary.get(&self.tracer, cam, tile, f)?;
+        let (n, rb, hit_f, hit_u) = (prim.n, &prim.rays, &prim.hit_f, &prim.hit_u);
         let mut occluded = DeviceBuffer::<u32>::new(ctx, n)?;
-        let mut traced = n as u64;
+        let mut traced = if traced_now { n as u64 } else { 0 };
         if sun_up {
-            let shadow_rays = self.shadow_rays(&rb, n, &hit_f, &hit_u)?;
+            let shadow_rays = self.shadow_rays(rb, n, hit_f, hit_u)?;
             self.tracer.enqueue_occluded(&shadow_rays, n, &occluded)?;
             traced += n as u64;
         } else {
@@ -262,10 +253,10 @@ impl Renderer {
         let t1 = Instant::now();
         let out = DeviceBuffer::<f32>::new(ctx, SHADE_CHANNELS * n)?;
         Launch::new(&self.shade)
-            .buf("rays", &rb)
+            .buf("rays", rb)
             .scalar("n", &(n as u32))
-            .buf("hit_f", &hit_f)
-            .buf("hit_u", &hit_u)
+            .buf("hit_f", hit_f)
+            .buf("hit_u", hit_u)
             .buf("occluded", &occluded)
             .buf("tris", &self.tracer.tris)
             .buf("attrs", &self.tracer.attrs)
@@ -285,8 +276,8 @@ impl Renderer {
         let samples = out.read(q)?;
         let mut px = Pixels::new(tile.w, tile.h);
         let mut depth = vec![f32::INFINITY; (tile.w * tile.h) as usize];
-        let inv = 1.0 / spp as f32;
-        for (i, p) in pixel.iter().enumerate() {
+        let inv = 1.0 / f.spp as f32;
+        for (i, p) in prim.pixel.iter().enumerate() {
             let Some(p) = *p else { continue };
             let dst = &mut px.data[p as usize * SHADE_CHANNELS..][..SHADE_CHANNELS];
             for (c, d) in dst.iter_mut().enumerate() {
@@ -314,6 +305,7 @@ impl Renderer {
                 trace,
                 shade,
                 rays: traced,
+                kept: if traced_now { 0 } else { n as u64 },
             },
         ))
     }

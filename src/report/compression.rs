@@ -83,6 +83,8 @@ fn interleaved(
     tiles: &[Tile],
     repeat: usize,
 ) -> Result<([f64; 5], Vec<f32>, Vec<f32>)> {
+    // The overhead is measured against a whole frame, camera rays traced each time.
+    p.set_keep_camera_hits(false);
     let mut t: [Vec<f64>; 5] = Default::default();
     let (mut want, mut got) = (Vec::new(), Vec::new());
     for _ in 0..repeat.max(1) {

@@ -406,6 +406,8 @@ pub fn evaluate(
                 .join(crate::pipeline::cache::safe_name(&c.label)),
         );
         let mut prep = prepare(s, &cache.dir, |_, _, _| {})?;
+        // Frame seconds here are a frame's whole cost: its camera rays traced each time.
+        prep.set_keep_camera_hits(false);
         let baked = prep.bakes().iter().flatten().any(|b| b.baked)
             || prep.global().is_some_and(|g| g.solves > 0);
         let (_, bake_now) = prep.seconds();
