@@ -82,11 +82,11 @@ typedef struct {
     int8 inst, prim;
 } RtHits8;
 
-/* Drops lanes of `m` whose hit on triangle `tri` falls on a transparent texel. */
+/* Drops lanes of `m` whose hit on triangle `tri` (of an alpha-tested material: RtTri v0.w)
+ * falls on a transparent texel. */
 inline int8 rt_alpha(int8 m, float8 u, float8 v, global const RtTriAttr *attr, global const RtMaterial *mats,
                      global const uint *texels) {
     global const RtMaterial *mat = mats + attr->material;
-    if (!(mat->flags & RT_MAT_ALPHA_TEST)) return m;
     int b[8];
     float uu[8], vv[8];
     vstore8(m, 0, b);
@@ -151,7 +151,7 @@ inline void rt_blas(global const RtNode *nodes, global const RtTri *tris, global
                 int8 m = active & (det != 0.0f) & (u >= 0.0f) & (v >= 0.0f) & (u + v <= 1.0f) & (t > 0.0f) &
                          (t < h->t);
                 if (!any(m)) continue;
-                m = rt_alpha(m, u, v, attrs + k, mats, texels);
+                if (v0.w != 0.0f) m = rt_alpha(m, u, v, attrs + k, mats, texels); /* cut-out cards only */
                 h->t = m ? t : h->t;
                 h->u = m ? u : h->u;
                 h->v = m ? v : h->v;

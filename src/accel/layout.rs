@@ -13,7 +13,9 @@ use crate::kernel_struct;
 /// both rebased when the trees are concatenated.
 pub type RtNode = obvhs::bvh2::node::Bvh2Node;
 
-/// A triangle as the intersection test wants it: a vertex and two edges (model space).
+/// A triangle as the intersection test wants it: a vertex and two edges (model space). v0's w
+/// is 1 where the triangle's material alpha-tests, else 0: a hit on an opaque triangle then
+/// needs no look-up of its attributes and material.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct RtTri {

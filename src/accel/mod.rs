@@ -166,15 +166,17 @@ pub fn build(scene: &Scene) -> Result<Accel> {
         }
         let g = &m.geometry;
         for (tri, &orig) in b.tris.iter().zip(&b.original) {
+            let material = material_base[k] + g.material[orig as usize];
+            let cut = materials[material as usize].flags & MAT_ALPHA_TEST != 0;
             tris.push(RtTri {
-                v0: a4(tri.v0, 0.0),
+                v0: a4(tri.v0, cut as u32 as f32),
                 e1: a4(tri.v1 - tri.v0, 0.0),
                 e2: a4(tri.v2 - tri.v0, 0.0),
             });
             let idx = g.mesh.triangles[orig as usize];
             attrs.push(RtTriAttr {
                 uv: idx.map(|i| g.uvs[i as usize]),
-                material: material_base[k] + g.material[orig as usize],
+                material,
                 _pad: 0,
             });
         }
