@@ -236,23 +236,15 @@ fn render_kernels_pass_oclgrind() {
         "{}",
         common::text(&o)
     );
-    // Camera hits kept on the device between frames (render::primary) are left out under the
-    // uninitialised-value check: with buffers that outlive a frame, Oclgrind 21.10 reports
-    // reads of buffers the host and kernels wrote in full (the image is byte for byte the one
-    // traced anew, under Oclgrind too), so that check runs frames that trace their camera rays;
-    // frames that reuse kept hits run under the API, race and bounds checks.
+    // --repeat 3: the later frames relight camera hits kept on the device (render::primary).
     all_pass(
         dir.path(),
         &[
-            "render s.toml -o og.exr --no-preview --trace-stats --keep-camera-hits off",
-            "render s.toml -o og.exr --no-preview --compress on --keep-camera-hits off",
-            "render s.toml -o og.exr --no-preview --sun 0,-10 --keep-camera-hits off",
+            "render s.toml -o og.exr --no-preview --trace-stats",
+            "render s.toml -o og.exr --no-preview --compress on",
+            "render s.toml -o og.exr --no-preview --sun 0,-10",
+            "render s.toml -o og.exr --no-preview --repeat 3",
             "reference s.toml --spp 2 --size 8x6 --max-depth 3 -o r.exr",
         ],
     );
-    let reuse = "render s.toml -o og.exr --no-preview --repeat 3";
-    let args: Vec<&str> = reuse.split_whitespace().collect();
-    if let Err(e) = under_oclgrind(dir.path(), &ALL[..2], &args) {
-        panic!("{e}");
-    }
 }

@@ -53,6 +53,16 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
         Ok(())
     }
 
+    /// Reads the buffer's first `out.len()` elements into `out` (blocking).
+    pub fn read_into(&self, queue: &CommandQueue, out: &mut [T]) -> Result<()> {
+        assert!(out.len() <= self.len, "reading past a device buffer's end");
+        if !out.is_empty() {
+            unsafe { queue.enqueue_read_buffer(&self.buf, CL_BLOCKING, 0, out, &[]) }
+                .map_err(cl_err("reading a device buffer"))?;
+        }
+        Ok(())
+    }
+
     pub fn read(&self, queue: &CommandQueue) -> Result<Vec<T>> {
         let mut out = vec![T::zeroed(); self.len];
         if !out.is_empty() {

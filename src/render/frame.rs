@@ -2,6 +2,7 @@
 //! the sun and their any hits (left out with the sun below the horizon), then shading with the
 //! baked lighting; samples are averaged into pixels on the host.
 
+use std::cell::RefCell;
 use std::time::Instant;
 
 use super::camera::{Camera, Tile};
@@ -10,7 +11,7 @@ use super::layout::{
     RtBake, RtCoarse, RtFrame, RtLight, CH_DEPTH, CH_INSTANCE, CH_NORMAL, SHADE_CHANNELS,
 };
 use super::lighting::BakeSet;
-use super::primary::{trace, KeptPrimary};
+use super::primary::KeptPrimary;
 use super::tracer::{TraceCounts, Tracer};
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
@@ -124,6 +125,37 @@ pub struct Renderer {
     gpayload: DeviceBuffer<f32>,
     /// Camera rays and hits kept between frames (they do not depend on the sun).
     pub primary: KeptPrimary,
+    scratch: RefCell<Option<Scratch>>,
+}
+
+/// A tile's shadow rays, occlusion and shaded samples, kept from tile to tile and grown to
+/// the largest tile: fresh buffers for every tile cost page faults and clearing on CPU devices.
+struct Scratch {
+    n: usize,
+    occluded: DeviceBuffer<u32>,
+    shadow_rays: DeviceBuffer<f32>,
+    out: DeviceBuffer<f32>,
+    /// The samples read back.
+    host: Vec<f32>,
+}
+
+impl Scratch {
+    fn at_least<'a>(
+        slot: &'a mut Option<Scratch>,
+        ctx: &opencl3::context::Context,
+        n: usize,
+    ) -> Result<&'a mut Scratch> {
+        if slot.as_ref().is_none_or(|s| s.n < n) {
+            *slot = Some(Scratch {
+                n,
+                occluded: DeviceBuffer::new(ctx, n)?,
+                shadow_rays: DeviceBuffer::new(ctx, 7 * n)?,
+                out: DeviceBuffer::new(ctx, SHADE_CHANNELS * n)?,
+                host: vec![0.0; SHADE_CHANNELS * n],
+            });
+        }
+        Ok(slot.as_mut().expect("just set"))
+    }
 }
 
 impl Renderer {
@@ -163,6 +195,7 @@ impl Renderer {
                 },
             )?,
             primary: KeptPrimary::new(crate::budget::Budget::current()?.bytes / 4),
+            scratch: RefCell::new(None),
             tracer,
         })
     }
@@ -194,8 +227,8 @@ impl Renderer {
         n: usize,
         hit_f: &DeviceBuffer<f32>,
         hit_u: &DeviceBuffer<u32>,
-    ) -> Result<DeviceBuffer<f32>> {
-        let shadow_rays = DeviceBuffer::<f32>::new(&runtime()?.context, 7 * n)?;
+        shadow_rays: &DeviceBuffer<f32>,
+    ) -> Result<()> {
         Launch::new(&self.shadow)
             .buf("rays", rays)
             .scalar("n", &(n as u32))
@@ -204,9 +237,8 @@ impl Renderer {
             .buf("tris", &self.tracer.tris)
             .buf("insts", &self.tracer.insts)
             .buf("fr", &self.frame)
-            .buf("out", &shadow_rays)
-            .run(&self.tracer.queue, &[n])?;
-        Ok(shadow_rays)
+            .buf("out", shadow_rays)
+            .run(&self.tracer.queue, &[n])
     }
 
     /// The counting build's traversal statistics of `tile`'s camera rays and of their shadow
@@ -217,12 +249,13 @@ impl Renderer {
         tile: Tile,
         f: &FrameSpec,
     ) -> Result<(TraceCounts, TraceCounts)> {
-        // Traced anew, whatever is kept: the counts are of a frame's whole work.
-        let p = trace(&self.tracer, cam, tile, f)?;
+        let (p, _) = self.primary.get(&self.tracer, cam, tile, f)?;
         let n = p.n;
         let camera = self.tracer.count_device(&p.rays, n, false)?;
-        let shadow_rays = self.shadow_rays(&p.rays, n, &p.hit_f, &p.hit_u)?;
-        let shadow = self.tracer.count_device(&shadow_rays, n, true)?;
+        let mut scratch = self.scratch.borrow_mut();
+        let s = Scratch::at_least(&mut scratch, &runtime()?.context, n)?;
+        self.shadow_rays(&p.rays, n, &p.hit_f, &p.hit_u, &s.shadow_rays)?;
+        let shadow = self.tracer.count_device(&s.shadow_rays, n, true)?;
         Ok((camera, shadow))
     }
 
@@ -239,25 +272,26 @@ impl Renderer {
         let t0 = Instant::now();
         let (prim, traced_now) = self.primary.get(&self.tracer, cam, tile, f)?;
         let (n, rb, hit_f, hit_u) = (prim.n, &prim.rays, &prim.hit_f, &prim.hit_u);
-        let mut occluded = DeviceBuffer::<u32>::new(ctx, n)?;
+        let mut scratch = self.scratch.borrow_mut();
+        let s = Scratch::at_least(&mut scratch, ctx, n)?;
         let mut traced = if traced_now { n as u64 } else { 0 };
         if sun_up {
-            let shadow_rays = self.shadow_rays(rb, n, hit_f, hit_u)?;
-            self.tracer.enqueue_occluded(&shadow_rays, n, &occluded)?;
+            self.shadow_rays(rb, n, hit_f, hit_u, &s.shadow_rays)?;
+            self.tracer
+                .enqueue_occluded(&s.shadow_rays, n, &s.occluded)?;
             traced += n as u64;
         } else {
-            occluded.fill(q, 1)?;
+            s.occluded.fill(q, 1)?;
         }
         q.finish().map_err(cl_err("tracing"))?;
         let trace = t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
-        let out = DeviceBuffer::<f32>::new(ctx, SHADE_CHANNELS * n)?;
         Launch::new(&self.shade)
             .buf("rays", rb)
             .scalar("n", &(n as u32))
             .buf("hit_f", hit_f)
             .buf("hit_u", hit_u)
-            .buf("occluded", &occluded)
+            .buf("occluded", &s.occluded)
             .buf("tris", &self.tracer.tris)
             .buf("attrs", &self.tracer.attrs)
             .buf("mats", &self.tracer.mats)
@@ -271,9 +305,10 @@ impl Renderer {
             .buf("cvals", &self.cvals)
             .buf("coarse", &self.coarse)
             .buf("gpayload", &self.gpayload)
-            .buf("out", &out)
+            .buf("out", &s.out)
             .run(q, &[n])?;
-        let samples = out.read(q)?;
+        let samples = &mut s.host[..SHADE_CHANNELS * n];
+        s.out.read_into(q, samples)?;
         let mut px = Pixels::new(tile.w, tile.h);
         let mut depth = vec![f32::INFINITY; (tile.w * tile.h) as usize];
         let inv = 1.0 / f.spp as f32;
