@@ -142,7 +142,7 @@ impl Grid {
 /// frame, trace and shade seconds and the rays traced (camera + shadow). `keep`: frames reuse
 /// the camera rays' hits of the warm-up frame (relighting a fixed shot: only shadow rays are
 /// traced); otherwise every frame traces its camera rays.
-fn protocol(prep: &mut Prepared, spp: u32, keep: bool) -> Vec<(f64, f64, f64, u64)> {
+fn protocol(prep: &mut Prepared, spp: u32, keep: bool) -> PathRun {
     prep.set_keep_camera_hits(keep);
     let list = tiles(512, 512, 128);
     let spec = |(az, el): (f64, f64)| FrameSpec {
@@ -314,6 +314,20 @@ fn trace_comparison(prep: &Prepared) -> TraceRow {
     }
 }
 
+/// A protocol run's frame, trace, shade seconds and rays per sun.
+type PathRun = Vec<(f64, f64, f64, u64)>;
+
+/// The mean over the suns of one of a run's figures.
+fn mean_of(r: &PathRun, f: fn(&(f64, f64, f64, u64)) -> f64) -> f64 {
+    r.iter().map(f).sum::<f64>() / r.len() as f64
+}
+
+/// A plot series: seconds per frame against the sun's position along the path.
+fn along_path(label: String, r: &PathRun) -> (String, Vec<(f64, f64)>) {
+    let points = r.iter().enumerate().map(|(i, x)| ((i + 1) as f64, x.0));
+    (label, points.collect())
+}
+
 /// The 24 sun positions (azimuth, elevation) of the paper's benchmark.
 fn suns() -> Vec<(f64, f64)> {
     let a = forestcl::config::AnimationDef::default();
@@ -408,26 +422,18 @@ fn main() {
         {
             // Relit: the camera's hits kept from the warm-up frame, shadow rays traced per sun.
             let r = protocol(prep, spp, true);
-            let n = r.len() as f64;
-            let (f, tr) = (
-                r.iter().map(|x| x.0).sum::<f64>() / n,
-                r.iter().map(|x| x.1).sum::<f64>() / n,
-            );
+            let (f, tr) = (mean_of(&r, |x| x.0), mean_of(&r, |x| x.1));
             println!("  {name:>6} {spp} spp, relit (camera hits kept, shadow rays traced): frame {f:.3} s (trace {tr:.3})");
             csv += &format!(
                 "relit frame,{name} {spp} spp,{f:.4},s\nrelit trace,{name} {spp} spp,{tr:.4},s\n"
             );
-            relit.push((
-                format!("{name} {spp} spp relit (s)"),
-                r.iter()
-                    .enumerate()
-                    .map(|(i, x)| ((i + 1) as f64, x.0))
-                    .collect::<Vec<_>>(),
-            ));
+            relit.push(along_path(format!("{name} {spp} spp relit (s)"), &r));
             let r = protocol(prep, spp, false);
-            let n = r.len() as f64;
-            let mean = |f: fn(&(f64, f64, f64, u64)) -> f64| r.iter().map(f).sum::<f64>() / n;
-            let (f, tr, sh) = (mean(|x| x.0), mean(|x| x.1), mean(|x| x.2));
+            let (f, tr, sh) = (
+                mean_of(&r, |x| x.0),
+                mean_of(&r, |x| x.1),
+                mean_of(&r, |x| x.2),
+            );
             let rays: u64 = r.iter().map(|x| x.3).sum();
             let trace_total: f64 = r.iter().map(|x| x.1).sum();
             rate[k][s] = rays as f64 / trace_total / 1e6;
@@ -448,13 +454,7 @@ fn main() {
                 "frame,{name} {spp} spp,{f:.4},s\ntrace,{name} {spp} spp,{tr:.4},s\nshade,{name} {spp} spp,{sh:.4},s\nmrays,{name} {spp} spp,{:.3},Mrays/s\n",
                 rate[k][s]
             );
-            series.push((
-                format!("{name} {spp} spp (s)"),
-                r.iter()
-                    .enumerate()
-                    .map(|(i, x)| ((i + 1) as f64, x.0))
-                    .collect::<Vec<_>>(),
-            ));
+            series.push(along_path(format!("{name} {spp} spp (s)"), &r));
         }
     }
     for (s, spp) in [1, 4]

@@ -1,6 +1,7 @@
-//! One frame on the device, tile by tile: primary rays (host), closest hits, shadow rays toward
-//! the sun and their any hits (left out with the sun below the horizon), then shading with the
-//! baked lighting; samples are averaged into pixels on the host.
+//! One frame on the device, tile by tile: camera rays and their closest hits (render::primary,
+//! kept from an earlier frame of the same camera where they can be), shadow rays toward the sun
+//! and their any hits (left out with the sun below the horizon), then shading with the baked
+//! lighting; samples are averaged into pixels on the host.
 
 use std::cell::RefCell;
 use std::time::Instant;

@@ -222,7 +222,6 @@ impl Prepared {
         &self.baked.global_decision
     }
 
-    /// Frames use the global grid (when it exists) unless this is set false.
     /// Whether frames keep their camera rays' hits for the next frame of the same camera, size,
     /// samples and seed (render::primary; default on). Off also drops what was kept.
     pub fn set_keep_camera_hits(&mut self, on: bool) {
@@ -232,6 +231,7 @@ impl Prepared {
         }
     }
 
+    /// Frames use the global grid (when it exists) unless this is set false.
     pub fn set_global_enabled(&mut self, on: bool) {
         self.global_enabled = on;
     }

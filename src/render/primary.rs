@@ -79,12 +79,6 @@ impl KeptPrimary {
         *self.state.borrow_mut() = Kept::default();
     }
 
-    /// Tiles kept now, and their bytes.
-    pub fn kept(&self) -> (usize, u64) {
-        let st = self.state.borrow();
-        (st.tiles.len(), st.bytes)
-    }
-
     /// `tile`'s camera rays with their closest hits enqueued on the tracer's queue, and whether
     /// they were traced now (false: kept from an earlier frame, nothing enqueued).
     pub fn get(
@@ -116,7 +110,7 @@ impl KeptPrimary {
 }
 
 /// Generates `tile`'s camera rays, uploads them and enqueues their closest hits.
-pub fn trace(tracer: &Tracer, cam: &Camera, tile: Tile, f: &FrameSpec) -> Result<Primary> {
+fn trace(tracer: &Tracer, cam: &Camera, tile: Tile, f: &FrameSpec) -> Result<Primary> {
     let ctx = &runtime()?.context;
     let (rays, pixel) = primary_rays(cam, tile, f.width, f.height, f.spp, f.seed);
     let n = rays.n;
