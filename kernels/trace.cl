@@ -102,8 +102,10 @@ inline int8 rt_alpha(int8 m, float8 u, float8 v, global const RtTriAttr *attr, g
 }
 
 /* Traverses one BLAS with object-space rays; updates `h` (closest) or, with `any`, marks hit
- * lanes in `h->inst` and stops when every active lane is occluded (anyhit). */
-inline void rt_blas(global const RtNode *nodes, global const RtTri *tris, global const RtTriAttr *attrs,
+ * lanes in `h->inst` and stops when every active lane is occluded (anyhit). Inlined by force:
+ * PoCL left it a call, with the packet's rays and hits behind pointers (measured 10-18 % on the
+ * single tree's kernels). */
+inline __attribute__((always_inline)) void rt_blas(global const RtNode *nodes, global const RtTri *tris, global const RtTriAttr *attrs,
                     global const RtMaterial *mats, global const uint *texels, const RtRays8 *r, uint root,
                     int inst, int8 active, RtHits8 *h, int anyhit, uint *cnt) {
     uint stack[RT_STACK];
