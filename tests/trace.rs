@@ -164,6 +164,67 @@ fn shadow_rays_match_obvhs_any_hit() {
     assert!(bad * 500 <= 3000, "{bad} shadow rays disagree");
 }
 
+/// A card whose left half is transparent (alpha map) beside an opaque one of the same shape:
+/// rays through the transparent half pass on, through the opaque half and the opaque card they
+/// stop, for closest and any hits alike, as obvhs's traversal with the same alpha test says.
+#[test]
+fn alpha_cut_cards_let_rays_through_only_where_transparent() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut img = image::RgbaImage::new(64, 64);
+    for (x, _, p) in img.enumerate_pixels_mut() {
+        *p = image::Rgba([40, 120, 30, if x < 32 { 0 } else { 255 }]);
+    }
+    img.save(dir.path().join("card.png")).unwrap();
+    std::fs::write(
+        dir.path().join("card.mtl"),
+        "newmtl Leaves\nKd 0.2 0.5 0.1\nmap_Kd card.png\nmap_d card.png\nnewmtl Slab\nKd 0.3 0.2 0.1\n",
+    )
+    .unwrap();
+    // Two 2 x 2 cards at z = 1: the alpha-cut one on x in [0, 2], an opaque one on [3, 5].
+    let obj =
+        "mtllib card.mtl\nv 0 0 1\nv 2 0 1\nv 2 2 1\nv 0 2 1\nv 3 0 1\nv 5 0 1\nv 5 2 1\nv 3 2 1\n\
+               vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl Leaves\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n\
+               usemtl Slab\nf 5/1 6/2 7/3\nf 5/1 7/3 8/4\n";
+    std::fs::write(dir.path().join("card.obj"), obj).unwrap();
+    let text = "[[model]]\nname = \"c\"\nobj = \"card.obj\"\nup = \"z\"\n[[instance]]\nmodel = \"c\"\n[ground]\nenabled = false\n";
+    let s = scene(text, dir.path());
+    let a = build(&s).unwrap();
+    let tr = Tracer::new(&a).unwrap();
+    // Straight down through both cards, on a grid avoiding the alpha edge at x = 1.
+    let xs: Vec<f32> = (0..40)
+        .map(|k| 0.05 + 0.125 * k as f32)
+        .filter(|x| (x - 1.0).abs() > 0.05)
+        .collect();
+    let mut b = RayBatch::new(xs.len() * 8);
+    let mut want = Vec::new();
+    for (k, &x) in xs.iter().enumerate() {
+        for j in 0..8 {
+            let y = 0.1 + 0.25 * j as f32;
+            b.set(
+                8 * k + j,
+                Vec3A::new(x, y, 3.0),
+                Vec3A::new(0.0, 0.0, -1.0),
+                1e4,
+            );
+            let on_card = (0.0..=2.0).contains(&x) || (3.0..=5.0).contains(&x);
+            want.push(on_card && x >= 1.0);
+        }
+    }
+    let h = tr.closest(&b).unwrap();
+    let occ = tr.occluded(&b).unwrap();
+    for (i, &stops) in want.iter().enumerate() {
+        let (o, d, tmax) = b.get(i);
+        let r = reference::closest(&a, o, d, tmax);
+        assert_eq!(r.instance != MISS, stops, "obvhs's traversal at {o:?}");
+        assert_eq!(h.inst[i] != MISS, stops, "closest hit at {o:?}");
+        assert_eq!(occ[i], stops, "any hit at {o:?}");
+        if stops {
+            assert!((h.t[i] - 2.0).abs() < 1e-5, "t {} at {o:?}", h.t[i]);
+        }
+    }
+    assert!(want.iter().filter(|&&w| !w).count() > 40 && want.iter().filter(|&&w| w).count() > 100);
+}
+
 #[test]
 fn shared_alpha_cut_models_trace_like_obvhs() {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/plants");
