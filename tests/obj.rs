@@ -1,6 +1,8 @@
 //! OBJ plant models: materials to leaf or wood, alpha-cut cards, and voxelising real assets
 //! from ../shared (skipped with a message where it is absent).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use forestcl::scene::obj::{load_obj, ObjOptions, UpAxis};
@@ -19,11 +21,7 @@ fn shared_plants() -> Option<PathBuf> {
 #[test]
 fn a_half_transparent_card_counts_half_its_area() {
     let dir = tempfile::tempdir().unwrap();
-    let mut img = image::RgbaImage::new(64, 64);
-    for (x, _, p) in img.enumerate_pixels_mut() {
-        *p = image::Rgba([40, 120, 30, if x < 32 { 0 } else { 255 }]);
-    }
-    img.save(dir.path().join("card.png")).unwrap();
+    common::half_cut_card_png(&dir.path().join("card.png"));
     std::fs::write(dir.path().join("card.mtl"), "newmtl Leaves\nKd 0.2 0.5 0.1\nmap_Kd card.png\nmap_d card.png\nnewmtl Bark\nKd 0.3 0.2 0.1\n").unwrap();
     let obj = "mtllib card.mtl\nv 0 0 0\nv 2 0 0\nv 2 2 0\nv 0 2 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl Leaves\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\nusemtl Bark\nf 1/1 2/2 4/4\n";
     std::fs::write(dir.path().join("card.obj"), obj).unwrap();

@@ -3,6 +3,8 @@
 //! models (alpha-cut leaf cards). Same instance and triangle, t within 1e-4 relative; a few
 //! rays grazing shared edges may pick the neighbouring triangle (allowed: 0.2 % of rays).
 
+mod common;
+
 use std::path::Path;
 
 use forestcl::accel::reference::{self, GROUND, MISS};
@@ -170,11 +172,7 @@ fn shadow_rays_match_obvhs_any_hit() {
 #[test]
 fn alpha_cut_cards_let_rays_through_only_where_transparent() {
     let dir = tempfile::tempdir().unwrap();
-    let mut img = image::RgbaImage::new(64, 64);
-    for (x, _, p) in img.enumerate_pixels_mut() {
-        *p = image::Rgba([40, 120, 30, if x < 32 { 0 } else { 255 }]);
-    }
-    img.save(dir.path().join("card.png")).unwrap();
+    common::half_cut_card_png(&dir.path().join("card.png"));
     std::fs::write(
         dir.path().join("card.mtl"),
         "newmtl Leaves\nKd 0.2 0.5 0.1\nmap_Kd card.png\nmap_d card.png\nnewmtl Slab\nKd 0.3 0.2 0.1\n",

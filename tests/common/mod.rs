@@ -64,3 +64,12 @@ pub fn text(o: &std::process::Output) -> String {
         String::from_utf8_lossy(&o.stderr)
     )
 }
+
+/// A 64 x 64 leaf-card texture whose left half (u < 0.5) is transparent, saved as `path`.
+pub fn half_cut_card_png(path: &std::path::Path) {
+    let mut img = image::RgbaImage::new(64, 64);
+    for (x, _, p) in img.enumerate_pixels_mut() {
+        *p = image::Rgba([40, 120, 30, if x < 32 { 0 } else { 255 }]);
+    }
+    img.save(path).unwrap();
+}
