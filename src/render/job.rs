@@ -225,10 +225,7 @@ impl Prepared {
     /// Whether frames keep their camera rays' hits for the next frame of the same camera, size,
     /// samples and seed (render::primary; default on). Off also drops what was kept.
     pub fn set_keep_camera_hits(&mut self, on: bool) {
-        self.renderer.primary.enabled = on;
-        if !on {
-            self.renderer.primary.clear();
-        }
+        self.renderer.primary.set_enabled(on);
     }
 
     /// Frames use the global grid (when it exists) unless this is set false.

@@ -52,7 +52,7 @@ impl FrameKey {
 /// The kept tiles of the current frame key, within a byte limit.
 pub struct KeptPrimary {
     /// False: every frame traces its camera rays.
-    pub enabled: bool,
+    enabled: bool,
     limit: u64,
     state: RefCell<Kept>,
 }
@@ -74,9 +74,12 @@ impl KeptPrimary {
         }
     }
 
-    /// Drops every kept tile.
-    pub fn clear(&self) {
-        *self.state.borrow_mut() = Kept::default();
+    /// Whether tiles are kept; off also drops what was kept.
+    pub fn set_enabled(&mut self, on: bool) {
+        self.enabled = on;
+        if !on {
+            *self.state.borrow_mut() = Kept::default();
+        }
     }
 
     /// `tile`'s camera rays with their closest hits enqueued on the tracer's queue, and whether
