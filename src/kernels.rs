@@ -48,6 +48,7 @@ mod tests {
             "RtInstance",
             "RtScene",
             "RtFrame",
+            "RtCamera",
             "RtCoarse",
             "RtLight",
             "RtBake",

@@ -5,9 +5,9 @@ use forestcl::bake::file::{write_container, FORMAT_VERSION, MAGIC};
 use forestcl::bake::{bake, Bake, BakeInput};
 use forestcl::config::{BakeSettings, Layer};
 use forestcl::lattice::grid::Dims;
-use forestcl::render::frame::Pixels;
 use forestcl::render::layout::{CH_DEPTH, CH_INDIRECT, SHADE_CHANNELS};
 use forestcl::render::output::{write_exr, write_png};
+use forestcl::render::pixels::Pixels;
 use forestcl::solve::{Backend, TimeStepping};
 use forestcl::Error;
 

@@ -12,9 +12,9 @@ use forestcl::bake::{bake_quantity, BakeInput, Quantity};
 use forestcl::config::{BakeSettings, Config};
 use forestcl::global::{density, luminance_band, WorldGrid};
 use forestcl::lattice::grid::Dims;
-use forestcl::render::frame::Pixels;
 use forestcl::render::job::{prepare, tiles, FrameSpec, Prepared};
 use forestcl::render::layout::{CH_INSTANCE, SHADE_CHANNELS};
+use forestcl::render::pixels::Pixels;
 use forestcl::scene::Scene;
 use forestcl::solve::{Backend, TimeStepping};
 

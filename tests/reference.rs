@@ -16,9 +16,9 @@ use forestcl::pathtrace::progressive::{run_here, RunPlan};
 use forestcl::pathtrace::twin::{bounce, Bounce};
 use forestcl::pathtrace::{CameraSampling, PathSettings, PathTracer, RR_DEPTH};
 use forestcl::render::camera::{primary_rays, Camera, Tile};
-use forestcl::render::frame::Pixels;
 use forestcl::render::job::{frame_lights, prepare, tiles, FrameSpec};
 use forestcl::render::layout::{CH_DIRECT, CH_INSTANCE, SHADE_CHANNELS};
+use forestcl::render::pixels::Pixels;
 use forestcl::scene::Scene;
 
 fn load(text: &str, dir: &Path) -> Scene {

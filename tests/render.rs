@@ -8,9 +8,9 @@ use common::{forestcl, text};
 use std::path::Path;
 
 use forestcl::config::Config;
-use forestcl::render::frame::Pixels;
 use forestcl::render::job::{prepare, tiles, FrameSpec, Prepared};
 use forestcl::render::layout::SHADE_CHANNELS;
+use forestcl::render::pixels::Pixels;
 use forestcl::scene::Scene;
 
 fn load(text: &str, dir: &Path) -> Scene {

@@ -7,8 +7,9 @@
 use super::{Comm, TAG_TILES, TAG_TILE_GRANT, TAG_TILE_REQUEST};
 use crate::error::Result;
 use crate::render::camera::Tile;
-use crate::render::frame::{Pixels, Timing};
+use crate::render::frame::Timing;
 use crate::render::job::{FrameSpec, Prepared};
+use crate::render::pixels::Pixels;
 
 /// How tiles are shared among ranks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

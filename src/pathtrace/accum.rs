@@ -14,10 +14,10 @@ use crate::bake::Hash64;
 use crate::error::{Error, Result};
 use crate::io::atomic::Outputs;
 use crate::render::camera::Tile;
-use crate::render::frame::Pixels;
 use crate::render::layout::{
     CH_ALPHA, CH_DEPTH, CH_DIRECT, CH_INDIRECT, CH_INSTANCE, CH_RGB, SHADE_CHANNELS,
 };
+use crate::render::pixels::Pixels;
 
 pub const MAGIC: &[u8; 8] = b"FCLREF\0\0";
 /// 2: the indirect sums hold only camera samples that hit a surface (version 1 counted the

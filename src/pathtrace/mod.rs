@@ -21,7 +21,8 @@ use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
 use crate::error::Result;
 use crate::kernels::runtime;
-use crate::render::camera::{primary_rays, Camera, Tile};
+use crate::render::camera::{primary_rays, ray_pixels, Camera, Tile};
+use crate::render::primary::device_rays;
 use crate::render::layout::RtFrame;
 use crate::render::tracer::Tracer;
 use layout::PtParams;
@@ -221,7 +222,12 @@ impl PathTracer {
     ) -> Result<PassSamples> {
         let (rays, pixel) = match s.camera {
             CameraSampling::Area => primary_rays(cam, tile, w, h, 1, pass_seed(s.seed, pass)),
-            CameraSampling::Render { spp, seed } => primary_rays(cam, tile, w, h, spp, seed),
+            // The renderer's own rays (made on the device), so that pixels compare sample
+            // for sample.
+            CameraSampling::Render { spp, seed } => (
+                device_rays(&self.tracer.queue, cam, tile, (w, h, spp, seed))?,
+                ray_pixels(tile, spp),
+            ),
         };
         let per = match s.camera {
             CameraSampling::Area => 1,

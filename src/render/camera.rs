@@ -5,6 +5,7 @@
 
 use glam::{DVec3, Vec3A};
 
+use super::layout::RtCamera;
 use super::tracer::RayBatch;
 use crate::config::CameraDef;
 use crate::random::SplitMix64;
@@ -53,6 +54,25 @@ impl Camera {
         })
     }
 
+    /// The camera as kernels/camera.cl reads it, for a `w x h` image at `spp` samples.
+    pub fn to_rt(&self, w: u32, h: u32, spp: u32) -> RtCamera {
+        let v4 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
+        let aspect = w as f64 / h as f64;
+        RtCamera {
+            position: v4(self.position),
+            forward: v4(self.forward),
+            right: v4(self.right),
+            up: v4(self.up),
+            scale: [
+                (self.tan_half * aspect) as f32,
+                self.tan_half as f32,
+                0.0,
+                0.0,
+            ],
+            image: [w, h, spp, strata(spp)],
+        }
+    }
+
     /// Unit direction through image point (x, y) in pixels of a `w x h` image (y down).
     pub fn direction(&self, x: f64, y: f64, w: u32, h: u32) -> DVec3 {
         let aspect = w as f64 / h as f64;
@@ -90,8 +110,43 @@ fn strata(spp: u32) -> u32 {
     (spp as f64).sqrt().round() as u32
 }
 
-/// Primary rays of `tile`; `pixel[i]` is ray i's (pixel index within the tile), None for
-/// padding.
+/// Pixels across and down that each packet of 8 rays covers at `spp` (1 or 4).
+fn block(spp: u32) -> (u32, u32) {
+    if spp == 1 {
+        (4, 2)
+    } else {
+        (2, 1)
+    }
+}
+
+/// How many rays `tile` has at `spp`, padding to whole packets included.
+pub fn ray_count(tile: Tile, spp: u32) -> usize {
+    let (bw, bh) = block(spp);
+    (tile.w.div_ceil(bw) * tile.h.div_ceil(bh) * bw * bh * spp) as usize
+}
+
+/// The tile pixel of each of `tile`'s rays at `spp` (None: padding), in ray order.
+pub fn ray_pixels(tile: Tile, spp: u32) -> Vec<Option<u32>> {
+    let (bw, bh) = block(spp);
+    let (nbx, nby) = (tile.w.div_ceil(bw), tile.h.div_ceil(bh));
+    let mut pixel = Vec::with_capacity(ray_count(tile, spp));
+    for by in 0..nby {
+        for bx in 0..nbx {
+            for dy in 0..bh {
+                for dx in 0..bw {
+                    let (tx, ty) = (bx * bw + dx, by * bh + dy);
+                    let p = (tx < tile.w && ty < tile.h).then_some(ty * tile.w + tx);
+                    pixel.extend(std::iter::repeat_n(p, spp as usize));
+                }
+            }
+        }
+    }
+    pixel
+}
+
+/// Primary rays of `tile` (the host reference of kernels/camera.cl's rt_camera_rays, in f64
+/// where the kernel computes in f32); `pixel[i]` is ray i's pixel within the tile
+/// (`ray_pixels`), None for padding.
 pub fn primary_rays(
     cam: &Camera,
     tile: Tile,
@@ -101,38 +156,22 @@ pub fn primary_rays(
     seed: u64,
 ) -> (RayBatch, Vec<Option<u32>>) {
     let k = strata(spp);
-    // Pixel block per packet of 8 rays.
-    let (bw, bh) = if spp == 1 { (4, 2) } else { (2, 1) };
-    let (nbx, nby) = (tile.w.div_ceil(bw), tile.h.div_ceil(bh));
-    let count = (nbx * nby * bw * bh * spp) as usize;
-    let mut batch = RayBatch::new(count);
-    let mut pixel = vec![None; batch.n];
-    let mut i = 0;
-    for by in 0..nby {
-        for bx in 0..nbx {
-            for dy in 0..bh {
-                for dx in 0..bw {
-                    let (tx, ty) = (bx * bw + dx, by * bh + dy);
-                    for s in 0..spp {
-                        if tx < tile.w && ty < tile.h {
-                            let (px, py) = (tile.x0 + tx, tile.y0 + ty);
-                            let (jx, jy) = jitter(px, py, s, seed);
-                            let (sx, sy) = ((s % k) as f64, (s / k) as f64);
-                            let d = cam.direction(
-                                px as f64 + (sx + jx) / k as f64,
-                                py as f64 + (sy + jy) / k as f64,
-                                w,
-                                h,
-                            );
-                            let o: Vec3A = cam.position.as_vec3().into();
-                            batch.set(i, o, d.as_vec3().into(), 1e30);
-                            pixel[i] = Some(ty * tile.w + tx);
-                        }
-                        i += 1;
-                    }
-                }
-            }
-        }
+    let pixel = ray_pixels(tile, spp);
+    let mut batch = RayBatch::new(pixel.len());
+    let o: Vec3A = cam.position.as_vec3().into();
+    for (i, p) in pixel.iter().enumerate() {
+        let Some(p) = *p else { continue };
+        let s = i as u32 % spp;
+        let (px, py) = (tile.x0 + p % tile.w, tile.y0 + p / tile.w);
+        let (jx, jy) = jitter(px, py, s, seed);
+        let (sx, sy) = ((s % k) as f64, (s / k) as f64);
+        let d = cam.direction(
+            px as f64 + (sx + jx) / k as f64,
+            py as f64 + (sy + jy) / k as f64,
+            w,
+            h,
+        );
+        batch.set(i, o, d.as_vec3().into(), 1e30);
     }
     (batch, pixel)
 }

@@ -1,17 +1,16 @@
 //! One frame on the device, tile by tile: camera rays and their closest hits (render::primary,
 //! kept from an earlier frame of the same camera where they can be), shadow rays toward the sun
 //! and their any hits (left out with the sun below the horizon), then shading with the baked
-//! lighting; samples are averaged into pixels on the host.
+//! lighting, and the samples averaged into the tile's pixels (kernels/camera.cl).
 
 use std::cell::RefCell;
 use std::time::Instant;
 
 use super::camera::{Camera, Tile};
 use super::job::FrameSpec;
-use super::layout::{
-    RtBake, RtCoarse, RtFrame, RtLight, CH_DEPTH, CH_INSTANCE, CH_NORMAL, SHADE_CHANNELS,
-};
+use super::layout::{RtBake, RtCoarse, RtFrame, RtLight, SHADE_CHANNELS};
 use super::lighting::BakeSet;
+use super::pixels::{Accumulator, Pixels};
 use super::primary::KeptPrimary;
 use super::tracer::{TraceCounts, Tracer};
 use crate::accel::Accel;
@@ -59,40 +58,6 @@ const SHADE: KernelSig = KernelSig {
     ],
 };
 
-/// Pixels of an image or tile, `SHADE_CHANNELS` floats each: rgb, alpha, direct rgb, indirect
-/// rgb, depth, normal xyz, instance + 1, leaf share.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Pixels {
-    pub w: u32,
-    pub h: u32,
-    pub data: Vec<f32>,
-}
-
-impl Pixels {
-    pub fn new(w: u32, h: u32) -> Self {
-        Pixels {
-            w,
-            h,
-            data: vec![0.0; (w * h) as usize * SHADE_CHANNELS],
-        }
-    }
-
-    pub fn pixel(&self, x: u32, y: u32) -> &[f32] {
-        let k = (y * self.w + x) as usize * SHADE_CHANNELS;
-        &self.data[k..k + SHADE_CHANNELS]
-    }
-
-    /// Copies `tile` (its own pixels) into place.
-    pub fn paste(&mut self, tile: Tile, p: &Pixels) {
-        for y in 0..tile.h {
-            let src = (y * p.w) as usize * SHADE_CHANNELS;
-            let dst = ((tile.y0 + y) * self.w + tile.x0) as usize * SHADE_CHANNELS;
-            let len = tile.w as usize * SHADE_CHANNELS;
-            self.data[dst..dst + len].copy_from_slice(&p.data[src..src + len]);
-        }
-    }
-}
-
 /// Seconds spent per stage, and rays traced.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Timing {
@@ -116,6 +81,7 @@ pub struct Renderer {
     pub tracer: Tracer,
     shadow: CheckedKernel,
     shade: CheckedKernel,
+    accumulate: Accumulator,
     bakes: DeviceBuffer<RtBake>,
     payload: DeviceBuffer<f32>,
     ctable: DeviceBuffer<u32>,
@@ -129,15 +95,16 @@ pub struct Renderer {
     scratch: RefCell<Option<Scratch>>,
 }
 
-/// A tile's shadow rays, occlusion and shaded samples, kept from tile to tile and grown to
-/// the largest tile: fresh buffers for every tile cost page faults and clearing on CPU devices.
+/// A tile's shadow rays, occlusion, shaded samples and pixels, kept from tile to tile and
+/// grown to the largest tile: fresh buffers for every tile cost page faults and clearing on
+/// CPU devices.
 struct Scratch {
     n: usize,
     occluded: DeviceBuffer<u32>,
     shadow_rays: DeviceBuffer<f32>,
     out: DeviceBuffer<f32>,
-    /// The samples read back.
-    host: Vec<f32>,
+    /// Pixels (at most one a sample).
+    px: DeviceBuffer<f32>,
 }
 
 impl Scratch {
@@ -152,7 +119,7 @@ impl Scratch {
                 occluded: DeviceBuffer::new(ctx, n)?,
                 shadow_rays: DeviceBuffer::new(ctx, 7 * n)?,
                 out: DeviceBuffer::new(ctx, SHADE_CHANNELS * n)?,
-                host: vec![0.0; SHADE_CHANNELS * n],
+                px: DeviceBuffer::new(ctx, SHADE_CHANNELS * n)?,
             });
         }
         Ok(slot.as_mut().expect("just set"))
@@ -171,6 +138,7 @@ impl Renderer {
         Ok(Renderer {
             shadow: checked_kernel(&rt.program, &SHADOW)?,
             shade: checked_kernel(&rt.program, &SHADE)?,
+            accumulate: Accumulator::new()?,
             bakes: DeviceBuffer::from_slice(ctx, q, &set.table)?,
             payload: DeviceBuffer::from_slice(ctx, q, &set.payload)?,
             ctable: DeviceBuffer::from_slice(ctx, q, &set.ctable)?,
@@ -195,7 +163,7 @@ impl Renderer {
                     coarse.1
                 },
             )?,
-            primary: KeptPrimary::new(crate::budget::Budget::current()?.bytes / 4),
+            primary: KeptPrimary::new(crate::budget::Budget::current()?.bytes / 4)?,
             scratch: RefCell::new(None),
             tracer,
         })
@@ -308,32 +276,9 @@ impl Renderer {
             .buf("gpayload", &self.gpayload)
             .buf("out", &s.out)
             .run(q, &[n])?;
-        let samples = &mut s.host[..SHADE_CHANNELS * n];
-        s.out.read_into(q, samples)?;
+        self.accumulate.enqueue(q, &s.out, n, tile, f.spp, &s.px)?;
         let mut px = Pixels::new(tile.w, tile.h);
-        let mut depth = vec![f32::INFINITY; (tile.w * tile.h) as usize];
-        let inv = 1.0 / f.spp as f32;
-        for (i, p) in prim.pixel.iter().enumerate() {
-            let Some(p) = *p else { continue };
-            let dst = &mut px.data[p as usize * SHADE_CHANNELS..][..SHADE_CHANNELS];
-            for (c, d) in dst.iter_mut().enumerate() {
-                match c {
-                    CH_DEPTH => {}
-                    CH_INSTANCE => *d = samples[c * n + i],
-                    _ => *d += samples[c * n + i] * inv,
-                }
-            }
-            depth[p as usize] = depth[p as usize].min(samples[CH_DEPTH * n + i]);
-        }
-        for (k, d) in depth.into_iter().enumerate() {
-            let p = &mut px.data[k * SHADE_CHANNELS..][..SHADE_CHANNELS];
-            p[CH_DEPTH] = d;
-            let normal = &mut p[CH_NORMAL..CH_NORMAL + 3];
-            let l = normal.iter().map(|v| v * v).sum::<f32>().sqrt();
-            if l > 0.0 {
-                normal.iter_mut().for_each(|v| *v /= l);
-            }
-        }
+        s.px.read_into(q, &mut px.data)?;
         let shade = t1.elapsed().as_secs_f64();
         Ok((
             px,

@@ -8,10 +8,11 @@ use std::time::Instant;
 use glam::DVec3;
 
 use super::camera::{Camera, Tile};
-use super::frame::{Pixels, Renderer, Timing};
+use super::frame::{Renderer, Timing};
 use super::global::{coarse_blend, coarse_buffers, uploaded_slots};
 use super::layout::{RtFrame, FRAME_BAKED, FRAME_GLOBAL};
 use super::lighting::{bake_set, instance_lights, BakeSet};
+use super::pixels::Pixels;
 use super::tracer::TraceCounts;
 use crate::accel::{build, Accel};
 use crate::bake::jobs::{JobRunner, LocalRunner};

@@ -24,6 +24,20 @@ pub struct RtFrame {
     pub gw: [f32; 4],
 }
 
+/// The camera as kernels/camera.cl makes its rays (render::camera::Camera in f32): the eye,
+/// its axes, the image plane's half extents (tan(fov / 2) times the aspect ratio, and
+/// tan(fov / 2)), and the image: width, height, samples per pixel and strata per side.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct RtCamera {
+    pub position: [f32; 4],
+    pub forward: [f32; 4],
+    pub right: [f32; 4],
+    pub up: [f32; 4],
+    pub scale: [f32; 4],
+    pub image: [u32; 4],
+}
+
 pub const FRAME_BAKED: u32 = 1;
 pub const FRAME_GLOBAL: u32 = 2;
 
@@ -96,6 +110,10 @@ kernel_struct!(RtFrame as "RtFrame" {
     "float4 ground_rgb" => ground_rgb, "uint flags" => flags,
     "int gslot[4]" => gslot, "float gw[4]" => gw,
 });
+kernel_struct!(RtCamera as "RtCamera" {
+    "float4 position" => position, "float4 forward" => forward, "float4 right" => right,
+    "float4 up" => up, "float4 scale" => scale, "uint image[4]" => image,
+});
 kernel_struct!(RtCoarse as "RtCoarse" {
     "float4 w2l[3]" => w2l, "uint dims[4]" => dims, "uint offset" => offset,
 });
@@ -118,6 +136,7 @@ pub fn kernel_parts() -> Parts {
         // factor in those units is (1/2) / (5/18) = 9/5.
         .define_f32("RT_MOMENT_SCALE", 1.8)
         .shared::<RtFrame>()
+        .shared::<RtCamera>()
         .shared::<RtCoarse>()
         .shared::<RtLight>()
         .shared::<RtBake>()
@@ -144,4 +163,5 @@ pub fn kernel_parts() -> Parts {
             include_str!("../../kernels/bake_sample.cl"),
         )
         .source("shade.cl", include_str!("../../kernels/shade.cl"))
+        .source("camera.cl", include_str!("../../kernels/camera.cl"))
 }

@@ -9,6 +9,7 @@ pub mod job;
 pub mod layout;
 pub mod lighting;
 pub mod output;
+pub mod pixels;
 pub mod primary;
 pub mod probe;
 pub mod request;

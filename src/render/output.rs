@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use exr::prelude::*;
 
-use super::frame::Pixels;
 use super::layout::{CH_DEPTH, CH_DIRECT, CH_INDIRECT, CH_NORMAL, SHADE_CHANNELS};
+use super::pixels::Pixels;
 use crate::config::Layer as OutLayer;
 use crate::error::{Error, Result};
 use crate::io::atomic::{write_atomic, Outputs};

@@ -1,52 +1,73 @@
-//! Camera rays and their closest hits, kept on the device between frames. They depend on the
-//! geometry, the camera and the frame's size, samples and seed, never on the sun: relighting
-//! a fixed shot (a sun animation, a TD trying suns, `render --repeat`) then traces only the
-//! shadow rays and shades. Tiles are kept while they fit a quarter of the memory budget;
-//! another size, sample count or seed drops what was kept.
+//! Camera rays and their closest hits, made on the device (kernels/camera.cl) and kept there
+//! between frames. They depend on the geometry, the camera and the frame's size, samples and
+//! seed, never on the sun: relighting a fixed shot (a sun animation, a TD trying suns,
+//! `render --repeat`) then traces only the shadow rays and shades. Tiles are kept while they
+//! fit a quarter of the memory budget; another camera, size, sample count or seed drops what
+//! was kept. A tile that is not kept lends its buffers to the next one.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::rc::Rc;
 
-use super::camera::{primary_rays, Camera, Tile};
+use super::camera::{ray_count, Camera, Tile};
 use super::job::FrameSpec;
-use super::tracer::Tracer;
+use super::layout::RtCamera;
+use super::tracer::{RayBatch, Tracer};
+use opencl3::command_queue::CommandQueue;
+
 use crate::cl::buffer::DeviceBuffer;
+use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
 use crate::error::Result;
 use crate::kernels::runtime;
 
-/// Device bytes per kept ray: 7 ray floats, 3 hit floats, 2 hit uints; plus its pixel index on
-/// the host.
-pub const BYTES_PER_RAY: u64 = 12 * 4 + 8;
+const CAMERA_RAYS: KernelSig = KernelSig {
+    name: "rt_camera_rays",
+    args: &[
+        ("rays", "float*"),
+        ("n", "uint"),
+        ("cam", "RtCamera*"),
+        ("x0", "uint"),
+        ("y0", "uint"),
+        ("tw", "uint"),
+        ("th", "uint"),
+        ("seed", "ulong"),
+    ],
+};
 
-/// One tile's camera rays (SoA, `n` of them) and their closest hits, on the device.
+/// Device bytes per kept ray: 7 ray floats, 3 hit floats, 2 hit uints.
+pub const BYTES_PER_RAY: u64 = 12 * 4;
+
+/// One tile's camera rays (SoA, `n` of them, in buffers of room for at least `n`) and their
+/// closest hits, on the device.
 pub struct Primary {
     pub n: usize,
     pub hit_u: DeviceBuffer<u32>,
     pub hit_f: DeviceBuffer<f32>,
     pub rays: DeviceBuffer<f32>,
-    /// Ray i's pixel within the tile; None for padding.
-    pub pixel: Vec<Option<u32>>,
+}
+
+impl Primary {
+    fn new(n: usize) -> Result<Self> {
+        let ctx = &runtime()?.context;
+        Ok(Primary {
+            n,
+            rays: DeviceBuffer::new(ctx, 7 * n)?,
+            hit_f: DeviceBuffer::new(ctx, 3 * n)?,
+            hit_u: DeviceBuffer::new(ctx, 2 * n)?,
+        })
+    }
+
+    /// Rays the buffers have room for.
+    fn room(&self) -> usize {
+        self.rays.len() / 7
+    }
 }
 
 /// What a kept set was made for: everything but the sun that decides a camera ray.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct FrameKey {
-    width: u32,
-    height: u32,
-    spp: u32,
+    camera: RtCamera,
     seed: u64,
-}
-
-impl FrameKey {
-    fn of(f: &FrameSpec) -> Self {
-        FrameKey {
-            width: f.width,
-            height: f.height,
-            spp: f.spp,
-            seed: f.seed,
-        }
-    }
 }
 
 /// The kept tiles of the current frame key, within a byte limit.
@@ -54,31 +75,38 @@ pub struct KeptPrimary {
     /// False: every frame traces its camera rays.
     enabled: bool,
     limit: u64,
+    rays: CheckedKernel,
     state: RefCell<Kept>,
 }
 
 #[derive(Default)]
 struct Kept {
     key: Option<FrameKey>,
+    camera: Option<DeviceBuffer<RtCamera>>,
     tiles: HashMap<Tile, Rc<Primary>>,
     bytes: u64,
+    /// The last tile traced and not kept: its buffers serve the next one once it is dropped.
+    spare: Option<Rc<Primary>>,
 }
 
 impl KeptPrimary {
-    /// Keeps at most `limit` bytes (device and host together).
-    pub fn new(limit: u64) -> Self {
-        KeptPrimary {
+    /// Keeps at most `limit` bytes.
+    pub fn new(limit: u64) -> Result<Self> {
+        Ok(KeptPrimary {
             enabled: true,
             limit,
+            rays: checked_kernel(&runtime()?.program, &CAMERA_RAYS)?,
             state: RefCell::default(),
-        }
+        })
     }
 
     /// Whether tiles are kept; off also drops what was kept.
     pub fn set_enabled(&mut self, on: bool) {
         self.enabled = on;
         if !on {
-            *self.state.borrow_mut() = Kept::default();
+            let st = self.state.get_mut();
+            st.tiles.clear();
+            st.bytes = 0;
         }
     }
 
@@ -91,41 +119,88 @@ impl KeptPrimary {
         tile: Tile,
         f: &FrameSpec,
     ) -> Result<(Rc<Primary>, bool)> {
-        let key = FrameKey::of(f);
+        let key = FrameKey {
+            camera: cam.to_rt(f.width, f.height, f.spp),
+            seed: f.seed,
+        };
         let mut st = self.state.borrow_mut();
-        if st.key != Some(key) {
-            *st = Kept {
-                key: Some(key),
-                ..Kept::default()
-            };
+        let st = &mut *st;
+        if st.key != Some(key) || st.camera.is_none() {
+            st.tiles.clear();
+            st.bytes = 0;
+            let ctx = &runtime()?.context;
+            let q = &tracer.queue;
+            st.camera = Some(DeviceBuffer::from_slice(ctx, q, &[key.camera])?);
+            st.key = Some(key);
         }
         if let Some(p) = st.tiles.get(&tile) {
             return Ok((p.clone(), false));
         }
-        let p = Rc::new(trace(tracer, cam, tile, f)?);
-        let bytes = p.n as u64 * BYTES_PER_RAY;
+        let n = ray_count(tile, f.spp);
+        let reuse = st
+            .spare
+            .take()
+            .and_then(|p| Rc::try_unwrap(p).ok())
+            .filter(|p| p.room() >= n);
+        let mut p = match reuse {
+            Some(p) => p,
+            None => Primary::new(n)?,
+        };
+        p.n = n;
+        let camera = st.camera.as_ref().expect("set above");
+        enqueue_rays(&self.rays, &tracer.queue, &p.rays, n, camera, tile, f.seed)?;
+        tracer.enqueue_closest(&p.rays, n, &p.hit_f, &p.hit_u)?;
+        let p = Rc::new(p);
+        let bytes = p.room() as u64 * BYTES_PER_RAY;
         if self.enabled && st.bytes + bytes <= self.limit {
             st.bytes += bytes;
             st.tiles.insert(tile, p.clone());
+        } else {
+            st.spare = Some(p.clone());
         }
         Ok((p, true))
     }
 }
 
-/// Generates `tile`'s camera rays, uploads them and enqueues their closest hits.
-fn trace(tracer: &Tracer, cam: &Camera, tile: Tile, f: &FrameSpec) -> Result<Primary> {
-    let ctx = &runtime()?.context;
-    let (rays, pixel) = primary_rays(cam, tile, f.width, f.height, f.spp, f.seed);
-    let n = rays.n;
-    let rb = DeviceBuffer::from_slice(ctx, &tracer.queue, &rays.data)?;
-    let hit_f = DeviceBuffer::<f32>::new(ctx, 3 * n)?;
-    let hit_u = DeviceBuffer::<u32>::new(ctx, 2 * n)?;
-    tracer.enqueue_closest(&rb, n, &hit_f, &hit_u)?;
-    Ok(Primary {
+/// Enqueues `tile`'s `n` camera rays into `rays` (kernels/camera.cl).
+fn enqueue_rays(
+    k: &CheckedKernel,
+    queue: &CommandQueue,
+    rays: &DeviceBuffer<f32>,
+    n: usize,
+    camera: &DeviceBuffer<RtCamera>,
+    tile: Tile,
+    seed: u64,
+) -> Result<()> {
+    Launch::new(k)
+        .buf("rays", rays)
+        .scalar("n", &(n as u32))
+        .buf("cam", camera)
+        .scalar("x0", &tile.x0)
+        .scalar("y0", &tile.y0)
+        .scalar("tw", &tile.w)
+        .scalar("th", &tile.h)
+        .scalar("seed", &seed)
+        .run(queue, &[n])
+}
+
+/// `tile`'s camera rays as the renderer makes them on the device, read back: the samples of
+/// `render --spp spp --seed seed` for the reference path tracer, and the kernel's test against
+/// [`super::camera::primary_rays`].
+pub fn device_rays(
+    queue: &CommandQueue,
+    cam: &Camera,
+    tile: Tile,
+    (w, h, spp, seed): (u32, u32, u32, u64),
+) -> Result<RayBatch> {
+    let rt = runtime()?;
+    let k = checked_kernel(&rt.program, &CAMERA_RAYS)?;
+    let n = ray_count(tile, spp);
+    let rays = DeviceBuffer::new(&rt.context, 7 * n)?;
+    let camera = DeviceBuffer::from_slice(&rt.context, queue, &[cam.to_rt(w, h, spp)])?;
+    enqueue_rays(&k, queue, &rays, n, &camera, tile, seed)?;
+    Ok(RayBatch {
         n,
-        rays: rb,
-        hit_f,
-        hit_u,
-        pixel,
+        data: rays.read(queue)?,
     })
 }

@@ -132,7 +132,7 @@ pub fn sweep(
     tiles: &[Tile],
     codecs: &[Codec],
     repeat: usize,
-    mut on_row: impl FnMut(&Row, &crate::render::frame::Pixels),
+    mut on_row: impl FnMut(&Row, &crate::render::pixels::Pixels),
 ) -> Result<Vec<Row>> {
     // Held aside while frames render (set_frame reads the bake set, not these).
     let bakes = p.take_bakes();
@@ -148,7 +148,7 @@ fn sweep_with(
     tiles: &[Tile],
     codecs: &[Codec],
     repeat: usize,
-    on_row: &mut dyn FnMut(&Row, &crate::render::frame::Pixels),
+    on_row: &mut dyn FnMut(&Row, &crate::render::pixels::Pixels),
 ) -> Result<Vec<Row>> {
     let mut plain = Vec::new();
     let mut blocks = Vec::new();
@@ -235,7 +235,7 @@ fn sweep_with(
             plain_shade_s,
             overhead,
         };
-        let img = crate::render::frame::Pixels {
+        let img = crate::render::pixels::Pixels {
             w: f.width,
             h: f.height,
             data: got,

@@ -24,9 +24,9 @@ use crate::pathtrace::progressive::{run_here, RunPlan};
 use crate::pathtrace::{CameraSampling, PathSettings, PathTracer};
 use crate::pipeline::Cache;
 use crate::render::camera::Camera;
-use crate::render::frame::Pixels;
 use crate::render::job::{frame_lights, prepare, tiles, FrameSpec};
 use crate::render::layout::{CH_DIRECT, CH_INDIRECT, CH_INSTANCE, CH_LEAF, CH_RGB, SHADE_CHANNELS};
+use crate::render::pixels::Pixels;
 use crate::scene::Scene;
 
 /// One configuration: the scene's settings with these changed (None: the scene's).
