@@ -47,11 +47,11 @@ kernel void rt_camera_rays(global float *restrict rays, const uint n, constant R
     rt_set_ray(rays, n, i, cam->position.xyz, d, 1e30f);
 }
 
-/* Tile pixel g (row-major, tw x th) from its spp samples of the n shaded ones (channel-major,
- * kernels/shade.cl): the mean of each channel, except the nearest depth, the last sample's
+/* Tile pixel g (row-major, tw x th) from its spp shaded samples (RT_SHADE_CHANNELS floats
+ * each, kernels/shade.cl): the mean of each channel, except the nearest depth, the last sample's
  * instance, and the mean normal renormalised. Pixels are written RT_SHADE_CHANNELS floats each,
  * as render::frame::Pixels holds them. */
-kernel void rt_accumulate(global const float *restrict samples, const uint n, const uint tw, const uint th,
+kernel void rt_accumulate(global const float *restrict samples, const uint tw, const uint th,
                           const uint spp, global float *restrict px) {
     const uint g = get_global_id(0);
     if (g >= tw * th) return;
@@ -65,7 +65,7 @@ kernel void rt_accumulate(global const float *restrict samples, const uint n, co
     for (uint s = 0; s < spp; s++) {
         const uint i = i0 + s;
         for (int c = 0; c < RT_SHADE_CHANNELS; c++) {
-            const float v = samples[c * n + i];
+            const float v = samples[(size_t)i * RT_SHADE_CHANNELS + c];
             if (c == RT_CH_DEPTH) acc[c] = min(acc[c], v);
             else if (c == RT_CH_INSTANCE) acc[c] = v;
             else acc[c] += v * inv;

@@ -44,7 +44,11 @@ inline float pt_mean(float3 c) { return (c.x + c.y + c.z) * (1.0f / 3.0f); }
 
 inline float3 pt_get3(global const float *v, uint n, uint i) { return (float3)(v[i], v[n + i], v[2 * n + i]); }
 
-inline void pt_set3(global float *v, uint n, uint i, float3 x) { rt_put3(v + i, n, 0, x); }
+inline void pt_set3(global float *v, uint n, uint i, float3 x) {
+    v[i] = x.x;
+    v[n + i] = x.y;
+    v[2 * n + i] = x.z;
+}
 
 kernel void pt_bounce(global const float *restrict rays, const uint n, global const float *restrict hit_f,
                       global const uint *restrict hit_u, global const RtTri *restrict tris,

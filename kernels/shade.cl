@@ -15,11 +15,11 @@
  * output channels and the other RT_* constants come from the generated prelude
  * (src/render/layout.rs). */
 
-/* Output channels c, c + 1, c + 2 of a sample (channel-major, n samples per channel). */
-inline void rt_put3(global float *res, uint n, uint c, float3 v) {
-    res[c * n] = v.x;
-    res[(c + 1) * n] = v.y;
-    res[(c + 2) * n] = v.z;
+/* Output channels c, c + 1, c + 2 of a sample. */
+inline void rt_put3(global float *res, uint c, float3 v) {
+    res[c] = v.x;
+    res[c + 1] = v.y;
+    res[c + 2] = v.z;
 }
 
 inline float3 rt_ray_o(global const float *r, uint n, uint i) { return (float3)(r[i], r[n + i], r[2 * n + i]); }
@@ -202,13 +202,15 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
         alpha = 1.0f;
         depth = t * length(d);
     }
-    global float *res = out + i;
-    rt_put3(res, n, RT_CH_RGB, colour);
-    res[RT_CH_ALPHA * n] = alpha;
-    rt_put3(res, n, RT_CH_DIRECT, direct);
-    rt_put3(res, n, RT_CH_INDIRECT, indirect);
-    res[RT_CH_DEPTH * n] = depth;
-    rt_put3(res, n, RT_CH_NORMAL, nw);
-    res[RT_CH_INSTANCE * n] = id;
-    res[RT_CH_LEAF * n] = leaf;
+    /* One sample's channels lie together (a cache line): channel-major stores were scattered
+     * across sixteen planes. */
+    global float *res = out + (size_t)i * RT_SHADE_CHANNELS;
+    rt_put3(res, RT_CH_RGB, colour);
+    res[RT_CH_ALPHA] = alpha;
+    rt_put3(res, RT_CH_DIRECT, direct);
+    rt_put3(res, RT_CH_INDIRECT, indirect);
+    res[RT_CH_DEPTH] = depth;
+    rt_put3(res, RT_CH_NORMAL, nw);
+    res[RT_CH_INSTANCE] = id;
+    res[RT_CH_LEAF] = leaf;
 }

@@ -72,19 +72,19 @@ fn accumulate_kernel_averages_samples_as_the_host_reference() {
             let mut samples = vec![0.0f32; SHADE_CHANNELS * n];
             for i in 0..n {
                 for c in 0..SHADE_CHANNELS {
-                    samples[c * n + i] = (g.uniform() * 4.0 - 1.0) as f32;
+                    samples[i * SHADE_CHANNELS + c] = (g.uniform() * 4.0 - 1.0) as f32;
                 }
                 let u = g.uniform();
                 // Sky samples: infinite depth, no normal; instances are small integers.
                 if u < 0.2 {
-                    samples[CH_DEPTH * n + i] = f32::INFINITY;
-                    (0..3).for_each(|k| samples[(CH_NORMAL + k) * n + i] = 0.0);
+                    samples[i * SHADE_CHANNELS + CH_DEPTH] = f32::INFINITY;
+                    (0..3).for_each(|k| samples[i * SHADE_CHANNELS + CH_NORMAL + k] = 0.0);
                 } else {
-                    samples[CH_DEPTH * n + i] = (u * 100.0) as f32;
+                    samples[i * SHADE_CHANNELS + CH_DEPTH] = (u * 100.0) as f32;
                 }
-                samples[CH_INSTANCE * n + i] = (g.next_u64() % 7) as f32;
+                samples[i * SHADE_CHANNELS + CH_INSTANCE] = (g.next_u64() % 7) as f32;
             }
-            let want = accumulate(&samples, n, &pixel, tile, spp);
+            let want = accumulate(&samples, &pixel, tile, spp);
             let src = DeviceBuffer::from_slice(&rt.context, &q, &samples).unwrap();
             let px = DeviceBuffer::<f32>::new(&rt.context, want.data.len()).unwrap();
             acc.enqueue(&q, &src, n, tile, spp, &px).unwrap();

@@ -15,7 +15,6 @@ const ACCUMULATE: KernelSig = KernelSig {
     name: "rt_accumulate",
     args: &[
         ("samples", "float*"),
-        ("n", "uint"),
         ("tw", "uint"),
         ("th", "uint"),
         ("spp", "uint"),
@@ -57,13 +56,12 @@ impl Pixels {
     }
 }
 
-/// `tile`'s pixels from its `n` shaded samples (channel-major, `samples[c * n + i]`), sample i
-/// belonging to tile pixel `pixel[i]` (None: padding): each channel's mean over the pixel's
+/// `tile`'s pixels from its shaded samples (`SHADE_CHANNELS` floats each, as kernels/shade.cl
+/// writes them), sample i belonging to tile pixel `pixel[i]` (None: padding): each channel's mean over the pixel's
 /// `spp` samples, except the nearest depth, the last sample's instance, and the mean normal
 /// renormalised.
 pub fn accumulate(
     samples: &[f32],
-    n: usize,
     pixel: &[Option<u32>],
     tile: Tile,
     spp: u32,
@@ -77,11 +75,11 @@ pub fn accumulate(
         for (c, d) in dst.iter_mut().enumerate() {
             match c {
                 CH_DEPTH => {}
-                CH_INSTANCE => *d = samples[c * n + i],
-                _ => *d += samples[c * n + i] * inv,
+                CH_INSTANCE => *d = samples[i * SHADE_CHANNELS + c],
+                _ => *d += samples[i * SHADE_CHANNELS + c] * inv,
             }
         }
-        depth[p as usize] = depth[p as usize].min(samples[CH_DEPTH * n + i]);
+        depth[p as usize] = depth[p as usize].min(samples[i * SHADE_CHANNELS + CH_DEPTH]);
     }
     for (k, d) in depth.into_iter().enumerate() {
         let p = &mut px.data[k * SHADE_CHANNELS..][..SHADE_CHANNELS];
@@ -108,7 +106,8 @@ impl Accumulator {
     }
 
     /// Enqueues `tile`'s pixels (`SHADE_CHANNELS` floats each, row-major) into `px` from the
-    /// `n` samples in `samples` (channel-major, in the camera rays' order at `spp`).
+    /// `n` samples in `samples` (`SHADE_CHANNELS` floats each, in the camera rays' order at
+    /// `spp`).
     pub fn enqueue(
         &self,
         queue: &CommandQueue,
@@ -122,7 +121,6 @@ impl Accumulator {
         assert!(px.len() >= SHADE_CHANNELS * (tile.w * tile.h) as usize);
         Launch::new(&self.kernel)
             .buf("samples", samples)
-            .scalar("n", &(n as u32))
             .scalar("tw", &tile.w)
             .scalar("th", &tile.h)
             .scalar("spp", &spp)
