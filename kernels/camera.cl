@@ -20,17 +20,25 @@ inline ulong rt_splitmix(ulong *s) {
 /* Uniform in [0, 1) from the top 24 bits (the host's f64 uniform, to within 2^-24). */
 inline float rt_uniform(ulong *s) { return (float)(rt_splitmix(s) >> 40) * 0x1.0p-24f; }
 
+/* Tile pixel (tx, ty) of ray i of a tile tw pixels wide at spp; 0 where it lies beyond the
+ * tile's width (padding; a pixel with ty >= the tile's height is padding too). */
+inline int rt_sample_pixel(uint i, uint tw, uint spp, uint *tx, uint *ty) {
+    const uint bw = rt_block_w(spp), bh = rt_block_h(spp), nbx = (tw + bw - 1) / bw;
+    const uint b = i / 8, p = (i % 8) / spp;
+    *tx = (b % nbx) * bw + p % bw;
+    *ty = (b / nbx) * bh + p / bw;
+    return *tx < tw;
+}
+
 /* Ray i of tile (x0, y0, tw, th): n rays SoA (rt_set_ray); padding beyond the tile gets a
  * zero ray (tmax 0: inactive). */
 kernel void rt_camera_rays(global float *restrict rays, const uint n, constant RtCamera *cam, const uint x0,
                            const uint y0, const uint tw, const uint th, const ulong seed) {
     const uint i = get_global_id(0);
     if (i >= n) return;
-    const uint spp = cam->image[2], k = cam->image[3];
-    const uint bw = rt_block_w(spp), bh = rt_block_h(spp), nbx = (tw + bw - 1) / bw;
-    const uint b = i / 8, r = i % 8, p = r / spp, s = r % spp;
-    const uint tx = (b % nbx) * bw + p % bw, ty = (b / nbx) * bh + p / bw;
-    if (tx >= tw || ty >= th) {
+    const uint spp = cam->image[2], k = cam->image[3], s = i % spp;
+    uint tx, ty;
+    if (!rt_sample_pixel(i, tw, spp, &tx, &ty) || ty >= th) {
         rt_set_ray(rays, n, i, (float3)(0.0f), (float3)(0.0f), 0.0f);
         return;
     }

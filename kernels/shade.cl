@@ -69,12 +69,12 @@ inline float3 rt_sun_direct(const RtSurface *s, float3 l, float3 d, float3 sun) 
     return s->leaf ? s->kt * (-ndl) * sun : (float3)(0.0f);
 }
 
-/* Shadow rays toward the sun from each hit, offset off the surface on the sun's side. */
-kernel void rt_shadow_rays(global const float *restrict rays, const uint n, global const float *restrict hit_f,
+/* The shadow ray toward the sun from camera ray i's closest hit: its origin so[0..3], offset
+ * off the surface on the sun's side, and (returned) tmax: 0, inactive, for a miss or a sun
+ * below the horizon. */
+inline float rt_sun_origin(global const float *restrict rays, uint n, uint i, global const float *restrict hit_f,
                            global const uint *restrict hit_u, global const RtTri *restrict tris,
-                           global const RtInstance *restrict insts, constant RtFrame *fr,
-                           global float *restrict out) {
-    const uint i = get_global_id(0);
+                           global const RtInstance *restrict insts, constant RtFrame *fr, float *so) {
     const uint inst = hit_u[i];
     const float3 o = rt_ray_o(rays, n, i), d = rt_ray_d(rays, n, i);
     const float t = hit_f[i];
@@ -84,8 +84,46 @@ kernel void rt_shadow_rays(global const float *restrict rays, const uint n, glob
     const float3 p = o + t * d;
     const float eps = 1e-4f * (1.0f + fabs(p.x) + fabs(p.y) + fabs(p.z));
     const float3 s = p + (dot(nw, l) >= 0.0f ? eps : -eps) * nw;
+    so[0] = s.x;
+    so[1] = s.y;
+    so[2] = s.z;
     const int live = inst != RT_MISS && fr->sun_dir.w > 0.0f;
-    rt_set_ray(out, n, i, s, l, live ? 1e30f : 0.0f);
+    return live ? 1e30f : 0.0f;
+}
+
+/* Shadow rays toward the sun from each hit (the counting kernel's input; frames trace them
+ * with rt_sun_occluded). */
+kernel void rt_shadow_rays(global const float *restrict rays, const uint n, global const float *restrict hit_f,
+                           global const uint *restrict hit_u, global const RtTri *restrict tris,
+                           global const RtInstance *restrict insts, constant RtFrame *fr,
+                           global float *restrict out) {
+    const uint i = get_global_id(0);
+    float s[3];
+    const float tmax = rt_sun_origin(rays, n, i, hit_f, hit_u, tris, insts, fr, s);
+    rt_set_ray(out, n, i, (float3)(s[0], s[1], s[2]), fr->sun_dir.xyz, tmax);
+}
+
+/* occluded[i] = 1 if the sun is blocked from camera ray i's closest hit: rt_shadow_rays and
+ * rt_occluded in one, the shadow rays never leaving registers. */
+kernel void rt_sun_occluded(global const float *restrict rays, const uint n, global const float *restrict hit_f,
+                            global const uint *restrict hit_u, global const RtNode *restrict nodes,
+                            global const RtTri *restrict tris, global const RtTriAttr *restrict attrs,
+                            global const RtMaterial *restrict mats, global const uint *restrict texels,
+                            global const RtInstance *restrict insts, constant RtScene *sc, constant RtFrame *fr,
+                            global uint *restrict occluded) {
+    const uint ray0 = get_global_id(0) * 8;
+    float ox[8], oy[8], oz[8], tmax[8];
+    for (int k = 0; k < 8; k++) {
+        float s[3];
+        tmax[k] = rt_sun_origin(rays, n, ray0 + k, hit_f, hit_u, tris, insts, fr, s);
+        ox[k] = s[0];
+        oy[k] = s[1];
+        oz[k] = s[2];
+    }
+    const float3 l = fr->sun_dir.xyz;
+    const RtHits8 h = rt_trace8_rays(vload8(0, ox), vload8(0, oy), vload8(0, oz), (float8)(l.x), (float8)(l.y),
+                                     (float8)(l.z), vload8(0, tmax), nodes, tris, attrs, mats, texels, insts, sc, 1, 0);
+    vstore8(as_uint8(h.inst != (int8)((int)RT_MISS)) & 1u, 0, occluded + ray0);
 }
 
 /* Trilinear sample of coarse solution `slot` (one band) of lattice `c` at world point p. */
@@ -131,7 +169,8 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
                      global const RtLight *restrict lights, global const RtBake *restrict bakes,
                      global const float *restrict payload, global const uint *restrict ctable,
                      global const uint *restrict cvals, global const RtCoarse *restrict coarse,
-                     global const float *restrict gpayload, global float *restrict out) {
+                     global const float *restrict gpayload, const uint tw, const uint th, const uint spp,
+                     global float *restrict out) {
     const uint i = get_global_id(0);
     const uint inst = hit_u[i];
     const float3 o = rt_ray_o(rays, n, i), d = rt_ray_d(rays, n, i);
@@ -203,8 +242,15 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
         depth = t * length(d);
     }
     /* One sample's channels lie together (a cache line): channel-major stores were scattered
-     * across sixteen planes. */
-    global float *res = out + (size_t)i * RT_SHADE_CHANNELS;
+     * across sixteen planes. At 1 spp the sample is its pixel (row-major in the tile of tw x th,
+     * rt_accumulate's output; padding is dropped); more samples are averaged by rt_accumulate. */
+    size_t at = i;
+    if (spp == 1) {
+        uint tx, ty;
+        if (!rt_sample_pixel(i, tw, 1, &tx, &ty) || ty >= th) return;
+        at = (size_t)ty * tw + tx;
+    }
+    global float *res = out + at * RT_SHADE_CHANNELS;
     rt_put3(res, RT_CH_RGB, colour);
     res[RT_CH_ALPHA] = alpha;
     rt_put3(res, RT_CH_DIRECT, direct);

@@ -170,15 +170,11 @@ inline __attribute__((always_inline)) void rt_blas(global const RtNode *nodes, g
     }
 }
 
-/* Two-level traversal of 8 world-space rays from `ray0` of the SoA buffer. */
-inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global const RtNode *nodes,
-                         global const RtTri *tris, global const RtTriAttr *attrs, global const RtMaterial *mats,
-                         global const uint *texels, global const RtInstance *insts, constant RtScene *sc,
-                         int anyhit, uint *cnt) {
-    const float8 ox = vload8(0, rays + 0 * n + ray0), oy = vload8(0, rays + 1 * n + ray0);
-    const float8 oz = vload8(0, rays + 2 * n + ray0), dx = vload8(0, rays + 3 * n + ray0);
-    const float8 dy = vload8(0, rays + 4 * n + ray0), dz = vload8(0, rays + 5 * n + ray0);
-    const float8 tmax = vload8(0, rays + 6 * n + ray0);
+/* Two-level traversal of 8 world-space rays (tmax <= 0: inactive lane). */
+inline RtHits8 rt_trace8_rays(float8 ox, float8 oy, float8 oz, float8 dx, float8 dy, float8 dz, float8 tmax,
+                              global const RtNode *nodes, global const RtTri *tris, global const RtTriAttr *attrs,
+                              global const RtMaterial *mats, global const uint *texels, global const RtInstance *insts,
+                              constant RtScene *sc, int anyhit, uint *cnt) {
     const RtRays8 w = rt_rays(ox, oy, oz, dx, dy, dz);
     RtHits8 h;
     h.t = tmax > 0.0f ? tmax : (float8)(0.0f);
@@ -240,6 +236,16 @@ inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global con
         h.inst = g ? (int8)((int)RT_GROUND) : h.inst;
     }
     return h;
+}
+
+/* rt_trace8_rays of the 8 rays from `ray0` of the SoA buffer. */
+inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global const RtNode *nodes,
+                         global const RtTri *tris, global const RtTriAttr *attrs, global const RtMaterial *mats,
+                         global const uint *texels, global const RtInstance *insts, constant RtScene *sc,
+                         int anyhit, uint *cnt) {
+    return rt_trace8_rays(vload8(0, rays + 0 * n + ray0), vload8(0, rays + 1 * n + ray0), vload8(0, rays + 2 * n + ray0),
+                          vload8(0, rays + 3 * n + ray0), vload8(0, rays + 4 * n + ray0), vload8(0, rays + 5 * n + ray0),
+                          vload8(0, rays + 6 * n + ray0), nodes, tris, attrs, mats, texels, insts, sc, anyhit, cnt);
 }
 
 #define RT_TRACE_ARGS                                                                             \

@@ -24,7 +24,12 @@ fn camera() -> Camera {
 /// Whole tiles, edge tiles that need padding, and one of a single pixel.
 fn tiles() -> Vec<Tile> {
     let t = |x0, y0, w, h| Tile { x0, y0, w, h };
-    vec![t(0, 0, 64, 64), t(192, 64, 37, 29), t(5, 3, 1, 1), t(0, 96, 229, 7)]
+    vec![
+        t(0, 0, 64, 64),
+        t(192, 64, 37, 29),
+        t(5, 3, 1, 1),
+        t(0, 96, 229, 7),
+    ]
 }
 
 #[test]
@@ -51,7 +56,10 @@ fn camera_kernel_makes_the_host_reference_rays() {
                     }
                     let e = (gd - d).abs().max_element();
                     worst = worst.max(e);
-                    assert!(e <= 1e-6, "ray {i} of {tile:?} at {spp} spp: {gd} against {d}");
+                    assert!(
+                        e <= 1e-6,
+                        "ray {i} of {tile:?} at {spp} spp: {gd} against {d}"
+                    );
                 }
             }
         }
@@ -92,9 +100,16 @@ fn accumulate_kernel_averages_samples_as_the_host_reference() {
             for (k, (a, b)) in got.iter().zip(&want.data).enumerate() {
                 let c = k % SHADE_CHANNELS;
                 if (CH_NORMAL..CH_NORMAL + 3).contains(&c) {
-                    assert!((a - b).abs() <= 1e-6, "{tile:?} {spp} spp, value {k}: {a} against {b}");
+                    assert!(
+                        (a - b).abs() <= 1e-6,
+                        "{tile:?} {spp} spp, value {k}: {a} against {b}"
+                    );
                 } else {
-                    assert_eq!(a.to_bits(), b.to_bits(), "{tile:?} {spp} spp, value {k}: {a} against {b}");
+                    assert_eq!(
+                        a.to_bits(),
+                        b.to_bits(),
+                        "{tile:?} {spp} spp, value {k}: {a} against {b}"
+                    );
                 }
             }
         }

@@ -161,6 +161,13 @@ fn tiles_do_not_change_the_image_and_bakes_are_cached() {
     );
     assert_eq!(a, b);
     assert!(a.data.iter().all(|v| !v.is_nan()));
+    // At 1 spp shading writes straight into the tile's pixels, skipping the averaging.
+    let (a1, b1) = (
+        frame(&mut p, 50, 30, 1, 120.0, 30.0, 16),
+        frame(&mut p, 50, 30, 1, 120.0, 30.0, 64),
+    );
+    assert_eq!(a1, b1);
+    assert!(a1.data.chunks(SHADE_CHANNELS).any(|px| px[0] > 0.0));
     let again = prep(&text, dir.path());
     assert!(
         !again.bakes()[0].as_ref().unwrap().baked,
@@ -172,6 +179,32 @@ fn tiles_do_not_change_the_image_and_bakes_are_cached() {
         .data
         .chunks(SHADE_CHANNELS)
         .all(|px| px[4] == 0.0 && px[5] == 0.0 && px[6] == 0.0));
+}
+
+/// Rendering traces sun rays inside the occlusion kernel (rt_sun_occluded); written out by
+/// rt_shadow_rays and traced by rt_occluded they must give the same answer for every ray.
+#[test]
+fn fused_sun_occlusion_equals_shadow_rays_traced_apart() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut p = prep(&tree(20.0, ([2.0, -6.0, 2.5], [0.0, 0.0, 0.8])), dir.path());
+    for (spp, az, el) in [(1, 120.0, 30.0), (4, 250.0, 70.0), (1, 10.0, 5.0)] {
+        let spec = FrameSpec {
+            width: 40,
+            height: 24,
+            spp,
+            seed: 3,
+            sun_azimuth: az,
+            sun_elevation: el,
+        };
+        let (fused, apart) = p.sun_occlusion_both(&spec).unwrap();
+        assert_eq!(fused, apart, "sun {az}/{el}, {spp} spp");
+        let shadowed = fused.iter().filter(|&&o| o != 0).count();
+        assert!(
+            shadowed > 0 && shadowed < fused.len(),
+            "sun {az}/{el}: {shadowed} of {} shadowed",
+            fused.len()
+        );
+    }
 }
 
 /// Camera hits kept from an earlier frame (render::primary) give every sun the image its frame

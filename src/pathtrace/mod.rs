@@ -22,8 +22,8 @@ use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
 use crate::error::Result;
 use crate::kernels::runtime;
 use crate::render::camera::{primary_rays, ray_pixels, Camera, Tile};
-use crate::render::primary::device_rays;
 use crate::render::layout::RtFrame;
+use crate::render::primary::device_rays;
 use crate::render::tracer::Tracer;
 use layout::PtParams;
 

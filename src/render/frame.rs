@@ -33,6 +33,24 @@ const SHADOW: KernelSig = KernelSig {
         ("out", "float*"),
     ],
 };
+const SUN_OCCLUDED: KernelSig = KernelSig {
+    name: "rt_sun_occluded",
+    args: &[
+        ("rays", "float*"),
+        ("n", "uint"),
+        ("hit_f", "float*"),
+        ("hit_u", "uint*"),
+        ("nodes", "RtNode*"),
+        ("tris", "RtTri*"),
+        ("attrs", "RtTriAttr*"),
+        ("mats", "RtMaterial*"),
+        ("texels", "uint*"),
+        ("insts", "RtInstance*"),
+        ("sc", "RtScene*"),
+        ("fr", "RtFrame*"),
+        ("occluded", "uint*"),
+    ],
+};
 const SHADE: KernelSig = KernelSig {
     name: "rt_shade",
     args: &[
@@ -54,6 +72,9 @@ const SHADE: KernelSig = KernelSig {
         ("cvals", "uint*"),
         ("coarse", "RtCoarse*"),
         ("gpayload", "float*"),
+        ("tw", "uint"),
+        ("th", "uint"),
+        ("spp", "uint"),
         ("out", "float*"),
     ],
 };
@@ -80,6 +101,7 @@ impl std::ops::AddAssign for Timing {
 pub struct Renderer {
     pub tracer: Tracer,
     shadow: CheckedKernel,
+    sun_occluded: CheckedKernel,
     shade: CheckedKernel,
     accumulate: Accumulator,
     bakes: DeviceBuffer<RtBake>,
@@ -95,13 +117,12 @@ pub struct Renderer {
     scratch: RefCell<Option<Scratch>>,
 }
 
-/// A tile's shadow rays, occlusion, shaded samples and pixels, kept from tile to tile and
+/// A tile's occlusion, shaded samples and pixels, kept from tile to tile and
 /// grown to the largest tile: fresh buffers for every tile cost page faults and clearing on
 /// CPU devices.
 struct Scratch {
     n: usize,
     occluded: DeviceBuffer<u32>,
-    shadow_rays: DeviceBuffer<f32>,
     out: DeviceBuffer<f32>,
     /// Pixels (at most one a sample).
     px: DeviceBuffer<f32>,
@@ -117,7 +138,6 @@ impl Scratch {
             *slot = Some(Scratch {
                 n,
                 occluded: DeviceBuffer::new(ctx, n)?,
-                shadow_rays: DeviceBuffer::new(ctx, 7 * n)?,
                 out: DeviceBuffer::new(ctx, SHADE_CHANNELS * n)?,
                 px: DeviceBuffer::new(ctx, SHADE_CHANNELS * n)?,
             });
@@ -137,6 +157,7 @@ impl Renderer {
         let no_grid = [RtCoarse::default()];
         Ok(Renderer {
             shadow: checked_kernel(&rt.program, &SHADOW)?,
+            sun_occluded: checked_kernel(&rt.program, &SUN_OCCLUDED)?,
             shade: checked_kernel(&rt.program, &SHADE)?,
             accumulate: Accumulator::new()?,
             bakes: DeviceBuffer::from_slice(ctx, q, &set.table)?,
@@ -210,6 +231,56 @@ impl Renderer {
             .run(&self.tracer.queue, &[n])
     }
 
+    /// Enqueues the occlusion toward the frame's sun of `n` camera rays' closest hits, the
+    /// shadow rays made in the traversal kernel (they never reach memory).
+    fn sun_occluded(
+        &self,
+        rays: &DeviceBuffer<f32>,
+        n: usize,
+        hit_f: &DeviceBuffer<f32>,
+        hit_u: &DeviceBuffer<u32>,
+        occluded: &DeviceBuffer<u32>,
+    ) -> Result<()> {
+        let t = &self.tracer;
+        // Camera rays come in whole packets (camera::ray_count); the kernel does not check.
+        assert_eq!(n % super::tracer::LANES, 0, "camera rays in whole packets");
+        Launch::new(&self.sun_occluded)
+            .buf("rays", rays)
+            .scalar("n", &(n as u32))
+            .buf("hit_f", hit_f)
+            .buf("hit_u", hit_u)
+            .buf("nodes", &t.nodes)
+            .buf("tris", &t.tris)
+            .buf("attrs", &t.attrs)
+            .buf("mats", &t.mats)
+            .buf("texels", &t.texels)
+            .buf("insts", &t.insts)
+            .buf("sc", &t.scene)
+            .buf("fr", &self.frame)
+            .buf("occluded", occluded)
+            .run(&t.queue, &[n / super::tracer::LANES])
+    }
+
+    /// `tile`'s sun occlusion as rendering computes it (fused) and as shadow rays written
+    /// out and traced by the occlusion kernel give it (tests: the two must agree).
+    pub fn sun_occlusion_both(
+        &self,
+        cam: &Camera,
+        tile: Tile,
+        f: &FrameSpec,
+    ) -> Result<(Vec<u32>, Vec<u32>)> {
+        let ctx = &runtime()?.context;
+        let (p, _) = self.primary.get(&self.tracer, cam, tile, f)?;
+        let n = p.n;
+        let (fused, separate) = (DeviceBuffer::new(ctx, n)?, DeviceBuffer::new(ctx, n)?);
+        self.sun_occluded(&p.rays, n, &p.hit_f, &p.hit_u, &fused)?;
+        let shadow_rays = DeviceBuffer::new(ctx, 7 * n)?;
+        self.shadow_rays(&p.rays, n, &p.hit_f, &p.hit_u, &shadow_rays)?;
+        self.tracer.enqueue_occluded(&shadow_rays, n, &separate)?;
+        let q = &self.tracer.queue;
+        Ok((fused.read(q)?, separate.read(q)?))
+    }
+
     /// The counting build's traversal statistics of `tile`'s camera rays and of their shadow
     /// rays (frame `f`, sun as last set by `set_frame`; benchmarks).
     pub fn count_tile(
@@ -221,10 +292,14 @@ impl Renderer {
         let (p, _) = self.primary.get(&self.tracer, cam, tile, f)?;
         let n = p.n;
         let camera = self.tracer.count_device(&p.rays, n, false)?;
-        let mut scratch = self.scratch.borrow_mut();
-        let s = Scratch::at_least(&mut scratch, &runtime()?.context, n)?;
-        self.shadow_rays(&p.rays, n, &p.hit_f, &p.hit_u, &s.shadow_rays)?;
-        let shadow = self.tracer.count_device(&s.shadow_rays, n, true)?;
+        let mut shadow_rays = DeviceBuffer::new(&runtime()?.context, 7 * n)?;
+        // rt_shadow_rays writes every element, but Oclgrind 21.10 reports a fresh buffer
+        // allocated after kept ones as uninitialised when the counting kernel reads it; a
+        // host write first settles it (docs/platform.md). Counting only: frames never write
+        // shadow rays out.
+        shadow_rays.fill(&self.tracer.queue, 0.0)?;
+        self.shadow_rays(&p.rays, n, &p.hit_f, &p.hit_u, &shadow_rays)?;
+        let shadow = self.tracer.count_device(&shadow_rays, n, true)?;
         Ok((camera, shadow))
     }
 
@@ -245,9 +320,7 @@ impl Renderer {
         let s = Scratch::at_least(&mut scratch, ctx, n)?;
         let mut traced = if traced_now { n as u64 } else { 0 };
         if sun_up {
-            self.shadow_rays(rb, n, hit_f, hit_u, &s.shadow_rays)?;
-            self.tracer
-                .enqueue_occluded(&s.shadow_rays, n, &s.occluded)?;
+            self.sun_occluded(rb, n, hit_f, hit_u, &s.occluded)?;
             traced += n as u64;
         } else {
             s.occluded.fill(q, 1)?;
@@ -274,11 +347,20 @@ impl Renderer {
             .buf("cvals", &self.cvals)
             .buf("coarse", &self.coarse)
             .buf("gpayload", &self.gpayload)
+            .scalar("tw", &tile.w)
+            .scalar("th", &tile.h)
+            .scalar("spp", &f.spp)
             .buf("out", &s.out)
             .run(q, &[n])?;
-        self.accumulate.enqueue(q, &s.out, n, tile, f.spp, &s.px)?;
+        // At 1 spp shading writes each sample at its pixel; more are averaged.
+        let pixels = if f.spp == 1 {
+            &s.out
+        } else {
+            self.accumulate.enqueue(q, &s.out, n, tile, f.spp, &s.px)?;
+            &s.px
+        };
         let mut px = Pixels::new(tile.w, tile.h);
-        s.px.read_into(q, &mut px.data)?;
+        pixels.read_into(q, &mut px.data)?;
         let shade = t1.elapsed().as_secs_f64();
         Ok((
             px,

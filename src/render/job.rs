@@ -292,6 +292,14 @@ impl Prepared {
         self.renderer.count_tile(&self.camera, tile, f)
     }
 
+    /// Frame `f`'s sun occlusion over the whole image, fused as rendering traces it and
+    /// through written-out shadow rays (tests).
+    pub fn sun_occlusion_both(&mut self, f: &FrameSpec) -> Result<(Vec<u32>, Vec<u32>)> {
+        self.set_frame(f)?;
+        let tile = Tile::whole(f.width, f.height);
+        self.renderer.sun_occlusion_both(&self.camera, tile, f)
+    }
+
     /// Loads the frame's sun and per-instance lighting.
     pub fn set_frame(&mut self, f: &FrameSpec) -> Result<bool> {
         let c = &self.scene.config;

@@ -162,6 +162,6 @@ pub fn kernel_parts() -> Parts {
             "bake_sample.cl",
             include_str!("../../kernels/bake_sample.cl"),
         )
-        .source("shade.cl", include_str!("../../kernels/shade.cl"))
         .source("camera.cl", include_str!("../../kernels/camera.cl"))
+        .source("shade.cl", include_str!("../../kernels/shade.cl"))
 }

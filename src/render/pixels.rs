@@ -60,12 +60,7 @@ impl Pixels {
 /// writes them), sample i belonging to tile pixel `pixel[i]` (None: padding): each channel's mean over the pixel's
 /// `spp` samples, except the nearest depth, the last sample's instance, and the mean normal
 /// renormalised.
-pub fn accumulate(
-    samples: &[f32],
-    pixel: &[Option<u32>],
-    tile: Tile,
-    spp: u32,
-) -> Pixels {
+pub fn accumulate(samples: &[f32], pixel: &[Option<u32>], tile: Tile, spp: u32) -> Pixels {
     let mut px = Pixels::new(tile.w, tile.h);
     let mut depth = vec![f32::INFINITY; (tile.w * tile.h) as usize];
     let inv = 1.0 / spp as f32;
