@@ -106,3 +106,26 @@ fn launches_must_set_the_signature_in_order() {
         .to_string()
         .contains("no more arguments"));
 }
+
+/// A tile read into its place in an image: rows land `pitch` apart from `at`, and nothing
+/// else in the host slice changes.
+#[test]
+fn rows_read_into_place_leave_the_rest_untouched() {
+    let rt = runtime().unwrap();
+    let q = rt.queue().unwrap();
+    let (row, rows, pitch, at) = (3usize, 4usize, 7usize, 9usize);
+    let tile: Vec<u32> = (1..=(row * rows) as u32).collect();
+    // The buffer is longer than the rows read: only its first row * rows elements go.
+    let mut dev = DeviceBuffer::<u32>::new(&rt.context, tile.len() + 5).unwrap();
+    let mut data = tile.clone();
+    data.extend([99; 5]);
+    dev.write(&q, &data).unwrap();
+    let mut img = vec![0u32; at + (rows - 1) * pitch + row + 2];
+    dev.read_rows_into(&q, (row, rows), &mut img, at, pitch)
+        .unwrap();
+    let mut want = vec![0u32; img.len()];
+    for r in 0..rows {
+        want[at + r * pitch..at + r * pitch + row].copy_from_slice(&tile[r * row..(r + 1) * row]);
+    }
+    assert_eq!(img, want);
+}

@@ -63,6 +63,48 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
         Ok(())
     }
 
+    /// Reads `rows` rows of `row` elements, stored one after another from the buffer's start,
+    /// into `out` from element `at` on, rows `pitch` elements apart (blocking): a tile read
+    /// straight into its place in an image.
+    pub fn read_rows_into(
+        &self,
+        queue: &CommandQueue,
+        (row, rows): (usize, usize),
+        out: &mut [T],
+        at: usize,
+        pitch: usize,
+    ) -> Result<()> {
+        assert!(row * rows <= self.len, "reading past a device buffer's end");
+        assert!(row <= pitch, "rows overlap in the host slice");
+        if row == 0 || rows == 0 {
+            return Ok(());
+        }
+        assert!(
+            at + (rows - 1) * pitch + row <= out.len(),
+            "writing past a host slice's end"
+        );
+        let size = std::mem::size_of::<T>();
+        let (buffer_origin, host_origin) = ([0usize; 3], [(at % pitch) * size, at / pitch, 0]);
+        let region = [row * size, rows, 1];
+        unsafe {
+            queue.enqueue_read_buffer_rect(
+                &self.buf,
+                CL_BLOCKING,
+                buffer_origin.as_ptr(),
+                host_origin.as_ptr(),
+                region.as_ptr(),
+                row * size,
+                0,
+                pitch * size,
+                0,
+                out.as_mut_ptr().cast(),
+                &[],
+            )
+        }
+        .map_err(cl_err("reading device rows"))?;
+        Ok(())
+    }
+
     pub fn read(&self, queue: &CommandQueue) -> Result<Vec<T>> {
         let mut out = vec![T::zeroed(); self.len];
         if !out.is_empty() {

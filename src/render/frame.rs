@@ -311,6 +311,26 @@ impl Renderer {
         f: &FrameSpec,
         sun_up: bool,
     ) -> Result<(Pixels, Timing)> {
+        let mut px = Pixels::new(tile.w, tile.h);
+        let tm = self.render_tile_into(cam, tile, f, sun_up, &mut px, (0, 0))?;
+        Ok((px, tm))
+    }
+
+    /// Renders `tile` of frame `f` into `img` with its top-left pixel at `at`: read from the
+    /// device in place, with no tile-sized copy in between.
+    pub fn render_tile_into(
+        &self,
+        cam: &Camera,
+        tile: Tile,
+        f: &FrameSpec,
+        sun_up: bool,
+        img: &mut Pixels,
+        at: (u32, u32),
+    ) -> Result<Timing> {
+        assert!(
+            at.0 + tile.w <= img.w && at.1 + tile.h <= img.h,
+            "tile outside the image"
+        );
         let ctx = &runtime()?.context;
         let q = &self.tracer.queue;
         let t0 = Instant::now();
@@ -359,17 +379,18 @@ impl Renderer {
             self.accumulate.enqueue(q, &s.out, n, tile, f.spp, &s.px)?;
             &s.px
         };
-        let mut px = Pixels::new(tile.w, tile.h);
-        pixels.read_into(q, &mut px.data)?;
+        let (row, pitch) = (
+            tile.w as usize * SHADE_CHANNELS,
+            img.w as usize * SHADE_CHANNELS,
+        );
+        let start = at.1 as usize * pitch + at.0 as usize * SHADE_CHANNELS;
+        pixels.read_rows_into(q, (row, tile.h as usize), &mut img.data, start, pitch)?;
         let shade = t1.elapsed().as_secs_f64();
-        Ok((
-            px,
-            Timing {
-                trace,
-                shade,
-                rays: traced,
-                kept: if traced_now { 0 } else { n as u64 },
-            },
-        ))
+        Ok(Timing {
+            trace,
+            shade,
+            rays: traced,
+            kept: if traced_now { 0 } else { n as u64 },
+        })
     }
 }

@@ -341,9 +341,10 @@ impl Prepared {
         let mut img = Pixels::new(f.width, f.height);
         let mut timing = Timing::default();
         for (k, t) in tiles.iter().enumerate() {
-            let (px, tm) = self.render_tile(f, *t, sun_up)?;
-            img.paste(*t, &px);
-            timing += tm;
+            let at = (t.x0, t.y0);
+            timing += self
+                .renderer
+                .render_tile_into(&self.camera, *t, f, sun_up, &mut img, at)?;
             on_tile(k);
         }
         Ok((img, timing))
