@@ -4,17 +4,51 @@
  * RtBake and the RT_CODEC_*, RT_BLOCK_EDGE, RT_NOT_STORED, RT_ENTRY_WORDS and RT_HAAR_*
  * constants come from the generated prelude (src/render/layout.rs, src/compress/mod.rs). */
 
-/* Trilinear sample of field `field` ([slot][band]) of a plain bake at lattice point q. */
-inline float rt_plain_field(global const RtBake *b, global const float *restrict payload, uint field, float3 q) {
+/* A plain bake on the device (render::lighting::plain_device_layout): per base solution, its
+ * nodes one after another (x fastest), each node's RT_PLAIN_PER floats together: the
+ * solution's bands, then with moments its flux vector's x, y and z bands. A fragment's sample
+ * of one solution then reads 8 short runs, not 8 corners per field from separate fields. */
+inline uint rt_plain_per(global const RtBake *b) { return b->bands * (b->moments != 0u ? 4u : 1u); }
+
+/* Payload slot `slot` (the bake file's order: solutions, then flux axes at
+ * bake::file::flux_slot) -> (its solution's group, its first float within a node). */
+inline uint2 rt_plain_place(global const RtBake *b, uint slot) {
+    if (b->moments == 0u || slot < b->moments) return (uint2)(slot, 0u);
+    const uint k = slot - b->moments;
+    return (uint2)(k / 3u, b->bands * (1u + k % 3u));
+}
+
+/* A sample's trilinear cell in a plain bake, shared by all the fields it reads. */
+typedef struct {
+    uint base;
+    float3 f;
+} RtPCell;
+
+inline RtPCell rt_pcell(global const RtBake *b, float3 q) {
     const float3 hi = (float3)((float)b->dims[0] - 1.0f, (float)b->dims[1] - 1.0f, (float)b->dims[2] - 1.0f);
     q = clamp(q, (float3)(0.0f), hi);
     const uint x0 = min((uint)q.x, b->dims[0] - 2), y0 = min((uint)q.y, b->dims[1] - 2), z0 = min((uint)q.z, b->dims[2] - 2);
-    const float3 f = q - (float3)((float)x0, (float)y0, (float)z0);
-    const uint nx = b->dims[0], nxy = b->dims[0] * b->dims[1];
-    global const float *g = payload + b->offset + field * b->dims[3] + x0 + nx * y0 + nxy * z0;
-    const float c00 = mix(g[0], g[1], f.x), c10 = mix(g[nx], g[nx + 1], f.x);
-    const float c01 = mix(g[nxy], g[nxy + 1], f.x), c11 = mix(g[nxy + nx], g[nxy + nx + 1], f.x);
-    return mix(mix(c00, c10, f.y), mix(c01, c11, f.y), f.z);
+    RtPCell c;
+    c.f = q - (float3)((float)x0, (float)y0, (float)z0);
+    c.base = x0 + b->dims[0] * (y0 + b->dims[1] * z0);
+    return c;
+}
+
+/* Float `comp` of solution group `group` of a plain bake, trilinear at cell c. */
+inline float rt_plain_at(global const RtBake *b, global const float *restrict payload, const RtPCell *c, uint group,
+                         uint comp) {
+    const uint per = rt_plain_per(b), sx = per, sy = b->dims[0] * per, sz = b->dims[0] * b->dims[1] * per;
+    global const float *g = payload + b->offset + (group * b->dims[3] + c->base) * per + comp;
+    const float c00 = mix(g[0], g[sx], c->f.x), c10 = mix(g[sy], g[sy + sx], c->f.x);
+    const float c01 = mix(g[sz], g[sz + sx], c->f.x), c11 = mix(g[sz + sy], g[sz + sy + sx], c->f.x);
+    return mix(mix(c00, c10, c->f.y), mix(c01, c11, c->f.y), c->f.z);
+}
+
+/* Trilinear sample of field `field` ([slot][band], the file's order) of a plain bake at q. */
+inline float rt_plain_field(global const RtBake *b, global const float *restrict payload, uint field, float3 q) {
+    const uint2 at = rt_plain_place(b, field / b->bands);
+    const RtPCell c = rt_pcell(b, q);
+    return rt_plain_at(b, payload, &c, at.x, at.y + field % b->bands);
 }
 
 /* A sample's place in a compressed bake, shared by all the fields it reads: its block's first
@@ -92,16 +126,16 @@ inline float3 rt_cslot(global const RtBake *b, global const uint *restrict ctabl
     return v;
 }
 
-/* Slot `slot` (r, g, b bands) of model bake b at lattice point q, plain or compressed; the
- * compressed cell `c` is computed once per fragment by the caller. */
+/* Slot `slot` (r, g, b bands) of model bake b, plain (cell pc) or compressed (cell c); the
+ * cells are computed once per fragment by the caller. */
 inline float3 rt_bake_rgb(global const RtBake *b, global const float *restrict payload, global const uint *restrict ctable,
-                          global const uint *restrict cvals, const RtCCell *c, int slot, float3 q) {
+                          global const uint *restrict cvals, const RtPCell *pc, const RtCCell *c, int slot) {
     if (slot < 0) return (float3)(0.0f);
     const uint3 band = (uint3)(b->rgb_band[0], b->rgb_band[1], b->rgb_band[2]);
     if (b->codec == RT_CODEC_PLAIN) {
-        const uint f0 = (uint)slot * b->bands;
-        return (float3)(rt_plain_field(b, payload, f0 + band.x, q), rt_plain_field(b, payload, f0 + band.y, q),
-                        rt_plain_field(b, payload, f0 + band.z, q));
+        const uint2 at = rt_plain_place(b, (uint)slot);
+        return (float3)(rt_plain_at(b, payload, pc, at.x, at.y + band.x), rt_plain_at(b, payload, pc, at.x, at.y + band.y),
+                        rt_plain_at(b, payload, pc, at.x, at.y + band.z));
     }
     return rt_cslot(b, ctable, cvals, c, (uint)slot, band.x, band.y, band.z);
 }

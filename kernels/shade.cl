@@ -208,7 +208,9 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
             const float3 po = tri->v0.xyz + u * tri->e1.xyz + v * tri->e2.xyz;
             const float3 q = rt_apply(b->m2l, po, 1.0f);
             RtCCell cc;
+            RtPCell pc;
             if (b->codec != RT_CODEC_PLAIN) cc = rt_ccell(b, ctable, q);
+            else pc = rt_pcell(b, q);
             /* Model-space normal on the viewer's side: the lattice's axes are the model's. */
             float3 nm = normalize(cross(tri->e1.xyz, tri->e2.xyz));
             if (dot(rt_normal(tri, in), nw) < 0.0f) nm = -nm;
@@ -219,12 +221,12 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
                 const float w = li->w[s];
                 if (w == 0.0f || li->slot[s] < 0) continue;
                 const int term = s == 3 ? 1 : 0;
-                e[term] += w * rt_bake_rgb(b, payload, ctable, cvals, &cc, li->slot[s], q);
+                e[term] += w * rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, li->slot[s]);
                 if (b->moments) {
                     const int m = (int)b->moments + 3 * li->slot[s];
-                    jn[term] += w * (nm.x * rt_bake_rgb(b, payload, ctable, cvals, &cc, m, q) +
-                                     nm.y * rt_bake_rgb(b, payload, ctable, cvals, &cc, m + 1, q) +
-                                     nm.z * rt_bake_rgb(b, payload, ctable, cvals, &cc, m + 2, q));
+                    jn[term] += w * (nm.x * rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, m) +
+                                     nm.y * rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, m + 1) +
+                                     nm.z * rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, m + 2));
                 }
             }
             float2 sc = (float2)(1.0f);

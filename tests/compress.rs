@@ -22,9 +22,15 @@ use forestcl::scene::Scene;
 use forestcl::solve::{Backend, TimeStepping};
 
 fn small_bake() -> Bake {
+    bake_with(false)
+}
+
+/// The crown at lattice 14, with or without flux moments.
+fn bake_with(moments: bool) -> Bake {
     let input = BakeInput::crown(14);
     let s = BakeSettings {
         size: 14,
+        moments,
         ..BakeSettings::default()
     };
     bake(&input, &s, &mut TimeStepping::new(Backend::OpenCl), |_| {}).unwrap()
@@ -43,7 +49,7 @@ fn codec(threshold: f32, precision: Precision) -> Codec {
 
 #[test]
 fn the_kernel_sampler_matches_the_rust_reference() {
-    let b = small_bake();
+    let b = bake_with(true);
     let d = dims(&b);
     let all = vec![true; count(d)];
     let codecs = [
@@ -75,8 +81,12 @@ fn the_kernel_sampler_matches_the_rust_reference() {
         [13.0, 13.0, 13.0],
         [2.9999, 3.0001, 5.5],
     ]);
+    // Density fields, and (the device lays each node's flux axes beside its density) the
+    // first and last flux fields.
     let fields = b.header.solutions.len() * b.header.solved_bands;
-    for f in [0, 1, 7, fields - 1] {
+    assert!(b.header.moments, "the test bake should carry flux moments");
+    let stored = b.header.payload_floats() / d.nodes();
+    for f in [0, 1, 7, fields - 1, fields, fields + 4, stored - 1] {
         let plain = &b.payload[f * d.nodes()..][..d.nodes()];
         let want: Vec<f32> = q.iter().map(|&p| sample_plain(plain, d, p)).collect();
         let got = probe_bake(&set, 0, f, &q).unwrap();

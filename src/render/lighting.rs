@@ -6,6 +6,7 @@ use glam::DVec3;
 
 use super::layout::{RtBake, RtLight, CODEC_HAAR16, CODEC_HAAR32, CODEC_PLAIN};
 use crate::accel::Accel;
+use crate::bake::file::flux_slot;
 use crate::compress::Precision;
 use crate::config::LightingDef;
 use crate::error::{Error, Result};
@@ -21,7 +22,8 @@ pub const OPEN_SKY: f64 = 18.0;
 
 pub struct BakeSet {
     pub table: Vec<RtBake>,
-    /// Plain bakes' fields, [slot][band][node] per model (empty after `tables_only`).
+    /// Plain bakes' fields per model in the device layout of [`plain_device_layout`] (empty
+    /// after `tables_only`).
     pub payload: Vec<f32>,
     /// Compressed bakes' block indices and entries, and their coefficient words.
     pub ctable: Vec<u32>,
@@ -48,6 +50,39 @@ fn too_big(what: &str, n: usize) -> Error {
         format!("{n} words"),
         "exceed the 2^32 one device buffer can index; use smaller lattices or compress",
     )
+}
+
+/// A plain bake's payload, [slot][band][node] as the bake file holds it (slots: the
+/// solutions, then with `moments` their flux axes at `bake::file::flux_slot`), laid out for
+/// the shading kernel: per solution, node after node, each node's floats together (its
+/// bands, then its flux x, y and z bands). A fragment's sample of a solution then reads
+/// a few cache lines per corner instead of one per field (kernels/bake_sample.cl,
+/// `rt_plain_at`).
+pub fn plain_device_layout(
+    payload: &[f32],
+    nodes: usize,
+    solutions: usize,
+    bands: usize,
+    moments: bool,
+) -> Vec<f32> {
+    let axes = if moments { 3 } else { 0 };
+    let per = bands * (1 + axes);
+    assert_eq!(payload.len(), solutions * per * nodes, "plain payload size");
+    let field = |slot: usize, band: usize| &payload[(slot * bands + band) * nodes..][..nodes];
+    let mut out = vec![0.0; payload.len()];
+    for s in 0..solutions {
+        let group = &mut out[s * nodes * per..][..nodes * per];
+        for c in 0..per {
+            let (slot, band) = match c / bands {
+                0 => (s, c % bands),
+                a => (flux_slot(solutions, s, a - 1), c % bands),
+            };
+            for (node, v) in field(slot, band).iter().enumerate() {
+                group[node * per + c] = *v;
+            }
+        }
+    }
+    out
 }
 
 /// Puts the models' bakes (None: the model has none) into the device's buffers.
@@ -109,7 +144,9 @@ pub fn bake_set(bakes: &[Option<&BakeData>]) -> Result<BakeSet> {
                 }
                 t.codec = CODEC_PLAIN;
                 t.offset = set.payload.len() as u32;
-                set.payload.extend_from_slice(&p.payload);
+                let (solutions, bands) = (h.solutions.len(), h.solved_bands);
+                let laid = plain_device_layout(&p.payload, h.nodes(), solutions, bands, h.moments);
+                set.payload.extend_from_slice(&laid);
             }
             BakeData::Compressed(c) => {
                 let n = set.ctable.len() + c.index.len() + c.entries.len();
