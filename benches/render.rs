@@ -18,7 +18,7 @@ mod common;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use common::{median, stream_triad};
+use common::{median, stream_triad, Steal};
 use forestcl::config::Config;
 use forestcl::pipeline::Reach;
 use forestcl::render::animation::sun_at;
@@ -153,13 +153,17 @@ fn protocol(prep: &mut Prepared, spp: u32, keep: bool) -> PathRun {
         sun_azimuth: az,
         sun_elevation: el,
     };
-    prep.render(&spec(suns()[0]), &list, |_| {}).unwrap(); // warm-up: kernel compiles
+    let (warm, _) = prep.render(&spec(suns()[0]), &list, |_| {}).unwrap(); // kernel compiles
+    prep.recycle(warm);
     suns()
         .into_iter()
         .map(|sun| {
             let t = Instant::now();
-            let (_, tm) = prep.render(&spec(sun), &list, |_| {}).unwrap();
-            (t.elapsed().as_secs_f64(), tm.trace, tm.shade, tm.rays)
+            let (img, tm) = prep.render(&spec(sun), &list, |_| {}).unwrap();
+            let s = t.elapsed().as_secs_f64();
+            // As an animation does: each frame's image is handed back for the next.
+            prep.recycle(img);
+            (s, tm.trace, tm.shade, tm.rays)
         })
         .collect()
 }
@@ -367,6 +371,7 @@ fn main() {
         forestcl::kernels::runtime().unwrap().info.name,
         stream_triad()
     );
+    let steal = Steal::start();
     let mut csv = String::from("what,config,value,unit\n");
     // FORESTCL_BENCH_QUICK: counts and 1 spp only, no CPU comparison (for trying changes).
     let quick = std::env::var_os("FORESTCL_BENCH_QUICK").is_some();
@@ -469,6 +474,7 @@ fn main() {
     let dir = root.join("target/bench");
     std::fs::create_dir_all(&dir).unwrap();
     if quick {
+        report_steal(&steal, &mut csv);
         std::fs::write(dir.join("render-quick.csv"), csv).unwrap();
         return;
     }
@@ -590,5 +596,17 @@ fn main() {
         n / b2 / 1e6,
         n / cwt / 1e6
     );
+    report_steal(&steal, &mut csv);
     std::fs::write(dir.join("render.csv"), csv).unwrap();
+}
+
+/// Prints and records the CPU share the host took for other guests during the run.
+fn report_steal(steal: &Steal, csv: &mut String) {
+    if let Some(s) = steal.share() {
+        println!(
+            "  CPU time stolen by the host during the run: {:.1} % (times above are slower by about that much or more)",
+            100.0 * s
+        );
+        *csv += &format!("machine,cpu steal,{:.4},1\n", s);
+    }
 }

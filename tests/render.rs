@@ -181,6 +181,42 @@ fn tiles_do_not_change_the_image_and_bakes_are_cached() {
         .all(|px| px[4] == 0.0 && px[5] == 0.0 && px[6] == 0.0));
 }
 
+/// A frame's image handed back (`recycle`) is filled by the next frame exactly as a fresh
+/// one would be, and what a partial tile list leaves is cleared, not last frame's.
+#[test]
+fn a_recycled_image_gives_what_a_fresh_one_gives() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut p = prep(&tree(0.0, ([2.0, -6.0, 1.5], [0.0, 0.0, 1.0])), dir.path());
+    let spec = |az: f64| FrameSpec {
+        width: 40,
+        height: 24,
+        spp: 1,
+        seed: 1,
+        sun_azimuth: az,
+        sun_elevation: 35.0,
+    };
+    let list = tiles(40, 24, 16);
+    let fresh = p.render(&spec(200.0), &list, |_| {}).unwrap().0;
+    let first = p.render(&spec(90.0), &list, |_| {}).unwrap().0;
+    assert_ne!(first, fresh);
+    p.recycle(first);
+    let again = p.render(&spec(200.0), &list, |_| {}).unwrap().0;
+    assert_eq!(again, fresh);
+    p.recycle(again);
+    let part = p.render(&spec(200.0), &list[..1], |_| {}).unwrap().0;
+    let t = list[0];
+    for y in 0..24 {
+        for x in 0..40 {
+            let inside = x >= t.x0 && x < t.x0 + t.w && y >= t.y0 && y < t.y0 + t.h;
+            if inside {
+                assert_eq!(part.pixel(x, y), fresh.pixel(x, y));
+            } else {
+                assert!(part.pixel(x, y).iter().all(|&v| v == 0.0), "({x}, {y})");
+            }
+        }
+    }
+}
+
 /// Rendering traces sun rays inside the occlusion kernel (rt_sun_occluded); written out by
 /// rt_shadow_rays and traced by rt_occluded they must give the same answer for every ray.
 #[test]

@@ -89,3 +89,33 @@ pub fn warm_up_solvers() {
         }
     }
 }
+
+/// CPU time the hypervisor gave other guests (steal, /proc/stat) since `Steal::start`, as a
+/// share of this machine's CPU time: on a shared host it says how far a run's times are to be
+/// trusted. None where the kernel does not report it.
+pub struct Steal {
+    start: Option<(u64, u64)>,
+}
+
+fn cpu_ticks() -> Option<(u64, u64)> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let line = stat.lines().next()?.strip_prefix("cpu ")?;
+    let v: Vec<u64> = line
+        .split_whitespace()
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    // user nice system idle iowait irq softirq steal ...
+    (v.len() >= 8).then(|| (v[7], v.iter().take(8).sum()))
+}
+
+impl Steal {
+    pub fn start() -> Self {
+        Steal { start: cpu_ticks() }
+    }
+
+    pub fn share(&self) -> Option<f64> {
+        let (s0, t0) = self.start?;
+        let (s1, t1) = cpu_ticks()?;
+        (t1 > t0).then(|| (s1 - s0) as f64 / (t1 - t0) as f64)
+    }
+}

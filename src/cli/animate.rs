@@ -130,6 +130,7 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
         let (img, _) = prep.render(&spec, &list, |_| {})?;
         let path = PathBuf::from(frame_path(&a.out, *n)?);
         write_frame(&path, &img, &prep.scene().config.output.layers, true)?;
+        prep.recycle(img);
         bar.inc(1);
         if !root || !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
             println!(

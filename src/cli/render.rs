@@ -191,6 +191,9 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     let mut last = None;
     for _ in 0..a.repeat {
         bar.set_position(0);
+        if let Some((img, _)) = last.take() {
+            prep.recycle(img);
+        }
         let t = Instant::now();
         last = render_frame(comm, &mut prep, &spec, &list, a.schedule, &mut |_| {
             bar.inc(1)

@@ -65,6 +65,9 @@ pub struct Prepared {
     build_seconds: f64,
     /// Bake tables and data, coarse grid and kernels set up on the device.
     upload_seconds: f64,
+    /// A finished frame's image handed back (`recycle`) for the next frame of its size:
+    /// a fresh 17 MB image per 512 x 512 frame costs page faults and clearing.
+    spare: Option<Pixels>,
 }
 
 /// Builds everything a frame needs, baking what is missing on this process.
@@ -141,6 +144,7 @@ pub fn prepare_for(
         global_enabled: true,
         build_seconds,
         upload_seconds,
+        spare: None,
     })
 }
 
@@ -330,6 +334,12 @@ impl Prepared {
         Ok(sun_up)
     }
 
+    /// Hands a frame's image back for the next frame of the same size to fill (every pixel
+    /// the next frame's tiles cover is overwritten; the rest is cleared).
+    pub fn recycle(&mut self, img: Pixels) {
+        self.spare = Some(img);
+    }
+
     /// Renders the given tiles of frame `f` into a full-size image (other pixels stay 0).
     pub fn render(
         &mut self,
@@ -338,7 +348,17 @@ impl Prepared {
         mut on_tile: impl FnMut(usize),
     ) -> Result<(Pixels, Timing)> {
         let sun_up = self.set_frame(f)?;
-        let mut img = Pixels::new(f.width, f.height);
+        let mut img = match self.spare.take() {
+            Some(mut p) if (p.w, p.h) == (f.width, f.height) => {
+                // Tiles never overlap: unless they cover the image, clear what they leave.
+                let area: u64 = tiles.iter().map(|t| t.w as u64 * t.h as u64).sum();
+                if area != f.width as u64 * f.height as u64 {
+                    p.data.fill(0.0);
+                }
+                p
+            }
+            _ => Pixels::new(f.width, f.height),
+        };
         let mut timing = Timing::default();
         for (k, t) in tiles.iter().enumerate() {
             let at = (t.x0, t.y0);
