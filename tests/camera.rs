@@ -46,11 +46,11 @@ fn camera_kernel_makes_the_host_reference_rays() {
                 assert_eq!(got.n, want.n);
                 assert_eq!(got.n, ray_count(tile, spp));
                 assert_eq!(pixel, ray_pixels(tile, spp));
-                for i in 0..want.n {
+                for (i, px) in pixel.iter().enumerate() {
                     let (o, d, t) = want.get(i);
                     let (go, gd, gt) = got.get(i);
                     assert_eq!((o, t), (go, gt), "ray {i} of {tile:?} at {spp} spp");
-                    if pixel[i].is_none() {
+                    if px.is_none() {
                         assert_eq!(gd, d, "padding ray {i}");
                         continue;
                     }
