@@ -105,12 +105,8 @@ kernel void rt_shadow_rays(global const float *restrict rays, const uint n, glob
 
 /* occluded[i] = 1 if the sun is blocked from camera ray i's closest hit: rt_shadow_rays and
  * rt_occluded in one, the shadow rays never leaving registers. */
-kernel void rt_sun_occluded(global const float *restrict rays, const uint n, global const float *restrict hit_f,
-                            global const uint *restrict hit_u, global const RtNode *restrict nodes,
-                            global const RtTri *restrict tris, global const RtTriAttr *restrict attrs,
-                            global const RtMaterial *restrict mats, global const uint *restrict texels,
-                            global const RtInstance *restrict insts, constant RtScene *sc, constant RtFrame *fr,
-                            global uint *restrict occluded) {
+kernel void rt_sun_occluded(RT_TRACE_ARGS, global const float *restrict hit_f, global const uint *restrict hit_u,
+                            constant RtFrame *fr, global uint *restrict occluded) {
     const uint ray0 = get_global_id(0) * 8;
     float ox[8], oy[8], oz[8], tmax[8];
     for (int k = 0; k < 8; k++) {

@@ -12,7 +12,7 @@ use super::layout::{RtBake, RtCoarse, RtFrame, RtLight, SHADE_CHANNELS};
 use super::lighting::BakeSet;
 use super::pixels::{Accumulator, Pixels};
 use super::primary::KeptPrimary;
-use super::tracer::{TraceCounts, Tracer};
+use super::tracer::{trace_sig, TraceCounts, Tracer, LANES};
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::cl_err;
@@ -33,24 +33,13 @@ const SHADOW: KernelSig = KernelSig {
         ("out", "float*"),
     ],
 };
-const SUN_OCCLUDED: KernelSig = KernelSig {
-    name: "rt_sun_occluded",
-    args: &[
-        ("rays", "float*"),
-        ("n", "uint"),
-        ("hit_f", "float*"),
-        ("hit_u", "uint*"),
-        ("nodes", "RtNode*"),
-        ("tris", "RtTri*"),
-        ("attrs", "RtTriAttr*"),
-        ("mats", "RtMaterial*"),
-        ("texels", "uint*"),
-        ("insts", "RtInstance*"),
-        ("sc", "RtScene*"),
-        ("fr", "RtFrame*"),
-        ("occluded", "uint*"),
-    ],
-};
+const SUN_OCCLUDED: KernelSig = trace_sig!(
+    "rt_sun_occluded",
+    ("hit_f", "float*"),
+    ("hit_u", "uint*"),
+    ("fr", "RtFrame*"),
+    ("occluded", "uint*")
+);
 const SHADE: KernelSig = KernelSig {
     name: "rt_shade",
     args: &[
@@ -243,22 +232,13 @@ impl Renderer {
     ) -> Result<()> {
         let t = &self.tracer;
         // Camera rays come in whole packets (camera::ray_count); the kernel does not check.
-        assert_eq!(n % super::tracer::LANES, 0, "camera rays in whole packets");
-        Launch::new(&self.sun_occluded)
-            .buf("rays", rays)
-            .scalar("n", &(n as u32))
+        assert_eq!(n % LANES, 0, "camera rays in whole packets");
+        t.trace_args(&self.sun_occluded, rays, &(n as u32))
             .buf("hit_f", hit_f)
             .buf("hit_u", hit_u)
-            .buf("nodes", &t.nodes)
-            .buf("tris", &t.tris)
-            .buf("attrs", &t.attrs)
-            .buf("mats", &t.mats)
-            .buf("texels", &t.texels)
-            .buf("insts", &t.insts)
-            .buf("sc", &t.scene)
             .buf("fr", &self.frame)
             .buf("occluded", occluded)
-            .run(&t.queue, &[n / super::tracer::LANES])
+            .run(&t.queue, &[n / LANES])
     }
 
     /// `tile`'s sun occlusion as rendering computes it (fused) and as shadow rays written

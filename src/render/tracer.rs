@@ -35,6 +35,8 @@ macro_rules! trace_sig {
         }
     };
 }
+pub(crate) use trace_sig;
+
 const CLOSEST: KernelSig = trace_sig!("rt_closest", ("hit_f", "float*"), ("hit_u", "uint*"));
 const OCCLUDED: KernelSig = trace_sig!("rt_occluded", ("occluded", "uint*"));
 const COUNT: KernelSig = trace_sig!("rt_trace_count", ("anyhit", "uint"), ("counts", "uint*"));
@@ -174,7 +176,7 @@ impl Tracer {
     }
 
     /// A trace kernel with its common arguments (RT_TRACE_ARGS) set.
-    fn trace_args<'a>(
+    pub(crate) fn trace_args<'a>(
         &'a self,
         kernel: &'a CheckedKernel,
         rays: &'a DeviceBuffer<f32>,
