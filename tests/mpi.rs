@@ -54,6 +54,9 @@ fn mpirun(dir: &Path, np: usize, args: &[&str], env: &[(&str, &str)]) -> Output 
     ] {
         c.env(k, v);
     }
+    // Each job its own session folder: tests run side by side, and two mpiruns creating
+    // the shared /tmp/ompi.<host>.<uid> at once can fail ("mkdir ... File exists").
+    c.env("OMPI_MCA_orte_tmpdir_base", dir);
     for (k, v) in env {
         c.env(k, v);
     }
