@@ -5,7 +5,7 @@
  * constants come from the generated prelude (src/render/layout.rs, src/compress/mod.rs). */
 
 /* A plain bake on the device (render::lighting::plain_device_layout): per base solution, its
- * nodes one after another (x fastest), each node's RT_PLAIN_PER floats together: the
+ * nodes one after another (x fastest), each node's rt_plain_per(b) floats together: the
  * solution's bands, then with moments its flux vector's x, y and z bands. A fragment's sample
  * of one solution then reads 8 short runs, not 8 corners per field from separate fields. */
 inline uint rt_plain_per(global const RtBake *b) { return b->bands * (b->moments != 0u ? 4u : 1u); }

@@ -62,9 +62,10 @@ pub struct RtLight {
 }
 
 /// Per model: where its bake lies and how to read it. Plain (codec 0): `offset` is the first
-/// float of its fields in the payload buffer, laid out by `lighting::plain_device_layout`. Haar (codec 1: f32, 2: f16
-/// coefficients; src/compress): `offset` is the first word of its block index in the
-/// compressed table, `entries` that of its entries, `values` its first coefficient.
+/// float of its fields in the payload buffer, laid out by `lighting::plain_device_layout`.
+/// Haar (codec 1: f32, 2: f16 coefficients; src/compress): `offset` is the first word of its
+/// block index in the compressed table, `entries` that of its entries, `values` its first
+/// coefficient.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct RtBake {

@@ -57,21 +57,20 @@ fn too_big(what: &str, n: usize) -> Error {
 /// the shading kernel: per solution, node after node, each node's floats together (its
 /// bands, then its flux x, y and z bands). A fragment's sample of a solution then reads
 /// a few cache lines per corner instead of one per field (kernels/bake_sample.cl,
-/// `rt_plain_at`).
+/// `rt_plain_at`). Appended to `out`.
 pub fn plain_device_layout(
     payload: &[f32],
-    nodes: usize,
-    solutions: usize,
-    bands: usize,
-    moments: bool,
-) -> Vec<f32> {
+    (nodes, solutions, bands, moments): (usize, usize, usize, bool),
+    out: &mut Vec<f32>,
+) {
     let axes = if moments { 3 } else { 0 };
     let per = bands * (1 + axes);
     assert_eq!(payload.len(), solutions * per * nodes, "plain payload size");
     let field = |slot: usize, band: usize| &payload[(slot * bands + band) * nodes..][..nodes];
-    let mut out = vec![0.0; payload.len()];
+    let start = out.len();
+    out.resize(start + payload.len(), 0.0);
     for s in 0..solutions {
-        let group = &mut out[s * nodes * per..][..nodes * per];
+        let group = &mut out[start + s * nodes * per..][..nodes * per];
         for c in 0..per {
             let (slot, band) = match c / bands {
                 0 => (s, c % bands),
@@ -82,7 +81,6 @@ pub fn plain_device_layout(
             }
         }
     }
-    out
 }
 
 /// Puts the models' bakes (None: the model has none) into the device's buffers.
@@ -144,9 +142,8 @@ pub fn bake_set(bakes: &[Option<&BakeData>]) -> Result<BakeSet> {
                 }
                 t.codec = CODEC_PLAIN;
                 t.offset = set.payload.len() as u32;
-                let (solutions, bands) = (h.solutions.len(), h.solved_bands);
-                let laid = plain_device_layout(&p.payload, h.nodes(), solutions, bands, h.moments);
-                set.payload.extend_from_slice(&laid);
+                let shape = (h.nodes(), h.solutions.len(), h.solved_bands, h.moments);
+                plain_device_layout(&p.payload, shape, &mut set.payload);
             }
             BakeData::Compressed(c) => {
                 let n = set.ctable.len() + c.index.len() + c.entries.len();
