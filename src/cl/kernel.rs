@@ -119,6 +119,22 @@ impl<'a> Launch<'a> {
         self.run_local(queue, global, &[])
     }
 
+    /// Enqueues `n` work-items of uneven cost (rays, samples) in groups of at most `group`
+    /// (a power of two): the largest power of two dividing `n` up to it. PoCL's own choice puts
+    /// a launch in as few groups as it can (a 128 x 128 tile's 2,048 ray packets in two groups of
+    /// 1,024), one per core, so the core whose half of the tile holds less of the tree idles
+    /// while the other finishes (docs/platform.md). Sizes stay few, since each new one compiles
+    /// anew.
+    pub fn run_spread(self, queue: &CommandQueue, n: usize, group: usize) -> Result<()> {
+        debug_assert!(group.is_power_of_two());
+        let local = if n == 0 {
+            1
+        } else {
+            group.min(1 << n.trailing_zeros())
+        };
+        self.run_local(queue, &[n], &[local])
+    }
+
     /// Enqueues over `global` work-items in groups of `local` (empty: the runtime's choice).
     pub fn run_local(self, queue: &CommandQueue, global: &[usize], local: &[usize]) -> Result<()> {
         let name = self.sig.name;

@@ -24,7 +24,7 @@ use crate::kernels::runtime;
 use crate::render::camera::{primary_rays, ray_pixels, Camera, Tile};
 use crate::render::layout::RtFrame;
 use crate::render::primary::device_rays;
-use crate::render::tracer::Tracer;
+use crate::render::tracer::{Tracer, SAMPLES_PER_GROUP};
 use layout::PtParams;
 
 const BOUNCE: KernelSig = KernelSig::new(
@@ -207,7 +207,7 @@ impl PathTracer {
             .buf("next", &b.next)
             .buf("shadow", &b.shadow)
             .buf("first", &b.first)
-            .run(&t.queue, &[b.n])
+            .run_spread(&t.queue, b.n, SAMPLES_PER_GROUP)
     }
 
     /// Pass `pass` of `tile` of a `w x h` image seen by `cam`.
@@ -267,7 +267,7 @@ impl PathTracer {
                 .buf("nee", &b.nee)
                 .buf("acc", &b.acc)
                 .buf("dir", &b.dir)
-                .run(&self.tracer.queue, &[n])?;
+                .run_spread(&self.tracer.queue, n, SAMPLES_PER_GROUP)?;
             std::mem::swap(&mut b.cur, &mut b.next);
         }
         let q = &self.tracer.queue;

@@ -12,7 +12,7 @@ use super::layout::{RtBake, RtCoarse, RtFrame, RtLight, SHADE_CHANNELS};
 use super::lighting::BakeSet;
 use super::pixels::{Accumulator, Pixels};
 use super::primary::KeptPrimary;
-use super::tracer::{trace_sig, TraceCounts, Tracer, LANES};
+use super::tracer::{trace_sig, TraceCounts, Tracer, LANES, PACKETS_PER_GROUP, SAMPLES_PER_GROUP};
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::cl_err;
@@ -217,7 +217,7 @@ impl Renderer {
             .buf("insts", &self.tracer.insts)
             .buf("fr", &self.frame)
             .buf("out", shadow_rays)
-            .run(&self.tracer.queue, &[n])
+            .run_spread(&self.tracer.queue, n, SAMPLES_PER_GROUP)
     }
 
     /// Enqueues the occlusion toward the frame's sun of `n` camera rays' closest hits, the
@@ -238,7 +238,7 @@ impl Renderer {
             .buf("hit_u", hit_u)
             .buf("fr", &self.frame)
             .buf("occluded", occluded)
-            .run(&t.queue, &[n / LANES])
+            .run_spread(&t.queue, n / LANES, PACKETS_PER_GROUP)
     }
 
     /// `tile`'s sun occlusion as rendering computes it (fused) and as shadow rays written
@@ -351,7 +351,7 @@ impl Renderer {
             .scalar("th", &tile.h)
             .scalar("spp", &f.spp)
             .buf("out", &s.out)
-            .run(q, &[n])?;
+            .run_spread(q, n, SAMPLES_PER_GROUP)?;
         // At 1 spp shading writes each sample at its pixel; more are averaged.
         let pixels = if f.spp == 1 {
             &s.out

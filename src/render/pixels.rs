@@ -6,6 +6,7 @@ use opencl3::command_queue::CommandQueue;
 
 use super::camera::Tile;
 use super::layout::{CH_DEPTH, CH_INSTANCE, CH_NORMAL, SHADE_CHANNELS};
+use super::tracer::SAMPLES_PER_GROUP;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
 use crate::error::Result;
@@ -120,6 +121,6 @@ impl Accumulator {
             .scalar("th", &tile.h)
             .scalar("spp", &spp)
             .buf("px", px)
-            .run(queue, &[(tile.w * tile.h) as usize])
+            .run_spread(queue, (tile.w * tile.h) as usize, SAMPLES_PER_GROUP)
     }
 }

@@ -12,7 +12,7 @@ use std::rc::Rc;
 use super::camera::{ray_count, Camera, Tile};
 use super::job::FrameSpec;
 use super::layout::RtCamera;
-use super::tracer::{RayBatch, Tracer};
+use super::tracer::{RayBatch, Tracer, SAMPLES_PER_GROUP};
 use opencl3::command_queue::CommandQueue;
 
 use crate::cl::buffer::DeviceBuffer;
@@ -181,7 +181,7 @@ fn enqueue_rays(
         .scalar("tw", &tile.w)
         .scalar("th", &tile.h)
         .scalar("seed", &seed)
-        .run(queue, &[n])
+        .run_spread(queue, n, SAMPLES_PER_GROUP)
 }
 
 /// `tile`'s camera rays as the renderer makes them on the device, read back: the samples of

@@ -15,6 +15,13 @@ use crate::kernels::runtime;
 
 pub const LANES: usize = 8;
 
+/// Work-group sizes of the render kernels (`Launch::run_spread`): 8 packets (64 rays) for the
+/// trace kernels, 64 samples for those run per ray or sample. Small groups let PoCL's threads
+/// share out a tile's uneven work: the closest-hit kernel over one 512 x 512 frame took
+/// 0.028-0.033 s in PoCL's own 8 groups of 4,096 packets, 0.020 s in groups of 8 or 32.
+pub const PACKETS_PER_GROUP: usize = 8;
+pub const SAMPLES_PER_GROUP: usize = 64;
+
 /// A trace kernel's signature: the shared arguments, then its outputs.
 macro_rules! trace_sig {
     ($name:expr, $($out:expr),+) => {
@@ -210,7 +217,7 @@ impl Tracer {
         for (name, o) in outs_u {
             k = k.buf(name, o);
         }
-        k.run(&self.queue, &[n / LANES])
+        k.run_spread(&self.queue, n / LANES, PACKETS_PER_GROUP)
     }
 
     /// Enqueues closest-hit tracing of `n` device rays into device hit buffers (3 n floats,
@@ -284,7 +291,7 @@ impl Tracer {
         self.trace_args(&kernel, rays, &n32)
             .scalar("anyhit", &any32)
             .buf("counts", &out)
-            .run(&self.queue, &[packets])?;
+            .run_spread(&self.queue, packets, PACKETS_PER_GROUP)?;
         let mut c = TraceCounts {
             packets: packets as u64,
             ..Default::default()
