@@ -6,7 +6,7 @@
 //!
 //! - Bake: plant models at lattice 40 and the global grid, from an empty cache, wall time of
 //!   `mpirun forestcl bake`.
-//! - Render: 512 x 512 at 1 spp, default 64-pixel tiles; median frame time of 5 (`render --repeat 5`),
+//! - Render: 512 x 512 at 1 spp, 64-pixel tiles at every rank count (`--tile 64`); median frame time of 5 (`render --repeat 5`),
 //!   static and dynamic tile schedules.
 //! - A warm-up bake first (PoCL kernel cache), then three interleaved rounds; the best run counts.
 //!
@@ -122,6 +122,8 @@ fn main() {
                         "5",
                         "--keep-camera-hits",
                         "off",
+                        "--tile",
+                        "64",
                         "--schedule",
                         sched,
                         "--cache",

@@ -89,7 +89,7 @@ fn reference(a: ReferenceArgs, comm: &Comm) -> anyhow::Result<()> {
         ..Default::default()
     };
     let spec = request.resolve(&scene)?;
-    let tile = request.tile()?;
+    let tile = request.tile(&spec, 1)?;
     let accel = forestcl::accel::build(&scene)?;
     let camera = match a.match_render {
         None => CameraSampling::Area,

@@ -38,9 +38,10 @@ pub struct RenderArgs {
     /// Bake cache folder (default: $FORESTCL_CACHE, else ~/.cache/forestcl).
     #[arg(long)]
     pub cache: Option<PathBuf>,
-    /// Tile edge in pixels.
-    #[arg(long, value_parser = super::values::count::<u32>, default_value_t = 64)]
-    pub tile: u32,
+    /// Tile edge in pixels (default: the largest of 256, 128 and 64 that gives every MPI rank
+    /// at least 4 tiles).
+    #[arg(long, value_parser = super::values::count::<u32>)]
+    pub tile: Option<u32>,
     /// Sampling seed.
     #[arg(long, value_parser = super::values::whole::<u64>, default_value_t = 1)]
     pub seed: u64,
@@ -114,10 +115,10 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
         spp: a.spp,
         sun: a.sun,
         seed: Some(a.seed),
-        tile: Some(a.tile),
+        tile: a.tile,
     };
     let spec = request.resolve(&scene)?;
-    let tile = request.tile()?;
+    let tile = request.tile(&spec, comm.size)?;
     anyhow::ensure!(a.repeat >= 1, "invalid --repeat 0: at least 1");
     let layers = a
         .layers

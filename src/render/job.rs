@@ -174,6 +174,19 @@ impl FrameSpec {
 }
 
 /// Tiles of `tile x tile` pixels covering the image, row by row.
+/// The default tile edge of a `w x h` frame whose tiles `ranks` share: the largest of 256, 128
+/// and 64 pixels that still gives every rank at least 4 tiles to balance, else 64. Each tile
+/// costs its launches and read-back, and the device's threads drain at every kernel's end; a
+/// single tree's 512 x 512 traced frame took 0.062-0.077 s in tiles of 64, 0.053-0.059 in 128,
+/// 0.048-0.050 in 256 (docs/renderer.md).
+pub fn default_tile(w: u32, h: u32, ranks: usize) -> u32 {
+    let count = |t: u32| (w.div_ceil(t) * h.div_ceil(t)) as usize;
+    [256, 128]
+        .into_iter()
+        .find(|&t| count(t) >= 4 * ranks.max(1))
+        .unwrap_or(64)
+}
+
 pub fn tiles(w: u32, h: u32, tile: u32) -> Vec<Tile> {
     let mut v = Vec::new();
     for y0 in (0..h).step_by(tile as usize) {

@@ -21,7 +21,7 @@ pub struct FrameRequest {
     /// Sun azimuth and elevation, degrees.
     pub sun: Option<(f64, f64)>,
     pub seed: Option<u64>,
-    /// Tile edge in pixels (default 64).
+    /// Tile edge in pixels (default: `job::default_tile`).
     pub tile: Option<u32>,
 }
 
@@ -69,9 +69,12 @@ impl FrameRequest {
         Ok(spec)
     }
 
-    /// The tile edge, checked.
-    pub fn tile(&self) -> Result<u32> {
-        let t = self.tile.unwrap_or(64);
+    /// The tile edge, checked, for `spec`'s frame shared by `ranks` (default:
+    /// `job::default_tile`).
+    pub fn tile(&self, spec: &FrameSpec, ranks: usize) -> Result<u32> {
+        let t = self
+            .tile
+            .unwrap_or_else(|| super::job::default_tile(spec.width, spec.height, ranks));
         if t < MIN_TILE {
             return Err(Error::invalid(
                 "--tile",
@@ -165,8 +168,23 @@ mod tests {
             tile: Some(4),
             ..Default::default()
         }
-        .tile()
+        .tile(&ok, 1)
         .is_err());
+        let auto = |w, h, ranks| {
+            let spec = FrameSpec {
+                width: w,
+                height: h,
+                ..ok
+            };
+            FrameRequest::default().tile(&spec, ranks).unwrap()
+        };
+        // The largest tiles that leave every rank at least four.
+        assert_eq!(auto(512, 512, 1), 256);
+        assert_eq!(auto(512, 512, 2), 128);
+        assert_eq!(auto(512, 512, 4), 128);
+        assert_eq!(auto(512, 512, 8), 64);
+        assert_eq!(auto(1920, 1080, 8), 256);
+        assert_eq!(auto(64, 32, 1), 64);
     }
 
     #[test]
