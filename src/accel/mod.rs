@@ -3,9 +3,9 @@
 //! trace kernels read (layout.rs). Also the materials and an RGBA8 texel buffer for alpha tests
 //! and texture colour.
 //!
-//! Flattening: every model's nodes and its triangles (reordered into BVH leaf order) are
-//! concatenated; child and leaf indices are rebased so the kernels need no per-model offsets
-//! apart from each instance's root node. TLAS leaves index the instance array, which is stored
+//! Flattening: every model's nodes (laid out depth first) and its triangles (reordered into
+//! BVH leaf order) are concatenated; child and leaf indices are rebased so the kernels need no
+//! per-model offsets apart from each instance's root node. TLAS leaves index the instance array, which is stored
 //! in TLAS order; each instance keeps its original id.
 
 pub mod layout;
@@ -130,6 +130,43 @@ pub fn check_depth(what: &str, nodes: &[obvhs::bvh2::node::Bvh2Node]) -> Result<
     Ok(())
 }
 
+/// Appends one tree's nodes in depth-first order and returns its root's index: every sibling
+/// pair stays together and in its order (so traversal, and every hit, is unchanged), and a
+/// node's first child's subtree follows it in memory, so a descent reads nearby lines instead of
+/// wherever obvhs's builder left them. Leaves' primitive indices are rebased by `leaf_base`.
+fn flatten(out: &mut Vec<RtNode>, tree: &[RtNode], leaf_base: u32) -> u32 {
+    let base = out.len() as u32;
+    // Never empty: scenes refuse models without triangles and lists without instances.
+    if tree.is_empty() {
+        return base;
+    }
+    // order[k]: the tree's node at position base + k; at[i]: position of tree node i.
+    let mut order = vec![0usize];
+    let mut at = vec![0u32; tree.len()];
+    let mut todo = vec![0usize];
+    while let Some(i) = todo.pop() {
+        if tree[i].prim_count == 0 {
+            let c = tree[i].first_index as usize;
+            for s in [c, c + 1] {
+                at[s] = order.len() as u32;
+                order.push(s);
+            }
+            todo.push(c + 1);
+            todo.push(c);
+        }
+    }
+    out.extend(order.iter().map(|&i| {
+        let mut n = tree[i];
+        n.first_index = if n.prim_count == 0 {
+            base + at[n.first_index as usize]
+        } else {
+            n.first_index + leaf_base
+        };
+        n
+    }));
+    base
+}
+
 /// Builds every model's BLAS, the TLAS over the scene's instances, and the flat buffers.
 pub fn build(scene: &Scene) -> Result<Accel> {
     let t = Instant::now();
@@ -152,18 +189,13 @@ pub fn build(scene: &Scene) -> Result<Accel> {
     let mut tex = textures::Atlas::default();
     let mut materials = Vec::new();
     for (k, (b, m)) in blas.iter().zip(&scene.models).enumerate() {
-        let (no, to) = (nodes.len() as u32, tris.len() as u32);
-        model_nodes.push(no);
+        let to = tris.len() as u32;
         model_tris.push(to);
         material_base.push(materials.len() as u32);
         for info in &m.geometry.materials {
             materials.push(textures::material(info, &m.bake.bands, &mut tex)?);
         }
-        for n in &b.bvh.nodes {
-            let mut n = *n;
-            n.first_index += if n.prim_count == 0 { no } else { to };
-            nodes.push(n);
-        }
+        model_nodes.push(flatten(&mut nodes, &b.bvh.nodes, to));
         let g = &m.geometry;
         for (tri, &orig) in b.tris.iter().zip(&b.original) {
             let material = material_base[k] + g.material[orig as usize];
@@ -213,14 +245,7 @@ pub fn build(scene: &Scene) -> Result<Accel> {
             }
         })
         .collect();
-    let root = nodes.len() as u32;
-    for n in &tlas.nodes {
-        let mut n = *n;
-        if n.prim_count == 0 {
-            n.first_index += root;
-        }
-        nodes.push(n);
-    }
+    let root = flatten(&mut nodes, &tlas.nodes, 0);
     Ok(Accel {
         blas,
         tlas,
@@ -257,6 +282,60 @@ mod tests {
         let last = nodes.len() - 1;
         nodes[last].prim_count = 1;
         nodes
+    }
+
+    /// Leaves of a tree from `root`, depth first, first child first: (box, prims, first).
+    fn leaves(nodes: &[Bvh2Node], root: usize) -> Vec<([f32; 6], u32, u32)> {
+        let (mut out, mut todo) = (Vec::new(), vec![root]);
+        while let Some(i) = todo.pop() {
+            let n = &nodes[i];
+            if n.prim_count == 0 {
+                todo.push(n.first_index as usize + 1);
+                todo.push(n.first_index as usize);
+            } else {
+                let (a, b) = (n.aabb.min, n.aabb.max);
+                out.push(([a.x, a.y, a.z, b.x, b.y, b.z], n.prim_count, n.first_index));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn flattening_keeps_every_pair_and_leaf_in_order_and_puts_children_after_parents() {
+        let tris: Vec<Triangle> = (0..500)
+            .map(|k| {
+                let p = Vec3A::new((k % 10) as f32, (k / 10 % 10) as f32, (k / 100) as f32 * 0.7);
+                Triangle {
+                    v0: p,
+                    v1: p + Vec3A::new(0.5, 0.1, 0.0),
+                    v2: p + Vec3A::new(0.0, 0.4, 0.3),
+                }
+            })
+            .collect();
+        let mut dt = Duration::ZERO;
+        let bvh = build_bvh2_from_tris(&tris, PARAMS, &mut dt);
+        let mut out = vec![Bvh2Node::default(); 3];
+        let root = flatten(&mut out, &bvh.nodes, 7) as usize;
+        assert_eq!((root, out.len()), (3, 3 + bvh.nodes.len()));
+        let firsts: std::collections::HashSet<u32> = out[3..]
+            .iter()
+            .filter(|n| n.prim_count == 0)
+            .map(|n| n.first_index)
+            .collect();
+        for (k, n) in out.iter().enumerate().skip(3) {
+            if n.prim_count == 0 {
+                assert!(n.first_index as usize > k, "children after their parent");
+                if firsts.contains(&(k as u32)) {
+                    // Depth first: a first child's own children follow its pair.
+                    assert_eq!(n.first_index as usize, k + 2);
+                }
+            }
+        }
+        let want: Vec<_> = leaves(&bvh.nodes, 0)
+            .into_iter()
+            .map(|(b, c, f)| (b, c, f + 7))
+            .collect();
+        assert_eq!(leaves(&out, root), want);
     }
 
     #[test]
