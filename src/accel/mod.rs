@@ -304,7 +304,11 @@ mod tests {
     fn flattening_keeps_every_pair_and_leaf_in_order_and_puts_children_after_parents() {
         let tris: Vec<Triangle> = (0..500)
             .map(|k| {
-                let p = Vec3A::new((k % 10) as f32, (k / 10 % 10) as f32, (k / 100) as f32 * 0.7);
+                let p = Vec3A::new(
+                    (k % 10) as f32,
+                    (k / 10 % 10) as f32,
+                    (k / 100) as f32 * 0.7,
+                );
                 Triangle {
                     v0: p,
                     v1: p + Vec3A::new(0.5, 0.1, 0.0),
