@@ -5,8 +5,8 @@
 //!
 //! Flattening: every model's nodes (laid out depth first) and its triangles (reordered into
 //! BVH leaf order) are concatenated; child and leaf indices are rebased so the kernels need no
-//! per-model offsets apart from each instance's root node. TLAS leaves index the instance array, which is stored
-//! in TLAS order; each instance keeps its original id.
+//! per-model offsets apart from each instance's root node. TLAS leaves index the instance
+//! array, which is stored in TLAS order; each instance keeps its original id.
 
 pub mod layout;
 pub mod reference;
