@@ -23,7 +23,7 @@ use forestcl::config::Config;
 use forestcl::pipeline::Reach;
 use forestcl::render::animation::sun_at;
 use forestcl::render::camera::{primary_rays, Tile};
-use forestcl::render::job::{default_tile, prepare_for, tiles, FrameSpec, Prepared};
+use forestcl::render::job::{default_tiles, prepare_for, FrameSpec, Prepared};
 use forestcl::scene::Scene;
 use obvhs::ray::{Ray, RayHit};
 use rayon::prelude::*;
@@ -144,8 +144,8 @@ impl Grid {
 /// traced); otherwise every frame traces its camera rays.
 fn protocol(prep: &mut Prepared, spp: u32, keep: bool) -> PathRun {
     prep.set_keep_camera_hits(keep);
-    // The tiles `render` and `animate` use by default on one rank (256 px here).
-    let list = tiles(512, 512, default_tile(512, 512, 1));
+    // The tiles `render` and `animate` use by default on one process (256 px here).
+    let list = default_tiles(512, 512);
     let spec = |(az, el): (f64, f64)| FrameSpec {
         width: 512,
         height: 512,

@@ -13,7 +13,7 @@ use forestcl::dist::Comm;
 use forestcl::pipeline::Cache;
 use forestcl::pipeline::Reach;
 use forestcl::render::animation::{frame_path, parse_frames, sun_at};
-use forestcl::render::job::{default_tile, prepare_for, tiles};
+use forestcl::render::job::{default_tiles, prepare_for};
 use forestcl::render::output::write_frame;
 use forestcl::render::request::{AnimationRequest, FrameRequest};
 use forestcl::scene::Scene;
@@ -120,11 +120,7 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
         super::warn_unconverged(prep.unconverged());
     }
     // Each rank renders whole frames (dist::frames), so its tiles need not be shared.
-    let list = tiles(
-        spec.width,
-        spec.height,
-        default_tile(spec.width, spec.height, 1),
-    );
+    let list = default_tiles(spec.width, spec.height);
     let bar = forestcl::progress::bar_on(root, todo.len() as u64, "frames");
     let t = Instant::now();
     let mine = forestcl::dist::frames::mine(&todo, comm);

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use clap::Args;
 use forestcl::compress::{Codec, Precision};
 use forestcl::config::CompressMode;
-use forestcl::render::job::{default_tile, prepare, tiles};
+use forestcl::render::job::{default_tiles, prepare};
 use forestcl::render::output::write_png;
 use forestcl::render::request::FrameRequest;
 use forestcl::report::compression::{sweep, write, PAPER_RMSE};
@@ -85,11 +85,7 @@ pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
         precision: a.precision,
     }));
     std::fs::create_dir_all(&a.out).map_err(|e| anyhow::anyhow!("{}: {e}", a.out.display()))?;
-    let list = tiles(
-        spec.width,
-        spec.height,
-        default_tile(spec.width, spec.height, 1),
-    );
+    let list = default_tiles(spec.width, spec.height);
     let bar = forestcl::progress::bar(codecs.len() as u64, "sweep");
     println!(
         "{:>9} {:>4} {:>7} {:>9} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>8}",

@@ -9,7 +9,7 @@ use clap::{Args, Subcommand};
 use forestcl::io::npy::write_f32;
 use forestcl::io::srgb::luminance;
 use forestcl::pipeline::Cache;
-use forestcl::render::job::{default_tile, prepare, tiles};
+use forestcl::render::job::{default_tiles, prepare};
 use forestcl::render::layout::{CH_INDIRECT, CH_INSTANCE, SHADE_CHANNELS};
 use forestcl::render::output::{stage_frame, to_png};
 use forestcl::render::request::FrameRequest;
@@ -145,11 +145,7 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
         "the global grid was not built: {}",
         prep.global_decision()
     );
-    let list = tiles(
-        spec.width,
-        spec.height,
-        default_tile(spec.width, spec.height, 1),
-    );
+    let list = default_tiles(spec.width, spec.height);
     prep.set_global_enabled(false);
     let (local, _) = prep.render(&spec, &list, |_| {})?;
     prep.set_global_enabled(true);

@@ -173,7 +173,6 @@ impl FrameSpec {
     }
 }
 
-/// Tiles of `tile x tile` pixels covering the image, row by row.
 /// The default tile edge of a `w x h` frame whose tiles `ranks` share: the largest of 256, 128
 /// and 64 pixels that still gives every rank at least 4 tiles to balance, else 64. Each tile
 /// costs its launches and read-back, and the device's threads drain at every kernel's end; a
@@ -187,6 +186,12 @@ pub fn default_tile(w: u32, h: u32, ranks: usize) -> u32 {
         .unwrap_or(64)
 }
 
+/// The tiles of a `w x h` frame one process renders whole, at the default edge.
+pub fn default_tiles(w: u32, h: u32) -> Vec<Tile> {
+    tiles(w, h, default_tile(w, h, 1))
+}
+
+/// Tiles of `tile x tile` pixels covering the image, row by row.
 pub fn tiles(w: u32, h: u32, tile: u32) -> Vec<Tile> {
     let mut v = Vec::new();
     for y0 in (0..h).step_by(tile as usize) {

@@ -24,7 +24,7 @@ use crate::pathtrace::progressive::{run_here, RunPlan};
 use crate::pathtrace::{CameraSampling, PathSettings, PathTracer};
 use crate::pipeline::Cache;
 use crate::render::camera::Camera;
-use crate::render::job::{default_tile, frame_lights, prepare, tiles, FrameSpec};
+use crate::render::job::{default_tiles, frame_lights, prepare, FrameSpec};
 use crate::render::layout::{CH_DIRECT, CH_INDIRECT, CH_INSTANCE, CH_LEAF, CH_RGB, SHADE_CHANNELS};
 use crate::render::pixels::Pixels;
 use crate::scene::Scene;
@@ -425,7 +425,7 @@ pub fn evaluate(
         for (&el, r) in p.elevations.iter().zip(&refs_at[&c.spp]) {
             on_step(&format!("{}: sun elevation {el}", c.label));
             let f = frame(prep.scene(), p, el, 1, c.spp);
-            let list = tiles(f.width, f.height, default_tile(f.width, f.height, 1));
+            let list = default_tiles(f.width, f.height);
             let mut times = Vec::new();
             let mut img = None;
             for _ in 0..p.repeat.max(1) {
