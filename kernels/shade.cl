@@ -118,7 +118,7 @@ kernel void rt_sun_occluded(RT_TRACE_ARGS, global const float *restrict hit_f, g
     }
     const float3 l = fr->sun_dir.xyz;
     const RtHits8 h = rt_trace8_rays(vload8(0, ox), vload8(0, oy), vload8(0, oz), (float8)(l.x), (float8)(l.y),
-                                     (float8)(l.z), vload8(0, tmax), nodes, tris, attrs, mats, texels, insts, sc, 1, 0);
+                                     (float8)(l.z), vload8(0, tmax), nodes, wide, tris, attrs, mats, texels, insts, sc, 1, 0);
     vstore8(as_uint8(h.inst != (int8)((int)RT_MISS)) & 1u, 0, occluded + ray0);
 }
 

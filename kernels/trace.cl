@@ -1,14 +1,15 @@
-/* Packet ray tracing: each work-item traces 8 rays as float8 lanes through the TLAS and the
- * instances' BLASes (BVH2, obvhs layout), so traversal is vector code whatever PoCL's
- * work-item vectoriser does with loops (docs/platform.md). A node is entered when any active
- * lane hits its box; the packet descends into the child nearer to the first active lane.
+/* Packet ray tracing: each work-item traces 8 rays as float8 lanes through the TLAS (BVH2,
+ * obvhs layout) and the instances' BLASes (4-wide nodes, accel::wide), so traversal is vector
+ * code whatever PoCL's work-item vectoriser does with loops (docs/platform.md). A node is
+ * entered when any active lane hits its box; the packet descends into the child nearest
+ * along its summed direction.
  *
  * Rays (SoA, n a multiple of 8): rays[c * n + i] for c = ox, oy, oz, dx, dy, dz, tmax; a ray with
  * tmax <= 0 is inactive. Closest hits: hit_f[0 n + i] = t, [1 n + i] = u, [2 n + i] = v;
  * hit_u[0 n + i] = instance (index into the instance array, RT_GROUND or RT_MISS),
  * [1 n + i] = triangle (flat BVH order). Barycentrics: p = v0 + u e1 + v e2. */
 
-/* RT_STACK (generated): the host refuses BVHs deeper than the stack holds. */
+/* RT_STACK, RT_WIDE_STACK (generated): the host refuses BVHs deeper than the stacks hold. */
 /* Traversal counters of the counting kernel (rt_trace_count): `cnt` is a private array of
  * RT_NCOUNT (RT_C_* indices, generated from accel::layout::TRACE_COUNTERS), or 0 in the
  * rendering kernels, where the counting folds away when inlined. */
@@ -59,23 +60,13 @@ inline int rt_behind(global const RtNode *c, float3 d) {
 }
 
 /* Traversal is bound by the latency of fetching nodes and triangles (the BVH outgrows the
- * L2 cache): a child whose box the packet enters gets its own children (or its triangles)
- * requested now, a step before they are tested. */
+ * L2 cache): a child whose box the packet enters gets its node (or its triangles) requested
+ * now, a step before it is read. */
 #if defined(__clang__) && defined(__x86_64__)
 #define RT_PREFETCH(p) __builtin_prefetch(p) /* PoCL's prefetch() emits nothing */
 #else
 #define RT_PREFETCH(p) prefetch((global const char *)(p), 64)
 #endif
-inline void rt_prefetch_child(global const RtNode *nodes, global const RtTri *tris, global const RtNode *c, int hit) {
-    if (!hit) return;
-    /* The cache lines of a node pair (96 bytes) or of up to 256 bytes of a leaf's triangles. */
-    const int inner = c->prim_count == 0;
-    global const char *p = inner ? (global const char *)(nodes + c->first_index) : (global const char *)(tris + c->first_index);
-    const uint bytes = inner ? 2 * (uint)sizeof(RtNode) : min(c->prim_count * (uint)sizeof(RtTri), 256u);
-    for (uint k = 0; k < bytes; k += 64) RT_PREFETCH(p + k);
-    RT_PREFETCH(p + bytes - 1);
-}
-
 /* Hit state of a packet. */
 typedef struct {
     float8 t, u, v;
@@ -101,78 +92,127 @@ inline int8 rt_alpha(int8 m, float8 u, float8 v, global const RtTriAttr *attr, g
     return vload8(0, b);
 }
 
-/* Traverses one BLAS with object-space rays; updates `h` (closest) or, with `any`, marks hit
- * lanes in `h->inst` and stops when every active lane is occluded (anyhit). Inlined by force:
- * PoCL left it a call, with the packet's rays and hits behind pointers (measured 10-18 % on the
- * single tree's kernels). */
-inline __attribute__((always_inline)) void rt_blas(global const RtNode *nodes, global const RtTri *tris, global const RtTriAttr *attrs,
-                    global const RtMaterial *mats, global const uint *texels, const RtRays8 *r, uint root,
-                    int inst, int8 active, RtHits8 *h, int anyhit, uint *cnt) {
-    uint stack[RT_STACK];
+/* Lanes (of `active`) whose ray meets the box of slot s of a wide node (bounds lo, hi: one
+ * float4 per axis across the slots) before `tmax`. */
+inline __attribute__((always_inline)) int8 rt_wide_box(global const float *lo, global const float *hi, int s,
+                                                       const RtRays8 *r, float8 tmax, int8 active) {
+    const float8 ax = (lo[s] - r->ox) * r->ix, bx = (hi[s] - r->ox) * r->ix;
+    const float8 ay = (lo[4 + s] - r->oy) * r->iy, by = (hi[4 + s] - r->oy) * r->iy;
+    const float8 az = (lo[8 + s] - r->oz) * r->iz, bz = (hi[8 + s] - r->oz) * r->iz;
+    const float8 tn = RT_MAX(RT_MAX(RT_MIN(ax, bx), RT_MIN(ay, by)), RT_MAX(RT_MIN(az, bz), (float8)(0.0f)));
+    const float8 tf = RT_MIN(RT_MIN(RT_MAX(ax, bx), RT_MAX(ay, by)), RT_MIN(RT_MAX(az, bz), tmax));
+    return active & (tn <= tf);
+}
+
+/* Triangles [first, first + count) against the packet's lanes `*active`: closest hits update
+ * `h`; with `anyhit`, hit lanes leave `*active`, and 1 is returned once none is left. */
+inline __attribute__((always_inline)) int rt_leaf(global const RtTri *tris, global const RtTriAttr *attrs,
+                                                  global const RtMaterial *mats, global const uint *texels,
+                                                  const RtRays8 *r, uint first, uint count, int inst, int8 *active,
+                                                  RtHits8 *h, int anyhit, uint *cnt) {
+    RT_COUNT(RT_C_TRIS, count);
+    for (uint k = first; k < first + count; k++) {
+        global const RtTri *tri = tris + k;
+        const float4 e1 = tri->e1, e2 = tri->e2, v0 = tri->v0;
+        const float8 px = r->dy * e2.z - r->dz * e2.y;
+        const float8 py = r->dz * e2.x - r->dx * e2.z;
+        const float8 pz = r->dx * e2.y - r->dy * e2.x;
+        const float8 det = e1.x * px + e1.y * py + e1.z * pz;
+        const float8 inv = 1.0f / det;
+        const float8 sx = r->ox - v0.x, sy = r->oy - v0.y, sz = r->oz - v0.z;
+        const float8 u = (sx * px + sy * py + sz * pz) * inv;
+        const float8 qx = sy * e1.z - sz * e1.y;
+        const float8 qy = sz * e1.x - sx * e1.z;
+        const float8 qz = sx * e1.y - sy * e1.x;
+        const float8 v = (r->dx * qx + r->dy * qy + r->dz * qz) * inv;
+        const float8 t = (e2.x * qx + e2.y * qy + e2.z * qz) * inv;
+        int8 m = *active & (det != 0.0f) & (u >= 0.0f) & (v >= 0.0f) & (u + v <= 1.0f) & (t > 0.0f) & (t < h->t);
+        if (!any(m)) continue;
+        if (v0.w != 0.0f) m = rt_alpha(m, u, v, attrs + k, mats, texels); /* cut-out cards only */
+        h->t = m ? t : h->t;
+        h->u = m ? u : h->u;
+        h->v = m ? v : h->v;
+        h->inst = m ? (int8)(inst) : h->inst;
+        h->prim = m ? (int8)((int)k) : h->prim;
+        if (anyhit) {
+            *active &= ~m;
+            if (!any(*active)) return 1;
+        }
+    }
+    return 0;
+}
+
+/* Traverses one BLAS (accel::wide) from wide node `root` with object-space rays, updating `h`
+ * (closest hits) or, with `anyhit`, marking hit lanes in `h->inst` and stopping when every
+ * active lane is occluded. At each node the packet tests up to four children and descends into
+ * the inner child nearest along its summed direction (closest hits) or the first (any hit,
+ * measured faster than either distance order), deferring the others. The leaves it enters
+ * there are tested at the start of the next step, once their prefetch has had a node's work to
+ * arrive (measured 12-30 % faster than testing them at once). Inlined by force: PoCL otherwise
+ * left the call, with the packet's rays and hits behind pointers. */
+inline __attribute__((always_inline)) void rt_blas4(global const RtWide *wide, global const RtTri *tris,
+                                                    global const RtTriAttr *attrs, global const RtMaterial *mats,
+                                                    global const uint *texels, const RtRays8 *r, uint root, int inst,
+                                                    int8 active, RtHits8 *h, int anyhit, uint *cnt) {
+    uint stack[RT_WIDE_STACK];
     int sp = 0;
     uint node = root;
+    uint leaf_first[4], leaf_count[4];
+    int leaves = 0;
     const float3 pd = (float3)(rt_hsum(r->dx), rt_hsum(r->dy), rt_hsum(r->dz));
     for (;;) {
-        global const RtNode *n = nodes + node;
-        if (n->prim_count == 0) {
-            const int8 m0 = rt_box(nodes + n->first_index, r, h->t, active);
-            const int8 m1 = rt_box(nodes + n->first_index + 1, r, h->t, active);
-            RT_COUNT(RT_C_BLAS_NODES, 1);
-            RT_COUNT(RT_C_BLAS_LANES, rt_lanes(m0 | m1));
-            const int a0 = any(m0), a1 = any(m1);
-            rt_prefetch_child(nodes, tris, nodes + n->first_index, a0);
-            rt_prefetch_child(nodes, tris, nodes + n->first_index + 1, a1);
-            if (a0 && a1) {
-                /* Closest hits: the child nearer along the packet's direction first; shadow rays (any
-                 * hit) take the first child first, measured faster than either distance order. */
-                const int near1 = anyhit ? 0 : rt_behind(nodes + n->first_index, pd);
-                if (sp < RT_STACK) stack[sp++] = n->first_index + (near1 ? 0 : 1);
-                node = n->first_index + (near1 ? 1 : 0);
-                continue;
-            } else if (a0 || a1) {
-                node = n->first_index + (a0 ? 0 : 1);
+        for (int j = 0; j < leaves; j++)
+            if (rt_leaf(tris, attrs, mats, texels, r, leaf_first[j], leaf_count[j], inst, &active, h, anyhit, cnt)) return;
+        leaves = 0;
+        if (node == RT_WIDE_EMPTY) return;
+        global const RtWide *w = wide + node;
+        global const float *lo = (global const float *)w->lo, *hi = (global const float *)w->hi;
+        global const uint *ch = (global const uint *)&w->child, *ct = (global const uint *)&w->count;
+        uint next[4];
+        float key[4];
+        int nn = 0;
+        int8 any_lane = (int8)(0);
+        for (int s = 0; s < 4; s++) {
+            if (ch[s] == RT_WIDE_EMPTY) continue;
+            const int8 m = rt_wide_box(lo, hi, s, r, h->t, active);
+            if (!any(m)) continue;
+            any_lane |= m;
+            /* Its node (two lines) or up to 256 bytes of its triangles, requested now. */
+            global const char *p = ct[s] == 0 ? (global const char *)(wide + ch[s]) : (global const char *)(tris + ch[s]);
+            const uint bytes = ct[s] == 0 ? (uint)sizeof(RtWide) : min(ct[s] * (uint)sizeof(RtTri), 256u);
+            for (uint k = 0; k < bytes; k += 64) RT_PREFETCH(p + k);
+            RT_PREFETCH(p + bytes - 1);
+            if (ct[s] != 0) {
+                leaf_first[leaves] = ch[s];
+                leaf_count[leaves++] = ct[s];
                 continue;
             }
-        } else {
-            RT_COUNT(RT_C_TRIS, n->prim_count);
-            for (uint k = n->first_index; k < n->first_index + n->prim_count; k++) {
-                global const RtTri *tri = tris + k;
-                const float4 e1 = tri->e1, e2 = tri->e2, v0 = tri->v0;
-                const float8 px = r->dy * e2.z - r->dz * e2.y;
-                const float8 py = r->dz * e2.x - r->dx * e2.z;
-                const float8 pz = r->dx * e2.y - r->dy * e2.x;
-                const float8 det = e1.x * px + e1.y * py + e1.z * pz;
-                const float8 inv = 1.0f / det;
-                const float8 sx = r->ox - v0.x, sy = r->oy - v0.y, sz = r->oz - v0.z;
-                const float8 u = (sx * px + sy * py + sz * pz) * inv;
-                const float8 qx = sy * e1.z - sz * e1.y;
-                const float8 qy = sz * e1.x - sx * e1.z;
-                const float8 qz = sx * e1.y - sy * e1.x;
-                const float8 v = (r->dx * qx + r->dy * qy + r->dz * qz) * inv;
-                const float8 t = (e2.x * qx + e2.y * qy + e2.z * qz) * inv;
-                int8 m = active & (det != 0.0f) & (u >= 0.0f) & (v >= 0.0f) & (u + v <= 1.0f) & (t > 0.0f) &
-                         (t < h->t);
-                if (!any(m)) continue;
-                if (v0.w != 0.0f) m = rt_alpha(m, u, v, attrs + k, mats, texels); /* cut-out cards only */
-                h->t = m ? t : h->t;
-                h->u = m ? u : h->u;
-                h->v = m ? v : h->v;
-                h->inst = m ? (int8)(inst) : h->inst;
-                h->prim = m ? (int8)((int)k) : h->prim;
-                if (anyhit) {
-                    active &= ~m;
-                    if (!any(active)) return;
-                }
+            const float kk = anyhit ? (float)s
+                                    : (lo[s] + hi[s]) * pd.x + (lo[4 + s] + hi[4 + s]) * pd.y + (lo[8 + s] + hi[8 + s]) * pd.z;
+            int j = nn++;
+            while (j > 0 && key[j - 1] > kk) {
+                key[j] = key[j - 1];
+                next[j] = next[j - 1];
+                j--;
             }
+            key[j] = kk;
+            next[j] = ch[s];
         }
-        if (sp == 0) return;
-        node = stack[--sp];
+        RT_COUNT(RT_C_BLAS_NODES, 1);
+        RT_COUNT(RT_C_BLAS_LANES, rt_lanes(any_lane));
+        if (nn > 0) {
+            for (int j = nn - 1; j > 0; j--)
+                if (sp < RT_WIDE_STACK) stack[sp++] = next[j];
+            node = next[0];
+        } else {
+            node = sp > 0 ? stack[--sp] : RT_WIDE_EMPTY;
+        }
     }
 }
 
 /* Two-level traversal of 8 world-space rays (tmax <= 0: inactive lane). */
 inline RtHits8 rt_trace8_rays(float8 ox, float8 oy, float8 oz, float8 dx, float8 dy, float8 dz, float8 tmax,
-                              global const RtNode *nodes, global const RtTri *tris, global const RtTriAttr *attrs,
+                              global const RtNode *nodes, global const RtWide *wide, global const RtTri *tris, global const RtTriAttr *attrs,
                               global const RtMaterial *mats, global const uint *texels, global const RtInstance *insts,
                               constant RtScene *sc, int anyhit, uint *cnt) {
     const RtRays8 w = rt_rays(ox, oy, oz, dx, dy, dz);
@@ -217,7 +257,7 @@ inline RtHits8 rt_trace8_rays(float8 ox, float8 oy, float8 oz, float8 dx, float8
                     RT_COUNT(RT_C_INST_TESTS, 1);
                     if (!any(in_box)) continue;
                     RT_COUNT(RT_C_INST_ENTERED, 1);
-                    rt_blas(nodes, tris, attrs, mats, texels, &o, in->node_offset, (int)k, in_box, &h, anyhit, cnt);
+                    rt_blas4(wide, tris, attrs, mats, texels, &o, in->wide_root, (int)k, in_box, &h, anyhit, cnt);
                     if (anyhit) {
                         active &= h.inst == (int8)((int)RT_MISS);
                         if (!any(active)) break;
@@ -239,17 +279,18 @@ inline RtHits8 rt_trace8_rays(float8 ox, float8 oy, float8 oz, float8 dx, float8
 }
 
 /* rt_trace8_rays of the 8 rays from `ray0` of the SoA buffer. */
-inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global const RtNode *nodes,
+inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global const RtNode *nodes, global const RtWide *wide,
                          global const RtTri *tris, global const RtTriAttr *attrs, global const RtMaterial *mats,
                          global const uint *texels, global const RtInstance *insts, constant RtScene *sc,
                          int anyhit, uint *cnt) {
     return rt_trace8_rays(vload8(0, rays + 0 * n + ray0), vload8(0, rays + 1 * n + ray0), vload8(0, rays + 2 * n + ray0),
                           vload8(0, rays + 3 * n + ray0), vload8(0, rays + 4 * n + ray0), vload8(0, rays + 5 * n + ray0),
-                          vload8(0, rays + 6 * n + ray0), nodes, tris, attrs, mats, texels, insts, sc, anyhit, cnt);
+                          vload8(0, rays + 6 * n + ray0), nodes, wide, tris, attrs, mats, texels, insts, sc, anyhit, cnt);
 }
 
 #define RT_TRACE_ARGS                                                                             \
     global const float *restrict rays, const uint n, global const RtNode *restrict nodes,        \
+        global const RtWide *restrict wide,                                                       \
         global const RtTri *restrict tris, global const RtTriAttr *restrict attrs,               \
         global const RtMaterial *restrict mats, global const uint *restrict texels,              \
         global const RtInstance *restrict insts, constant RtScene *sc
@@ -257,7 +298,7 @@ inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global con
 /* Closest hits of rays [8 g, 8 g + 8) for work-item g. */
 kernel void rt_closest(RT_TRACE_ARGS, global float *restrict hit_f, global uint *restrict hit_u) {
     const uint ray0 = get_global_id(0) * 8;
-    const RtHits8 h = rt_trace8(rays, n, ray0, nodes, tris, attrs, mats, texels, insts, sc, 0, 0);
+    const RtHits8 h = rt_trace8(rays, n, ray0, nodes, wide, tris, attrs, mats, texels, insts, sc, 0, 0);
     vstore8(h.t, 0, hit_f + 0 * n + ray0);
     vstore8(h.u, 0, hit_f + 1 * n + ray0);
     vstore8(h.v, 0, hit_f + 2 * n + ray0);
@@ -268,7 +309,7 @@ kernel void rt_closest(RT_TRACE_ARGS, global float *restrict hit_f, global uint 
 /* Any hit (shadow rays): occluded[i] = 1 if something lies within (0, tmax]. */
 kernel void rt_occluded(RT_TRACE_ARGS, global uint *restrict occluded) {
     const uint ray0 = get_global_id(0) * 8;
-    const RtHits8 h = rt_trace8(rays, n, ray0, nodes, tris, attrs, mats, texels, insts, sc, 1, 0);
+    const RtHits8 h = rt_trace8(rays, n, ray0, nodes, wide, tris, attrs, mats, texels, insts, sc, 1, 0);
     vstore8(as_uint8(h.inst != (int8)((int)RT_MISS)) & 1u, 0, occluded + ray0);
 }
 
@@ -278,6 +319,6 @@ kernel void rt_trace_count(RT_TRACE_ARGS, const uint anyhit, global uint *restri
     const uint g = get_global_id(0);
     uint cnt[RT_NCOUNT];
     for (int k = 0; k < RT_NCOUNT; k++) cnt[k] = 0;
-    rt_trace8(rays, n, g * 8, nodes, tris, attrs, mats, texels, insts, sc, anyhit, cnt);
+    rt_trace8(rays, n, g * 8, nodes, wide, tris, attrs, mats, texels, insts, sc, anyhit, cnt);
     for (int k = 0; k < RT_NCOUNT; k++) counts[g * RT_NCOUNT + k] = cnt[k];
 }

@@ -52,8 +52,9 @@ pub struct RtMaterial {
     pub flags: u32,
 }
 
-/// One instance: world-to-object and object-to-world as three float4 rows each, where its
-/// model's nodes and triangles start, its model, and its index in the scene.
+/// One instance: world-to-object and object-to-world as three float4 rows each, its model's
+/// root box (in the node buffer) and triangles, its model, its index in the scene, and its
+/// model's wide tree.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct RtInstance {
@@ -63,7 +64,25 @@ pub struct RtInstance {
     pub tri_offset: u32,
     pub model: u32,
     pub id: u32,
+    /// Root of its model's wide BLAS in the wide-node buffer.
+    pub wide_root: u32,
+    pub _pad: [u32; 3],
 }
+
+/// A 4-wide BLAS node (accel::wide): its up to four children's boxes, one axis per float4
+/// across the slots (so a packet tests a child with scalar bounds), then per slot the child's
+/// wide node (`count` 0), the first of its `count` triangles (a leaf), or WIDE_EMPTY.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct RtWide {
+    pub lo: [[f32; 4]; 3],
+    pub hi: [[f32; 4]; 3],
+    pub child: [u32; 4],
+    pub count: [u32; 4],
+}
+
+/// A wide node's unused slot.
+pub const WIDE_EMPTY: u32 = u32::MAX;
 
 /// Scene-wide trace parameters.
 #[repr(C)]
@@ -90,7 +109,10 @@ kernel_struct!(RtMaterial as "RtMaterial" {
 kernel_struct!(RtInstance as "RtInstance" {
     "float4 w2o[3]" => world_to_object, "float4 o2w[3]" => object_to_world,
     "uint node_offset" => node_offset, "uint tri_offset" => tri_offset,
-    "uint model" => model, "uint id" => id,
+    "uint model" => model, "uint id" => id, "uint wide_root" => wide_root,
+});
+kernel_struct!(RtWide as "RtWide" {
+    "float4 lo[3]" => lo, "float4 hi[3]" => hi, "uint4 child" => child, "uint4 count" => count,
 });
 kernel_struct!(RtScene as "RtScene" { "uint tlas_root" => tlas_root, "uint ground" => ground });
 
@@ -119,6 +141,8 @@ pub const TRACE_COUNTERS: [(&str, &str); 8] = [
 
 // obvhs's node must keep the size the kernels index by.
 const _: () = assert!(std::mem::size_of::<RtNode>() == 48);
+// Two cache lines: the kernels prefetch a wide node as 128 bytes.
+const _: () = assert!(std::mem::size_of::<RtWide>() == 128);
 
 /// The ray-tracing layer's share of the program.
 pub fn kernel_parts() -> Parts {
@@ -133,12 +157,18 @@ pub fn kernel_parts() -> Parts {
         .shared::<RtMaterial>()
         .shared::<RtInstance>()
         .shared::<RtScene>()
+        .shared::<RtWide>()
         .define("RT_MAT_LEAF", format!("{MAT_LEAF}u"))
         .define("RT_MAT_ALPHA_TEST", format!("{MAT_ALPHA_TEST}u"))
         .define("RT_MAT_TEXTURE", format!("{MAT_TEXTURE}u"))
         .define("RT_GROUND", format!("0x{GROUND:08X}u"))
         .define("RT_MISS", format!("0x{MISS:08X}u"))
         .define("RT_STACK", TRACE_STACK.to_string())
+        .define(
+            "RT_WIDE_STACK",
+            super::wide::wide_stack(TRACE_STACK + 1).to_string(),
+        )
+        .define("RT_WIDE_EMPTY", format!("0x{WIDE_EMPTY:08X}u"))
         .define("RT_NCOUNT", TRACE_COUNTERS.len().to_string())
         .source("rt_types.cl", include_str!("../../kernels/rt_types.cl"))
         .source("trace.cl", include_str!("../../kernels/trace.cl"))

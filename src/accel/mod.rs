@@ -3,14 +3,18 @@
 //! trace kernels read (layout.rs). Also the materials and an RGBA8 texel buffer for alpha tests
 //! and texture colour.
 //!
-//! Flattening: every model's nodes (laid out depth first) and its triangles (reordered into
-//! BVH leaf order) are concatenated; child and leaf indices are rebased so the kernels need no
-//! per-model offsets apart from each instance's root node. TLAS leaves index the instance
-//! array, which is stored in TLAS order; each instance keeps its original id.
+//! Flattening: every model's BVH2 is laid out depth first and collapsed into 4-wide nodes
+//! (wide.rs), which the kernels traverse; its triangles (reordered into BVH leaf order) are
+//! concatenated, and child and leaf indices rebased, so the kernels need no per-model offsets
+//! apart from each instance's roots. The node buffer holds the TLAS (BVH2) and each model's
+//! BVH2 root, whose box an instance's rays test before entering its wide tree. TLAS leaves
+//! index the instance array, which is stored in TLAS order; each instance keeps its original
+//! id.
 
 pub mod layout;
 pub mod reference;
 pub mod textures;
+pub mod wide;
 
 use std::time::{Duration, Instant};
 
@@ -38,7 +42,10 @@ pub struct Blas {
 pub struct Accel {
     pub blas: Vec<Blas>,
     pub tlas: Bvh2,
+    /// The TLAS, and each model's BVH2 root (its box; `first_index` is its wide root).
     pub nodes: Vec<RtNode>,
+    /// The models' BLASes as 4-wide nodes (what the kernels traverse below the TLAS).
+    pub wide: Vec<RtWide>,
     pub tris: Vec<RtTri>,
     pub attrs: Vec<RtTriAttr>,
     pub materials: Vec<RtMaterial>,
@@ -183,9 +190,11 @@ pub fn build(scene: &Scene) -> Result<Accel> {
         check_depth(&format!("model {:?}", m.name), &b.bvh.nodes)?;
     }
     let mut nodes = Vec::new();
+    let mut wide_nodes = Vec::new();
     let mut tris = Vec::new();
     let mut attrs = Vec::new();
     let (mut model_nodes, mut model_tris, mut material_base) = (Vec::new(), Vec::new(), Vec::new());
+    let mut model_wide = Vec::new();
     let mut tex = textures::Atlas::default();
     let mut materials = Vec::new();
     for (k, (b, m)) in blas.iter().zip(&scene.models).enumerate() {
@@ -195,7 +204,20 @@ pub fn build(scene: &Scene) -> Result<Accel> {
         for info in &m.geometry.materials {
             materials.push(textures::material(info, &m.bake.bands, &mut tex)?);
         }
-        model_nodes.push(flatten(&mut nodes, &b.bvh.nodes, to));
+        // The kernels traverse the wide tree; of the BVH2 they keep only the root, whose box
+        // an instance's rays test before entering.
+        let tree = {
+            let mut t = Vec::new();
+            flatten(&mut t, &b.bvh.nodes, to);
+            t
+        };
+        let wide_root = wide::widen(&mut wide_nodes, &tree, 0);
+        model_wide.push(wide_root);
+        model_nodes.push(nodes.len() as u32);
+        nodes.push(RtNode {
+            first_index: wide_root,
+            ..tree[0]
+        });
         let g = &m.geometry;
         for (tri, &orig) in b.tris.iter().zip(&b.original) {
             let material = material_base[k] + g.material[orig as usize];
@@ -242,6 +264,8 @@ pub fn build(scene: &Scene) -> Result<Accel> {
                 tri_offset: model_tris[p.model],
                 model: p.model as u32,
                 id,
+                wide_root: model_wide[p.model],
+                _pad: [0; 3],
             }
         })
         .collect();
@@ -250,6 +274,7 @@ pub fn build(scene: &Scene) -> Result<Accel> {
         blas,
         tlas,
         nodes,
+        wide: wide_nodes,
         tris,
         attrs,
         materials,

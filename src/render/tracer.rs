@@ -31,6 +31,7 @@ macro_rules! trace_sig {
                 ("rays", "float*"),
                 ("n", "uint"),
                 ("nodes", "RtNode*"),
+                ("wide", "RtWide*"),
                 ("tris", "RtTri*"),
                 ("attrs", "RtTriAttr*"),
                 ("mats", "RtMaterial*"),
@@ -150,6 +151,7 @@ pub struct Tracer {
     closest: CheckedKernel,
     occluded: CheckedKernel,
     pub nodes: DeviceBuffer<RtNode>,
+    pub wide: DeviceBuffer<RtWide>,
     pub tris: DeviceBuffer<RtTri>,
     pub attrs: DeviceBuffer<RtTriAttr>,
     pub mats: DeviceBuffer<RtMaterial>,
@@ -172,6 +174,7 @@ impl Tracer {
             closest: checked_kernel(&rt.program, &CLOSEST)?,
             occluded: checked_kernel(&rt.program, &OCCLUDED)?,
             nodes: DeviceBuffer::from_slice(ctx, &queue, &a.nodes)?,
+            wide: DeviceBuffer::from_slice(ctx, &queue, &a.wide)?,
             tris: DeviceBuffer::from_slice(ctx, &queue, &a.tris)?,
             attrs: DeviceBuffer::from_slice(ctx, &queue, &a.attrs)?,
             mats: DeviceBuffer::from_slice(ctx, &queue, &a.materials)?,
@@ -193,6 +196,7 @@ impl Tracer {
             .buf("rays", rays)
             .scalar("n", n)
             .buf("nodes", &self.nodes)
+            .buf("wide", &self.wide)
             .buf("tris", &self.tris)
             .buf("attrs", &self.attrs)
             .buf("mats", &self.mats)
