@@ -78,8 +78,11 @@ fn rows(m: DMat4) -> [[f32; 4]; 3] {
     [r(0), r(1), r(2)]
 }
 
-/// BVH2 build quality: obvhs's medium preset (about 0.1 s for 300K triangles on 2 cores).
-const PARAMS: BvhBuildParams = BvhBuildParams::medium_build();
+/// BVH2 build quality: obvhs's slow preset (spatial pre-splits of large triangles, so a
+/// triangle may sit in several leaves; about 0.25 s for 300K triangles on 2 cores). With the
+/// wide nodes it traced the canopy's camera rays 5-10 % faster than the medium preset (0.1 s),
+/// which the kernels used until then (docs/renderer.md).
+const PARAMS: BvhBuildParams = BvhBuildParams::slow_build();
 
 pub fn build_blas(geom: &crate::scene::model::ModelGeometry) -> Blas {
     let m = &geom.mesh;
