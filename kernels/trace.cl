@@ -45,14 +45,19 @@ inline RtRays8 rt_rays(float8 ox, float8 oy, float8 oz, float8 dx, float8 dy, fl
     return r;
 }
 
-/* Lanes (of `active`) whose ray meets the node's box before `tmax`. */
-inline int8 rt_box(global const RtNode *n, const RtRays8 *r, float8 tmax, int8 active) {
-    const float8 ax = (n->min.x - r->ox) * r->ix, bx = (n->max.x - r->ox) * r->ix;
-    const float8 ay = (n->min.y - r->oy) * r->iy, by = (n->max.y - r->oy) * r->iy;
-    const float8 az = (n->min.z - r->oz) * r->iz, bz = (n->max.z - r->oz) * r->iz;
+/* Lanes (of `active`) whose ray meets the box [lo, hi] before `tmax` (slab test). */
+inline __attribute__((always_inline)) int8 rt_slab(float3 lo, float3 hi, const RtRays8 *r, float8 tmax, int8 active) {
+    const float8 ax = (lo.x - r->ox) * r->ix, bx = (hi.x - r->ox) * r->ix;
+    const float8 ay = (lo.y - r->oy) * r->iy, by = (hi.y - r->oy) * r->iy;
+    const float8 az = (lo.z - r->oz) * r->iz, bz = (hi.z - r->oz) * r->iz;
     const float8 tn = RT_MAX(RT_MAX(RT_MIN(ax, bx), RT_MIN(ay, by)), RT_MAX(RT_MIN(az, bz), (float8)(0.0f)));
     const float8 tf = RT_MIN(RT_MIN(RT_MAX(ax, bx), RT_MAX(ay, by)), RT_MIN(RT_MAX(az, bz), tmax));
     return active & (tn <= tf);
+}
+
+/* rt_slab of a BVH2 node's box. */
+inline int8 rt_box(global const RtNode *n, const RtRays8 *r, float8 tmax, int8 active) {
+    return rt_slab(n->min.xyz, n->max.xyz, r, tmax, active);
 }
 
 /* Sum of a packet's lanes (its mean direction, up to scale). */
@@ -100,16 +105,10 @@ inline int8 rt_alpha(int8 m, float8 u, float8 v, global const RtTriAttr *attr, g
     return vload8(0, b);
 }
 
-/* Lanes (of `active`) whose ray meets the box of slot s of a wide node (bounds lo, hi: one
- * float4 per axis across the slots) before `tmax`. */
+/* rt_slab of slot s of a wide node (bounds lo, hi: one float4 per axis across the slots). */
 inline __attribute__((always_inline)) int8 rt_wide_box(global const float *lo, global const float *hi, int s,
                                                        const RtRays8 *r, float8 tmax, int8 active) {
-    const float8 ax = (lo[s] - r->ox) * r->ix, bx = (hi[s] - r->ox) * r->ix;
-    const float8 ay = (lo[4 + s] - r->oy) * r->iy, by = (hi[4 + s] - r->oy) * r->iy;
-    const float8 az = (lo[8 + s] - r->oz) * r->iz, bz = (hi[8 + s] - r->oz) * r->iz;
-    const float8 tn = RT_MAX(RT_MAX(RT_MIN(ax, bx), RT_MIN(ay, by)), RT_MAX(RT_MIN(az, bz), (float8)(0.0f)));
-    const float8 tf = RT_MIN(RT_MIN(RT_MAX(ax, bx), RT_MAX(ay, by)), RT_MIN(RT_MAX(az, bz), tmax));
-    return active & (tn <= tf);
+    return rt_slab((float3)(lo[s], lo[4 + s], lo[8 + s]), (float3)(hi[s], hi[4 + s], hi[8 + s]), r, tmax, active);
 }
 
 /* Triangles [first, first + count) against the packet's lanes `*active`: closest hits update
@@ -158,7 +157,7 @@ inline __attribute__((always_inline)) int rt_leaf(global const RtTri *tris, glob
  * there are tested at the start of the next step, once their prefetch has had a node's work to
  * arrive (measured 12-30 % faster than testing them at once). Inlined by force: PoCL otherwise
  * left the call, with the packet's rays and hits behind pointers. */
-inline __attribute__((always_inline)) void rt_blas4(global const RtWide *wide, global const RtTri *tris,
+inline __attribute__((always_inline)) void rt_blas(global const RtWide *wide, global const RtTri *tris,
                                                     global const RtTriAttr *attrs, global const RtMaterial *mats,
                                                     global const uint *texels, const RtRays8 *r, uint root, int inst,
                                                     int8 active, RtHits8 *h, int anyhit, uint *cnt) {
@@ -265,7 +264,7 @@ inline RtHits8 rt_trace8_rays(float8 ox, float8 oy, float8 oz, float8 dx, float8
                     RT_COUNT(RT_C_INST_TESTS, 1);
                     if (!rt_any(in_box)) continue;
                     RT_COUNT(RT_C_INST_ENTERED, 1);
-                    rt_blas4(wide, tris, attrs, mats, texels, &o, in->wide_root, (int)k, in_box, &h, anyhit, cnt);
+                    rt_blas(wide, tris, attrs, mats, texels, &o, in->wide_root, (int)k, in_box, &h, anyhit, cnt);
                     if (anyhit) {
                         active &= h.inst == (int8)((int)RT_MISS);
                         if (!rt_any(active)) break;
