@@ -3,13 +3,13 @@
 //! trace kernels read (layout.rs). Also the materials and an RGBA8 texel buffer for alpha tests
 //! and texture colour.
 //!
-//! Flattening: every model's BVH2 is laid out depth first and collapsed into 4-wide nodes
+//! Flattening: every model's BVH2 is collapsed into 4-wide nodes laid out depth first
 //! (wide.rs), which the kernels traverse; its triangles (reordered into BVH leaf order) are
 //! concatenated, and child and leaf indices rebased, so the kernels need no per-model offsets
-//! apart from each instance's roots. The node buffer holds the TLAS (BVH2) and each model's
-//! BVH2 root, whose box an instance's rays test before entering its wide tree. TLAS leaves
-//! index the instance array, which is stored in TLAS order; each instance keeps its original
-//! id.
+//! apart from each instance's roots. The node buffer holds the TLAS (BVH2, laid out depth
+//! first) and each model's BVH2 root, whose box an instance's rays test before entering its
+//! wide tree. TLAS leaves index the instance array, which is stored in TLAS order; each
+//! instance keeps its original id.
 
 pub mod layout;
 pub mod reference;
@@ -209,17 +209,12 @@ pub fn build(scene: &Scene) -> Result<Accel> {
         }
         // The kernels traverse the wide tree; of the BVH2 they keep only the root, whose box
         // an instance's rays test before entering.
-        let tree = {
-            let mut t = Vec::new();
-            flatten(&mut t, &b.bvh.nodes, to);
-            t
-        };
-        let wide_root = wide::widen(&mut wide_nodes, &tree, 0);
+        let wide_root = wide::widen(&mut wide_nodes, &b.bvh.nodes, to);
         model_wide.push(wide_root);
         model_nodes.push(nodes.len() as u32);
         nodes.push(RtNode {
             first_index: wide_root,
-            ..tree[0]
+            ..b.bvh.nodes[0]
         });
         let g = &m.geometry;
         for (tri, &orig) in b.tris.iter().zip(&b.original) {

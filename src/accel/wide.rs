@@ -36,13 +36,12 @@ fn slots(nodes: &[RtNode], n: usize) -> Vec<usize> {
     out
 }
 
-/// Appends the wide tree of the flat BVH2 rooted at `root` (its indices as `accel::flatten`
-/// rebased them: inner nodes into `nodes`, leaves into the triangle buffer) depth first, and
-/// returns the wide root's index.
-pub fn widen(out: &mut Vec<RtWide>, nodes: &[RtNode], root: u32) -> u32 {
+/// Appends the wide tree of a BVH2 (obvhs's nodes, root first) depth first, its leaves'
+/// triangle indices rebased by `leaf_base`, and returns the wide root's index.
+pub fn widen(out: &mut Vec<RtWide>, nodes: &[RtNode], leaf_base: u32) -> u32 {
     let top = out.len() as u32;
     // (BVH2 node, wide parent, slot): the parent's slot gets this node's wide index.
-    let mut todo = vec![(root as usize, u32::MAX, 0usize)];
+    let mut todo = vec![(0usize, u32::MAX, 0usize)];
     while let Some((n, parent, slot)) = todo.pop() {
         let at = out.len() as u32;
         if parent != u32::MAX {
@@ -57,9 +56,10 @@ pub fn widen(out: &mut Vec<RtWide>, nodes: &[RtNode], root: u32) -> u32 {
                 w.hi[a][s] = b.max[a];
             }
             w.count[s] = nodes[k].prim_count;
-            w.child[s] = nodes[k].first_index;
             if nodes[k].prim_count == 0 {
                 inner.push((k, s));
+            } else {
+                w.child[s] = nodes[k].first_index + leaf_base;
             }
         }
         out.push(w);
@@ -158,6 +158,10 @@ mod tests {
         let mut w = Vec::new();
         let r = widen(&mut w, &[node(0.0, None, (5, 3))], 0);
         assert_eq!(wide_leaves(&w, r), vec![(0.0, 5, 3)]);
+        // Leaves are rebased into the scene's triangle buffer; inner slots are not.
+        let mut w = Vec::new();
+        let r = widen(&mut w, &n, 100);
+        assert_eq!(w[r as usize].child, [100, 102, 103, 1]);
     }
 
     #[test]
