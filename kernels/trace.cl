@@ -80,6 +80,13 @@ inline int rt_behind(global const RtNode *c, float3 d) {
 #else
 #define RT_PREFETCH(p) prefetch((global const char *)(p), 64)
 #endif
+/* Requests `bytes` from p on. */
+inline __attribute__((always_inline)) void rt_prefetch_run(global const char *p, uint bytes) {
+    if (bytes == 0u) return;
+    for (uint k = 0; k < bytes; k += 64) RT_PREFETCH(p + k);
+    RT_PREFETCH(p + bytes - 1);
+}
+
 /* Hit state of a packet. */
 typedef struct {
     float8 t, u, v;
@@ -184,12 +191,19 @@ inline __attribute__((always_inline)) void rt_blas(global const RtWide *wide, gl
             const int8 m = rt_wide_box(lo, hi, s, r, h->t, active);
             if (!rt_any(m)) continue;
             any_lane |= m;
-            /* Its node (two lines) or up to 256 bytes of its triangles, requested now. */
-            global const char *p = ct[s] == 0 ? (global const char *)(wide + ch[s]) : (global const char *)(tris + ch[s]);
-            const uint bytes = ct[s] == 0 ? (uint)sizeof(RtWide) : min(ct[s] * (uint)sizeof(RtTri), 256u);
-            for (uint k = 0; k < bytes; k += 64) RT_PREFETCH(p + k);
-            RT_PREFETCH(p + bytes - 1);
-            if (ct[s] != 0) {
+            /* Requested now: a leaf's triangles, or an inner child's node (two lines) and the
+             * run of triangles its own leaf slots hold (the hint in its count, accel::wide),
+             * which are then a whole step ahead of their test. */
+            const uint cs = ct[s];
+            const int inner = (cs & RT_WIDE_INNER) != 0u;
+            if (inner) {
+                RT_PREFETCH(wide + ch[s]);
+                RT_PREFETCH((global const char *)(wide + ch[s]) + 64);
+            }
+            const uint first = inner ? cs & ((1u << RT_WIDE_HINT_SHIFT) - 1u) : ch[s];
+            const uint ntri = inner ? (cs & ~RT_WIDE_INNER) >> RT_WIDE_HINT_SHIFT : cs;
+            rt_prefetch_run((global const char *)(tris + first), min(ntri * (uint)sizeof(RtTri), RT_PREFETCH_TRI_BYTES));
+            if (!inner) {
                 leaf_first[leaves] = ch[s];
                 leaf_count[leaves++] = ct[s];
                 continue;

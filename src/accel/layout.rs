@@ -70,8 +70,10 @@ pub struct RtInstance {
 }
 
 /// A 4-wide BLAS node (accel::wide): its up to four children's boxes, one axis per float4
-/// across the slots (so a packet tests a child with scalar bounds), then per slot the child's
-/// wide node (`count` 0), the first of its `count` triangles (a leaf), or WIDE_EMPTY.
+/// across the slots (so a packet tests a child with scalar bounds), then per slot in `child`
+/// the child's wide node, the first of its `count` triangles (a leaf), or WIDE_EMPTY. An inner
+/// slot's `count` is WIDE_INNER plus a prefetch hint: the child's own leaf slots' run of
+/// triangles, its first below WIDE_HINT_SHIFT and its length above.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct RtWide {
@@ -83,6 +85,13 @@ pub struct RtWide {
 
 /// A wide node's unused slot.
 pub const WIDE_EMPTY: u32 = u32::MAX;
+/// Flag in `RtWide::count` of an inner slot (a leaf's count stays below it).
+pub const WIDE_INNER: u32 = 1 << 31;
+/// An inner slot's hint: triangles of the run below this bit, their number (5 bits) above.
+pub const WIDE_HINT_SHIFT: u32 = 26;
+/// Bytes of a slot's triangles that a packet entering it requests at most (about 5 triangles,
+/// measured best of 128-1024 for the hint).
+pub const PREFETCH_TRI_BYTES: u32 = 256;
 
 /// Scene-wide trace parameters.
 #[repr(C)]
@@ -169,6 +178,9 @@ pub fn kernel_parts() -> Parts {
             super::wide::wide_stack(TRACE_STACK + 1).to_string(),
         )
         .define("RT_WIDE_EMPTY", format!("0x{WIDE_EMPTY:08X}u"))
+        .define("RT_WIDE_INNER", format!("0x{WIDE_INNER:08X}u"))
+        .define("RT_WIDE_HINT_SHIFT", format!("{WIDE_HINT_SHIFT}u"))
+        .define("RT_PREFETCH_TRI_BYTES", format!("{PREFETCH_TRI_BYTES}u"))
         .define("RT_NCOUNT", TRACE_COUNTERS.len().to_string())
         .source("rt_types.cl", include_str!("../../kernels/rt_types.cl"))
         .source("trace.cl", include_str!("../../kernels/trace.cl"))

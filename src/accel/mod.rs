@@ -97,7 +97,8 @@ pub fn build_blas(geom: &crate::scene::model::ModelGeometry) -> Blas {
         })
         .collect();
     let mut dt = Duration::ZERO;
-    let bvh = build_bvh2_from_tris(&tris, PARAMS, &mut dt);
+    let mut bvh = build_bvh2_from_tris(&tris, PARAMS, &mut dt);
+    wide::group_leaves(&mut bvh);
     let original = bvh.primitive_indices.clone();
     let sorted = original.iter().map(|&i| tris[i as usize]).collect();
     Blas {
