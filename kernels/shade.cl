@@ -157,6 +157,10 @@ inline float2 rt_global_scale(constant RtFrame *fr, global const RtCoarse *coars
                  0.0f, RT_SCALE_MAX);
 }
 
+/* How many samples ahead rt_shade requests a hit's triangle and attributes (8 and 16 measured
+ * alike; further prefetching the bake's corners gained nothing). */
+#define RT_SHADE_AHEAD 8
+
 kernel void rt_shade(global const float *restrict rays, const uint n, global const float *restrict hit_f,
                      global const uint *restrict hit_u, global const uint *restrict occluded,
                      global const RtTri *restrict tris, global const RtTriAttr *restrict attrs,
@@ -168,6 +172,18 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
                      global const float *restrict gpayload, const uint tw, const uint th, const uint spp,
                      global float *restrict out) {
     const uint i = get_global_id(0);
+    /* A CPU core runs the work-items one after another, each waiting on its hit's triangle
+     * and attributes: those of the sample RT_SHADE_AHEAD on are requested now. */
+    if (i + RT_SHADE_AHEAD < n) {
+        const uint ia = i + RT_SHADE_AHEAD, ua = hit_u[ia];
+        if (ua != RT_GROUND && ua != RT_MISS) {
+            const uint ka = hit_u[n + ia];
+            RT_PREFETCH(tris + ka);
+            RT_PREFETCH((global const char *)(tris + ka) + sizeof(RtTri) - 1);
+            RT_PREFETCH(attrs + ka);
+            RT_PREFETCH((global const char *)(attrs + ka) + sizeof(RtTriAttr) - 1);
+        }
+    }
     const uint inst = hit_u[i];
     const float3 o = rt_ray_o(rays, n, i), d = rt_ray_d(rays, n, i);
     const float t = hit_f[i];
