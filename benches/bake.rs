@@ -15,7 +15,7 @@ use forestcl::bake::{bake, Bake};
 use forestcl::config::{Method, SolverSettings};
 use forestcl::io::svg::{log_plot, Series};
 use forestcl::solve::steady::relative_error_in;
-use forestcl::solve::{Backend, ConfiguredSolver};
+use forestcl::solve::ConfiguredSolver;
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
@@ -24,7 +24,7 @@ fn main() {
     let model = &scene.models[0];
     let input = forestcl::pipeline::plain::model_input(model).unwrap();
     let gbs = common::stream_triad();
-    let rt = forestcl::kernels::runtime().expect("OpenCL device");
+    let rt = common::runtime();
     let d = input.dims;
     println!(
         "device: {}; roofline: triad {gbs:.1} GB/s; model {} on {}x{}x{} nodes{}",
@@ -55,7 +55,7 @@ fn main() {
     let run = |solver: SolverSettings| -> (Bake, f64) {
         let mut s = model.bake.clone();
         s.solver = solver;
-        let mut sv = ConfiguredSolver::new(Backend::OpenCl);
+        let mut sv = ConfiguredSolver::new(common::opencl());
         let t = Instant::now();
         let b = bake(&input, &s, &mut sv, |_| {}).unwrap();
         (b, t.elapsed().as_secs_f64())
@@ -72,7 +72,7 @@ fn main() {
         };
         let p = forestcl::bake::unit_problem(&input, &s, forestcl::bake::Unit { j: 6, band: 0 })
             .unwrap();
-        let mut sv = ConfiguredSolver::new(Backend::OpenCl);
+        let mut sv = ConfiguredSolver::new(common::opencl());
         forestcl::solve::SteadySolver::solve(&mut sv, &p, &s.solver, None).unwrap();
     }
     let mut csv = String::from("method,what,value,unit\n");
@@ -165,7 +165,7 @@ fn pass_breakdown(
     let p =
         forestcl::bake::unit_problem(input, &model.bake, forestcl::bake::Unit { j: 6, band: 1 })
             .unwrap();
-    let mut sw = ClSweeper::new(&p).unwrap();
+    let mut sw = ClSweeper::new(&common::runtime(), &p).unwrap();
     sw.pass().unwrap();
     let planes = sw.kernels() == LineKernels::Planes;
     let kinds = match planes {

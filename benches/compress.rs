@@ -27,6 +27,7 @@ fn main() {
     let mut s = common::canopy(size);
     s.config.compression.mode = CompressMode::Off;
     let mut p = prepare(
+        &common::runtime(),
         s,
         &forestcl::pipeline::Cache::locate(None).dir,
         |_, _, _| {},

@@ -36,7 +36,7 @@ fn main() {
         &inputs,
         &forestcl::pipeline::Reach::All.coarse(&scene),
         &forestcl::pipeline::Cache::at(&fresh),
-        &mut forestcl::bake::jobs::LocalRunner::default(),
+        &mut forestcl::bake::jobs::LocalRunner::new(&common::runtime()),
         &mut |_, _, _| {},
     )
     .unwrap();
@@ -49,6 +49,7 @@ fn main() {
     );
     let _ = std::fs::remove_dir_all(&fresh);
     let mut p = prepare(
+        &common::runtime(),
         load(),
         &forestcl::pipeline::Cache::locate(None).dir,
         |_, _, _| {},

@@ -16,9 +16,10 @@ use std::time::Instant;
 use forestcl::bake::jobs::LocalRunner;
 use forestcl::global::{density::leaf_points, ratio::instance_means, GlobalGrid};
 use forestcl::io::svg::{log_plot, Series};
+use forestcl::lattice::sun::sun_direction;
 use forestcl::pipeline::{coarse, plain::model_input, Cache, Reach};
 use forestcl::render::global::coarse_blend;
-use forestcl::render::job::{prepare, sun_direction};
+use forestcl::render::job::prepare;
 use forestcl::scene::Scene;
 
 /// The scene's sun: a render's grid solves B_0 and the three solutions it selects.
@@ -48,7 +49,7 @@ fn run(path: &Path, share: Option<(f64, f64, u32)>) -> Run {
         &inputs,
         &need,
         &Cache::at(&dir),
-        &mut LocalRunner::default(),
+        &mut LocalRunner::new(&common::runtime()),
         &mut |_, _, _| {},
     )
     .unwrap();
@@ -81,7 +82,15 @@ fn main() {
     // The plant bakes, from the cache (baked once if missing), so that only the grid is timed.
     let mut warm = Scene::load(&path).unwrap();
     warm.config.lighting.global = Some(false);
-    drop(prepare(warm, &Cache::locate(None).dir, |_, _, _| {}).unwrap());
+    drop(
+        prepare(
+            &common::runtime(),
+            warm,
+            &Cache::locate(None).dir,
+            |_, _, _| {},
+        )
+        .unwrap(),
+    );
     common::warm_up_solvers();
     let scene = Scene::load(&path).unwrap();
     let points: Vec<_> = scene

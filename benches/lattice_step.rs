@@ -38,7 +38,7 @@ use forestcl::solve::inplace::InPlaceStepper;
 use forestcl::solve::opencl::{ClStepper, Collision};
 use forestcl::solve::steady::{relative_error, relative_error_in};
 use forestcl::solve::uncollided::uncollided_start;
-use forestcl::solve::{Backend, Problem, SteadySolver, Stepper, TimeStepping};
+use forestcl::solve::{Problem, SteadySolver, Stepper, TimeStepping};
 use forestcl::voxels::builtin::builtin_crown;
 
 const N: usize = 128;
@@ -81,7 +81,7 @@ fn subnormal_run() -> SubnormalRun {
         Boundary::base(0),
         vec![0.0; Q * dims.nodes()],
     );
-    let mut st = InPlaceStepper::new(&p).unwrap();
+    let mut st = InPlaceStepper::new(&common::runtime(), &p).unwrap();
     let mut chunk_ms = Vec::new();
     for _ in 0..40 {
         let s = Instant::now();
@@ -163,7 +163,7 @@ fn main() {
     let gbs = stream_triad();
     let nodes = (N * N * N) as f64;
     let floor_ms = BYTES_PER_NODE * nodes / (gbs * 1e9) * 1e3;
-    let rt = forestcl::kernels::runtime().expect("OpenCL device");
+    let rt = common::runtime();
     let crown = builtin_crown(N);
     println!(
         "device: {} ({} compute units)",
@@ -213,9 +213,14 @@ fn main() {
         for (k, &(name, collision, local, in_place)) in configs.iter().enumerate() {
             let q = if name.contains("wood") { &mixed } else { &p };
             let mut st: Box<dyn Stepper> = if in_place {
-                Box::new(InPlaceStepper::with_local_size(q, Some(local)).unwrap())
+                Box::new(
+                    InPlaceStepper::with_local_size(&common::runtime(), q, Some(local)).unwrap(),
+                )
             } else {
-                Box::new(ClStepper::with_options(&p, Some(local), collision).unwrap())
+                Box::new(
+                    ClStepper::with_options(&common::runtime(), &p, Some(local), collision)
+                        .unwrap(),
+                )
             };
             st.step(4).unwrap();
             st.finish().unwrap();
@@ -266,7 +271,7 @@ fn main() {
         "\nsolves to convergence (green band, tolerance {:.0e}, default work-group, one stepper reused as in a bake):",
         settings.solver.tolerance
     );
-    let mut solver = TimeStepping::new(Backend::OpenCl);
+    let mut solver = TimeStepping::new(common::opencl());
     let mut secs = Vec::new();
     let mut steps = Vec::new();
     for j in 0..Q {

@@ -21,7 +21,6 @@ use std::time::{Duration, Instant};
 use common::{median, stream_triad, Steal};
 use forestcl::config::Config;
 use forestcl::pipeline::Reach;
-use forestcl::render::animation::sun_at;
 use forestcl::render::camera::{primary_rays, Tile};
 use forestcl::render::job::{default_tiles, prepare_for, FrameSpec, Prepared};
 use forestcl::scene::Scene;
@@ -224,11 +223,11 @@ struct TraceRow {
 fn trace_comparison(prep: &Prepared) -> TraceRow {
     use forestcl::accel::reference::{self, GROUND, MISS};
     let a = prep.accel();
-    let tracer = forestcl::render::tracer::Tracer::new(a).unwrap();
+    let tracer = forestcl::render::tracer::Tracer::new(&common::runtime(), a).unwrap();
     let (cam, _) = primary_rays(prep.camera(), Tile::whole(512, 512), 512, 512, 1, 1);
     let hits = tracer.closest(&cam).unwrap();
     let (az, el) = suns()[11];
-    let sun: glam::Vec3A = forestcl::render::job::sun_direction(az, el)
+    let sun: glam::Vec3A = forestcl::lattice::sun::sun_direction(az, el)
         .as_vec3()
         .into();
     let mut shadow = forestcl::render::tracer::RayBatch::new(cam.n);
@@ -336,7 +335,7 @@ fn along_path(label: String, r: &PathRun) -> (String, Vec<(f64, f64)>) {
 /// The 24 sun positions (azimuth, elevation) of the paper's benchmark.
 fn suns() -> Vec<(f64, f64)> {
     let a = forestcl::config::AnimationDef::default();
-    (1..=24).map(|n| sun_at(&a, n)).collect()
+    (1..=24).map(|n| a.sun_at(n)).collect()
 }
 
 /// Prepares `scene` with bakes for the 24 suns (lattice 64, the shared bake cache).
@@ -348,10 +347,11 @@ fn prepared(scene: Scene) -> Prepared {
         }
     };
     prepare_for(
+        &common::runtime(),
         scene,
         &Reach::Suns(suns()),
         &cache,
-        &mut forestcl::bake::jobs::LocalRunner::default(),
+        &mut forestcl::bake::jobs::LocalRunner::new(&common::runtime()),
         &mut on,
     )
     .unwrap()
@@ -369,7 +369,7 @@ fn main() {
     canopy.config.lighting.global = Some(true);
     println!(
         "device {}; machine: triad {:.1} GB/s, 2 cores (FP32 peak ~220 GFLOP/s with the 256-bit vectors PoCL emits, docs/platform.md)",
-        forestcl::kernels::runtime().unwrap().info.name,
+        common::runtime().info.name,
         stream_triad()
     );
     let steal = Steal::start();

@@ -1,9 +1,11 @@
 //! The process's one OpenCL program: every layer registers what its kernels share with the
 //! host (structs, constants, generated code) and its sources, in build order; `cl` builds it
-//! once per process and checks the layouts.
+//! and checks the layouts when a command creates its runtime.
+
+use std::sync::Arc;
 
 use crate::cl::program::ProgramSpec;
-use crate::cl::runtime::shared;
+use crate::cl::runtime::DEVICE_ENV;
 use crate::cl::Runtime;
 use crate::error::Result;
 
@@ -21,9 +23,12 @@ pub fn program() -> ProgramSpec {
     }
 }
 
-/// The device, its context and the built program, created on first use.
-pub fn runtime() -> Result<&'static Runtime> {
-    shared(program)
+/// The device `FORESTCL_DEVICE` names (else the first that builds the program), its context
+/// and the built program: what a command creates once and hands to every layer that launches
+/// kernels.
+pub fn runtime() -> Result<Arc<Runtime>> {
+    let selector = std::env::var(DEVICE_ENV).ok();
+    Runtime::create(selector.as_deref(), &program()).map(Arc::new)
 }
 
 /// The program's whole source, prelude included (for tests and inspection).

@@ -1,6 +1,8 @@
 //! Bakes: the plan leaves out what is not needed, the file round-trips, and truncated, corrupt
 //! or mismatched files are refused.
 
+mod common;
+
 use std::path::Path;
 
 use forestcl::bake::{bake, plan, Bake, BakeInput};
@@ -47,7 +49,7 @@ fn opencl_bake_matches_reference_bake_and_round_trips() {
     let cl = bake(
         &input,
         &settings,
-        &mut TimeStepping::new(Backend::OpenCl),
+        &mut TimeStepping::new(common::opencl()),
         |_| {},
     )
     .unwrap();
@@ -182,7 +184,7 @@ fn wood_darkens_the_green_band_and_changes_the_key() {
         bake(
             i,
             &settings,
-            &mut TimeStepping::new(Backend::OpenCl),
+            &mut TimeStepping::new(common::opencl()),
             |_| {},
         )
         .unwrap()

@@ -9,8 +9,9 @@ use forestcl::lattice::grid::{Boundary, Dims};
 use forestcl::lattice::omega::Transport;
 use forestcl::solve::batch::run_batch_to_steady;
 use forestcl::solve::inplace::InPlaceStepper;
-use forestcl::solve::steady::{Backend, SteadySolver, TimeStepping};
+use forestcl::solve::steady::SteadySolver;
 use forestcl::solve::Problem;
+use forestcl::solve::TimeStepping;
 
 /// A window-like density: random matter in a ball, empty elsewhere.
 fn crown(d: Dims, peak: f32, seed: u64) -> Vec<f32> {
@@ -63,12 +64,12 @@ fn a_batch_solves_each_member_as_it_would_be_solved_alone() {
     };
     for (ground, wood) in [(None, false), (Some(0.3), false), (None, true)] {
         let problems = members(d, ground, wood);
-        let mut alone = TimeStepping::new(Backend::OpenCl);
+        let mut alone = TimeStepping::new(common::opencl());
         let want: Vec<_> = problems
             .iter()
             .map(|p| alone.solve(p, &settings, None).unwrap())
             .collect();
-        let mut stepper = InPlaceStepper::batch(&problems).unwrap();
+        let mut stepper = InPlaceStepper::batch(&common::runtime(), &problems).unwrap();
         let got = run_batch_to_steady(&mut stepper, &problems, &settings).unwrap();
         let steps: Vec<_> = want.iter().map(|s| s.steps).collect();
         eprintln!("ground {ground:?}, wood {wood}: steps alone {steps:?}");
@@ -84,7 +85,7 @@ fn a_batch_solves_each_member_as_it_would_be_solved_alone() {
             assert_eq!(g.density, w.density, "{what}: the density differs");
         }
         // Through the solver interface, reusing the batch stepper for a second batch.
-        let mut solver = TimeStepping::new(Backend::OpenCl);
+        let mut solver = TimeStepping::new(common::opencl());
         for _ in 0..2 {
             let again = solver.solve_batch(&problems, &settings).unwrap();
             for (g, w) in again.iter().zip(&want) {
@@ -101,10 +102,12 @@ fn members_that_differ_are_refused_as_one_batch() {
     let other = omega(0.5, 0.4, 0.0, Transport::Absorbing);
     problems[2] =
         Problem::from_beams(d, crown(d, 0.5, 1), other, Boundary::base(6), 0.9, None).unwrap();
-    let e = InPlaceStepper::batch(&problems).err().expect("refused");
+    let e = InPlaceStepper::batch(&common::runtime(), &problems)
+        .err()
+        .expect("refused");
     assert!(e.to_string().contains("batch member"), "{e}");
     // The solver interface then solves them one by one.
-    let got = TimeStepping::new(Backend::OpenCl)
+    let got = TimeStepping::new(common::opencl())
         .solve_batch(&problems, &SolverSettings::default())
         .unwrap();
     assert_eq!(got.len(), problems.len());

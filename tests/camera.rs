@@ -3,9 +3,10 @@
 //! accumulate). Rays: origins, tmax and padding exact, directions within 1e-6 (the kernel
 //! works in f32). Pixels: exact but for the renormalised normal (within 1e-6).
 
+mod common;
+
 use forestcl::cl::buffer::DeviceBuffer;
 use forestcl::config::CameraDef;
-use forestcl::kernels::runtime;
 use forestcl::random::SplitMix64;
 use forestcl::render::camera::{primary_rays, ray_count, ray_pixels, Camera, Tile};
 use forestcl::render::layout::{CH_DEPTH, CH_INSTANCE, CH_NORMAL, SHADE_CHANNELS};
@@ -34,7 +35,7 @@ fn tiles() -> Vec<Tile> {
 
 #[test]
 fn camera_kernel_makes_the_host_reference_rays() {
-    let q = runtime().unwrap().queue().unwrap();
+    let q = common::runtime().queue().unwrap();
     let cam = camera();
     let (w, h) = (229, 103);
     let mut worst = 0.0f32;
@@ -42,7 +43,8 @@ fn camera_kernel_makes_the_host_reference_rays() {
         for seed in [1, 0xDEAD_BEEF_0123] {
             for tile in tiles() {
                 let (want, pixel) = primary_rays(&cam, tile, w, h, spp, seed);
-                let got = device_rays(&q, &cam, tile, (w, h, spp, seed)).unwrap();
+                let got =
+                    device_rays(&common::runtime(), &q, &cam, tile, (w, h, spp, seed)).unwrap();
                 assert_eq!(got.n, want.n);
                 assert_eq!(got.n, ray_count(tile, spp));
                 assert_eq!(pixel, ray_pixels(tile, spp));
@@ -69,9 +71,9 @@ fn camera_kernel_makes_the_host_reference_rays() {
 
 #[test]
 fn accumulate_kernel_averages_samples_as_the_host_reference() {
-    let rt = runtime().unwrap();
+    let rt = common::runtime();
     let q = rt.queue().unwrap();
-    let acc = Accumulator::new().unwrap();
+    let acc = Accumulator::new(&rt).unwrap();
     let mut g = SplitMix64(11);
     for spp in [1, 4] {
         for tile in tiles() {

@@ -19,7 +19,7 @@ use forestcl::render::job::{prepare, tiles, FrameSpec, Prepared};
 use forestcl::render::lighting::bake_set;
 use forestcl::render::probe::probe_bake;
 use forestcl::scene::Scene;
-use forestcl::solve::{Backend, TimeStepping};
+use forestcl::solve::TimeStepping;
 
 fn small_bake() -> Bake {
     bake_with(false)
@@ -33,7 +33,7 @@ fn bake_with(moments: bool) -> Bake {
         moments,
         ..BakeSettings::default()
     };
-    bake(&input, &s, &mut TimeStepping::new(Backend::OpenCl), |_| {}).unwrap()
+    bake(&input, &s, &mut TimeStepping::new(common::opencl()), |_| {}).unwrap()
 }
 
 fn dims(b: &Bake) -> Dims {
@@ -89,7 +89,7 @@ fn the_kernel_sampler_matches_the_rust_reference() {
     for f in [0, 1, 7, fields - 1, fields, fields + 4, stored - 1] {
         let plain = &b.payload[f * d.nodes()..][..d.nodes()];
         let want: Vec<f32> = q.iter().map(|&p| sample_plain(plain, d, p)).collect();
-        let got = probe_bake(&set, 0, f, &q).unwrap();
+        let got = probe_bake(&common::runtime(), &set, 0, f, &q).unwrap();
         for (i, (a, w)) in got.iter().zip(&want).enumerate() {
             assert!(
                 (a - w).abs() <= 1e-5 * (1.0 + w.abs()),
@@ -98,7 +98,7 @@ fn the_kernel_sampler_matches_the_rust_reference() {
             );
         }
         for (m, c) in packed.iter().enumerate() {
-            let got = probe_bake(&set, m + 1, f, &q).unwrap();
+            let got = probe_bake(&common::runtime(), &set, m + 1, f, &q).unwrap();
             for (i, a) in got.iter().enumerate() {
                 let r = c.sample(f, q[i]);
                 assert!(a.is_finite());
@@ -227,6 +227,7 @@ fn compressed_renders_equal_the_uncompressed_at_threshold_zero_and_stay_close_wh
     let dir = tempfile::tempdir().unwrap();
     let cache = dir.path().join("cache");
     let mut plain = prepare(
+        &common::runtime(),
         scene(&with("mode = \"off\""), dir.path()),
         &cache,
         |_, _, _| {},
@@ -239,6 +240,7 @@ fn compressed_renders_equal_the_uncompressed_at_threshold_zero_and_stay_close_wh
     );
     let want = render(&mut plain);
     let mut exact = prepare(
+        &common::runtime(),
         scene(
             &with("mode = \"on\"\nthreshold = 0.0\nprecision = \"f32\""),
             dir.path(),
@@ -258,6 +260,7 @@ fn compressed_renders_equal_the_uncompressed_at_threshold_zero_and_stay_close_wh
         .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
     assert!(max < 1e-5, "threshold 0 differs from uncompressed by {max}");
     let mut lossy = prepare(
+        &common::runtime(),
         scene(&with("mode = \"on\""), dir.path()),
         &cache,
         |_, _, _| {},
@@ -283,6 +286,7 @@ fn compressed_renders_equal_the_uncompressed_at_threshold_zero_and_stay_close_wh
     assert!(rmse > 0.0 && rmse < 0.00843, "image RMSE {rmse}");
     // The compressed bake is cached: a second run reads it, not the plain one.
     let again = prepare(
+        &common::runtime(),
         scene(&with("mode = \"on\""), dir.path()),
         &cache,
         |_, _, _| {},
@@ -299,6 +303,7 @@ fn the_budget_decides_what_is_compressed() {
     let is_packed =
         |p: &Prepared| matches!(p.bakes()[0].as_ref().unwrap().bake, BakeData::Compressed(_));
     let roomy = prepare(
+        &common::runtime(),
         scene(&with("budget_mb = 64.0"), dir.path()),
         &cache,
         |_, _, _| {},
@@ -306,6 +311,7 @@ fn the_budget_decides_what_is_compressed() {
     .unwrap();
     assert!(!is_packed(&roomy), "{}", roomy.compression());
     let tight = prepare(
+        &common::runtime(),
         scene(&with("budget_mb = 0.01"), dir.path()),
         &cache,
         |_, _, _| {},
@@ -318,6 +324,7 @@ fn the_budget_decides_what_is_compressed() {
         tight.compression()
     );
     let off = prepare(
+        &common::runtime(),
         scene(&with("budget_mb = 0.0\nmode = \"off\""), dir.path()),
         &cache,
         |_, _, _| {},
@@ -428,10 +435,11 @@ fn bake_fills_the_cache_with_the_compressed_bakes_renders_will_use() {
     let s = scene(&with("mode = \"on\""), dir.path());
     let sun = vec![(s.config.sun.azimuth, s.config.sun.elevation)];
     let p = forestcl::render::job::prepare_for(
+        &common::runtime(),
         s,
         &forestcl::pipeline::Reach::Suns(sun),
         &forestcl::pipeline::Cache::at(dir.path().join("c")),
-        &mut forestcl::bake::jobs::LocalRunner::default(),
+        &mut forestcl::bake::jobs::LocalRunner::new(&common::runtime()),
         &mut |_, _, _| {},
     )
     .unwrap();

@@ -1,6 +1,8 @@
 //! Finite in, finite out: an image or a bake holding NaN or infinity is never written, and a
 //! cached bake that holds them (under a valid checksum) is refused when read.
 
+mod common;
+
 use forestcl::bake::file::{write_container, FORMAT_VERSION, MAGIC};
 use forestcl::bake::{bake, Bake, BakeInput};
 use forestcl::config::{BakeSettings, Layer};
@@ -8,7 +10,7 @@ use forestcl::lattice::grid::Dims;
 use forestcl::render::layout::{CH_DEPTH, CH_INDIRECT, SHADE_CHANNELS};
 use forestcl::render::output::{write_exr, write_png};
 use forestcl::render::pixels::Pixels;
-use forestcl::solve::{Backend, TimeStepping};
+use forestcl::solve::TimeStepping;
 use forestcl::Error;
 
 #[test]
@@ -54,7 +56,7 @@ fn a_bake_holding_nan_is_neither_written_nor_read() {
         ambient: false,
         ..BakeSettings::default()
     };
-    let mut b = bake(&input, &s, &mut TimeStepping::new(Backend::OpenCl), |_| {}).unwrap();
+    let mut b = bake(&input, &s, &mut TimeStepping::new(common::opencl()), |_| {}).unwrap();
     b.payload[7] = f32::NAN;
     let p = dir.path().join("a.bake");
     let e = b.save(&p).unwrap_err().to_string();

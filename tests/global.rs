@@ -16,7 +16,7 @@ use forestcl::render::job::{prepare, tiles, FrameSpec, Prepared};
 use forestcl::render::layout::{CH_INSTANCE, SHADE_CHANNELS};
 use forestcl::render::pixels::Pixels;
 use forestcl::scene::Scene;
-use forestcl::solve::{Backend, TimeStepping};
+use forestcl::solve::TimeStepping;
 
 #[test]
 fn the_coarse_solution_of_an_empty_world_is_the_boundary_value() {
@@ -30,7 +30,7 @@ fn the_coarse_solution_of_an_empty_world_is_the_boundary_value() {
     let b = bake_quantity(
         &input,
         &s,
-        &mut TimeStepping::new(Backend::OpenCl),
+        &mut TimeStepping::new(common::opencl()),
         Quantity::Total,
         |_| {},
     )
@@ -75,7 +75,7 @@ fn resampling_conserves_leaf_area() {
 fn prep(text: &str, dir: &Path) -> Prepared {
     let s =
         Scene::from_config(Config::parse(text, &dir.join("g.toml")).unwrap(), "g", dir).unwrap();
-    prepare(s, &dir.join("cache"), |_, _, _| {}).unwrap()
+    prepare(&common::runtime(), s, &dir.join("cache"), |_, _, _| {}).unwrap()
 }
 
 fn frame(p: &mut Prepared, az: f64, global: bool) -> Pixels {
@@ -236,7 +236,7 @@ fn moving_one_tree_re_solves_only_its_window_and_the_forest() {
             &inputs,
             &Reach::Suns(vec![(100.0, 30.0)]).coarse(&s),
             &Cache::at(dir.path().join("cache")),
-            &mut LocalRunner::default(),
+            &mut LocalRunner::new(&common::runtime()),
             &mut |_, _, _| {},
         )
         .unwrap()

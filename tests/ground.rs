@@ -45,7 +45,7 @@ fn empty_lattice_over_a_ground_sends_up_albedo_times_the_weights() {
     let d = Dims::new(17, 16, 9).unwrap();
     for a in [0.0f32, 0.3, 1.0] {
         let p = empty(d, sky_over_ground(a));
-        let mut ip = InPlaceStepper::new(&p).unwrap();
+        let mut ip = InPlaceStepper::new(&common::runtime(), &p).unwrap();
         let mut rf = ReferenceStepper::new(&p);
         ip.step(40).unwrap();
         rf.step(40).unwrap();
@@ -88,7 +88,7 @@ fn a_white_ground_under_a_uniform_sky_makes_the_field_uniform() {
         *v = W[i] as f32; // upward: 4 a F0 w_i with F0 = 1/4
     }
     let p = empty(d, Boundary::Ground { bc, albedo: 1.0 });
-    let mut ip = InPlaceStepper::new(&p).unwrap();
+    let mut ip = InPlaceStepper::new(&common::runtime(), &p).unwrap();
     ip.step(30).unwrap();
     let f = ip.state().unwrap();
     let n = d.nodes();
@@ -142,7 +142,7 @@ fn in_place_kernel_matches_the_reference_over_a_ground() {
                 let share = common::field(&mut rng, dims.nodes(), 0.0, 1.0);
                 p = p.with_mixture(share, wood.clone()).unwrap();
             }
-            let mut ip = InPlaceStepper::new(&p).unwrap();
+            let mut ip = InPlaceStepper::new(&common::runtime(), &p).unwrap();
             let mut rf = ReferenceStepper::new(&p);
             for steps in [1, 2, 5, 8] {
                 ip.step(steps).unwrap();
@@ -171,7 +171,7 @@ fn a_bake_over_a_ground_holds_the_open_field_exactly() {
     // ground's reflection, density a and flux (0, 0, a).
     use forestcl::bake::{bake, BakeInput};
     use forestcl::config::BakeSettings;
-    use forestcl::solve::{Backend, TimeStepping};
+    use forestcl::solve::TimeStepping;
     let dims = Dims::new(12, 11, 10).unwrap();
     let a = 0.3;
     let input = BakeInput::empty(dims);
@@ -184,7 +184,7 @@ fn a_bake_over_a_ground_holds_the_open_field_exactly() {
     let b = bake(
         &input,
         &settings,
-        &mut TimeStepping::new(Backend::OpenCl),
+        &mut TimeStepping::new(common::opencl()),
         |_| {},
     )
     .unwrap();

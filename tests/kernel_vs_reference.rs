@@ -16,7 +16,7 @@ const TOL: f64 = 1e-5;
 const STEPS: usize = 12;
 
 fn compare(problem: &Problem, what: &str) {
-    let mut cl = ClStepper::new(problem).unwrap();
+    let mut cl = ClStepper::new(&common::runtime(), problem).unwrap();
     let mut rf = ReferenceStepper::new(problem);
     cl.step(STEPS).unwrap();
     rf.step(STEPS).unwrap();
@@ -94,7 +94,8 @@ fn dense_baseline_kernel_matches_too() {
             Boundary::base(j),
             40 + j as u64,
         );
-        let mut cl = ClStepper::with_options(&p, None, Collision::Dense).unwrap();
+        let mut cl =
+            ClStepper::with_options(&common::runtime(), &p, None, Collision::Dense).unwrap();
         let mut rf = ReferenceStepper::new(&p);
         cl.step(STEPS).unwrap();
         rf.step(STEPS).unwrap();
@@ -107,7 +108,7 @@ fn dense_baseline_kernel_matches_too() {
         Boundary::Periodic,
         1,
     );
-    assert!(ClStepper::with_options(&p, None, Collision::Dense).is_err());
+    assert!(ClStepper::with_options(&common::runtime(), &p, None, Collision::Dense).is_err());
 }
 
 #[test]
@@ -115,7 +116,7 @@ fn fused_sampling_matches_the_separate_density_pass() {
     let dims = Dims::new(19, 9, 8).unwrap(); // nx not a multiple of the 8 lanes
     for (first, t) in [(0, Transport::Seed), (1, Transport::Absorbing)] {
         let p = random_problem(dims, omega(0.6, 0.3, 0.2, t), Boundary::base(9), 77);
-        let mut cl = ClStepper::new(&p).unwrap();
+        let mut cl = ClStepper::new(&common::runtime(), &p).unwrap();
         let mut rf = ReferenceStepper::new(&p);
         let a = cl.step_and_sample(6, first).unwrap();
         let b = rf.step_and_sample(6, first).unwrap();
@@ -146,10 +147,10 @@ fn a_reset_stepper_equals_a_fresh_one() {
         Boundary::base(16),
         6,
     );
-    let mut reused = ClStepper::new(&a).unwrap();
+    let mut reused = ClStepper::new(&common::runtime(), &a).unwrap();
     reused.step(7).unwrap();
     assert!(reused.reset(&b).unwrap());
-    let mut fresh = ClStepper::new(&b).unwrap();
+    let mut fresh = ClStepper::new(&common::runtime(), &b).unwrap();
     reused.step(5).unwrap();
     fresh.step(5).unwrap();
     assert_eq!(reused.state().unwrap(), fresh.state().unwrap());
@@ -173,7 +174,7 @@ fn in_place_update_matches_the_reference_at_odd_and_even_steps() {
         let o = omega(0.55, 0.35, 0.6, transport);
         for j in 0..19 {
             let p = random_problem(dims, o.clone(), Boundary::base(j), 300 + j as u64);
-            let mut ip = InPlaceStepper::new(&p).unwrap();
+            let mut ip = InPlaceStepper::new(&common::runtime(), &p).unwrap();
             let mut rf = ReferenceStepper::new(&p);
             for steps in [1, 2, 5] {
                 ip.step(steps).unwrap();
@@ -220,7 +221,7 @@ fn two_material_nodes_match_the_reference_and_their_limits() {
             let base = random_problem(dims, leaf.clone(), Boundary::base(j), 500 + j as u64);
             let share = common::field(&mut rng, dims.nodes(), 0.0, 1.0);
             let p = base.clone().with_mixture(share, wood.clone()).unwrap();
-            let mut ip = InPlaceStepper::new(&p).unwrap();
+            let mut ip = InPlaceStepper::new(&common::runtime(), &p).unwrap();
             let mut rf = ReferenceStepper::new(&p);
             for steps in [1, 4] {
                 ip.step(steps).unwrap();
@@ -239,7 +240,7 @@ fn two_material_nodes_match_the_reference_and_their_limits() {
                     .unwrap();
                 let mut single = base.clone();
                 single.omega = alone.clone();
-                let mut a = InPlaceStepper::new(&all).unwrap();
+                let mut a = InPlaceStepper::new(&common::runtime(), &all).unwrap();
                 let mut b = ReferenceStepper::new(&single);
                 a.step(6).unwrap();
                 b.step(6).unwrap();
@@ -283,7 +284,7 @@ fn subnormals_are_flushed_without_changing_the_result() {
         Boundary::base(0),
         vec![0.0; forestcl::lattice::d3q19::Q * dims.nodes()],
     );
-    let mut cl = forestcl::solve::inplace::InPlaceStepper::new(&p).unwrap();
+    let mut cl = forestcl::solve::inplace::InPlaceStepper::new(&common::runtime(), &p).unwrap();
     let mut rf = ReferenceStepper::new(&p);
     cl.step(24).unwrap();
     rf.step(24).unwrap();

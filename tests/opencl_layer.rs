@@ -1,18 +1,20 @@
-//! The OpenCL layer: one build per process, build logs that name the file, checked kernel
+//! The OpenCL layer: the runtime a command creates, build logs that name the file, checked kernel
 //! signatures and launches, and the shared struct layouts.
+
+mod common;
 
 use forestcl::cl::buffer::DeviceBuffer;
 use forestcl::cl::kernel::{checked_kernel, KernelSig, Launch};
 use forestcl::cl::program::build_source;
-use forestcl::kernels::{full_source, runtime};
+use forestcl::kernels::full_source;
 use forestcl::solve::layout::LbParams;
 use forestcl::Error;
 
 #[test]
-fn runtime_is_shared_and_layout_was_checked() {
-    let a = runtime().unwrap() as *const _;
-    let b = runtime().unwrap() as *const _;
-    assert_eq!(a, b, "the program must be built once per process");
+fn runtime_is_created_from_the_registry_and_layout_was_checked() {
+    // A command's runtime (tests share one through tests/common) builds the whole registry.
+    let rt = common::runtime();
+    assert!(!rt.info.name.is_empty());
     assert_eq!(std::mem::size_of::<LbParams>(), 144);
     let src = full_source();
     assert!(src.contains("#line 1 \"lb_step.cl\"") && src.contains("#define LB_Q 19"));
@@ -21,7 +23,7 @@ fn runtime_is_shared_and_layout_was_checked() {
 
 #[test]
 fn build_failure_returns_the_log_naming_the_file() {
-    let rt = runtime().unwrap();
+    let rt = common::runtime();
     let src = "#line 1 \"broken.cl\"\nkernel void k(global float *x) { x[0] = undefined_name; }\n";
     match build_source(&rt.context, &rt.device, src, "kernels/broken.cl") {
         Err(Error::KernelBuild { files, log }) => {
@@ -40,7 +42,7 @@ use forestcl::solve::opencl::DENSITY;
 
 #[test]
 fn kernel_signatures_are_checked() {
-    let rt = runtime().unwrap();
+    let rt = common::runtime();
     const WRONG_TYPE: KernelSig = KernelSig {
         name: "lb_density",
         args: &[
@@ -74,7 +76,7 @@ fn kernel_signatures_are_checked() {
 
 #[test]
 fn launches_must_set_the_signature_in_order() {
-    let rt = runtime().unwrap();
+    let rt = common::runtime();
     let k = checked_kernel(&rt.program, &DENSITY).unwrap();
     let q = rt.queue().unwrap();
     let f = DeviceBuffer::<f32>::new(&rt.context, 4).unwrap();
@@ -111,7 +113,7 @@ fn launches_must_set_the_signature_in_order() {
 /// else in the host slice changes.
 #[test]
 fn rows_read_into_place_leave_the_rest_untouched() {
-    let rt = runtime().unwrap();
+    let rt = common::runtime();
     let q = rt.queue().unwrap();
     let (row, rows, pitch, at) = (3usize, 4usize, 7usize, 9usize);
     let tile: Vec<u32> = (1..=(row * rows) as u32).collect();

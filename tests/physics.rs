@@ -42,7 +42,7 @@ fn diffusion_limit_matches_eq6() {
             Boundary::Periodic,
             point_source(d),
         );
-        let mut st = ClStepper::new(&p).unwrap();
+        let mut st = ClStepper::new(&common::runtime(), &p).unwrap();
         st.step(60).unwrap();
         let m60 = msd(&st.density(0).unwrap(), d);
         st.step(40).unwrap();
@@ -72,7 +72,7 @@ fn absorbing_variant_diffusion_constant() {
         Boundary::Periodic,
         point_source(d),
     );
-    let mut st = ClStepper::new(&p).unwrap();
+    let mut st = ClStepper::new(&common::runtime(), &p).unwrap();
     st.step(40).unwrap();
     let m40 = msd(&st.density(1).unwrap(), d);
     st.step(30).unwrap();
@@ -96,7 +96,7 @@ fn seed_variant_conserves_mass_on_a_periodic_lattice() {
     );
     let total = |f: &[f32]| f.iter().map(|&v| v as f64).sum::<f64>();
     let m0 = total(&p.initial());
-    let mut st = ClStepper::new(&p).unwrap();
+    let mut st = ClStepper::new(&common::runtime(), &p).unwrap();
     st.step(50).unwrap();
     let m = total(&st.state().unwrap());
     assert!((m / m0 - 1.0).abs() < 1e-5, "mass {m0} -> {m}");
@@ -139,7 +139,7 @@ fn absorbing_variant_decays_at_the_predicted_rate() {
             ce * (1.0 + ne * into(7..Q, 7)) + ca * na * into(7..Q, 1),
         );
     }
-    let mut st = ClStepper::new(&p).unwrap();
+    let mut st = ClStepper::new(&common::runtime(), &p).unwrap();
     st.step(20).unwrap();
     let (ga, ge) = class(&st.state().unwrap());
     let (m0, want) = (class(&p.initial()), ca + ce);
@@ -164,7 +164,7 @@ fn zero_density_passes_every_beam_unchanged() {
             Boundary::base(j),
             vec![0.0; Q * d.nodes()],
         );
-        let mut st = ClStepper::new(&p).unwrap();
+        let mut st = ClStepper::new(&common::runtime(), &p).unwrap();
         st.step(12).unwrap();
         let f = st.state().unwrap();
         let n = d.nodes();
@@ -188,7 +188,7 @@ fn empty_lattice_under_uniform_sky_is_uniform() {
         Boundary::base(0),
         vec![0.0; Q * d.nodes()],
     );
-    let mut st = ClStepper::new(&p).unwrap();
+    let mut st = ClStepper::new(&common::runtime(), &p).unwrap();
     st.step(10).unwrap();
     let rho = st.density(1).unwrap();
     assert!(
@@ -219,7 +219,7 @@ fn beer_lambert_through_a_slab_matches_the_march() {
             Boundary::base(j),
             vec![0.0; Q * d.nodes()],
         );
-        let mut st = ClStepper::new(&p).unwrap();
+        let mut st = ClStepper::new(&common::runtime(), &p).unwrap();
         st.step(40).unwrap();
         let f = st.state().unwrap();
         let u = uncollided(d, &nu, 0.8, j);
@@ -256,7 +256,7 @@ fn blended_base_solutions_equal_the_blended_boundary() {
     let (idx, w) = ([5usize, 11, 15], [0.2f32, 0.5, 0.3]);
     let solve = |bc: Boundary| {
         let p = Problem::new(d, nu.clone(), o.clone(), bc, vec![0.0; Q * d.nodes()]);
-        let mut st = ClStepper::new(&p).unwrap();
+        let mut st = ClStepper::new(&common::runtime(), &p).unwrap();
         st.step(30).unwrap();
         st.density(1).unwrap()
     };

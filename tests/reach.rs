@@ -15,7 +15,7 @@ use forestcl::lattice::d3q19::C;
 use forestcl::pipeline::{Cache, Reach};
 use forestcl::render::job::{prepare_for, tiles, FrameSpec, Prepared};
 use forestcl::scene::Scene;
-use forestcl::solve::{Backend, ConfiguredSolver};
+use forestcl::solve::ConfiguredSolver;
 
 /// Two small trees, one turned and tilted, under ambient and indirect light, with the global
 /// grid.
@@ -33,10 +33,11 @@ fn load(dir: &Path) -> Scene {
 fn prep(dir: &Path, reach: &Reach, cache: &str) -> Prepared {
     let cache = Cache::at(dir.join(cache));
     prepare_for(
+        &common::runtime(),
         load(dir),
         reach,
         &cache,
-        &mut LocalRunner::default(),
+        &mut LocalRunner::new(&common::runtime()),
         &mut |_, _, _| {},
     )
     .unwrap()
@@ -164,7 +165,7 @@ fn merged_partial_bakes_equal_the_whole_bake() {
     let whole = bake(
         &input,
         &settings,
-        &mut ConfiguredSolver::new(Backend::OpenCl),
+        &mut ConfiguredSolver::new(common::opencl()),
         |_| {},
     )
     .unwrap();
@@ -178,7 +179,7 @@ fn merged_partial_bakes_equal_the_whole_bake() {
         solutions,
         durable: true,
     };
-    let mut runner = LocalRunner::default();
+    let mut runner = LocalRunner::new(&common::runtime());
     runner
         .run(&[job(vec![6, 0, 12])], &mut |_, _, _| {})
         .unwrap();

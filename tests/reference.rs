@@ -74,7 +74,7 @@ fn reference_plan(
     let accel = forestcl::accel::build(scene).unwrap();
     let s = PathSettings::for_scene(scene, 12, f.seed, CameraSampling::Area);
     let key = RunKey::new(scene, &accel, f, &s);
-    let mut pt = PathTracer::new(&accel, &frame_lights(scene, f)).unwrap();
+    let mut pt = PathTracer::new(&common::runtime(), &accel, &frame_lights(scene, f)).unwrap();
     let plan = RunPlan {
         spp,
         checkpoint,
@@ -136,7 +136,13 @@ fn a_sunlit_plane_equals_the_render_direct_term() {
     let f = spec(24, 16, 40.0);
     let a = reference(&s, &f, 2, 16, &dir.path().join("r.exr"));
     let (refimg, _) = a.image();
-    let mut p = prepare(load(&text, dir.path()), &dir.path().join("c"), |_, _, _| {}).unwrap();
+    let mut p = prepare(
+        &common::runtime(),
+        load(&text, dir.path()),
+        &dir.path().join("c"),
+        |_, _, _| {},
+    )
+    .unwrap();
     let rend: Pixels = p.render(&f, &tiles(24, 16, 64), |_| {}).unwrap().0;
     let want = 0.5 * 40f64.to_radians().sin();
     for k in 0..(24 * 16) {
@@ -249,7 +255,7 @@ fn the_bounce_kernel_matches_its_plain_rust_twin() {
     let f = spec(32, 24, 35.0);
     let accel = forestcl::accel::build(&s).unwrap();
     let frame = frame_lights(&s, &f);
-    let mut pt = PathTracer::new(&accel, &frame).unwrap();
+    let mut pt = PathTracer::new(&common::runtime(), &accel, &frame).unwrap();
     let cam = Camera::for_scene(&s);
     let tile = Tile::whole(32, 24);
     let (rays, _) = primary_rays(&cam, tile, 32, 24, 1, 7);
@@ -397,7 +403,7 @@ fn eval_measures_configurations_against_the_reference_and_writes_its_report() {
         repeat: 1,
     };
     let out = dir.path().join("eval");
-    let (rows, noise) = evaluate(s, &grid, &plan, &out, &mut |_| {}).unwrap();
+    let (rows, noise) = evaluate(&common::runtime(), s, &grid, &plan, &out, &mut |_| {}).unwrap();
     assert_eq!(rows.len(), 4);
     assert_eq!(noise.len(), 2);
     for r in &rows {
@@ -421,7 +427,7 @@ fn eval_measures_configurations_against_the_reference_and_writes_its_report() {
     // A second run finds the references and the bakes cached.
     let s = load(&text, dir.path());
     let t = std::time::Instant::now();
-    let (again, _) = evaluate(s, &grid, &plan, &out, &mut |_| {}).unwrap();
+    let (again, _) = evaluate(&common::runtime(), s, &grid, &plan, &out, &mut |_| {}).unwrap();
     assert!(again.iter().all(|r| !r.bake_measured));
     assert_eq!(
         again[0].m, rows[0].m,
@@ -448,11 +454,17 @@ fn through_render_camera_samples_the_direct_layer_is_the_render_direct_layer_per
             seed: 3,
             camera: CameraSampling::Render { spp: rpp, seed: 1 },
         };
-        let mut pt = PathTracer::new(&accel, &frame_lights(&s, &f)).unwrap();
+        let mut pt = PathTracer::new(&common::runtime(), &accel, &frame_lights(&s, &f)).unwrap();
         let cam = Camera::for_scene(&s);
         let tile = Tile::whole(32, 24);
         let smp = pt.trace_pass(&cam, tile, 32, 24, 0, &set).unwrap();
-        let mut p = prepare(load(&text, dir.path()), &dir.path().join("c"), |_, _, _| {}).unwrap();
+        let mut p = prepare(
+            &common::runtime(),
+            load(&text, dir.path()),
+            &dir.path().join("c"),
+            |_, _, _| {},
+        )
+        .unwrap();
         let rend = p.render(&f, &tiles(32, 24, 64), |_| {}).unwrap().0;
         let mut lit = 0;
         for k in 0..32 * 24 {
@@ -494,7 +506,7 @@ fn sky_seen_by_some_of_a_pixel_s_camera_samples_is_not_indirect_light() {
         seed: 3,
         camera: CameraSampling::Render { spp: 4, seed: 1 },
     };
-    let mut pt = PathTracer::new(&accel, &frame_lights(&s, &f)).unwrap();
+    let mut pt = PathTracer::new(&common::runtime(), &accel, &frame_lights(&s, &f)).unwrap();
     let tile = Tile::whole(32, 24);
     let smp = pt
         .trace_pass(&Camera::for_scene(&s), tile, 32, 24, 0, &set)

@@ -18,7 +18,13 @@ fn load(text: &str, dir: &Path) -> Scene {
 }
 
 fn prep(text: &str, dir: &Path) -> Prepared {
-    prepare(load(text, dir), &dir.join("cache"), |_, _, _| {}).unwrap()
+    prepare(
+        &common::runtime(),
+        load(text, dir),
+        &dir.join("cache"),
+        |_, _, _| {},
+    )
+    .unwrap()
 }
 
 fn frame(p: &mut Prepared, w: u32, h: u32, spp: u32, az: f64, el: f64, tile: u32) -> Pixels {

@@ -2,6 +2,8 @@
 //! shifted by whole cells reads the same ratios as its own window, and that the default steps
 //! keep each instance's mean scale factors within 1 % of exact windows.
 
+mod common;
+
 use std::path::Path;
 
 use forestcl::bake::jobs::LocalRunner;
@@ -9,9 +11,9 @@ use forestcl::config::Config;
 use forestcl::global::{
     density::leaf_points, ratio::instance_means, share::classes, GlobalGrid, WorldGrid,
 };
+use forestcl::lattice::sun::sun_direction;
 use forestcl::pipeline::{coarse, plain::model_input, Cache, Reach};
 use forestcl::render::global::coarse_blend;
-use forestcl::render::job::sun_direction;
 use forestcl::scene::Scene;
 
 const HEAD: &str = "[bake]\nsize = 16\n[lighting]\nglobal = true\ngrid_cell = 0.5\n\
@@ -43,7 +45,7 @@ fn grid(s: &Scene, dir: &Path) -> GlobalGrid {
         &inputs,
         &Reach::Suns(vec![(120.0, 35.0)]).coarse(s),
         &Cache::at(dir),
-        &mut LocalRunner::default(),
+        &mut LocalRunner::new(&common::runtime()),
         &mut |_, _, _| {},
     )
     .unwrap()

@@ -7,7 +7,7 @@ use forestcl::config::SolverSettings;
 use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{Boundary, Dims};
 use forestcl::lattice::omega::{Medium, Omega, Transport};
-use forestcl::solve::steady::{new_stepper, run_to_steady, Backend};
+use forestcl::solve::steady::{new_stepper, run_to_steady};
 use forestcl::solve::Problem;
 
 #[test]
@@ -39,7 +39,7 @@ fn extreme_parameters_stay_finite_and_non_negative() {
                             transport,
                             ..SolverSettings::default()
                         };
-                        let mut st = new_stepper(Backend::OpenCl, &p).unwrap();
+                        let mut st = new_stepper(&common::opencl(), &p).unwrap();
                         let (state, _) =
                             run_to_steady(st.as_mut(), &p, &settings, None, None).unwrap();
                         let what =
@@ -87,7 +87,7 @@ fn step_cap_is_reported_as_not_converged() {
         max_steps: 10,
         ..SolverSettings::default()
     };
-    let mut st = new_stepper(Backend::OpenCl, &p).unwrap();
+    let mut st = new_stepper(&common::opencl(), &p).unwrap();
     let (state, _) = run_to_steady(st.as_mut(), &p, &settings, None, None).unwrap();
     assert!(!state.converged);
     assert_eq!(state.steps, 10);
@@ -113,7 +113,7 @@ fn every_extreme_case_is_finite_or_refused_with_its_reason() {
     let all = cases(16);
     assert!(all.len() > 20);
     for c in &all {
-        let o = run_case(c);
+        let o = run_case(&common::runtime(), c);
         eprintln!("{}: {o:?}", c.what);
         match o {
             Outcome::Finite { .. } => {}
@@ -131,7 +131,7 @@ fn every_extreme_case_is_finite_or_refused_with_its_reason() {
         ("2048^3", "lattice size"),
     ] {
         let c = all.iter().find(|c| c.what.starts_with(what)).unwrap();
-        match run_case(c) {
+        match run_case(&common::runtime(), c) {
             Outcome::Refused(m) => assert!(m.to_lowercase().contains(needle), "{what}: {m}"),
             o => panic!("{what} should be refused: {o:?}"),
         }
@@ -141,7 +141,7 @@ fn every_extreme_case_is_finite_or_refused_with_its_reason() {
 #[test]
 fn the_sun_at_the_zenith_horizon_and_below_and_degenerate_models_render_finite_or_are_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let rows = forestcl::report::stability::scene_cases(dir.path());
+    let rows = forestcl::report::stability::scene_cases(&common::runtime(), dir.path());
     assert_eq!(rows.len(), 6);
     for (what, o) in &rows {
         eprintln!("{what}: {o}");

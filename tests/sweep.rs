@@ -9,11 +9,12 @@ use forestcl::config::{BakeSettings, Method, SolverSettings};
 use forestcl::lattice::d3q19::Q;
 use forestcl::lattice::grid::{Boundary, Dims};
 use forestcl::lattice::omega::{Medium, Omega, Transport};
-use forestcl::solve::steady::{Backend, SteadySolver, TimeStepping};
+use forestcl::solve::steady::{Backend, SteadySolver};
 use forestcl::solve::sweep::opencl::{ClSweeper, LineKernels};
 use forestcl::solve::sweep::{new_sweeper, run_sweeps, Sweeper, TransportSweep};
 use forestcl::solve::uncollided::uncollided_start;
 use forestcl::solve::Problem;
+use forestcl::solve::TimeStepping;
 
 /// Agreement of the two solvers' fixed points (relative, max norm over the lattice).
 const FIXED_POINT_TOL: f64 = 1e-5;
@@ -57,10 +58,10 @@ fn agree(p: &Problem, transport: Transport, what: &str) {
         transport,
         ..tight()
     };
-    let ts = TimeStepping::new(Backend::OpenCl)
+    let ts = TimeStepping::new(common::opencl())
         .solve(p, &s, None)
         .unwrap();
-    let sw = TransportSweep::new(Backend::OpenCl)
+    let sw = TransportSweep::new(common::opencl())
         .solve(p, &s, None)
         .unwrap();
     let exact = TransportSweep::new(Backend::Reference)
@@ -152,7 +153,7 @@ fn sweep_handles_the_positivity_limit_and_full_density() {
     // Empty space: the start state (the beams) is already the answer; one pass confirms it.
     let o = omega(0.3, 0.7, 0.0, Transport::Absorbing);
     let p = problem(d, vec![0.0; d.nodes()], o, Boundary::base(7));
-    let mut sw = new_sweeper(Backend::OpenCl, &p).unwrap();
+    let mut sw = new_sweeper(&common::opencl(), &p).unwrap();
     let (st, _) = run_sweeps(sw.as_mut(), &p, &tight(), None, None).unwrap();
     assert!(
         st.converged && st.steps <= 2 && st.residual == 0.0,
@@ -222,13 +223,13 @@ fn sweep_kernels_match_the_plain_rust_sweep() {
     ]);
     for (what, p) in cases {
         let d = p.dims;
-        let mut reference = new_sweeper(Backend::Reference, &p).unwrap();
+        let mut reference = new_sweeper(&Backend::Reference, &p).unwrap();
         let (st, _) = run_sweeps(reference.as_mut(), &p, &fixed, None, None).unwrap();
         assert_eq!(st.steps, 3);
         let want = reference.state().unwrap();
         // Both line kernels (lines for GPUs, planes for CPUs) on whatever device runs this.
         for kernels in [LineKernels::Lines, LineKernels::Planes] {
-            let mut sw = ClSweeper::with_kernels(&p, kernels).unwrap();
+            let mut sw = ClSweeper::with_kernels(&common::runtime(), &p, kernels).unwrap();
             let (st, _) = run_sweeps(&mut sw, &p, &fixed, None, None).unwrap();
             assert_eq!(st.steps, 3);
             let got = sw.state().unwrap();
@@ -252,7 +253,10 @@ fn a_periodic_lattice_is_refused_by_the_sweep() {
         Boundary::Periodic,
         vec![0.0; Q * d.nodes()],
     );
-    let e = new_sweeper(Backend::OpenCl, &p).err().unwrap().to_string();
+    let e = new_sweeper(&common::opencl(), &p)
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("fixed boundary"), "{e}");
 }
 
@@ -267,7 +271,7 @@ fn crown_bakes_agree_between_the_solvers() {
             ..BakeSettings::default()
         };
         s.solver = SolverSettings { method, ..tight() };
-        let mut solver = forestcl::solve::ConfiguredSolver::new(Backend::OpenCl);
+        let mut solver = forestcl::solve::ConfiguredSolver::new(common::opencl());
         runs.push(bake(&input, &s, &mut solver, |_| {}).unwrap());
     }
     let (a, b) = (&runs[0], &runs[1]);
@@ -286,7 +290,7 @@ fn crown_bakes_agree_between_the_solvers() {
             ..BakeSettings::default()
         };
         s.solver.method = method;
-        let mut solver = forestcl::solve::ConfiguredSolver::new(Backend::OpenCl);
+        let mut solver = forestcl::solve::ConfiguredSolver::new(common::opencl());
         let b = bake(&input, &s, &mut solver, |_| {}).unwrap();
         b.header.stats.iter().map(|s| s.steps).sum::<usize>()
     };
@@ -323,7 +327,7 @@ fn obj_plant_bakes_agree_between_the_solvers() {
     for method in [Method::TimeStepping, Method::Sweep] {
         let mut s = m.bake.clone();
         s.solver = SolverSettings { method, ..tight() };
-        let mut solver = forestcl::solve::ConfiguredSolver::new(Backend::OpenCl);
+        let mut solver = forestcl::solve::ConfiguredSolver::new(common::opencl());
         fields.push(bake(&input, &s, &mut solver, |_| {}).unwrap().payload);
     }
     let e = rel_max_diff(&fields[1], &fields[0]);
@@ -354,7 +358,7 @@ fn the_device_marches_the_uncollided_start_the_host_builds() {
                 "B_{j}: no shade"
             );
             for kernels in [LineKernels::Lines, LineKernels::Planes] {
-                let mut sw = ClSweeper::with_kernels(&p, kernels).unwrap();
+                let mut sw = ClSweeper::with_kernels(&common::runtime(), &p, kernels).unwrap();
                 let got = sw.state().unwrap();
                 let e = rel_max_diff(&got, &want);
                 assert!(e < 1e-6, "B_{j}, ground {ground}, {kernels:?}: {e:.2e}");

@@ -117,7 +117,7 @@ fn agree(what: &str, got: &[(f32, u32, u32)], want: &[(f64, u32, u32)]) {
 fn closest_hits_match_brute_force_and_obvhs() {
     let s = scene(FOREST, Path::new("."));
     let a = build(&s).unwrap();
-    let tr = Tracer::new(&a).unwrap();
+    let tr = Tracer::new(&common::runtime(), &a).unwrap();
     let b = rays(&s, 2000, 5);
     let h = tr.closest(&b).unwrap();
     let mut want = Vec::new();
@@ -140,7 +140,7 @@ fn closest_hits_match_brute_force_and_obvhs() {
 fn shadow_rays_match_obvhs_any_hit() {
     let s = scene(FOREST, Path::new("."));
     let a = build(&s).unwrap();
-    let tr = Tracer::new(&a).unwrap();
+    let tr = Tracer::new(&common::runtime(), &a).unwrap();
     // From points on the ground toward a high sun, and from random points.
     let mut g = SplitMix64(9);
     let mut b = RayBatch::new(3000);
@@ -187,7 +187,7 @@ fn alpha_cut_cards_let_rays_through_only_where_transparent() {
     let text = "[[model]]\nname = \"c\"\nobj = \"card.obj\"\nup = \"z\"\n[[instance]]\nmodel = \"c\"\n[ground]\nenabled = false\n";
     let s = scene(text, dir.path());
     let a = build(&s).unwrap();
-    let tr = Tracer::new(&a).unwrap();
+    let tr = Tracer::new(&common::runtime(), &a).unwrap();
     // Straight down through both cards, on a grid avoiding the alpha edge at x = 1.
     let xs: Vec<f32> = (0..40)
         .map(|k| 0.05 + 0.125 * k as f32)
@@ -242,7 +242,7 @@ fn shared_alpha_cut_models_trace_like_obvhs() {
         .materials
         .iter()
         .any(|m| m.flags & forestcl::accel::layout::MAT_ALPHA_TEST != 0));
-    let tr = Tracer::new(&a).unwrap();
+    let tr = Tracer::new(&common::runtime(), &a).unwrap();
     let b = rays(&s, 3000, 11);
     let h = tr.closest(&b).unwrap();
     let mut got = Vec::new();
@@ -263,7 +263,7 @@ fn shared_alpha_cut_models_trace_like_obvhs() {
 fn counting_kernel_counts_what_it_traverses() {
     let s = scene(FOREST, Path::new("."));
     let a = build(&s).unwrap();
-    let tr = Tracer::new(&a).unwrap();
+    let tr = Tracer::new(&common::runtime(), &a).unwrap();
     let b = rays(&s, 2000, 5);
     let c = tr.count(&b, false).unwrap();
     assert_eq!(c.get("RT_C_RAYS"), 2000, "padding lanes are not rays");

@@ -68,7 +68,7 @@ pub fn warm_up_solvers() {
     use forestcl::config::{Method, SolverSettings};
     use forestcl::lattice::grid::{Boundary, Dims};
     use forestcl::lattice::omega::{Medium, Omega, Transport};
-    use forestcl::solve::{Backend, ConfiguredSolver, Problem, SteadySolver};
+    use forestcl::solve::{ConfiguredSolver, Problem, SteadySolver};
     let d = Dims::cube(16).unwrap();
     let medium = Medium::new(0.3, 0.7, 0.0).unwrap();
     let omega = Omega::new(medium, Transport::Absorbing, 1.0).unwrap();
@@ -82,7 +82,7 @@ pub fn warm_up_solvers() {
                 max_passes: 1,
                 ..SolverSettings::default()
             };
-            let mut solver = ConfiguredSolver::new(Backend::OpenCl);
+            let mut solver = ConfiguredSolver::new(opencl());
             solver.solve(&p, &s, None).unwrap();
             // Batches (the coarse grid's windows) launch over larger ranges.
             solver.solve_batch(&[p.clone(), p], &s).unwrap();
@@ -118,4 +118,17 @@ impl Steal {
         let (s1, t1) = cpu_ticks()?;
         (t1 > t0).then(|| (s1 - s0) as f64 / (t1 - t0) as f64)
     }
+}
+/// This benchmark's OpenCL runtime, created once from the registry of kernel parts (as a
+/// command creates its own) and handed to what the benchmark runs.
+pub fn runtime() -> std::sync::Arc<forestcl::cl::Runtime> {
+    static RT: std::sync::OnceLock<std::sync::Arc<forestcl::cl::Runtime>> =
+        std::sync::OnceLock::new();
+    RT.get_or_init(|| forestcl::kernels::runtime().expect("an OpenCL device (PoCL)"))
+        .clone()
+}
+
+/// The OpenCL back-end on [`runtime`].
+pub fn opencl() -> forestcl::solve::Backend {
+    forestcl::solve::Backend::OpenCl(runtime())
 }

@@ -4,9 +4,18 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use super::reference::{GROUND, MISS};
 use crate::cl::prelude::Parts;
 use crate::kernel_struct;
+
+/// `instance` of a ray that hit the ground plane.
+pub const GROUND: u32 = u32::MAX - 1;
+/// `instance` of a ray that hit nothing.
+pub const MISS: u32 = u32::MAX;
+
+/// Pushes per wide level: at most 3 deferred slots, over half the BVH2's depth.
+pub const fn wide_stack(bvh2_depth: usize) -> usize {
+    3 * bvh2_depth.div_ceil(2)
+}
 
 /// A BVH2 node, exactly obvhs's `Bvh2Node` (48 bytes): bounds as two float4 (w unused), then
 /// `prim_count` (0: inner node) and `first_index` (first child, or first primitive of a leaf),
@@ -173,10 +182,7 @@ pub fn kernel_parts() -> Parts {
         .define("RT_GROUND", format!("0x{GROUND:08X}u"))
         .define("RT_MISS", format!("0x{MISS:08X}u"))
         .define("RT_STACK", TRACE_STACK.to_string())
-        .define(
-            "RT_WIDE_STACK",
-            super::wide::wide_stack(TRACE_STACK + 1).to_string(),
-        )
+        .define("RT_WIDE_STACK", wide_stack(TRACE_STACK + 1).to_string())
         .define("RT_WIDE_EMPTY", format!("0x{WIDE_EMPTY:08X}u"))
         .define("RT_WIDE_INNER", format!("0x{WIDE_INNER:08X}u"))
         .define("RT_WIDE_HINT_SHIFT", format!("{WIDE_HINT_SHIFT}u"))

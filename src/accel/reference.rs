@@ -8,10 +8,7 @@ use super::layout::{RtInstance, MAT_ALPHA_TEST};
 use super::textures::texel;
 use super::Accel;
 
-/// `instance` of a ray that hit the ground plane.
-pub const GROUND: u32 = u32::MAX - 1;
-/// `instance` of a ray that hit nothing.
-pub const MISS: u32 = u32::MAX;
+pub use super::layout::{GROUND, MISS};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {

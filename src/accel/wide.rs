@@ -117,14 +117,10 @@ fn inner_hint(nodes: &[RtNode], k: usize, leaf_base: u32) -> u32 {
     WIDE_INNER | len << WIDE_HINT_SHIFT | lo
 }
 
-/// Pushes per wide level: at most 3 deferred slots, over half the BVH2's depth.
-pub const fn wide_stack(bvh2_depth: usize) -> usize {
-    3 * bvh2_depth.div_ceil(2)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accel::layout::wide_stack;
     use obvhs::aabb::Aabb;
     use obvhs::bvh2::node::Bvh2Node;
 

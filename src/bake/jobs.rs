@@ -4,9 +4,11 @@
 //! way, so everything after a runner simply loads from the cache.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use super::batch::{solve_units, Item};
 use super::{assemble, plan, Bake, BakeInput, Quantity, SolveStat, Unit};
+use crate::cl::Runtime;
 use crate::config::BakeSettings;
 use crate::error::{Error, Result};
 use crate::solve::{Backend, ConfiguredSolver};
@@ -107,10 +109,10 @@ pub struct LocalRunner {
     solver: ConfiguredSolver,
 }
 
-impl Default for LocalRunner {
-    fn default() -> Self {
+impl LocalRunner {
+    pub fn new(rt: &Arc<Runtime>) -> Self {
         LocalRunner {
-            solver: ConfiguredSolver::new(Backend::OpenCl),
+            solver: ConfiguredSolver::new(Backend::OpenCl(rt.clone())),
         }
     }
 }

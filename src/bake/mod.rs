@@ -18,6 +18,7 @@
 //! are grey.
 
 pub mod batch;
+pub mod cost;
 pub mod file;
 pub mod jobs;
 pub mod preview;

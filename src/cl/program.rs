@@ -1,6 +1,7 @@
 //! The one OpenCL program: the prelude and kernel sources every layer registers ([`Parts`]),
 //! plus the generated layout probe, built once per process.
 
+use opencl3::command_queue::CommandQueue;
 use opencl3::context::Context;
 use opencl3::device::Device;
 use opencl3::program::Program;
@@ -9,7 +10,6 @@ use super::buffer::DeviceBuffer;
 use super::kernel::{checked_kernel, KernelSig, Launch};
 use super::layout::{expected_probe, probe_source, StructLayout};
 use super::prelude::{prelude, Parts};
-use super::runtime::Runtime;
 use crate::error::{Error, Result};
 
 /// Options: argument info for the signature checks; `a*b+c` contraction (faster on PoCL,
@@ -99,13 +99,17 @@ const PROBE: KernelSig = KernelSig {
 };
 
 /// Runs `layout_probe` and compares the device compiler's struct layouts with the host's.
-pub fn check_layouts(rt: &Runtime, structs: &[StructLayout]) -> Result<()> {
-    let kernel = checked_kernel(&rt.program, &PROBE)?;
-    let queue = rt.queue()?;
+pub fn check_layouts(
+    program: &Program,
+    context: &Context,
+    queue: &CommandQueue,
+    structs: &[StructLayout],
+) -> Result<()> {
+    let kernel = checked_kernel(program, &PROBE)?;
     let want = expected_probe(structs);
-    let out = DeviceBuffer::<u32>::new(&rt.context, want.len())?;
-    Launch::new(&kernel).buf("out", &out).run(&queue, &[1])?;
-    let got = out.read(&queue)?;
+    let out = DeviceBuffer::<u32>::new(context, want.len())?;
+    Launch::new(&kernel).buf("out", &out).run(queue, &[1])?;
+    let got = out.read(queue)?;
     if got != want {
         return Err(Error::KernelMismatch {
             kernel: "layout_probe".into(),

@@ -1,11 +1,9 @@
-//! Platforms, devices and the process-wide OpenCL runtime.
+//! Platforms, devices and the OpenCL runtime a command creates and hands down.
 //!
 //! The device is chosen once per process: `--device` (which sets `FORESTCL_DEVICE`) or the
 //! environment variable, else the first device that builds the kernels. The selector is a
 //! global index from `forestcl info` ("1"), a platform:device pair ("0:1"), or part of the
 //! device name.
-
-use std::sync::OnceLock;
 
 use opencl3::context::Context;
 use opencl3::device::{Device, CL_DEVICE_TYPE_ALL};
@@ -114,7 +112,7 @@ pub fn choose(devices: &[DeviceInfo], selector: Option<&str>) -> Result<DeviceIn
     })
 }
 
-/// The device, its context and the built program, shared by the whole process.
+/// The device, its context and the built program.
 pub struct Runtime {
     pub info: DeviceInfo,
     pub device: Device,
@@ -122,25 +120,12 @@ pub struct Runtime {
     pub program: Program,
 }
 
-static RUNTIME: OnceLock<std::result::Result<Runtime, String>> = OnceLock::new();
-
-/// The process-wide runtime, created on first use from `FORESTCL_DEVICE` with the program
-/// `spec` describes (crate::kernels registers every layer's parts); later calls return it.
-pub fn shared(spec: impl FnOnce() -> ProgramSpec) -> Result<&'static Runtime> {
-    RUNTIME
-        .get_or_init(|| {
-            let sel = std::env::var(DEVICE_ENV).ok();
-            Runtime::create(sel.as_deref(), &spec()).map_err(|e| e.to_string())
-        })
-        .as_ref()
-        .map_err(|detail| Error::NoDevice {
-            detail: detail.clone(),
-        })
-}
-
 impl Runtime {
-    /// The selected device, or without a selector the first device that builds the program.
-    fn create(selector: Option<&str>, spec: &ProgramSpec) -> Result<Runtime> {
+    /// The device `selector` names (see the module docs), or without one the first device
+    /// that builds the program `spec` describes (crate::kernels registers every layer's
+    /// parts). A command creates one and hands it down; nothing below the command line keeps
+    /// a process-wide one.
+    pub fn create(selector: Option<&str>, spec: &ProgramSpec) -> Result<Runtime> {
         spec.check()?;
         let devices = list_devices()?;
         if selector.is_some_and(|s| !s.trim().is_empty()) {
@@ -170,7 +155,7 @@ impl Runtime {
             context,
             program,
         };
-        check_layouts(&rt, &spec.structs())?;
+        check_layouts(&rt.program, &rt.context, &rt.queue()?, &spec.structs())?;
         Ok(rt)
     }
 

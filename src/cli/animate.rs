@@ -12,11 +12,10 @@ use forestcl::dist::bake::runner;
 use forestcl::dist::Comm;
 use forestcl::pipeline::Cache;
 use forestcl::pipeline::Reach;
-use forestcl::render::animation::{frame_path, parse_frames, sun_at};
+use forestcl::render::animation::{frame_path, parse_frames};
 use forestcl::render::job::{default_tiles, prepare_for};
 use forestcl::render::output::write_frame;
 use forestcl::render::request::{AnimationRequest, FrameRequest};
-use forestcl::scene::Scene;
 
 #[derive(Args)]
 pub struct AnimateArgs {
@@ -53,7 +52,7 @@ pub fn run(a: AnimateArgs) -> anyhow::Result<()> {
 
 fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
     let root = comm.is_root();
-    let scene = Scene::load_or_builtin(a.scene.as_deref())?;
+    let scene = forestcl::pipeline::load_scene(a.scene.as_deref())?;
     let anim = scene.config.animation.clone();
     let (first, last) = AnimationRequest {
         frames: a.frames,
@@ -101,12 +100,14 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
     }
     let bar = forestcl::progress::bar_on(root, 1, "bake");
     // The bake covers the suns of the frames to render, once.
-    let reach = Reach::Suns(todo.iter().map(|&n| sun_at(&anim, n)).collect());
+    let reach = Reach::Suns(todo.iter().map(|&n| anim.sun_at(n)).collect());
+    let rt = forestcl::kernels::runtime()?;
     let prep = prepare_for(
+        &rt,
         scene,
         &reach,
         &cache,
-        runner(comm).as_mut(),
+        runner(comm, &rt).as_mut(),
         &mut |m, d, t| {
             bar.set_length(t as u64);
             bar.set_position(d as u64);
@@ -125,7 +126,7 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
     let t = Instant::now();
     let mine = forestcl::dist::frames::mine(&todo, comm);
     for n in &mine {
-        let (az, el) = sun_at(&anim, *n);
+        let (az, el) = anim.sun_at(*n);
         spec.sun_azimuth = az;
         spec.sun_elevation = el;
         let (img, _) = prep.render(&spec, &list, |_| {})?;

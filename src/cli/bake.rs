@@ -8,7 +8,6 @@ use std::time::Instant;
 use clap::Args;
 use forestcl::bake::{bake, plan, preview::stage_preview, BakeInput};
 use forestcl::config::{BakeSettings, Method};
-use forestcl::kernels::runtime;
 use forestcl::pipeline::{scene_bakes, Cache, Reach};
 use forestcl::solve::{Backend, ConfiguredSolver};
 
@@ -58,12 +57,11 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     let backend = if a.reference {
         Backend::Reference
     } else {
-        Backend::OpenCl
+        Backend::OpenCl(forestcl::kernels::runtime()?)
     };
-    let device = if a.reference {
-        "plain-Rust reference".to_string()
-    } else {
-        runtime()?.info.name.clone()
+    let device = match &backend {
+        Backend::OpenCl(rt) => rt.info.name.clone(),
+        Backend::Reference => "plain-Rust reference".to_string(),
     };
     println!(
         "baking builtin:crown at {}^3: {} solutions x {} band(s) = {units} solves on {device}",
@@ -133,7 +131,7 @@ fn bake_scene(
     a: &BakeArgs,
     comm: &forestcl::dist::Comm,
 ) -> anyhow::Result<()> {
-    let mut scene = forestcl::scene::Scene::load(path)?;
+    let mut scene = forestcl::pipeline::load_scene(Some(path))?;
     for m in &mut scene.models {
         if let Some(n) = a.size {
             m.bake.size = n;
@@ -159,7 +157,8 @@ fn bake_scene(
         bar.set_position(done as u64);
         bar.set_message(label.to_string());
     };
-    let mut runner = forestcl::dist::bake::runner(comm);
+    let rt = forestcl::kernels::runtime()?;
+    let mut runner = forestcl::dist::bake::runner(comm, &rt);
     // Everything the scene's [sun] and [animation] path can select.
     let baked = scene_bakes(
         &scene,
@@ -196,6 +195,7 @@ fn bake_scene(
 /// `bake --report`: both solvers on three units of the crown's bake.
 fn report(input: &BakeInput, settings: &BakeSettings, csv: &std::path::Path) -> anyhow::Result<()> {
     use forestcl::report::convergence as conv;
+    let rt = forestcl::kernels::runtime()?;
     // The band that scatters most converges slowest.
     let band = (0..settings.bands.len())
         .max_by(|&a, &b| {
@@ -208,7 +208,7 @@ fn report(input: &BakeInput, settings: &BakeSettings, csv: &std::path::Path) -> 
     for j in [0, 6, 13] {
         let unit = forestcl::bake::Unit { j, band };
         let problem = forestcl::bake::unit_problem(input, settings, unit)?;
-        let t = conv::trace(&problem, &settings.solver, Backend::OpenCl)?;
+        let t = conv::trace(&problem, &settings.solver, Backend::OpenCl(rt.clone()))?;
         let label = format!("B_{j} {name}");
         println!("{label}:");
         super::lattice::print_traces(csv, &t);

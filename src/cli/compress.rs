@@ -11,7 +11,6 @@ use forestcl::render::job::{default_tiles, prepare};
 use forestcl::render::output::write_png;
 use forestcl::render::request::FrameRequest;
 use forestcl::report::compression::{sweep, write, PAPER_RMSE};
-use forestcl::scene::Scene;
 
 #[derive(Args)]
 pub struct CompressReportArgs {
@@ -46,7 +45,7 @@ pub struct CompressReportArgs {
 }
 
 pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
-    let mut scene = Scene::load_or_builtin(a.scene.as_deref())?;
+    let mut scene = forestcl::pipeline::load_scene(a.scene.as_deref())?;
     for &t in &a.thresholds {
         anyhow::ensure!(
             t.is_finite() && (0.0..1.0).contains(&t),
@@ -69,7 +68,8 @@ pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
         a.repeat
     );
     let bar = forestcl::progress::bar(0, "bake");
-    let mut prep = prepare(scene, &cache.dir, |model, done, total| {
+    let rt = forestcl::kernels::runtime()?;
+    let mut prep = prepare(&rt, scene, &cache.dir, |model, done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
         bar.set_message(model.to_string());

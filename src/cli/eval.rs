@@ -6,7 +6,6 @@ use std::path::PathBuf;
 
 use clap::Args;
 use forestcl::report::eval::{default_grid, evaluate, opt3, write, EvalPlan};
-use forestcl::scene::Scene;
 
 #[derive(Args)]
 pub struct EvalArgs {
@@ -42,7 +41,7 @@ pub struct EvalArgs {
 }
 
 pub fn run(a: EvalArgs) -> anyhow::Result<()> {
-    let scene = Scene::load_or_builtin(a.scene.as_deref())?;
+    let scene = forestcl::pipeline::load_scene(a.scene.as_deref())?;
     for &el in &a.elevations {
         anyhow::ensure!(
             el.is_finite() && el > 0.0 && el <= 90.0,
@@ -97,7 +96,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     let steps = (refs + grid.len() * (1 + plan.elevations.len())) as u64;
     let bar = forestcl::progress::bar(steps, "eval");
     let title = format!("Error against run time: {}", scene.source);
-    let (rows, noise) = evaluate(scene, &grid, &plan, &a.out, &mut |what| {
+    let rt = forestcl::kernels::runtime()?;
+    let (rows, noise) = evaluate(&rt, scene, &grid, &plan, &a.out, &mut |what| {
         bar.inc(1);
         bar.set_message(what.to_string());
         if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {

@@ -54,7 +54,7 @@ pub struct CompareArgs {
 
 /// The scene, with the global grid on whatever its `[lighting]` says.
 fn load(p: &Option<PathBuf>) -> anyhow::Result<Scene> {
-    let mut s = Scene::load_or_builtin(p.as_deref())?;
+    let mut s = forestcl::pipeline::load_scene(p.as_deref())?;
     s.config.lighting.global = Some(true);
     Ok(s)
 }
@@ -70,7 +70,8 @@ fn grid(a: GridArgs) -> anyhow::Result<()> {
     let scene = load(&a.scene)?;
     let cache = Cache::locate(a.cache.as_deref());
     let bar = forestcl::progress::bar(19 * (1 + scene.instances.len() as u64), "global grid");
-    let mut runner = forestcl::bake::jobs::LocalRunner::default();
+    let rt = forestcl::kernels::runtime()?;
+    let mut runner = forestcl::bake::jobs::LocalRunner::new(&rt);
     let inputs = scene
         .models
         .iter()
@@ -132,7 +133,8 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
     .resolve(&scene)?;
     let cache = Cache::locate(a.cache.as_deref());
     let bar = forestcl::progress::bar(1, "bake");
-    let prep = prepare(scene, &cache.dir, |m, done, total| {
+    let rt = forestcl::kernels::runtime()?;
+    let prep = prepare(&rt, scene, &cache.dir, |m, done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
         bar.set_message(m.to_string());

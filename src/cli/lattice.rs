@@ -32,6 +32,24 @@ enum BoundaryKind {
     Fixed,
 }
 
+/// Which stepper runs the update: the OpenCL kernels, on the device the command creates, or
+/// the plain-Rust reference (slow; for checking).
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum BackendArg {
+    #[value(name = "opencl")]
+    OpenCl,
+    Reference,
+}
+
+impl BackendArg {
+    fn create(self) -> anyhow::Result<Backend> {
+        Ok(match self {
+            BackendArg::OpenCl => Backend::OpenCl(forestcl::kernels::runtime()?),
+            BackendArg::Reference => Backend::Reference,
+        })
+    }
+}
+
 /// Which OpenCL kernels update the lattice.
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Layout {
@@ -110,7 +128,7 @@ pub struct RunArgs {
     #[arg(long, value_enum, default_value = "zero")]
     start: Start,
     #[arg(long, value_enum, default_value = "opencl")]
-    backend: Backend,
+    backend: BackendArg,
     /// OpenCL kernel layout (with `--backend opencl`): push or push-dense for time stepping,
     /// lines or planes for the sweep.
     #[arg(long, value_enum, default_value = "auto")]
@@ -223,7 +241,7 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
         }
     };
     let nu = vec![a.nu as f32; dims.nodes()];
-    let backend = a.backend;
+    let backend = a.backend.create()?;
     // The uncollided start as bakes build it (on the device, for the OpenCL sweep).
     let mut problem = match a.start == Start::Uncollided && boundary.values().is_some() {
         true => Problem::from_beams(dims, nu, omega, boundary, medium.sigma_t(), None)?,
@@ -235,7 +253,7 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
     }
 
     if let Some(csv) = &a.report {
-        let t = report::trace(&problem, &settings, backend)?;
+        let t = report::trace(&problem, &settings, backend.clone())?;
         let title = format!(
             "LB solve {}^3, sigma_s {}, sigma_a {}, g {}",
             a.size, a.sigma_s, a.sigma_a, a.g
@@ -245,14 +263,17 @@ fn run_lattice(a: RunArgs) -> anyhow::Result<()> {
     }
 
     if a.method == Method::Sweep {
-        return run_sweep(&a, &problem, &settings);
+        return run_sweep(&a, &backend, &problem, &settings);
     }
-    let mut stepper: Box<dyn forestcl::solve::Stepper> = match (backend, a.layout) {
-        (Backend::OpenCl, Layout::Push) => Box::new(ClStepper::new(&problem)?),
-        (Backend::OpenCl, Layout::PushDense) => {
-            Box::new(ClStepper::with_options(&problem, None, Collision::Dense)?)
-        }
-        _ => new_stepper(backend, &problem)?,
+    let mut stepper: Box<dyn forestcl::solve::Stepper> = match (&backend, a.layout) {
+        (Backend::OpenCl(rt), Layout::Push) => Box::new(ClStepper::new(rt, &problem)?),
+        (Backend::OpenCl(rt), Layout::PushDense) => Box::new(ClStepper::with_options(
+            rt,
+            &problem,
+            None,
+            Collision::Dense,
+        )?),
+        _ => new_stepper(&backend, &problem)?,
     };
     let t = Instant::now();
     let (steps, residual, converged) = match a.steps {
@@ -309,16 +330,21 @@ fn write_density(out: Option<&std::path::Path>, dims: Dims, rho: &[f32]) -> anyh
 }
 
 /// `lattice run --method sweep`: transport sweeps to steady state.
-fn run_sweep(a: &RunArgs, problem: &Problem, settings: &SolverSettings) -> anyhow::Result<()> {
+fn run_sweep(
+    a: &RunArgs,
+    backend: &Backend,
+    problem: &Problem,
+    settings: &SolverSettings,
+) -> anyhow::Result<()> {
     let dims = problem.dims;
-    let mut sweeper: Box<dyn Sweeper> = match (a.backend, a.layout) {
-        (Backend::OpenCl, Layout::Lines) => {
-            Box::new(ClSweeper::with_kernels(problem, LineKernels::Lines)?)
+    let mut sweeper: Box<dyn Sweeper> = match (backend, a.layout) {
+        (Backend::OpenCl(rt), Layout::Lines) => {
+            Box::new(ClSweeper::with_kernels(rt, problem, LineKernels::Lines)?)
         }
-        (Backend::OpenCl, Layout::Planes) => {
-            Box::new(ClSweeper::with_kernels(problem, LineKernels::Planes)?)
+        (Backend::OpenCl(rt), Layout::Planes) => {
+            Box::new(ClSweeper::with_kernels(rt, problem, LineKernels::Planes)?)
         }
-        _ => new_sweeper(a.backend, problem)?,
+        _ => new_sweeper(backend, problem)?,
     };
     let bar = forestcl::progress::bar(settings.pass_cap(dims) as u64, "sweep");
     let t = Instant::now();

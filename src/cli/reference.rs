@@ -13,7 +13,6 @@ use forestcl::pathtrace::{CameraSampling, PathSettings, PathTracer};
 use forestcl::render::camera::Camera;
 use forestcl::render::job::frame_lights;
 use forestcl::render::request::FrameRequest;
-use forestcl::scene::Scene;
 
 #[derive(Args)]
 #[command(allow_negative_numbers = true)]
@@ -80,7 +79,7 @@ fn reference(a: ReferenceArgs, comm: &Comm) -> anyhow::Result<()> {
         a.time
     );
     anyhow::ensure!(a.checkpoint >= 1, "invalid --checkpoint 0: at least 1");
-    let scene = Scene::load_or_builtin(a.scene.as_deref())?;
+    let scene = forestcl::pipeline::load_scene(a.scene.as_deref())?;
     let request = FrameRequest {
         size: a.size,
         sun: a.sun,
@@ -116,7 +115,8 @@ fn reference(a: ReferenceArgs, comm: &Comm) -> anyhow::Result<()> {
             comm.size
         );
     }
-    let mut pt = PathTracer::new(&accel, &frame_lights(&scene, &spec))?;
+    let rt = forestcl::kernels::runtime()?;
+    let mut pt = PathTracer::new(&rt, &accel, &frame_lights(&scene, &spec))?;
     let cam = Camera::for_scene(&scene);
     let plan = RunPlan {
         spp: a.spp,

@@ -102,7 +102,7 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
 fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     let t_all = Instant::now();
     let root = comm.is_root();
-    let mut scene = Scene::load_or_builtin(a.scene.as_deref())?;
+    let mut scene = forestcl::pipeline::load_scene(a.scene.as_deref())?;
     let load_s = t_all.elapsed().as_secs_f64();
     if let Some(g) = a.global {
         scene.config.lighting.global = Some(g == OnOff::On);
@@ -138,11 +138,13 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     let mut current = String::new();
     // Only the base solutions this frame's sun selects are baked (a later sun bakes the rest).
     let reach = Reach::Suns(vec![(spec.sun_azimuth, spec.sun_elevation)]);
+    let rt = forestcl::kernels::runtime()?;
     let prep = prepare_for(
+        &rt,
         scene,
         &reach,
         &cache,
-        runner(comm).as_mut(),
+        runner(comm, &rt).as_mut(),
         &mut |model, done, total| {
             if model != current {
                 current = model.to_string();

@@ -5,7 +5,6 @@ use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
 use forestcl::report::scene_check::summarize;
-use forestcl::scene::Scene;
 
 #[derive(Subcommand)]
 pub enum SceneCommand {
@@ -25,7 +24,7 @@ pub struct CheckArgs {
 pub fn run(c: SceneCommand) -> anyhow::Result<()> {
     let SceneCommand::Check(a) = c;
     let t = std::time::Instant::now();
-    let scene = Scene::load_or_builtin(a.file.as_deref())?;
+    let scene = forestcl::pipeline::load_scene(a.file.as_deref())?;
     let load_s = t.elapsed().as_secs_f64();
     let s = summarize(&scene)?;
     if a.json {

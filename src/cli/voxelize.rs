@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::Args;
 use forestcl::config::{MaterialKind, ModelDef};
 use forestcl::io::{atomic::Outputs, npy::stage_f32};
-use forestcl::scene::model::load_model;
+use forestcl::scene::load::load_model;
 use forestcl::scene::obj::UpAxis;
 use forestcl::scene::optics::{default_bands, mix};
 use forestcl::voxels::voxelize::voxelize;

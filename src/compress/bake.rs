@@ -9,12 +9,12 @@
 //! first.
 
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 use super::access::accessed_blocks;
 use super::blocks::{self, cell, gather, BLOCK_VALUES};
 use super::haar::{self, axis_function, axis_lerps, support, LEVEL2};
 use crate::bake::{Bake, BakeHeader};
+pub use crate::config::compression::{Codec, Precision};
 use crate::error::{Error, Result};
 use crate::lattice::grid::Dims;
 use crate::voxels::mesh::Mesh;
@@ -23,37 +23,6 @@ use crate::voxels::mesh::Mesh;
 pub const NOT_STORED: u32 = u32::MAX;
 /// Words per (block, slot) entry: mask low, mask high, first value.
 pub const ENTRY_WORDS: usize = 3;
-
-/// How kept coefficients are stored.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Precision {
-    /// IEEE half: 2 bytes, 11 significant bits (relative error <= 2^-11); magnitudes below
-    /// 6.1e-5 (subnormal in f16) are stored as 0.
-    #[default]
-    F16,
-    /// IEEE single: exact, for checking.
-    F32,
-}
-
-impl Precision {
-    /// Coefficients per 32-bit word.
-    pub fn per_word(self) -> usize {
-        match self {
-            Precision::F16 => 2,
-            Precision::F32 => 1,
-        }
-    }
-}
-
-/// The lossy part of compression: what is dropped and how the rest is rounded.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Codec {
-    /// Relative to each field's largest magnitude; 0 keeps every non-zero coefficient.
-    pub threshold: f32,
-    pub precision: Precision,
-}
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct CompressedBake {

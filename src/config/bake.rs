@@ -2,10 +2,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::band::Band;
 use crate::error::{Error, Result};
 use crate::lattice::grid::Dims;
 use crate::lattice::omega::Transport;
-use crate::scene::optics::Band;
 
 /// How a steady state is found.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -154,7 +154,7 @@ impl Default for BakeSettings {
         BakeSettings {
             size: 128,
             ambient: true,
-            bands: crate::scene::optics::default_bands(),
+            bands: super::band::default_bands(),
             solver: SolverSettings::default(),
             ground: true,
             moments: false,
@@ -167,7 +167,7 @@ impl BakeSettings {
     /// True if one solve serves every band: equal leaf optics and, with a ground, equal albedo.
     pub fn grey(&self) -> bool {
         let ground = self.ground_albedo.as_ref();
-        crate::scene::optics::is_grey(&self.bands)
+        super::band::is_grey(&self.bands)
             && ground.is_none_or(|a| a.windows(2).all(|w| w[0] == w[1]))
     }
 

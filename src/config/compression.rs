@@ -2,7 +2,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::compress::{Codec, Precision};
 use crate::error::{Error, Result};
 
 /// When the bakes are compressed.
@@ -73,4 +72,35 @@ impl CompressionDef {
     pub fn budget_bytes(&self) -> usize {
         (self.budget_mb * 1024.0 * 1024.0) as usize
     }
+}
+
+/// How kept coefficients are stored.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// IEEE half: 2 bytes, 11 significant bits (relative error <= 2^-11); magnitudes below
+    /// 6.1e-5 (subnormal in f16) are stored as 0.
+    #[default]
+    F16,
+    /// IEEE single: exact, for checking.
+    F32,
+}
+
+impl Precision {
+    /// Coefficients per 32-bit word.
+    pub fn per_word(self) -> usize {
+        match self {
+            Precision::F16 => 2,
+            Precision::F32 => 1,
+        }
+    }
+}
+
+/// The lossy part of compression: what is dropped and how the rest is rounded.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Codec {
+    /// Relative to each field's largest magnitude; 0 keeps every non-zero coefficient.
+    pub threshold: f32,
+    pub precision: Precision,
 }

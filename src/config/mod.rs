@@ -3,6 +3,7 @@
 //! file is an error naming the file, line and column.
 
 mod bake;
+pub mod band;
 pub mod compression;
 pub mod locate;
 mod scene;

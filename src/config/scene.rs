@@ -6,8 +6,6 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use crate::scene::obj::UpAxis;
-
 /// `[[model]]`: a plant model from an OBJ file or a procedural preset.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -395,6 +393,44 @@ impl Default for AnimationDef {
     }
 }
 
+impl AnimationDef {
+    /// Sun (azimuth, elevation) in degrees at frame `n` (from 1).
+    pub fn sun_at(&self, n: u32) -> (f64, f64) {
+        let a = self;
+        if a.keyframes.is_empty() {
+            // The paper's 24 positions spanning 90 degrees about the zenith.
+            let t = if a.frames > 1 {
+                (n.clamp(1, a.frames) - 1) as f64 / (a.frames - 1) as f64
+            } else {
+                0.5
+            };
+            let theta = -45.0 + 90.0 * t; // signed zenith angle toward `azimuth`
+            let az = if theta >= 0.0 {
+                a.azimuth
+            } else {
+                a.azimuth + 180.0
+            };
+            return (az.rem_euclid(360.0), 90.0 - theta.abs());
+        }
+        let k = &a.keyframes;
+        if n <= k[0].frame {
+            return (k[0].azimuth, k[0].elevation);
+        }
+        for w in k.windows(2) {
+            if n <= w[1].frame {
+                let t = (n - w[0].frame) as f64 / (w[1].frame - w[0].frame) as f64;
+                let d = (w[1].azimuth - w[0].azimuth + 540.0).rem_euclid(360.0) - 180.0;
+                return (
+                    (w[0].azimuth + t * d).rem_euclid(360.0),
+                    w[0].elevation + t * (w[1].elevation - w[0].elevation),
+                );
+            }
+        }
+        let last = k.last().unwrap();
+        (last.azimuth, last.elevation)
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SunKey {
@@ -462,4 +498,14 @@ fn z_up() -> [f64; 3] {
 }
 fn default_fov() -> f64 {
     40.0
+}
+
+/// Which model axis points up; lattices and scenes are z-up.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum UpAxis {
+    Y,
+    Z,
 }

@@ -4,10 +4,13 @@
 //! writes it: the files are byte-identical to a single-rank bake. Workers send only when done,
 //! so a large message never stalls a rank that still has work.
 
+use std::sync::Arc;
+
 use super::{Comm, TAG_UNIT};
 use crate::bake::batch::{solve_units, Item};
 use crate::bake::jobs::{Job, JobRunner};
 use crate::bake::SolveStat;
+use crate::cl::Runtime;
 use crate::error::{Error, Result};
 use crate::solve::{Backend, ConfiguredSolver};
 
@@ -17,20 +20,20 @@ pub struct MpiRunner<'a> {
 }
 
 impl<'a> MpiRunner<'a> {
-    pub fn new(comm: &'a Comm) -> Self {
+    pub fn new(comm: &'a Comm, rt: &Arc<Runtime>) -> Self {
         MpiRunner {
             comm,
-            solver: ConfiguredSolver::new(Backend::OpenCl),
+            solver: ConfiguredSolver::new(Backend::OpenCl(rt.clone())),
         }
     }
 }
 
 /// The runner for this job: over the ranks under mpirun, else here on one stepper.
-pub fn runner(comm: &Comm) -> Box<dyn JobRunner + '_> {
+pub fn runner<'a>(comm: &'a Comm, rt: &Arc<Runtime>) -> Box<dyn JobRunner + 'a> {
     if comm.size > 1 {
-        Box::new(MpiRunner::new(comm))
+        Box::new(MpiRunner::new(comm, rt))
     } else {
-        Box::new(crate::bake::jobs::LocalRunner::default())
+        Box::new(crate::bake::jobs::LocalRunner::new(rt))
     }
 }
 

@@ -70,6 +70,15 @@ pub const MAX_NODES: usize = 64 << 20;
 /// floats.
 const BYTES_PER_CELL: u64 = 12 + 22 * 4;
 
+/// Refuses a `[lighting] grid_cell` the scene's extent cannot hold, naming the key, when the
+/// scene is loaded (pipeline::load_scene) rather than when the grid is first built.
+pub fn check_grid_cell(scene: &Scene) -> Result<()> {
+    if let Some(cell) = scene.config.lighting.grid_cell {
+        WorldGrid::fit(scene.bounds(), cell)?;
+    }
+    Ok(())
+}
+
 impl WorldGrid {
     /// Cells of `cell` metres over `bounds`.
     pub fn fit(bounds: (DVec3, DVec3), cell: f64) -> Result<Self> {
@@ -376,7 +385,7 @@ pub const COARSE_UPDATES_PER_SECOND: f64 = 2.7e8;
 /// Predicted seconds of one coarse solve on `d` with its [`coarse_method`].
 fn coarse_seconds_per_solve(d: Dims) -> f64 {
     match coarse_method(d) {
-        Method::Sweep => crate::report::bake_plan::seconds_per_solve(d, Method::Sweep),
+        Method::Sweep => crate::bake::cost::seconds_per_solve(d, Method::Sweep),
         Method::TimeStepping => {
             // Steady state after a few crossings of the lattice.
             let steps = 4 * d.nx.max(d.ny).max(d.nz);

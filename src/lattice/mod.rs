@@ -7,3 +7,4 @@ pub mod d3q19;
 pub mod grid;
 pub mod oblique;
 pub mod omega;
+pub mod sun;

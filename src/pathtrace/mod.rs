@@ -16,11 +16,13 @@ pub mod layout;
 pub mod progressive;
 pub mod twin;
 
+use std::sync::Arc;
+
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
+use crate::cl::Runtime;
 use crate::error::Result;
-use crate::kernels::runtime;
 use crate::render::camera::{primary_rays, ray_pixels, Camera, Tile};
 use crate::render::layout::RtFrame;
 use crate::render::primary::device_rays;
@@ -159,9 +161,8 @@ fn pass_seed(seed: u64, pass: u32) -> u64 {
 }
 
 impl PathTracer {
-    pub fn new(accel: &Accel, frame: &RtFrame) -> Result<Self> {
-        let rt = runtime()?;
-        let tracer = Tracer::new(accel)?;
+    pub fn new(rt: &Arc<Runtime>, accel: &Accel, frame: &RtFrame) -> Result<Self> {
+        let tracer = Tracer::new(rt, accel)?;
         let q = &tracer.queue;
         Ok(PathTracer {
             bounce: checked_kernel(&rt.program, &BOUNCE)?,
@@ -225,7 +226,13 @@ impl PathTracer {
             // The renderer's own rays (made on the device), so that pixels compare sample
             // for sample.
             CameraSampling::Render { spp, seed } => (
-                device_rays(&self.tracer.queue, cam, tile, (w, h, spp, seed))?,
+                device_rays(
+                    &self.tracer.rt,
+                    &self.tracer.queue,
+                    cam,
+                    tile,
+                    (w, h, spp, seed),
+                )?,
                 ray_pixels(tile, spp),
             ),
         };
@@ -253,7 +260,7 @@ impl PathTracer {
                 b.reset(&self.tracer.queue, &rays.data, &keys)?;
                 b
             }
-            _ => Paths::new(&self.tracer.queue, &rays.data, &keys)?,
+            _ => Paths::new(&self.tracer.rt, &self.tracer.queue, &rays.data, &keys)?,
         };
         for depth in 0..s.max_depth {
             self.set_params(depth, s)?;
@@ -318,7 +325,7 @@ impl PathTracer {
         self.set_params(depth, s)?;
         let q = &self.tracer.queue;
         let n = keys.len();
-        let mut b = Paths::new(q, rays, keys)?;
+        let mut b = Paths::new(&self.tracer.rt, q, rays, keys)?;
         b.thr.write(q, thr)?;
         self.tracer.enqueue_closest(&b.cur, n, &b.hit_f, &b.hit_u)?;
         self.launch_bounce(&b)?;
@@ -365,8 +372,13 @@ struct Paths {
 }
 
 impl Paths {
-    fn new(q: &opencl3::command_queue::CommandQueue, rays: &[f32], keys: &[u32]) -> Result<Self> {
-        let ctx = &runtime()?.context;
+    fn new(
+        rt: &Runtime,
+        q: &opencl3::command_queue::CommandQueue,
+        rays: &[f32],
+        keys: &[u32],
+    ) -> Result<Self> {
+        let ctx = &rt.context;
         let n = keys.len();
         let mut b = Paths {
             n,

@@ -46,6 +46,12 @@ pub struct SceneBakes {
     pub unconverged: Vec<String>,
 }
 
+/// The scene at `path`, or the built-in default without one, checked for what the later
+/// stages need of it (the global grid's cell): what every command that takes a SCENE loads.
+pub fn load_scene(path: Option<&std::path::Path>) -> Result<Scene> {
+    Scene::load_checked(path, crate::global::check_grid_cell)
+}
+
 /// One line for the coarse solves of `g` that did not converge, if any.
 pub fn grid_unconverged(g: &GlobalGrid) -> Option<String> {
     let all = std::iter::once(&g.world).chain(g.windows.iter().map(|(_, b)| b));

@@ -14,9 +14,7 @@ use glam::DVec3;
 use crate::accel::world_to_object_rows;
 use crate::lattice::basis::select;
 use crate::lattice::d3q19::Q;
-use crate::render::animation::sun_at;
-use crate::render::job::sun_direction;
-use crate::render::lighting::model_travel;
+use crate::lattice::sun::{model_travel, sun_direction};
 use crate::scene::Scene;
 
 /// The suns (azimuth, elevation in degrees) whose light a command's frames use.
@@ -72,7 +70,7 @@ impl Reach {
             Reach::Suns(s) => Some(s.clone()),
             Reach::Scene => {
                 let mut s = vec![(c.sun.azimuth, c.sun.elevation)];
-                s.extend((1..=c.animation.frames).map(|n| sun_at(&c.animation, n)));
+                s.extend((1..=c.animation.frames).map(|n| c.animation.sun_at(n)));
                 Some(s)
             }
         }

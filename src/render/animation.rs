@@ -1,42 +1,6 @@
 //! Sun paths for animations (the `[animation]` table), frame numbers and output names.
 
-use crate::config::AnimationDef;
 use crate::error::{Error, Result};
-
-/// Sun (azimuth, elevation) in degrees at frame `n` (from 1).
-pub fn sun_at(a: &AnimationDef, n: u32) -> (f64, f64) {
-    if a.keyframes.is_empty() {
-        // The paper's 24 positions spanning 90 degrees about the zenith.
-        let t = if a.frames > 1 {
-            (n.clamp(1, a.frames) - 1) as f64 / (a.frames - 1) as f64
-        } else {
-            0.5
-        };
-        let theta = -45.0 + 90.0 * t; // signed zenith angle toward `azimuth`
-        let az = if theta >= 0.0 {
-            a.azimuth
-        } else {
-            a.azimuth + 180.0
-        };
-        return (az.rem_euclid(360.0), 90.0 - theta.abs());
-    }
-    let k = &a.keyframes;
-    if n <= k[0].frame {
-        return (k[0].azimuth, k[0].elevation);
-    }
-    for w in k.windows(2) {
-        if n <= w[1].frame {
-            let t = (n - w[0].frame) as f64 / (w[1].frame - w[0].frame) as f64;
-            let d = (w[1].azimuth - w[0].azimuth + 540.0).rem_euclid(360.0) - 180.0;
-            return (
-                (w[0].azimuth + t * d).rem_euclid(360.0),
-                w[0].elevation + t * (w[1].elevation - w[0].elevation),
-            );
-        }
-    }
-    let last = k.last().unwrap();
-    (last.azimuth, last.elevation)
-}
 
 /// Frames "A-B" or "N", inclusive, from 1.
 pub fn parse_frames(s: &str) -> std::result::Result<(u32, u32), String> {
@@ -80,13 +44,14 @@ pub fn frame_path(pattern: &str, n: u32) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::AnimationDef;
 
     #[test]
     fn paper_path_spans_90_degrees_about_the_zenith() {
         let a = AnimationDef::default();
-        assert_eq!(sun_at(&a, 1), (270.0, 45.0));
-        assert_eq!(sun_at(&a, 24), (90.0, 45.0));
-        let mid = sun_at(&a, 12);
+        assert_eq!(a.sun_at(1), (270.0, 45.0));
+        assert_eq!(a.sun_at(24), (90.0, 45.0));
+        let mid = a.sun_at(12);
         assert!(mid.1 > 85.0, "{mid:?}");
     }
 
@@ -108,8 +73,8 @@ mod tests {
                 },
             ],
         };
-        assert_eq!(sun_at(&a, 2), (0.0, 20.0));
-        assert_eq!(sun_at(&a, 9), (10.0, 30.0));
+        assert_eq!(a.sun_at(2), (0.0, 20.0));
+        assert_eq!(a.sun_at(9), (10.0, 30.0));
         assert_eq!(frame_path("out/f.####.exr", 7).unwrap(), "out/f.0007.exr");
         assert!(frame_path("out/f.exr", 7).is_err());
         assert_eq!(parse_frames("3-12"), Ok((3, 12)));

@@ -4,21 +4,21 @@
 //! lighting, and the samples averaged into the tile's pixels (kernels/camera.cl).
 
 use std::cell::RefCell;
+use std::sync::Arc;
 use std::time::Instant;
 
 use super::camera::{Camera, Tile};
-use super::job::FrameSpec;
 use super::layout::{RtBake, RtCoarse, RtFrame, RtLight, SHADE_CHANNELS};
 use super::lighting::BakeSet;
 use super::pixels::{Accumulator, Pixels};
 use super::primary::KeptPrimary;
+use super::spec::FrameSpec;
 use super::tracer::{trace_sig, TraceCounts, Tracer, LANES, PACKETS_PER_GROUP, SAMPLES_PER_GROUP};
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
-use crate::cl::cl_err;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
+use crate::cl::{cl_err, Runtime};
 use crate::error::Result;
-use crate::kernels::runtime;
 
 const SHADOW: KernelSig = KernelSig {
     name: "rt_shadow_rays",
@@ -137,9 +137,13 @@ impl Scratch {
 
 impl Renderer {
     /// `coarse`: the global grid's table and payload (empty when it is not used).
-    pub fn new(accel: &Accel, set: &BakeSet, coarse: (&[RtCoarse], &[f32])) -> Result<Self> {
-        let rt = runtime()?;
-        let tracer = Tracer::new(accel)?;
+    pub fn new(
+        rt: &Arc<Runtime>,
+        accel: &Accel,
+        set: &BakeSet,
+        coarse: (&[RtCoarse], &[f32]),
+    ) -> Result<Self> {
+        let tracer = Tracer::new(rt, accel)?;
         let q = &tracer.queue;
         let ctx = &rt.context;
         // Buffers may not be empty: one unused entry when there is no global grid.
@@ -148,7 +152,7 @@ impl Renderer {
             shadow: checked_kernel(&rt.program, &SHADOW)?,
             sun_occluded: checked_kernel(&rt.program, &SUN_OCCLUDED)?,
             shade: checked_kernel(&rt.program, &SHADE)?,
-            accumulate: Accumulator::new()?,
+            accumulate: Accumulator::new(rt)?,
             bakes: DeviceBuffer::from_slice(ctx, q, &set.table)?,
             payload: DeviceBuffer::from_slice(ctx, q, &set.payload)?,
             ctable: DeviceBuffer::from_slice(ctx, q, &set.ctable)?,
@@ -173,7 +177,7 @@ impl Renderer {
                     coarse.1
                 },
             )?,
-            primary: KeptPrimary::new(crate::budget::Budget::current()?.bytes / 4)?,
+            primary: KeptPrimary::new(rt, crate::budget::Budget::current()?.bytes / 4)?,
             scratch: RefCell::new(None),
             tracer,
         })
@@ -181,7 +185,7 @@ impl Renderer {
 
     /// Replaces the bakes (same models, e.g. compressed differently).
     pub fn set_bakes(&mut self, set: &BakeSet) -> Result<()> {
-        let rt = runtime()?;
+        let rt = &self.tracer.rt;
         let q = &self.tracer.queue;
         self.bakes = DeviceBuffer::from_slice(&rt.context, q, &set.table)?;
         self.payload = DeviceBuffer::from_slice(&rt.context, q, &set.payload)?;
@@ -249,7 +253,7 @@ impl Renderer {
         tile: Tile,
         f: &FrameSpec,
     ) -> Result<(Vec<u32>, Vec<u32>)> {
-        let ctx = &runtime()?.context;
+        let ctx = &self.tracer.rt.context;
         let (p, _) = self.primary.get(&self.tracer, cam, tile, f)?;
         let n = p.n;
         let (fused, separate) = (DeviceBuffer::new(ctx, n)?, DeviceBuffer::new(ctx, n)?);
@@ -272,7 +276,7 @@ impl Renderer {
         let (p, _) = self.primary.get(&self.tracer, cam, tile, f)?;
         let n = p.n;
         let camera = self.tracer.count_device(&p.rays, n, false)?;
-        let mut shadow_rays = DeviceBuffer::new(&runtime()?.context, 7 * n)?;
+        let mut shadow_rays = DeviceBuffer::new(&self.tracer.rt.context, 7 * n)?;
         // rt_shadow_rays writes every element, but Oclgrind 21.10 reports a fresh buffer
         // allocated after kept ones as uninitialised when the counting kernel reads it; a
         // host write first settles it (docs/platform.md). Counting only: frames never write
@@ -311,7 +315,7 @@ impl Renderer {
             at.0 + tile.w <= img.w && at.1 + tile.h <= img.h,
             "tile outside the image"
         );
-        let ctx = &runtime()?.context;
+        let ctx = &self.tracer.rt.context;
         let q = &self.tracer.queue;
         let t0 = Instant::now();
         let (prim, traced_now) = self.primary.get(&self.tracer, cam, tile, f)?;

@@ -3,9 +3,8 @@
 //! number of frames (sun animations) and any split of the image into tiles.
 
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
-
-use glam::DVec3;
 
 use super::camera::{Camera, Tile};
 use super::frame::{Renderer, Timing};
@@ -13,20 +12,17 @@ use super::global::{coarse_blend, coarse_buffers, uploaded_slots};
 use super::layout::{RtFrame, FRAME_BAKED, FRAME_GLOBAL};
 use super::lighting::{bake_set, instance_lights, BakeSet};
 use super::pixels::Pixels;
+pub use super::spec::FrameSpec;
 use super::tracer::TraceCounts;
 use crate::accel::{build, Accel};
 use crate::bake::jobs::{JobRunner, LocalRunner};
+use crate::cl::Runtime;
 use crate::decision::Decision;
 use crate::error::Result;
 use crate::global::{GlobalGrid, GlobalReason};
+use crate::lattice::sun::sun_direction;
 use crate::pipeline::{scene_bakes, Cache, CachedBake, Reach, SceneBakes};
 use crate::scene::Scene;
-
-/// Unit vector toward the sun at compass azimuth `az` and elevation `el`, degrees.
-pub fn sun_direction(az: f64, el: f64) -> DVec3 {
-    let (a, e) = (az.to_radians(), el.to_radians());
-    DVec3::new(a.sin() * e.cos(), a.cos() * e.cos(), e.sin())
-}
 
 /// The frame's sun (direction toward it, w = 1 above the horizon; colour times intensity), sky
 /// colour and ground albedo (w = the ambient scale), without baked light or the global grid.
@@ -73,14 +69,16 @@ pub struct Prepared {
 /// Builds everything a frame needs, baking what is missing on this process.
 /// `on_bake(label, done, total)` reports bake progress ("global grid" for the coarse solves).
 pub fn prepare(
+    rt: &Arc<Runtime>,
     scene: Scene,
     cache: &Path,
     mut on_bake: impl FnMut(&str, usize, usize),
 ) -> Result<Prepared> {
     prepare_with(
+        rt,
         scene,
         &Cache::at(cache),
-        &mut LocalRunner::default(),
+        &mut LocalRunner::new(rt),
         &mut on_bake,
     )
 }
@@ -89,17 +87,19 @@ pub fn prepare(
 /// every base solution ([`Reach::All`]), so any sun renders; `render` and `animate` bake only
 /// what their suns reach ([`prepare_for`]).
 pub fn prepare_with(
+    rt: &Arc<Runtime>,
     scene: Scene,
     cache: &Cache,
     runner: &mut dyn JobRunner,
     on_bake: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Prepared> {
-    prepare_for(scene, &Reach::All, cache, runner, on_bake)
+    prepare_for(rt, scene, &Reach::All, cache, runner, on_bake)
 }
 
 /// [`prepare_with`] for the suns of `reach` only: base solutions no instance selects under
 /// them are not baked (a frame with another sun may then need a new bake).
 pub fn prepare_for(
+    rt: &Arc<Runtime>,
     scene: Scene,
     reach: &Reach,
     cache: &Cache,
@@ -124,7 +124,7 @@ pub fn prepare_for(
         Some(g) => coarse_buffers(g, &accel, &coarse_keep)?,
         None => Default::default(),
     };
-    let renderer = Renderer::new(&accel, &set, (&coarse.0, &coarse.1))?;
+    let renderer = Renderer::new(rt, &accel, &set, (&coarse.0, &coarse.1))?;
     drop(coarse);
     // The device holds the bake data now; the host keeps only the tables and headers.
     let set = set.tables_only();
@@ -146,31 +146,6 @@ pub fn prepare_for(
         upload_seconds,
         spare: None,
     })
-}
-
-/// What one frame is: image size, samples, seed and sun.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FrameSpec {
-    pub width: u32,
-    pub height: u32,
-    pub spp: u32,
-    pub seed: u64,
-    pub sun_azimuth: f64,
-    pub sun_elevation: f64,
-}
-
-impl FrameSpec {
-    pub fn from_scene(s: &Scene) -> Self {
-        let c = &s.config;
-        FrameSpec {
-            width: c.output.size[0],
-            height: c.output.size[1],
-            spp: c.output.spp,
-            seed: 1,
-            sun_azimuth: c.sun.azimuth,
-            sun_elevation: c.sun.elevation,
-        }
-    }
 }
 
 /// The default tile edge of a `w x h` frame whose tiles `ranks` share: the largest of 256, 128

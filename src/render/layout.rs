@@ -126,11 +126,13 @@ kernel_struct!(RtBake as "RtBake" {
     "uint moments" => moments,
 });
 
+/// Sampled density of B_0 under open sky: 18 directions at 1.
+pub const OPEN_SKY: f64 = 18.0;
+
 /// The shading layer's share of the program (the compressed-bake constants come from
 /// compress::kernel_parts).
 pub fn kernel_parts() -> Parts {
     use crate::global::{SCALE_EPS_SKY, SCALE_EPS_SUN, SCALE_MAX};
-    use crate::render::lighting::OPEN_SKY;
     Parts::default()
         // One side's irradiance from a field of density rho and flux J (first-order in
         // angle): 5 rho / 18 -+ J.n / 2. The host folds 5/18 into the blend weights, so J's

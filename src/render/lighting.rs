@@ -12,13 +12,13 @@ use crate::config::LightingDef;
 use crate::error::{Error, Result};
 use crate::lattice::basis::select;
 use crate::lattice::d3q19::is_axial;
+use crate::lattice::sun::model_travel;
 use crate::pipeline::BakeData;
 
 /// Irradiance on a plane per unit density of an isotropic D3Q19 field: of 18 equal f_i, the
 /// 5 that cross a plane from one side carry 5/18 of the density across it at unit normal speed.
 pub const DENSITY_TO_IRRADIANCE: f64 = 5.0 / 18.0;
-/// Sampled density of B_0 under open sky: 18 directions at 1.
-pub const OPEN_SKY: f64 = 18.0;
+pub use super::layout::OPEN_SKY;
 
 pub struct BakeSet {
     pub table: Vec<RtBake>,
@@ -190,13 +190,6 @@ pub fn bake_set(bakes: &[Option<&BakeData>]) -> Result<BakeSet> {
         set.payload.push(0.0);
     }
     Ok(set)
-}
-
-/// Direction `travel` (world frame) in the model frame of the instance whose world-to-object
-/// rows are `r` (rotation and scale; `select` normalises).
-pub fn model_travel(r: &[[f32; 4]; 3], travel: DVec3) -> DVec3 {
-    let row = |i: usize| DVec3::new(r[i][0] as f64, r[i][1] as f64, r[i][2] as f64);
-    DVec3::new(row(0).dot(travel), row(1).dot(travel), row(2).dot(travel))
 }
 
 /// Per instance (TLAS order): blend for photons travelling along `-to_sun`, in each instance's

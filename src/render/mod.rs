@@ -13,4 +13,5 @@ pub mod pixels;
 pub mod primary;
 pub mod probe;
 pub mod request;
+pub mod spec;
 pub mod tracer;

@@ -9,8 +9,8 @@ use super::layout::{CH_DEPTH, CH_INSTANCE, CH_NORMAL, SHADE_CHANNELS};
 use super::tracer::SAMPLES_PER_GROUP;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
+use crate::cl::Runtime;
 use crate::error::Result;
-use crate::kernels::runtime;
 
 const ACCUMULATE: KernelSig = KernelSig {
     name: "rt_accumulate",
@@ -95,9 +95,9 @@ pub struct Accumulator {
 }
 
 impl Accumulator {
-    pub fn new() -> Result<Self> {
+    pub fn new(rt: &Runtime) -> Result<Self> {
         Ok(Accumulator {
-            kernel: checked_kernel(&runtime()?.program, &ACCUMULATE)?,
+            kernel: checked_kernel(&rt.program, &ACCUMULATE)?,
         })
     }
 

@@ -10,15 +10,15 @@ use std::collections::HashMap;
 use std::rc::Rc;
 
 use super::camera::{ray_count, Camera, Tile};
-use super::job::FrameSpec;
 use super::layout::RtCamera;
+use super::spec::FrameSpec;
 use super::tracer::{RayBatch, Tracer, SAMPLES_PER_GROUP};
 use opencl3::command_queue::CommandQueue;
 
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
+use crate::cl::Runtime;
 use crate::error::Result;
-use crate::kernels::runtime;
 
 const CAMERA_RAYS: KernelSig = KernelSig {
     name: "rt_camera_rays",
@@ -47,8 +47,8 @@ pub struct Primary {
 }
 
 impl Primary {
-    fn new(n: usize) -> Result<Self> {
-        let ctx = &runtime()?.context;
+    fn new(rt: &Runtime, n: usize) -> Result<Self> {
+        let ctx = &rt.context;
         Ok(Primary {
             n,
             rays: DeviceBuffer::new(ctx, 7 * n)?,
@@ -91,11 +91,11 @@ struct Kept {
 
 impl KeptPrimary {
     /// Keeps at most `limit` bytes.
-    pub fn new(limit: u64) -> Result<Self> {
+    pub fn new(rt: &Runtime, limit: u64) -> Result<Self> {
         Ok(KeptPrimary {
             enabled: true,
             limit,
-            rays: checked_kernel(&runtime()?.program, &CAMERA_RAYS)?,
+            rays: checked_kernel(&rt.program, &CAMERA_RAYS)?,
             state: RefCell::default(),
         })
     }
@@ -128,7 +128,7 @@ impl KeptPrimary {
         if st.key != Some(key) || st.camera.is_none() {
             st.tiles.clear();
             st.bytes = 0;
-            let ctx = &runtime()?.context;
+            let ctx = &tracer.rt.context;
             let q = &tracer.queue;
             st.camera = Some(DeviceBuffer::from_slice(ctx, q, &[key.camera])?);
             st.key = Some(key);
@@ -144,7 +144,7 @@ impl KeptPrimary {
             .filter(|p| p.room() >= n);
         let mut p = match reuse {
             Some(p) => p,
-            None => Primary::new(n)?,
+            None => Primary::new(&tracer.rt, n)?,
         };
         p.n = n;
         let camera = st.camera.as_ref().expect("set above");
@@ -188,12 +188,12 @@ fn enqueue_rays(
 /// `render --spp spp --seed seed` for the reference path tracer, and the kernel's test against
 /// [`super::camera::primary_rays`].
 pub fn device_rays(
+    rt: &Runtime,
     queue: &CommandQueue,
     cam: &Camera,
     tile: Tile,
     (w, h, spp, seed): (u32, u32, u32, u64),
 ) -> Result<RayBatch> {
-    let rt = runtime()?;
     let k = checked_kernel(&rt.program, &CAMERA_RAYS)?;
     let n = ray_count(tile, spp);
     let rays = DeviceBuffer::new(&rt.context, 7 * n)?;

@@ -4,8 +4,8 @@
 use super::lighting::BakeSet;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, KernelSig, Launch};
+use crate::cl::Runtime;
 use crate::error::Result;
-use crate::kernels::runtime;
 
 const PROBE: KernelSig = KernelSig {
     name: "rt_bake_probe",
@@ -23,8 +23,13 @@ const PROBE: KernelSig = KernelSig {
 
 /// Field `field` ([slot][band]) of model `model`'s bake at lattice points `q`, as the kernel
 /// samples it.
-pub fn probe_bake(set: &BakeSet, model: usize, field: usize, q: &[[f32; 3]]) -> Result<Vec<f32>> {
-    let rt = runtime()?;
+pub fn probe_bake(
+    rt: &Runtime,
+    set: &BakeSet,
+    model: usize,
+    field: usize,
+    q: &[[f32; 3]],
+) -> Result<Vec<f32>> {
     let kernel = checked_kernel(&rt.program, &PROBE)?;
     let queue = rt.queue()?;
     let ctx = &rt.context;

@@ -2,7 +2,7 @@
 //! `[animation]` with the command line's overrides, checked here once, so every command that
 //! renders accepts and refuses the same values with the same message.
 
-use super::job::FrameSpec;
+use super::spec::FrameSpec;
 use crate::config::AnimationDef;
 use crate::error::{Error, Result};
 use crate::render::layout::SHADE_CHANNELS;

@@ -3,6 +3,8 @@
 //! length is a multiple of 8, so each work-item traces one packet of 8 neighbouring rays. A
 //! path tracer can reuse it as is.
 
+use std::sync::Arc;
+
 use glam::Vec3A;
 use opencl3::command_queue::CommandQueue;
 
@@ -10,8 +12,8 @@ use crate::accel::layout::*;
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
+use crate::cl::Runtime;
 use crate::error::Result;
-use crate::kernels::runtime;
 
 pub const LANES: usize = 8;
 
@@ -158,11 +160,12 @@ pub struct Tracer {
     pub texels: DeviceBuffer<u32>,
     pub insts: DeviceBuffer<RtInstance>,
     pub scene: DeviceBuffer<RtScene>,
+    /// The runtime the buffers and kernels belong to.
+    pub rt: Arc<Runtime>,
 }
 
 impl Tracer {
-    pub fn new(a: &Accel) -> Result<Self> {
-        let rt = runtime()?;
+    pub fn new(rt: &Arc<Runtime>, a: &Accel) -> Result<Self> {
         let queue = rt.queue()?;
         let ctx = &rt.context;
         let texels = if a.texels.is_empty() {
@@ -182,6 +185,7 @@ impl Tracer {
             insts: DeviceBuffer::from_slice(ctx, &queue, &a.instances)?,
             scene: DeviceBuffer::from_slice(ctx, &queue, &[a.scene])?,
             queue,
+            rt: rt.clone(),
         })
     }
 
@@ -254,7 +258,7 @@ impl Tracer {
 
     /// Closest hits of a host batch (blocking).
     pub fn closest(&self, rays: &RayBatch) -> Result<Hits> {
-        let ctx = &runtime()?.context;
+        let ctx = &self.rt.context;
         let rb = DeviceBuffer::from_slice(ctx, &self.queue, &rays.data)?;
         let (hf, hu) = (
             DeviceBuffer::new(ctx, 3 * rays.n)?,
@@ -275,7 +279,7 @@ impl Tracer {
     /// The counting build's traversal statistics of a host batch, traced for closest hits or
     /// (`anyhit`) as shadow rays (blocking; for benchmarks and tests).
     pub fn count(&self, rays: &RayBatch, anyhit: bool) -> Result<TraceCounts> {
-        let ctx = &runtime()?.context;
+        let ctx = &self.rt.context;
         let rb = DeviceBuffer::from_slice(ctx, &self.queue, &rays.data)?;
         self.count_device(&rb, rays.n, anyhit)
     }
@@ -287,7 +291,7 @@ impl Tracer {
         n: usize,
         anyhit: bool,
     ) -> Result<TraceCounts> {
-        let rt = runtime()?;
+        let rt = &self.rt;
         let kernel = checked_kernel(&rt.program, &COUNT)?;
         let packets = n / LANES;
         let out = DeviceBuffer::<u32>::new(&rt.context, packets * TRACE_COUNTERS.len())?;
@@ -310,7 +314,7 @@ impl Tracer {
 
     /// Occlusion of a host batch (blocking).
     pub fn occluded(&self, rays: &RayBatch) -> Result<Vec<bool>> {
-        let ctx = &runtime()?.context;
+        let ctx = &self.rt.context;
         let rb = DeviceBuffer::from_slice(ctx, &self.queue, &rays.data)?;
         let out = DeviceBuffer::new(ctx, rays.n)?;
         self.enqueue_occluded(&rb, rays.n, &out)?;

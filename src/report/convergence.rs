@@ -47,13 +47,13 @@ pub fn trace(problem: &Problem, settings: &SolverSettings, backend: Backend) -> 
     let tight = reference_settings(settings, problem);
     let sweeps = problem.boundary.values().is_some();
     let (reference, reference_method) = if sweeps {
-        let mut sw = new_sweeper(backend, problem)?;
+        let mut sw = new_sweeper(&backend, problem)?;
         (
             run_sweeps(sw.as_mut(), problem, &tight, None, None)?.0,
             Method::Sweep,
         )
     } else {
-        let mut st = new_stepper(backend, problem)?;
+        let mut st = new_stepper(&backend, problem)?;
         let r = run_to_steady(st.as_mut(), problem, &tight, None, None)?.0;
         (r, Method::TimeStepping)
     };
@@ -64,14 +64,14 @@ pub fn trace(problem: &Problem, settings: &SolverSettings, backend: Backend) -> 
         ..settings.clone()
     };
     run_to_steady(
-        new_stepper(backend, problem)?.as_mut(),
+        new_stepper(&backend, problem)?.as_mut(),
         problem,
         &brief,
         None,
         None,
     )?;
     let mut runs = Vec::new();
-    let mut st = new_stepper(backend, problem)?;
+    let mut st = new_stepper(&backend, problem)?;
     let (state, rows) = run_to_steady(
         st.as_mut(),
         problem,
@@ -86,7 +86,7 @@ pub fn trace(problem: &Problem, settings: &SolverSettings, backend: Backend) -> 
         rows,
     });
     if sweeps {
-        let mut sw = new_sweeper(backend, problem)?;
+        let mut sw = new_sweeper(&backend, problem)?;
         let (state, rows) = run_sweeps(
             sw.as_mut(),
             problem,

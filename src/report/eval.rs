@@ -11,8 +11,10 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
+use crate::cl::Runtime;
 use crate::config::CompressMode;
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
@@ -297,6 +299,7 @@ fn frame(scene: &Scene, p: &EvalPlan, el: f64, seed: u64, spp: u32) -> FrameSpec
 /// The reference at elevation `el` with path seed `seed`, through the camera samples of a
 /// render at `rpp` rays per pixel (seed 1), rendered or resumed from `dir`.
 pub fn reference(
+    rt: &Arc<Runtime>,
     scene: &Scene,
     accel: &crate::accel::Accel,
     p: &EvalPlan,
@@ -317,7 +320,7 @@ pub fn reference(
         "reference-el{el}-rpp{rpp}-seed{seed}-{}.exr",
         key.scene
     ));
-    let mut pt = PathTracer::new(accel, &frame_lights(scene, &f))?;
+    let mut pt = PathTracer::new(rt, accel, &frame_lights(scene, &f))?;
     // eval's own cache: a state it cannot resume (another version's) is made again.
     let stale = crate::pathtrace::accum::Accum::resume(
         &crate::pathtrace::progressive::state_path(&out),
@@ -346,6 +349,7 @@ fn bake_log(dir: &Path) -> BTreeMap<String, f64> {
 /// Runs the grid on `scene` (given back as it came); `on_step(what)` is told as each step
 /// starts.
 pub fn evaluate(
+    rt: &Arc<Runtime>,
     scene: Scene,
     grid: &[EvalConfig],
     p: &EvalPlan,
@@ -360,11 +364,11 @@ pub fn evaluate(
     let accel = crate::accel::build(&scene)?;
     for &el in &p.elevations {
         on_step(&format!("reference, sun elevation {el}"));
-        let a = reference(&scene, &accel, p, el, 1, 1, dir)?.image().0;
+        let a = reference(rt, &scene, &accel, p, el, 1, 1, dir)?.image().0;
         on_step(&format!(
             "reference noise (second seed), sun elevation {el}"
         ));
-        let b = reference(&scene, &accel, p, el, 1, 2, dir)?.image().0;
+        let b = reference(rt, &scene, &accel, p, el, 1, 2, dir)?.image().0;
         // The leaf share comes from render's samples; two references have none to split by.
         let m = Metrics {
             leaf_indirect_ratio: None,
@@ -388,7 +392,11 @@ pub fn evaluate(
                 "reference at {} rays per pixel, sun elevation {el}",
                 c.spp
             ));
-            v.push(reference(&scene, &accel, p, el, c.spp, 1, dir)?.image().0);
+            v.push(
+                reference(rt, &scene, &accel, p, el, c.spp, 1, dir)?
+                    .image()
+                    .0,
+            );
         }
         refs_at.insert(c.spp, v);
     }
@@ -405,7 +413,7 @@ pub fn evaluate(
             dir.join("cache")
                 .join(crate::pipeline::cache::safe_name(&c.label)),
         );
-        let mut prep = prepare(s, &cache.dir, |_, _, _| {})?;
+        let mut prep = prepare(rt, s, &cache.dir, |_, _, _| {})?;
         // Frame seconds here are a frame's whole cost: its camera rays traced each time.
         prep.set_keep_camera_hits(false);
         let baked = prep.bakes().iter().flatten().any(|b| b.baked)

@@ -2,15 +2,19 @@
 //! at its step cap, said so), or refused with its message. `cargo bench --bench stability`
 //! writes the table for docs/accuracy.md; the test suite runs the small cases.
 
+use std::sync::Arc;
+
 use std::fmt::Write;
 
+use crate::cl::Runtime;
 use crate::config::SolverSettings;
 use crate::error::Result;
 use crate::lattice::d3q19::Q;
 use crate::lattice::grid::{Boundary, Dims};
 use crate::lattice::omega::{Medium, Omega, Transport};
-use crate::solve::steady::{Backend, SteadySolver, TimeStepping};
+use crate::solve::steady::{Backend, SteadySolver};
 use crate::solve::Problem;
+use crate::solve::TimeStepping;
 
 /// A lattice case: a uniform medium of density `nu` on an `edge`^3 lattice, lit by base
 /// solution `base` (0: sky all round, 6: a beam straight down).
@@ -126,14 +130,14 @@ pub enum Outcome {
     Broken(String),
 }
 
-pub fn run_case(c: &Case) -> Outcome {
-    match solve(c) {
+pub fn run_case(rt: &Arc<Runtime>, c: &Case) -> Outcome {
+    match solve(rt, c) {
         Ok(o) => o,
         Err(e) => Outcome::Refused(e.to_string()),
     }
 }
 
-fn solve(c: &Case) -> Result<Outcome> {
+fn solve(rt: &Arc<Runtime>, c: &Case) -> Result<Outcome> {
     let d = Dims::cube(c.edge)?;
     if !(0.0..=1.0).contains(&c.nu) {
         return Err(crate::error::Error::invalid(
@@ -157,7 +161,7 @@ fn solve(c: &Case) -> Result<Outcome> {
         max_steps: c.max_steps,
         ..SolverSettings::default()
     };
-    let st = TimeStepping::new(Backend::OpenCl).solve(&problem, &settings, None)?;
+    let st = TimeStepping::new(Backend::OpenCl(rt.clone())).solve(&problem, &settings, None)?;
     let bad = st
         .density
         .iter()
@@ -209,7 +213,7 @@ pub fn table(rows: &[(Case, Outcome)]) -> String {
 /// Scene-level cases, rendered (16 x 12, the `small` preset at lattice 12): the sun at the
 /// zenith, on the horizon and below it, and empty or degenerate models. Model files are
 /// written into `dir`. Returns (case, outcome) lines.
-pub fn scene_cases(dir: &std::path::Path) -> Vec<(String, String)> {
+pub fn scene_cases(rt: &Arc<Runtime>, dir: &std::path::Path) -> Vec<(String, String)> {
     use crate::render::job::{prepare, tiles, FrameSpec};
     let tree = "[bake]\nsize = 12\n[[model]]\nname = \"t\"\npreset = \"small\"\n[[instance]]\nmodel = \"t\"\n\
         [camera]\nposition = [0.0, -5.0, 1.2]\nlook_at = [0.0, 0.0, 1.0]\n";
@@ -248,7 +252,7 @@ pub fn scene_cases(dir: &std::path::Path) -> Vec<(String, String)> {
             let outcome = (|| -> Result<String> {
                 let config = crate::config::Config::parse(&text, &dir.join("case.toml"))?;
                 let scene = crate::scene::Scene::from_config(config, "case", dir)?;
-                let mut p = prepare(scene, &dir.join("cache"), |_, _, _| {})?;
+                let mut p = prepare(rt, scene, &dir.join("cache"), |_, _, _| {})?;
                 let f = FrameSpec {
                     width: 16,
                     height: 12,

@@ -14,9 +14,7 @@ use crate::random::SplitMix64;
 
 /// Where a forest's stems go. `model_index` maps a model name to its index and `model_height`
 /// gives a model's height in metres (for scale by height).
-/// Host memory per placed instance, over its life: the placement, the sampler's entry, the
-/// renderer's instance record and TLAS share, and scene-check's summaries.
-pub const BYTES_PER_INSTANCE: f64 = 512.0;
+pub use super::BYTES_PER_INSTANCE;
 
 /// "X m for trees Y m tall" when several stems lie closer together than a tree is tall (a
 /// unit-square or centimetre map read as metres).

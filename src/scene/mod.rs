@@ -4,6 +4,7 @@
 
 pub mod coverage;
 pub mod forest;
+pub mod load;
 pub mod model;
 pub mod obj;
 pub mod obj_text;
@@ -18,7 +19,8 @@ use glam::{DMat4, DQuat, DVec3};
 
 use crate::config::{AxisAngle, BakeSettings, Config, ModelDef};
 use crate::error::{Error, Result};
-use model::{load_model, ModelGeometry};
+use load::load_model;
+use model::ModelGeometry;
 use optics::{area_weighted, with_leaf_optics};
 
 /// The built-in default scene (scenes/default.toml, compiled in): the main job runs it when
@@ -61,6 +63,10 @@ pub struct SceneModel {
     pub bounds: (DVec3, DVec3),
 }
 
+/// Host memory per placed instance, over its life: the placement, the sampler's entry, the
+/// renderer's instance record and TLAS share, and scene-check's summaries.
+pub const BYTES_PER_INSTANCE: f64 = 512.0;
+
 pub struct Scene {
     /// The scene file, or "built-in default".
     pub source: String,
@@ -76,19 +82,40 @@ pub struct Scene {
 
 impl Scene {
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let config = Config::parse(&text, path)?;
-        let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-        Self::from_config(config, &path.display().to_string(), &dir)
-            .map_err(|e| in_file(path, &text, e))
+        Self::load_checked(Some(path), |_| Ok(()))
     }
 
     /// The built-in default scene; relative paths (its output) start from the current folder.
     pub fn builtin() -> Result<Self> {
-        let path = Path::new("<built-in default scene>");
-        let config = Config::parse(BUILTIN, path)?;
-        Self::from_config(config, "built-in default", Path::new("."))
-            .map_err(|e| in_file(path, BUILTIN, e))
+        Self::load_checked(None, |_| Ok(()))
+    }
+
+    /// The scene at `path`, or the built-in default without one, with `check` run on it
+    /// before it is handed back: a later stage's own limits on the scene's values (the global
+    /// grid's cell, pipeline::load_scene) are refused naming the file's line, like the
+    /// scene's own.
+    pub fn load_checked(
+        path: Option<&Path>,
+        check: impl FnOnce(&Scene) -> Result<()>,
+    ) -> Result<Self> {
+        let (text, file, source, dir) = match path {
+            Some(p) => (
+                std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?,
+                p,
+                p.display().to_string(),
+                p.parent().unwrap_or(Path::new(".")).to_path_buf(),
+            ),
+            None => (
+                BUILTIN.to_string(),
+                Path::new("<built-in default scene>"),
+                "built-in default".to_string(),
+                PathBuf::from("."),
+            ),
+        };
+        let config = Config::parse(&text, file)?;
+        Self::from_config(config, &source, &dir)
+            .and_then(|scene| check(&scene).map(|()| scene))
+            .map_err(|e| in_file(file, &text, e))
     }
 
     /// "SOURCE: M models, I instances", for the commands' first line.
@@ -99,15 +126,6 @@ impl Scene {
             self.models.len(),
             self.instances.len()
         )
-    }
-
-    /// The scene at `path`, or the built-in default without one: what every command that
-    /// takes an optional SCENE loads.
-    pub fn load_or_builtin(path: Option<&Path>) -> Result<Self> {
-        match path {
-            Some(p) => Self::load(p),
-            None => Self::builtin(),
-        }
     }
 
     pub fn from_config(config: Config, source: &str, dir: &Path) -> Result<Self> {
@@ -181,11 +199,6 @@ impl Scene {
             models,
             instances,
         };
-        // A grid cell the scene's extent cannot hold is refused here, naming the key, rather
-        // than when the grid is first built.
-        if let Some(cell) = scene.config.lighting.grid_cell {
-            crate::global::WorldGrid::fit(scene.bounds(), cell)?;
-        }
         Ok(scene)
     }
 

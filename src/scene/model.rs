@@ -1,12 +1,10 @@
-//! A plant model's geometry, wherever it came from (an OBJ file or a procedural preset), and
-//! loading it from its `[[model]]` definition.
+//! A plant model's geometry, wherever it came from (an OBJ file or a procedural preset):
+//! its mesh, materials and how each was classified (scene::load reads one).
 
-use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use super::obj::{load_obj, ObjOptions};
-use super::plant::{generate, presets, Params};
-use crate::config::{LeafColour, MaterialKind, ModelDef};
+use super::plant::{generate, Params};
+use crate::config::{LeafColour, ModelDef};
 use crate::error::{Error, Result};
 use crate::voxels::mesh::Mesh;
 
@@ -75,7 +73,7 @@ pub struct ModelGeometry {
 impl ModelGeometry {
     /// The scene's colour rules for an OBJ model: leaves coloured by their optics unless
     /// `leaf_colour = "mtl"`, then the per-material `[model.shading]` overrides.
-    fn apply_shading(&mut self, def: &ModelDef) -> Result<()> {
+    pub(super) fn apply_shading(&mut self, def: &ModelDef) -> Result<()> {
         if def.leaf_colour == LeafColour::Optics {
             for m in self.materials.iter_mut().filter(|m| m.leaf) {
                 m.colour = ColourSource::Optics;
@@ -155,7 +153,7 @@ impl ModelGeometry {
     }
 
     /// Leaf and wood triangles of a procedural plant, as materials.
-    fn from_plant(p: &Params, seed: u64) -> Self {
+    pub(super) fn from_plant(p: &Params, seed: u64) -> Self {
         let plant = generate(p, seed);
         let mesh = plant.to_mesh();
         let bands = crate::scene::optics::default_bands();
@@ -202,48 +200,5 @@ impl ModelGeometry {
                 .collect(),
             mesh,
         }
-    }
-}
-
-/// Loads or generates model `def`; OBJ paths are relative to `dir` (the scene file's folder).
-pub fn load_model(def: &ModelDef, dir: &Path) -> Result<ModelGeometry> {
-    match (&def.obj, &def.preset) {
-        (Some(obj), None) => {
-            let path = dir.join(obj);
-            let opts = ObjOptions {
-                up: def.up,
-                scale: def.scale,
-                leaf_override: def
-                    .materials
-                    .iter()
-                    .map(|(k, v)| (k.clone(), *v == MaterialKind::Leaf))
-                    .collect::<HashMap<_, _>>(),
-            };
-            let mut g = load_obj(&path, &opts)?;
-            g.apply_shading(def)?;
-            Ok(g)
-        }
-        (None, Some(name)) => {
-            if let Some(m) = def.materials.keys().next() {
-                return Err(Error::invalid(
-                    "materials",
-                    format!("{m:?}"),
-                    "overrides apply to OBJ models; presets already know their leaves",
-                ));
-            }
-            let mut g = ModelGeometry::from_plant(&presets::preset(name)?, def.seed);
-            if def.scale != 1.0 {
-                g.mesh = g.mesh.transformed(|p| p * def.scale);
-                g.materials
-                    .iter_mut()
-                    .for_each(|m| m.area *= def.scale * def.scale);
-            }
-            Ok(g)
-        }
-        _ => Err(Error::invalid(
-            &format!("model {:?}", def.name),
-            "obj and preset",
-            "give exactly one of `obj` or `preset`",
-        )),
     }
 }

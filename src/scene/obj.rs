@@ -17,15 +17,7 @@ use super::obj_text::{check_mtl, check_obj};
 use crate::error::{Error, Result};
 use crate::voxels::mesh::Mesh;
 
-/// Which model axis points up; lattices and scenes are z-up.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum UpAxis {
-    Y,
-    Z,
-}
+pub use crate::config::UpAxis;
 
 #[derive(Clone, Debug)]
 pub struct ObjOptions {

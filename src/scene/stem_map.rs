@@ -60,7 +60,7 @@ pub fn read_stem_map(path: &Path, named: &BTreeMap<StemColumn, String>) -> Resul
     // The text, and a placement per line (about 60 bytes of text each).
     crate::budget::check(
         &format!("stem map {}", path.display()),
-        len as f64 * (1.0 + crate::scene::forest::BYTES_PER_INSTANCE / 60.0),
+        len as f64 * (1.0 + super::BYTES_PER_INSTANCE / 60.0),
         "split the map",
     )?;
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;

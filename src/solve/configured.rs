@@ -2,8 +2,9 @@
 //! are kept between solves, so a bake that mixes them still allocates device memory once each.
 
 use super::problem::Problem;
-use super::steady::{Backend, SteadySolver, SteadyState, TimeStepping};
+use super::steady::{Backend, SteadySolver, SteadyState};
 use super::sweep::TransportSweep;
+use super::time_stepping::TimeStepping;
 use crate::config::{Method, SolverSettings};
 use crate::error::Result;
 use crate::progress::Progress;
@@ -16,7 +17,7 @@ pub struct ConfiguredSolver {
 impl ConfiguredSolver {
     pub fn new(backend: Backend) -> Self {
         ConfiguredSolver {
-            time: TimeStepping::new(backend),
+            time: TimeStepping::new(backend.clone()),
             sweep: TransportSweep::new(backend),
         }
     }

@@ -17,10 +17,9 @@ use super::opencl::{
 use super::problem::Problem;
 use super::stepper::Stepper;
 use crate::cl::buffer::DeviceBuffer;
-use crate::cl::cl_err;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
+use crate::cl::{cl_err, Runtime};
 use crate::error::{Error, Result};
-use crate::kernels::runtime;
 use crate::lattice::collision::{Coefficients, COUNT};
 use crate::lattice::d3q19::{C, OPP, Q};
 use crate::lattice::grid::{for_each_boundary_node, Dims};
@@ -91,21 +90,25 @@ pub struct InPlaceStepper {
 }
 
 impl InPlaceStepper {
-    pub fn new(problem: &Problem) -> Result<Self> {
-        Self::with_local_size(problem, None)
+    pub fn new(rt: &Runtime, problem: &Problem) -> Result<Self> {
+        Self::with_local_size(rt, problem, None)
     }
 
     /// `local`: work-group extent in nodes along x and y.
-    pub fn with_local_size(problem: &Problem, local: Option<[usize; 2]>) -> Result<Self> {
-        Self::build(std::slice::from_ref(problem), local)
+    pub fn with_local_size(
+        rt: &Runtime,
+        problem: &Problem,
+        local: Option<[usize; 2]>,
+    ) -> Result<Self> {
+        Self::build(rt, std::slice::from_ref(problem), local)
     }
 
     /// A batch of problems stepped together; see [`batchable`] for what they must share.
-    pub fn batch(problems: &[Problem]) -> Result<Self> {
-        Self::build(problems, None)
+    pub fn batch(rt: &Runtime, problems: &[Problem]) -> Result<Self> {
+        Self::build(rt, problems, None)
     }
 
-    fn build(problems: &[Problem], local: Option<[usize; 2]>) -> Result<Self> {
+    fn build(rt: &Runtime, problems: &[Problem], local: Option<[usize; 2]>) -> Result<Self> {
         let problem = problems.first().expect("a batch has a member");
         if problem.boundary.values().is_none() {
             return Err(Error::invalid(
@@ -122,7 +125,6 @@ impl InPlaceStepper {
             ));
         }
         let members = problems.len();
-        let rt = runtime()?;
         let queue = rt.queue()?;
         let d = problem.dims;
         let ctx = &rt.context;

@@ -12,7 +12,10 @@ use crate::lattice::collision::{
 };
 use crate::lattice::d3q19::{C, OPP, Q, W};
 use crate::lattice::grid::{GHOST, LANES};
-use crate::solve::sweep::lines::{LINE_LAST, LINE_LEN};
+
+/// The kernel's line word: moves in the low bits, the ground flag in the top bit.
+pub const LINE_LAST: u32 = 1 << 31;
+pub const LINE_LEN: u32 = LINE_LAST - 1;
 
 /// Lattice geometry and boundary values for `lb_step_*` and `lb_density`.
 #[repr(C)]

@@ -8,10 +8,9 @@ use super::layout::LbParams;
 use super::problem::Problem;
 use super::stepper::Stepper;
 use crate::cl::buffer::{Blocks, DeviceBuffer};
-use crate::cl::cl_err;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
+use crate::cl::{cl_err, Runtime};
 use crate::error::Result;
-use crate::kernels::runtime;
 use crate::lattice::collision::Coefficients;
 use crate::lattice::d3q19::Q;
 use crate::lattice::grid::{Boundary, Dims, GHOST, LANES};
@@ -67,12 +66,13 @@ pub struct ClStepper {
 }
 
 impl ClStepper {
-    pub fn new(problem: &Problem) -> Result<Self> {
-        Self::with_options(problem, None, Collision::Structured)
+    pub fn new(rt: &Runtime, problem: &Problem) -> Result<Self> {
+        Self::with_options(rt, problem, None, Collision::Structured)
     }
 
     /// `local` overrides the work-group extent along x and y (each must divide nx, ny).
     pub fn with_options(
+        rt: &Runtime,
         problem: &Problem,
         local: Option<[usize; 2]>,
         collision: Collision,
@@ -92,7 +92,6 @@ impl ClStepper {
                 "the push kernels hold every face; a ground runs on the in-place kernels",
             ));
         }
-        let rt = runtime()?;
         let queue = rt.queue()?;
         let d = problem.dims;
         let sig = match (problem.boundary, collision) {

@@ -6,16 +6,17 @@
 //! check interval K. The solve stops when it falls below the tolerance, or at the step cap,
 //! which is reported as not converged.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use crate::progress::Progress;
 
-use super::batch::run_batch_to_steady;
-use super::inplace::{batchable, InPlaceStepper};
+use super::inplace::InPlaceStepper;
 use super::opencl::ClStepper;
 use super::problem::Problem;
 use super::reference::ReferenceStepper;
 use super::stepper::Stepper;
+use crate::cl::Runtime;
 use crate::config::SolverSettings;
 use crate::error::Result;
 use crate::lattice::grid::Boundary;
@@ -86,78 +87,31 @@ pub fn solve_each<S: SteadySolver + ?Sized>(
 }
 
 /// Which stepper runs the update.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone)]
 pub enum Backend {
-    /// The OpenCL kernels.
-    #[value(name = "opencl")]
-    OpenCl,
+    /// The OpenCL kernels, on the runtime the command created.
+    OpenCl(Arc<Runtime>),
     /// The plain-Rust reference (slow; for checking).
     Reference,
 }
 
+impl std::fmt::Debug for Backend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Backend::OpenCl(rt) => write!(f, "OpenCl({})", rt.info.name),
+            Backend::Reference => f.write_str("Reference"),
+        }
+    }
+}
+
 /// The OpenCL back-end updates fixed-boundary lattices in place (one buffer, no write-allocate
 /// traffic) and periodic ones by push into a second buffer.
-pub fn new_stepper(backend: Backend, problem: &Problem) -> Result<Box<dyn Stepper>> {
+pub fn new_stepper(backend: &Backend, problem: &Problem) -> Result<Box<dyn Stepper>> {
     Ok(match (backend, problem.boundary) {
-        (Backend::OpenCl, Boundary::Periodic) => Box::new(ClStepper::new(problem)?),
-        (Backend::OpenCl, _) => Box::new(InPlaceStepper::new(problem)?),
+        (Backend::OpenCl(rt), Boundary::Periodic) => Box::new(ClStepper::new(rt, problem)?),
+        (Backend::OpenCl(rt), _) => Box::new(InPlaceStepper::new(rt, problem)?),
         (Backend::Reference, _) => Box::new(ReferenceStepper::new(problem)),
     })
-}
-
-/// Time stepping to steady state on a chosen back-end. Keeps its stepper between solves of
-/// the same lattice, so a bake allocates device memory once.
-pub struct TimeStepping {
-    backend: Backend,
-    stepper: Option<Box<dyn Stepper>>,
-    /// The batch stepper, kept between batches of one shape.
-    batch: Option<Box<InPlaceStepper>>,
-}
-
-impl TimeStepping {
-    pub fn new(backend: Backend) -> Self {
-        TimeStepping {
-            backend,
-            stepper: None,
-            batch: None,
-        }
-    }
-}
-
-impl SteadySolver for TimeStepping {
-    fn solve(
-        &mut self,
-        problem: &Problem,
-        settings: &SolverSettings,
-        progress: Option<&Progress>,
-    ) -> Result<SteadyState> {
-        let backend = self.backend;
-        let stepper = reuse_or_new(
-            &mut self.stepper,
-            |s| s.reset(problem),
-            || new_stepper(backend, problem),
-        )?;
-        run_to_steady(stepper, problem, settings, progress, None).map(|(s, _)| s)
-    }
-
-    fn solve_batch(
-        &mut self,
-        problems: &[Problem],
-        settings: &SolverSettings,
-    ) -> Result<Vec<SteadyState>> {
-        let one_batch = problems.len() > 1
-            && self.backend == Backend::OpenCl
-            && problems.iter().all(|p| batchable(&problems[0], p));
-        if !one_batch {
-            return solve_each(self, problems, settings);
-        }
-        let stepper = reuse_or_new(
-            &mut self.batch,
-            |s| s.reset_batch(problems),
-            || Ok(Box::new(InPlaceStepper::batch(problems)?)),
-        )?;
-        run_batch_to_steady(stepper, problems, settings)
-    }
 }
 
 /// The back-end in `slot` reset for a new problem, or where it cannot take it a new one (the

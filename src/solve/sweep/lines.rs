@@ -7,9 +7,7 @@
 use crate::lattice::d3q19::{C, Q};
 use crate::lattice::grid::{for_each_boundary_node, Boundary, Dims, LANES};
 
-/// The kernel's line word: moves in the low bits, the ground flag in the top bit.
-pub const LINE_LAST: u32 = 1 << 31;
-pub const LINE_LEN: u32 = LINE_LAST - 1;
+pub use crate::solve::layout::{LINE_LAST, LINE_LEN};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Line {

@@ -89,7 +89,7 @@ impl Change {
 /// this share instead: its own relative error would be float rounding of the beams.
 pub const SCATTERED_FLOOR: f64 = 0.01;
 
-pub fn new_sweeper(backend: Backend, problem: &Problem) -> Result<Box<dyn Sweeper>> {
+pub fn new_sweeper(backend: &Backend, problem: &Problem) -> Result<Box<dyn Sweeper>> {
     if problem.boundary.values().is_none() {
         return Err(Error::invalid(
             "boundary",
@@ -98,7 +98,7 @@ pub fn new_sweeper(backend: Backend, problem: &Problem) -> Result<Box<dyn Sweepe
         ));
     }
     Ok(match backend {
-        Backend::OpenCl => Box::new(opencl::ClSweeper::new(problem)?),
+        Backend::OpenCl(rt) => Box::new(opencl::ClSweeper::new(rt, problem)?),
         Backend::Reference => Box::new(reference::ReferenceSweeper::new(problem)),
     })
 }
@@ -150,7 +150,7 @@ impl SteadySolver for TransportSweep {
         settings: &SolverSettings,
         progress: Option<&Progress>,
     ) -> Result<SteadyState> {
-        let backend = self.backend;
+        let backend = &self.backend;
         let sweeper = reuse_or_new(
             &mut self.sweeper,
             |s| s.reset(problem),

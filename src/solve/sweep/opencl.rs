@@ -9,10 +9,9 @@ use super::lines::{device_groups, lines, still_axis};
 use super::signatures::*;
 use super::{Change, Sweeper};
 use crate::cl::buffer::DeviceBuffer;
-use crate::cl::cl_err;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, Launch};
+use crate::cl::{cl_err, Runtime};
 use crate::error::Result;
-use crate::kernels::runtime;
 use crate::lattice::collision::{Coefficients, COUNT};
 use crate::lattice::d3q19::{is_axial, C, Q};
 use crate::lattice::grid::{ground_held, Boundary, Dims, LANES};
@@ -136,9 +135,10 @@ fn diagonal_key(problem: &Problem) -> [u64; 4] {
 
 impl ClSweeper {
     /// A sweeper with the line kernels for the device's kind.
-    pub fn new(problem: &Problem) -> Result<Self> {
-        let cpu = runtime()?.info.cpu;
+    pub fn new(rt: &Runtime, problem: &Problem) -> Result<Self> {
+        let cpu = rt.info.cpu;
         Self::with_kernels(
+            rt,
             problem,
             if cpu {
                 LineKernels::Planes
@@ -148,8 +148,7 @@ impl ClSweeper {
         )
     }
 
-    pub fn with_kernels(problem: &Problem, kernels: LineKernels) -> Result<Self> {
-        let rt = runtime()?;
+    pub fn with_kernels(rt: &Runtime, problem: &Problem, kernels: LineKernels) -> Result<Self> {
         let queue = rt.queue()?;
         let d = problem.dims;
         let ctx = &rt.context;
