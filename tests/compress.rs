@@ -10,6 +10,7 @@ use std::path::Path;
 
 use forestcl::bake::{bake, Bake, BakeInput};
 use forestcl::compress::blocks::{count, sample_plain};
+use forestcl::compress::budget::CompressReason;
 use forestcl::compress::{Codec, CompressedBake, Precision};
 use forestcl::config::{BakeSettings, Config};
 use forestcl::lattice::grid::Dims;
@@ -233,10 +234,11 @@ fn compressed_renders_equal_the_uncompressed_at_threshold_zero_and_stay_close_wh
         |_, _, _| {},
     )
     .unwrap();
+    let c = plain.compression().unwrap();
+    assert!(c.compressed.is_empty() && !c.decision.used, "{c:?}");
     assert!(
-        plain.compression().starts_with("off"),
-        "{}",
-        plain.compression()
+        matches!(c.decision.reason, CompressReason::Off) && c.to_string().starts_with("off"),
+        "{c}"
     );
     let want = render(&mut plain);
     let mut exact = prepare(
@@ -309,7 +311,7 @@ fn the_budget_decides_what_is_compressed() {
         |_, _, _| {},
     )
     .unwrap();
-    assert!(!is_packed(&roomy), "{}", roomy.compression());
+    assert!(!is_packed(&roomy), "{:?}", roomy.compression());
     let tight = prepare(
         &common::runtime(),
         scene(&with("budget_mb = 0.01"), dir.path()),
@@ -317,12 +319,17 @@ fn the_budget_decides_what_is_compressed() {
         |_, _, _| {},
     )
     .unwrap();
-    assert!(is_packed(&tight), "{}", tight.compression());
+    let c = tight.compression().unwrap();
+    assert!(is_packed(&tight), "{c}");
     assert!(
-        tight.compression().contains("1 of 1 models"),
-        "{}",
-        tight.compression()
+        c.compressed.len() == 1 && c.models == 1 && c.decision.used,
+        "{c:?}"
     );
+    assert!(
+        matches!(c.decision.reason, CompressReason::OverBudget { .. }),
+        "{c:?}"
+    );
+    assert!(c.to_string().contains("1 of 1 models"), "{c}");
     let off = prepare(
         &common::runtime(),
         scene(&with("budget_mb = 0.0\nmode = \"off\""), dir.path()),

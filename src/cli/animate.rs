@@ -118,7 +118,7 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
     let mut prep = prep?;
     super::ranks::injected_failure(comm, "animate")?;
     if root {
-        super::warn_unconverged(prep.unconverged());
+        super::warn_unconverged(prep.baked());
     }
     // Each rank renders whole frames (dist::frames), so its tiles need not be shared.
     let list = default_tiles(spec.width, spec.height);

@@ -185,8 +185,11 @@ fn bake_scene(
             ),
             None => println!("  global grid: not needed ({})", baked.global_decision),
         }
-        println!("  compression: {}", baked.compression);
-        super::warn_unconverged(&baked.unconverged);
+        println!(
+            "  compression: {}",
+            super::compression_line(baked.compression.as_ref())
+        );
+        super::warn_unconverged(&baked);
         println!("done in {:.1} s", t.elapsed().as_secs_f64());
     }
     Ok(())

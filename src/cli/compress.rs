@@ -75,7 +75,7 @@ pub fn run(a: CompressReportArgs) -> anyhow::Result<()> {
         bar.set_message(model.to_string());
     })?;
     bar.finish_and_clear();
-    super::warn_unconverged(prep.unconverged());
+    super::warn_unconverged(prep.baked());
     let mut codecs = vec![Codec {
         threshold: 0.0,
         precision: Precision::F32,

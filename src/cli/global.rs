@@ -89,7 +89,7 @@ fn grid(a: GridArgs) -> anyhow::Result<()> {
         },
     )?;
     bar.finish_and_clear();
-    super::warn_unconverged(forestcl::pipeline::grid_unconverged(&g).as_slice());
+    super::warn_solves(&[], &forestcl::pipeline::grid_unconverged(&g));
     let d = g.grid.dims;
     write_f32(&a.out.join("nu.npy"), &d.as_array(), &g.nu)?;
     let summary = serde_json::json!({
@@ -141,7 +141,7 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
     });
     bar.finish_and_clear();
     let mut prep = prep?;
-    super::warn_unconverged(prep.unconverged());
+    super::warn_unconverged(prep.baked());
     anyhow::ensure!(
         prep.global().is_some(),
         "the global grid was not built: {}",

@@ -84,8 +84,23 @@ fn warn_scene(scene: &forestcl::scene::Scene) {
     }
 }
 
-/// Warns of every solve that stopped at its step cap (at most 12 lines, then a count).
-fn warn_unconverged(lines: &[String]) {
+/// Warns of every model solve that stopped at its step cap (at most 12 lines, then a count),
+/// and of the global grid's in one line.
+fn warn_unconverged(baked: &forestcl::pipeline::SceneBakes) {
+    warn_solves(&baked.unconverged, &baked.grid_unconverged);
+}
+
+fn warn_solves(
+    models: &[forestcl::pipeline::Unconverged],
+    grid: &[forestcl::pipeline::Unconverged],
+) {
+    let mut lines: Vec<String> = models.iter().map(|u| u.to_string()).collect();
+    if let Some(first) = grid.first() {
+        lines.push(format!(
+            "global grid: {} coarse solve(s) did not converge, e.g. {first}",
+            grid.len()
+        ));
+    }
     for l in lines.iter().take(12) {
         eprintln!("warning: {l}");
     }
@@ -94,6 +109,14 @@ fn warn_unconverged(lines: &[String]) {
             "warning: ... and {} more solves did not converge",
             lines.len() - 12
         );
+    }
+}
+
+/// The compression line: what it did and why, or that the frames need no bakes.
+fn compression_line(c: Option<&forestcl::pipeline::CompressionOutcome>) -> String {
+    match c {
+        Some(c) => c.to_string(),
+        None => "off: the frame uses no baked light".to_string(),
     }
 }
 

@@ -173,8 +173,11 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
             ),
             None => println!("  global grid: off ({})", prep.global_decision()),
         }
-        println!("  compression: {}", prep.compression());
-        super::warn_unconverged(prep.unconverged());
+        println!(
+            "  compression: {}",
+            super::compression_line(prep.compression())
+        );
+        super::warn_unconverged(prep.baked());
         for (m, b) in prep.scene().models.iter().zip(prep.bakes()) {
             if let Some(b) = b {
                 println!(

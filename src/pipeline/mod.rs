@@ -17,6 +17,7 @@ pub mod models;
 pub mod plain;
 pub mod reach;
 
+use std::fmt;
 use std::time::Instant;
 
 use crate::bake::jobs::JobRunner;
@@ -27,6 +28,7 @@ use crate::error::Result;
 use crate::global::{decide, GlobalGrid, GlobalReason};
 use crate::scene::Scene;
 pub use cache::Cache;
+pub use models::CompressionOutcome;
 pub use plain::{BakeData, CachedBake};
 pub use reach::Reach;
 
@@ -36,14 +38,49 @@ pub struct SceneBakes {
     pub inputs: Vec<BakeInput>,
     /// Per model, its bake; None when the frames use no baked light.
     pub bakes: Vec<Option<CachedBake>>,
-    /// What compression did and why.
-    pub compression: String,
+    /// What compression did and why; None when the frames use no baked light.
+    pub compression: Option<CompressionOutcome>,
     pub global: Option<GlobalGrid>,
     pub global_decision: Decision<GlobalReason>,
     pub seconds: f64,
-    /// Solves that stopped at the step cap, named by model, solution and band, with the
-    /// residual they reached: never used silently.
-    pub unconverged: Vec<String>,
+    /// Solves of the models' bakes that stopped at the step cap (or short of the sweep's
+    /// tolerance), with the residual they reached: never used silently.
+    pub unconverged: Vec<Unconverged>,
+    /// The same for the global grid's coarse solves.
+    pub grid_unconverged: Vec<Unconverged>,
+}
+
+/// One solve that stopped short of its tolerance. Printed as one line ([`fmt::Display`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unconverged {
+    /// The bake: a model's name, or a coarse grid window's.
+    pub what: String,
+    pub solution: usize,
+    /// The band's name ("grey" for one solve serving every band).
+    pub band: String,
+    pub method: Method,
+    /// Steps, or sweep passes.
+    pub steps: usize,
+    pub residual: f64,
+    pub tolerance: f64,
+}
+
+impl fmt::Display for Unconverged {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        let (what, band, j) = (&self.what, &self.band, self.solution);
+        match self.method {
+            Method::TimeStepping => write!(
+                f,
+                "{what}: B_{j} {band} stopped at the step cap after {} steps, residual {:.2e} (tolerance {:.1e})",
+                self.steps, self.residual, self.tolerance
+            ),
+            Method::Sweep => write!(
+                f,
+                "{what}: B_{j} {band} stopped short of its tolerance after {} sweep passes (pass cap or float rounding), estimated error {:.2e} (tolerance {:.1e})",
+                self.steps, self.residual, self.tolerance
+            ),
+        }
+    }
 }
 
 /// The scene at `path`, or the built-in default without one, checked for what the later
@@ -52,40 +89,33 @@ pub fn load_scene(path: Option<&std::path::Path>) -> Result<Scene> {
     Scene::load_checked(path, crate::global::check_grid_cell)
 }
 
-/// One line for the coarse solves of `g` that did not converge, if any.
-pub fn grid_unconverged(g: &GlobalGrid) -> Option<String> {
+/// The coarse solves of `g` that did not converge.
+pub fn grid_unconverged(g: &GlobalGrid) -> Vec<Unconverged> {
     let all = std::iter::once(&g.world).chain(g.windows.iter().map(|(_, b)| b));
-    let capped: Vec<String> = all
-        .flat_map(|b| unconverged(&b.header.model, &b.header))
-        .collect();
-    let first = capped.first()?;
-    Some(format!(
-        "global grid: {} coarse solve(s) did not converge, e.g. {first}",
-        capped.len()
-    ))
+    all.flat_map(|b| unconverged(&b.header.model, &b.header))
+        .collect()
 }
 
-/// One line per solve of `header` that did not converge; `what` names the bake.
-pub fn unconverged(what: &str, header: &crate::bake::BakeHeader) -> Vec<String> {
+/// The solves of `header` that did not converge; `what` names the bake.
+pub fn unconverged(what: &str, header: &crate::bake::BakeHeader) -> Vec<Unconverged> {
     header
         .stats
         .iter()
         .filter(|s| !s.converged)
-        .map(|s| {
-            let band = header
+        .map(|s| Unconverged {
+            what: what.to_string(),
+            solution: s.solution,
+            band: header
                 .bands
                 .get(s.band)
-                .map_or("grey".to_string(), |b| b.name.clone());
-            match header.solver.method {
-                Method::TimeStepping => format!(
-                    "{what}: B_{} {band} stopped at the step cap after {} steps, residual {:.2e} (tolerance {:.1e})",
-                    s.solution, s.steps, s.residual, header.solver.tolerance
-                ),
-                Method::Sweep => format!(
-                    "{what}: B_{} {band} stopped short of its tolerance after {} sweep passes (pass cap or float rounding), estimated error {:.2e} (tolerance {:.1e})",
-                    s.solution, s.steps, s.residual, header.solver.sweep_tolerance
-                ),
-            }
+                .map_or("grey".to_string(), |b| b.name.clone()),
+            method: header.solver.method,
+            steps: s.steps as usize,
+            residual: s.residual as f64,
+            tolerance: match header.solver.method {
+                Method::TimeStepping => header.solver.tolerance,
+                Method::Sweep => header.solver.sweep_tolerance,
+            },
         })
         .collect()
 }
@@ -117,11 +147,12 @@ pub fn scene_bakes(
         return Ok(SceneBakes {
             inputs: Vec::new(),
             bakes: scene.models.iter().map(|_| None).collect(),
-            compression: "off: the frame uses no baked light".into(),
+            compression: None,
             global: None,
             global_decision,
             seconds: t.elapsed().as_secs_f64(),
             unconverged: Vec::new(),
+            grid_unconverged: Vec::new(),
         });
     }
     let inputs: Vec<BakeInput> = scene
@@ -153,14 +184,15 @@ pub fn scene_bakes(
             late.extend(unconverged(&model.name, b.bake.header()));
         }
     }
-    late.extend(global.as_ref().and_then(grid_unconverged));
+    let grid_late = global.as_ref().map(grid_unconverged).unwrap_or_default();
     Ok(SceneBakes {
         inputs,
         bakes: m.bakes,
-        compression: m.summary,
+        compression: Some(m.compression),
         global,
         global_decision,
         seconds: t.elapsed().as_secs_f64(),
         unconverged: late,
+        grid_unconverged: grid_late,
     })
 }

@@ -3,24 +3,66 @@
 //! or the memory budget requires (compress::budget). A model whose compression is cached is
 //! never read uncompressed.
 
+use std::fmt;
+
 use super::cache::Cache;
 use super::compressed::{compress_into, find, model_blocks};
 use super::plain::{holds, plan_model, BakeData, CachedBake, ModelPlan};
 use crate::bake::jobs::{Job, JobRunner};
 use crate::bake::BakeInput;
-use crate::compress::budget::choose;
+use crate::compress::budget::{choose, describe, CompressReason};
 use crate::config::CompressMode;
+use crate::decision::Decision;
 use crate::error::Result;
 use crate::scene::Scene;
 
 pub struct ModelBakes {
     /// Per model.
     pub bakes: Vec<Option<CachedBake>>,
-    /// What compression did and why, for the log.
-    pub summary: String,
+    /// What compression did and why.
+    pub compression: CompressionOutcome,
 }
 
 const MB: f64 = 1024.0 * 1024.0;
+
+/// What compression did and why: the decision over the models' uncompressed bytes
+/// (compress::budget::describe), which models it compressed, and what the device holds. The
+/// text is made where it is printed ([`fmt::Display`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompressionOutcome {
+    pub decision: Decision<CompressReason>,
+    /// The compressed models' names, in model order (empty: none is).
+    pub compressed: Vec<String>,
+    pub models: usize,
+    /// Bytes of every bake as the device holds it, and of the same bakes uncompressed.
+    pub device_bytes: usize,
+    pub raw_bytes: usize,
+    /// Uncompressed over compressed bytes of the compressed bakes.
+    pub ratio: f64,
+}
+
+impl fmt::Display for CompressionOutcome {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        let device = self.device_bytes as f64 / MB;
+        if self.compressed.is_empty() {
+            return write!(
+                f,
+                "off ({}): bakes {device:.1} MB on the device",
+                self.decision
+            );
+        }
+        write!(
+            f,
+            "{} of {} models ({}): bakes {device:.1} MB on the device, {:.1} MB uncompressed ({:.1} : 1 for {})",
+            self.compressed.len(),
+            self.models,
+            self.decision,
+            self.raw_bytes as f64 / MB,
+            self.ratio,
+            self.compressed.join(", ")
+        )
+    }
+}
 
 /// Plans, bakes and runs the jobs of models `which` for base solutions `want[k]`, returning
 /// their plain bakes.
@@ -155,34 +197,18 @@ pub fn model_bakes(
         .collect();
     let total_raw: usize = raw.iter().sum();
     let total: usize = bakes.iter().flatten().map(|b| b.bake.bytes()).sum();
-    let names: Vec<&str> = (0..n)
-        .filter(|&k| chosen[k])
-        .map(|k| scene.models[k].name.as_str())
-        .collect();
-    let mode = format!("{:?}", cfg.mode).to_lowercase();
-    let summary = if names.is_empty() {
-        let why = match cfg.mode {
-            CompressMode::Off => "[compression] mode = off".to_string(),
-            _ => format!("they fit the {:.0} MB budget", cfg.budget_mb),
-        };
-        format!(
-            "off ({why}): bakes {:.1} MB on the device",
-            total as f64 / MB
-        )
-    } else {
-        format!(
-            "{} of {n} models ({mode}, budget {:.0} MB): bakes {:.1} MB on the device, {:.1} MB uncompressed ({:.1} : 1 for {}; threshold {}, {})",
-            names.len(),
-            cfg.budget_mb,
-            total as f64 / MB,
-            total_raw as f64 / MB,
-            ratio(&bakes),
-            names.join(", "),
-            cfg.threshold,
-            format!("{:?}", cfg.precision).to_lowercase()
-        )
+    let compression = CompressionOutcome {
+        decision: describe(total_raw, cfg),
+        compressed: (0..n)
+            .filter(|&k| chosen[k])
+            .map(|k| scene.models[k].name.clone())
+            .collect(),
+        models: n,
+        device_bytes: total,
+        raw_bytes: total_raw,
+        ratio: ratio(&bakes),
     };
-    Ok(ModelBakes { bakes, summary })
+    Ok(ModelBakes { bakes, compression })
 }
 
 /// Compression ratio of the compressed bakes among `bakes`.

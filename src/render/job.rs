@@ -21,7 +21,7 @@ use crate::decision::Decision;
 use crate::error::Result;
 use crate::global::{GlobalGrid, GlobalReason};
 use crate::lattice::sun::sun_direction;
-use crate::pipeline::{scene_bakes, Cache, CachedBake, Reach, SceneBakes};
+use crate::pipeline::{scene_bakes, Cache, CachedBake, CompressionOutcome, Reach, SceneBakes};
 use crate::scene::Scene;
 
 /// The frame's sun (direction toward it, w = 1 above the horizon; colour times intensity), sky
@@ -231,14 +231,15 @@ impl Prepared {
         self.global_enabled = on;
     }
 
-    /// Solves of the bakes that stopped at the step cap (see pipeline::unconverged).
-    pub fn unconverged(&self) -> &[String] {
-        &self.baked.unconverged
+    /// Everything baked that the frames read, with the decisions taken and the solves that
+    /// stopped short (see pipeline::unconverged).
+    pub fn baked(&self) -> &SceneBakes {
+        &self.baked
     }
 
-    /// What compression of the bakes did and why.
-    pub fn compression(&self) -> &str {
-        &self.baked.compression
+    /// What compression of the bakes did and why (None: the frames use no baked light).
+    pub fn compression(&self) -> Option<&CompressionOutcome> {
+        self.baked.compression.as_ref()
     }
 
     /// Seconds spent building the acceleration structures, and finding or baking the bakes.
