@@ -25,6 +25,17 @@ fn load(text: &str, dir: &Path) -> Scene {
     Scene::from_config(Config::parse(text, &dir.join("t.toml")).unwrap(), "t", dir).unwrap()
 }
 
+/// The scene `text` prepared for rendering, baked into a cache under `dir`.
+fn prepared(text: &str, dir: &Path) -> forestcl::render::job::Prepared {
+    prepare(
+        &common::runtime(),
+        load(text, dir),
+        &dir.join("c"),
+        |_, _, _| {},
+    )
+    .unwrap()
+}
+
 /// A 10 x 10 m quad at z = 1 of material `mat` (Kd 0.5, no specular).
 fn quad(dir: &Path, mat: &str) {
     std::fs::write(
@@ -136,13 +147,7 @@ fn a_sunlit_plane_equals_the_render_direct_term() {
     let f = spec(24, 16, 40.0);
     let a = reference(&s, &f, 2, 16, &dir.path().join("r.exr"));
     let (refimg, _) = a.image();
-    let mut p = prepare(
-        &common::runtime(),
-        load(&text, dir.path()),
-        &dir.path().join("c"),
-        |_, _, _| {},
-    )
-    .unwrap();
+    let mut p = prepared(&text, dir.path());
     let rend: Pixels = p.render(&f, &tiles(24, 16, 64), |_| {}).unwrap().0;
     let want = 0.5 * 40f64.to_radians().sin();
     for k in 0..(24 * 16) {
@@ -458,13 +463,7 @@ fn through_render_camera_samples_the_direct_layer_is_the_render_direct_layer_per
         let cam = Camera::for_scene(&s);
         let tile = Tile::whole(32, 24);
         let smp = pt.trace_pass(&cam, tile, 32, 24, 0, &set).unwrap();
-        let mut p = prepare(
-            &common::runtime(),
-            load(&text, dir.path()),
-            &dir.path().join("c"),
-            |_, _, _| {},
-        )
-        .unwrap();
+        let mut p = prepared(&text, dir.path());
         let rend = p.render(&f, &tiles(32, 24, 64), |_| {}).unwrap().0;
         let mut lit = 0;
         for k in 0..32 * 24 {

@@ -119,16 +119,8 @@ impl Steal {
         (t1 > t0).then(|| (s1 - s0) as f64 / (t1 - t0) as f64)
     }
 }
-/// This benchmark's OpenCL runtime, created once from the registry of kernel parts (as a
-/// command creates its own) and handed to what the benchmark runs.
-pub fn runtime() -> std::sync::Arc<forestcl::cl::Runtime> {
-    static RT: std::sync::OnceLock<std::sync::Arc<forestcl::cl::Runtime>> =
-        std::sync::OnceLock::new();
-    RT.get_or_init(|| forestcl::kernels::runtime().expect("an OpenCL device (PoCL)"))
-        .clone()
-}
 
-/// The OpenCL back-end on [`runtime`].
-pub fn opencl() -> forestcl::solve::Backend {
-    forestcl::solve::Backend::OpenCl(runtime())
-}
+#[path = "../../tests/common/device.rs"]
+mod device;
+#[allow(unused_imports)]
+pub use device::*;

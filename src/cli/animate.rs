@@ -8,12 +8,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Args;
-use forestcl::dist::bake::runner;
 use forestcl::dist::Comm;
 use forestcl::pipeline::Cache;
 use forestcl::pipeline::Reach;
 use forestcl::render::animation::{frame_path, parse_frames};
-use forestcl::render::job::{default_tiles, prepare_for};
+use forestcl::render::job::default_tiles;
 use forestcl::render::output::write_frame;
 use forestcl::render::request::{AnimationRequest, FrameRequest};
 
@@ -101,19 +100,11 @@ fn animate(a: AnimateArgs, comm: &Comm) -> anyhow::Result<()> {
     let bar = forestcl::progress::bar_on(root, 1, "bake");
     // The bake covers the suns of the frames to render, once.
     let reach = Reach::Suns(todo.iter().map(|&n| anim.sun_at(n)).collect());
-    let rt = forestcl::kernels::runtime()?;
-    let prep = prepare_for(
-        &rt,
-        scene,
-        &reach,
-        &cache,
-        runner(comm, &rt).as_mut(),
-        &mut |m, d, t| {
-            bar.set_length(t as u64);
-            bar.set_position(d as u64);
-            bar.set_message(m.to_string());
-        },
-    );
+    let prep = super::prepare_on_ranks(scene, &reach, &cache, comm, &mut |m, d, t| {
+        bar.set_length(t as u64);
+        bar.set_position(d as u64);
+        bar.set_message(m.to_string());
+    });
     bar.finish_and_clear();
     let mut prep = prep?;
     super::ranks::injected_failure(comm, "animate")?;

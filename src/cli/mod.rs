@@ -112,6 +112,20 @@ fn warn_solves(
     }
 }
 
+/// The scene prepared for the suns of `reach`: this command's OpenCL runtime created, and what
+/// the cache lacks baked over the ranks of `comm`.
+fn prepare_on_ranks(
+    scene: forestcl::scene::Scene,
+    reach: &forestcl::pipeline::Reach,
+    cache: &forestcl::pipeline::Cache,
+    comm: &forestcl::dist::Comm,
+    on_bake: &mut dyn FnMut(&str, usize, usize),
+) -> forestcl::Result<forestcl::render::job::Prepared> {
+    let rt = forestcl::kernels::runtime()?;
+    let mut runner = forestcl::dist::bake::runner(comm, &rt);
+    forestcl::render::job::prepare_for(&rt, scene, reach, cache, runner.as_mut(), on_bake)
+}
+
 /// The compression line: what it did and why, or that the frames need no bakes.
 fn compression_line(c: Option<&forestcl::pipeline::CompressionOutcome>) -> String {
     match c {

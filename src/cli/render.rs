@@ -6,12 +6,11 @@ use std::time::Instant;
 
 use clap::Args;
 use forestcl::config::Layer;
-use forestcl::dist::bake::runner;
 use forestcl::dist::tiles::{render_frame, Schedule};
 use forestcl::dist::Comm;
 use forestcl::pipeline::Cache;
 use forestcl::pipeline::Reach;
-use forestcl::render::job::{prepare_for, tiles, FrameSpec};
+use forestcl::render::job::{tiles, FrameSpec};
 use forestcl::render::output::write_frame;
 use forestcl::render::request::FrameRequest;
 use forestcl::scene::Scene;
@@ -138,23 +137,15 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     let mut current = String::new();
     // Only the base solutions this frame's sun selects are baked (a later sun bakes the rest).
     let reach = Reach::Suns(vec![(spec.sun_azimuth, spec.sun_elevation)]);
-    let rt = forestcl::kernels::runtime()?;
-    let prep = prepare_for(
-        &rt,
-        scene,
-        &reach,
-        &cache,
-        runner(comm, &rt).as_mut(),
-        &mut |model, done, total| {
-            if model != current {
-                current = model.to_string();
-                bar.set_length(total as u64);
-                bar.set_position(0);
-            }
-            bar.set_position(done as u64);
-            bar.set_message(format!("{model}: solve {done}/{total}"));
-        },
-    );
+    let prep = super::prepare_on_ranks(scene, &reach, &cache, comm, &mut |model, done, total| {
+        if model != current {
+            current = model.to_string();
+            bar.set_length(total as u64);
+            bar.set_position(0);
+        }
+        bar.set_position(done as u64);
+        bar.set_message(format!("{model}: solve {done}/{total}"));
+    });
     bar.finish_and_clear();
     let mut prep = prep?;
     prep.set_keep_camera_hits(a.keep_camera_hits == OnOff::On);

@@ -74,16 +74,6 @@ pub fn half_cut_card_png(path: &std::path::Path) {
     img.save(path).unwrap();
 }
 
-/// This test binary's OpenCL runtime, created once from the registry of kernel parts (as a
-/// command creates its own) and handed to what the tests run.
-pub fn runtime() -> std::sync::Arc<forestcl::cl::Runtime> {
-    static RT: std::sync::OnceLock<std::sync::Arc<forestcl::cl::Runtime>> =
-        std::sync::OnceLock::new();
-    RT.get_or_init(|| forestcl::kernels::runtime().expect("an OpenCL device (PoCL)"))
-        .clone()
-}
-
-/// The OpenCL back-end on [`runtime`].
-pub fn opencl() -> forestcl::solve::Backend {
-    forestcl::solve::Backend::OpenCl(runtime())
-}
+mod device;
+#[allow(unused_imports)]
+pub use device::*;
