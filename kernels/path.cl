@@ -63,8 +63,8 @@ kernel void pt_bounce(global const float *restrict rays, const uint n, global co
     rt_set_ray(next, n, i, o, d, 0.0f);
     rt_set_ray(shadow, n, i, o, d, 0.0f);
     pt_set3(nee, n, i, (float3)(0.0f));
-    if (!(rays[6 * n + i] > 0.0f)) return; /* a finished path */
-    const uint inst = hit_u[i];
+    if (!(rays[RT_RAY_TMAX * n + i] > 0.0f)) return; /* a finished path */
+    const uint inst = hit_u[RT_HIT_INST * n + i];
     const uint key = keys[i];
     float3 w = pt_get3(thr, n, i);
     /* What the camera ray met: -1 the sky, 0 the ground, else the scene instance + 1. */
@@ -84,10 +84,10 @@ kernel void pt_bounce(global const float *restrict rays, const uint n, global co
         sf.leaf = 0;
         sf.nw = (float3)(0.0f, 0.0f, d.z > 0.0f ? -1.0f : 1.0f);
     } else {
-        const uint k = hit_u[n + i];
-        sf = rt_surface(tris + k, attrs + k, mats, texels, insts + inst, hit_f[n + i], hit_f[2 * n + i], d);
+        const uint k = hit_u[RT_HIT_PRIM * n + i];
+        sf = rt_surface(tris + k, attrs + k, mats, texels, insts + inst, hit_f[RT_HIT_U * n + i], hit_f[RT_HIT_V * n + i], d);
     }
-    const float3 p = o + hit_f[i] * d;
+    const float3 p = o + hit_f[RT_HIT_T * n + i] * d;
     const float eps = 1e-4f * (1.0f + fabs(p.x) + fabs(p.y) + fabs(p.z));
     /* Next-event estimation of the sun (irradiance pi x sun_rgb on a surface facing it). */
     const float3 l = fr->sun_dir.xyz;

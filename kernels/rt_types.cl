@@ -13,15 +13,15 @@ inline float4 rt_texel(global const RtMaterial *m, global const uint *texels, fl
     return (float4)((float)(p & 255u), (float)((p >> 8) & 255u), (float)((p >> 16) & 255u), (float)(p >> 24)) / 255.0f;
 }
 
-/* Ray i of an SoA batch of n: origin, direction, tmax (0: inactive). */
+/* Ray i of an SoA batch of n (accel::layout::RAYS): origin, direction, tmax (0: inactive). */
 inline void rt_set_ray(global float *r, uint n, uint i, float3 o, float3 d, float tmax) {
-    r[i] = o.x;
-    r[n + i] = o.y;
-    r[2 * n + i] = o.z;
-    r[3 * n + i] = d.x;
-    r[4 * n + i] = d.y;
-    r[5 * n + i] = d.z;
-    r[6 * n + i] = tmax;
+    r[RT_RAY_OX * n + i] = o.x;
+    r[RT_RAY_OY * n + i] = o.y;
+    r[RT_RAY_OZ * n + i] = o.z;
+    r[RT_RAY_DX * n + i] = d.x;
+    r[RT_RAY_DY * n + i] = d.y;
+    r[RT_RAY_DZ * n + i] = d.z;
+    r[RT_RAY_TMAX * n + i] = tmax;
 }
 
 inline float3 rt_apply(global const float4 *rows, float3 p, float w) {

@@ -22,13 +22,17 @@ inline void rt_put3(global float *res, uint c, float3 v) {
     res[c + 2] = v.z;
 }
 
-inline float3 rt_ray_o(global const float *r, uint n, uint i) { return (float3)(r[i], r[n + i], r[2 * n + i]); }
-inline float3 rt_ray_d(global const float *r, uint n, uint i) { return (float3)(r[3 * n + i], r[4 * n + i], r[5 * n + i]); }
+inline float3 rt_ray_o(global const float *r, uint n, uint i) {
+    return (float3)(r[RT_RAY_OX * n + i], r[RT_RAY_OY * n + i], r[RT_RAY_OZ * n + i]);
+}
+inline float3 rt_ray_d(global const float *r, uint n, uint i) {
+    return (float3)(r[RT_RAY_DX * n + i], r[RT_RAY_DY * n + i], r[RT_RAY_DZ * n + i]);
+}
 
 /* World-space geometric normal of triangle `tri` of instance `in`. */
 inline float3 rt_normal(global const RtTri *tri, global const RtInstance *in) {
     const float3 no = cross(tri->e1.xyz, tri->e2.xyz);
-    const float3 nw = in->w2o[0].xyz * no.x + in->w2o[1].xyz * no.y + in->w2o[2].xyz * no.z;
+    const float3 nw = in->world_to_object[0].xyz * no.x + in->world_to_object[1].xyz * no.y + in->world_to_object[2].xyz * no.z;
     return normalize(nw);
 }
 
@@ -75,12 +79,12 @@ inline float3 rt_sun_direct(const RtSurface *s, float3 l, float3 d, float3 sun) 
 inline float rt_sun_origin(global const float *restrict rays, uint n, uint i, global const float *restrict hit_f,
                            global const uint *restrict hit_u, global const RtTri *restrict tris,
                            global const RtInstance *restrict insts, constant RtFrame *fr, float *so) {
-    const uint inst = hit_u[i];
+    const uint inst = hit_u[RT_HIT_INST * n + i];
     const float3 o = rt_ray_o(rays, n, i), d = rt_ray_d(rays, n, i);
-    const float t = hit_f[i];
+    const float t = hit_f[RT_HIT_T * n + i];
     const float3 l = fr->sun_dir.xyz;
     float3 nw = (float3)(0.0f, 0.0f, 1.0f);
-    if (inst != RT_GROUND && inst != RT_MISS) nw = rt_normal(tris + hit_u[n + i], insts + inst);
+    if (inst != RT_GROUND && inst != RT_MISS) nw = rt_normal(tris + hit_u[RT_HIT_PRIM * n + i], insts + inst);
     const float3 p = o + t * d;
     const float eps = 1e-4f * (1.0f + fabs(p.x) + fabs(p.y) + fabs(p.z));
     const float3 s = p + (dot(nw, l) >= 0.0f ? eps : -eps) * nw;
@@ -175,18 +179,18 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
     /* A CPU core runs the work-items one after another, each waiting on its hit's triangle
      * and attributes: those of the sample RT_SHADE_AHEAD on are requested now. */
     if (i + RT_SHADE_AHEAD < n) {
-        const uint ia = i + RT_SHADE_AHEAD, ua = hit_u[ia];
+        const uint ia = i + RT_SHADE_AHEAD, ua = hit_u[RT_HIT_INST * n + ia];
         if (ua != RT_GROUND && ua != RT_MISS) {
-            const uint ka = hit_u[n + ia];
+            const uint ka = hit_u[RT_HIT_PRIM * n + ia];
             RT_PREFETCH(tris + ka);
             RT_PREFETCH((global const char *)(tris + ka) + sizeof(RtTri) - 1);
             RT_PREFETCH(attrs + ka);
             RT_PREFETCH((global const char *)(attrs + ka) + sizeof(RtTriAttr) - 1);
         }
     }
-    const uint inst = hit_u[i];
+    const uint inst = hit_u[RT_HIT_INST * n + i];
     const float3 o = rt_ray_o(rays, n, i), d = rt_ray_d(rays, n, i);
-    const float t = hit_f[i];
+    const float t = hit_f[RT_HIT_T * n + i];
     float3 direct = (float3)(0.0f), indirect = (float3)(0.0f), nw = (float3)(0.0f);
     float3 colour = fr->sky_rgb.xyz;
     float alpha = 0.0f, depth = INFINITY, leaf = 0.0f;
@@ -205,10 +209,10 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
         }
         indirect = kd * fr->ground_rgb.w * fr->sky_rgb.xyz * sky;
     } else if (inst != RT_MISS) {
-        const uint k = hit_u[n + i];
+        const uint k = hit_u[RT_HIT_PRIM * n + i];
         global const RtTri *tri = tris + k;
         global const RtInstance *in = insts + inst;
-        const float u = hit_f[n + i], v = hit_f[2 * n + i];
+        const float u = hit_f[RT_HIT_U * n + i], v = hit_f[RT_HIT_V * n + i];
         const RtSurface sf = rt_surface(tri, attrs + k, mats, texels, in, u, v, d);
         const float3 kd = sf.kd, kt = sf.kt;
         nw = sf.nw;

@@ -4,7 +4,8 @@
  * entered when any active lane hits its box; the packet descends into the child nearest
  * along its summed direction.
  *
- * Rays (SoA, n a multiple of 8): rays[c * n + i] for c = ox, oy, oz, dx, dy, dz, tmax; a ray with
+ * Rays (SoA, n a multiple of 8; the field order is accel::layout's RAYS, HITS_F and HITS_U, as the
+ * generated RT_RAY_* and RT_HIT_*): rays[c * n + i] for c = ox, oy, oz, dx, dy, dz, tmax; a ray with
  * tmax <= 0 is inactive. Closest hits: hit_f[0 n + i] = t, [1 n + i] = u, [2 n + i] = v;
  * hit_u[0 n + i] = instance (index into the instance array, RT_GROUND or RT_MISS),
  * [1 n + i] = triangle (flat BVH order). Barycentrics: p = v0 + u e1 + v e2. */
@@ -270,7 +271,7 @@ inline RtHits8 rt_trace8_rays(float8 ox, float8 oy, float8 oz, float8 dx, float8
                 for (uint k = nd->first_index; k < nd->first_index + nd->prim_count; k++) {
                     global const RtInstance *in = insts + k;
                     /* Object-space rays: same t, since the direction is not renormalised. */
-                    const float4 a = in->w2o[0], b = in->w2o[1], c = in->w2o[2];
+                    const float4 a = in->world_to_object[0], b = in->world_to_object[1], c = in->world_to_object[2];
                     const RtRays8 o = rt_rays(a.x * ox + a.y * oy + a.z * oz + a.w, b.x * ox + b.y * oy + b.z * oz + b.w,
                                               c.x * ox + c.y * oy + c.z * oz + c.w, a.x * dx + a.y * dy + a.z * dz,
                                               b.x * dx + b.y * dy + b.z * dz, c.x * dx + c.y * dy + c.z * dz);
@@ -304,9 +305,9 @@ inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global con
                          global const RtTri *tris, global const RtTriAttr *attrs, global const RtMaterial *mats,
                          global const uint *texels, global const RtInstance *insts, constant RtScene *sc,
                          int anyhit, uint *cnt) {
-    return rt_trace8_rays(vload8(0, rays + 0 * n + ray0), vload8(0, rays + 1 * n + ray0), vload8(0, rays + 2 * n + ray0),
-                          vload8(0, rays + 3 * n + ray0), vload8(0, rays + 4 * n + ray0), vload8(0, rays + 5 * n + ray0),
-                          vload8(0, rays + 6 * n + ray0), nodes, wide, tris, attrs, mats, texels, insts, sc, anyhit, cnt);
+    return rt_trace8_rays(vload8(0, rays + RT_RAY_OX * n + ray0), vload8(0, rays + RT_RAY_OY * n + ray0), vload8(0, rays + RT_RAY_OZ * n + ray0),
+                          vload8(0, rays + RT_RAY_DX * n + ray0), vload8(0, rays + RT_RAY_DY * n + ray0), vload8(0, rays + RT_RAY_DZ * n + ray0),
+                          vload8(0, rays + RT_RAY_TMAX * n + ray0), nodes, wide, tris, attrs, mats, texels, insts, sc, anyhit, cnt);
 }
 
 #define RT_TRACE_ARGS                                                                             \
@@ -320,11 +321,11 @@ inline RtHits8 rt_trace8(global const float *rays, uint n, uint ray0, global con
 kernel void rt_closest(RT_TRACE_ARGS, global float *restrict hit_f, global uint *restrict hit_u) {
     const uint ray0 = get_global_id(0) * 8;
     const RtHits8 h = rt_trace8(rays, n, ray0, nodes, wide, tris, attrs, mats, texels, insts, sc, 0, 0);
-    vstore8(h.t, 0, hit_f + 0 * n + ray0);
-    vstore8(h.u, 0, hit_f + 1 * n + ray0);
-    vstore8(h.v, 0, hit_f + 2 * n + ray0);
-    vstore8(as_uint8(h.inst), 0, hit_u + 0 * n + ray0);
-    vstore8(as_uint8(h.prim), 0, hit_u + 1 * n + ray0);
+    vstore8(h.t, 0, hit_f + RT_HIT_T * n + ray0);
+    vstore8(h.u, 0, hit_f + RT_HIT_U * n + ray0);
+    vstore8(h.v, 0, hit_f + RT_HIT_V * n + ray0);
+    vstore8(as_uint8(h.inst), 0, hit_u + RT_HIT_INST * n + ray0);
+    vstore8(as_uint8(h.prim), 0, hit_u + RT_HIT_PRIM * n + ray0);
 }
 
 /* Any hit (shadow rays): occluded[i] = 1 if something lies within (0, tmax]. */

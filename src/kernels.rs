@@ -4,6 +4,7 @@
 
 use std::sync::Arc;
 
+use crate::cl::kernel::KernelSig;
 use crate::cl::program::ProgramSpec;
 use crate::cl::runtime::DEVICE_ENV;
 use crate::cl::Runtime;
@@ -29,6 +30,26 @@ pub fn program() -> ProgramSpec {
 pub fn runtime() -> Result<Arc<Runtime>> {
     let selector = std::env::var(DEVICE_ENV).ok();
     Runtime::create(selector.as_deref(), &program()).map(Arc::new)
+}
+
+/// Every kernel's host-side signature (name, argument names and types, in order), as the
+/// layers declare them. tests/kernel_signatures.rs holds each against the kernel's own
+/// declaration in the preprocessed source, with no device; `checked_kernel` checks them again
+/// against the device compiler.
+pub fn signatures() -> Vec<&'static KernelSig> {
+    [
+        crate::cl::program::SIGNATURES,
+        crate::solve::opencl::SIGNATURES,
+        crate::solve::inplace::SIGNATURES,
+        crate::solve::sweep::signatures::SIGNATURES,
+        crate::render::tracer::SIGNATURES,
+        crate::render::primary::SIGNATURES,
+        crate::render::frame::SIGNATURES,
+        crate::render::pixels::SIGNATURES,
+        crate::render::probe::SIGNATURES,
+        crate::pathtrace::SIGNATURES,
+    ]
+    .concat()
 }
 
 /// The program's whole source, prelude included (for tests and inspection).
@@ -78,5 +99,23 @@ mod tests {
         assert!(src.contains("LB_CX[LB_Q] = {0, 1, -1, 0, 0, 0, 0, 1, 1, -1, -1"));
         assert!(src.contains("#define RT_MISS 0xFFFFFFFFu"));
         assert!(src.contains("#define RT_NOT_STORED 0xFFFFFFFFu"));
+        // The ray and hit buffers' strides and field order come from accel::layout's SoA
+        // descriptions, on both sides.
+        use crate::accel::layout::{HITS_F, HITS_U, RAYS};
+        assert_eq!((RAYS.stride(), HITS_F.stride(), HITS_U.stride()), (7, 3, 2));
+        for (d, v) in [
+            ("RT_RAY_WORDS", 7),
+            ("RT_RAY_TMAX", 6),
+            ("RT_HIT_F_WORDS", 3),
+            ("RT_HIT_V", 2),
+            ("RT_HIT_U_WORDS", 2),
+            ("RT_HIT_PRIM", 1),
+        ] {
+            assert!(
+                src.contains(&format!("#define {d} {v}\n")),
+                "no #define {d} {v}"
+            );
+        }
+        assert!(src.contains("r[RT_RAY_TMAX * n + i] = tmax;"));
     }
 }

@@ -20,7 +20,8 @@
 //! assert!((b.weights.iter().sum::<f64>() - 1.0).abs() < 1e-12);
 //! ```
 //!
-//! A solve, on the first OpenCL device (PoCL on a CPU is enough):
+//! A solve, on the first OpenCL device (PoCL on a CPU is enough); a command creates the
+//! runtime once and hands it to what launches kernels:
 //!
 //! ```no_run
 //! use forestcl::config::SolverSettings;
@@ -31,7 +32,8 @@
 //! let omega = Omega::new(Medium::new(0.3, 0.7, 0.1)?, Transport::Absorbing, 0.2)?;
 //! let sky_from_above = Boundary::base(6);
 //! let p = Problem::new(dims, vec![0.2; dims.nodes()], omega, sky_from_above, vec![0.0; Q * dims.nodes()]);
-//! let state = TimeStepping::new(Backend::OpenCl).solve(&p, &SolverSettings::default(), None)?;
+//! let rt = forestcl::kernels::runtime()?;
+//! let state = TimeStepping::new(Backend::OpenCl(rt)).solve(&p, &SolverSettings::default(), None)?;
 //! println!("{} steps, converged: {}", state.steps, state.converged);
 //! # Ok::<(), forestcl::Error>(())
 //! ```

@@ -12,6 +12,101 @@ pub const GROUND: u32 = u32::MAX - 1;
 /// `instance` of a ray that hit nothing.
 pub const MISS: u32 = u32::MAX;
 
+/// A structure-of-arrays buffer the kernels share with the host: `fields` words per element,
+/// stored field-major (field f of element i of n at f * n + i). The kernels index it with the
+/// generated `#define`s (each field's name is its define, `words` the count), so the stride
+/// and the field order have this one source.
+pub struct SoaLayout {
+    pub words: &'static str,
+    pub fields: &'static [&'static str],
+}
+
+impl SoaLayout {
+    /// Words per element.
+    pub const fn stride(&self) -> usize {
+        self.fields.len()
+    }
+
+    /// Words of a buffer of `n` elements.
+    pub const fn len(&self, n: usize) -> usize {
+        self.stride() * n
+    }
+
+    /// The index of `field` (its define's name), found at compile time: the host's named
+    /// indices ([`RAY_DX`] and the rest) come from the same list as the kernels' defines.
+    pub const fn index(&self, field: &str) -> usize {
+        let mut k = 0;
+        while k < self.fields.len() {
+            if eq(self.fields[k].as_bytes(), field.as_bytes()) {
+                return k;
+            }
+            k += 1;
+        }
+        panic!("no such field in this layout");
+    }
+
+    /// The field indices and the count as prelude `#define`s.
+    pub fn defines(&self, parts: Parts) -> Parts {
+        self.fields
+            .iter()
+            .enumerate()
+            .fold(parts.define(self.words, self.stride()), |p, (k, f)| {
+                p.define(f, k)
+            })
+    }
+}
+
+/// A batch of rays: origin, direction, tmax (0: inactive).
+pub const RAYS: SoaLayout = SoaLayout {
+    words: "RT_RAY_WORDS",
+    fields: &[
+        "RT_RAY_OX",
+        "RT_RAY_OY",
+        "RT_RAY_OZ",
+        "RT_RAY_DX",
+        "RT_RAY_DY",
+        "RT_RAY_DZ",
+        "RT_RAY_TMAX",
+    ],
+};
+/// Closest hits, float part: distance and barycentrics.
+pub const HITS_F: SoaLayout = SoaLayout {
+    words: "RT_HIT_F_WORDS",
+    fields: &["RT_HIT_T", "RT_HIT_U", "RT_HIT_V"],
+};
+/// Closest hits, integer part: instance (or RT_GROUND, RT_MISS) and triangle.
+pub const HITS_U: SoaLayout = SoaLayout {
+    words: "RT_HIT_U_WORDS",
+    fields: &["RT_HIT_INST", "RT_HIT_PRIM"],
+};
+
+pub const RAY_OX: usize = RAYS.index("RT_RAY_OX");
+pub const RAY_OY: usize = RAYS.index("RT_RAY_OY");
+pub const RAY_OZ: usize = RAYS.index("RT_RAY_OZ");
+pub const RAY_DX: usize = RAYS.index("RT_RAY_DX");
+pub const RAY_DY: usize = RAYS.index("RT_RAY_DY");
+pub const RAY_DZ: usize = RAYS.index("RT_RAY_DZ");
+pub const RAY_TMAX: usize = RAYS.index("RT_RAY_TMAX");
+pub const HIT_T: usize = HITS_F.index("RT_HIT_T");
+pub const HIT_U: usize = HITS_F.index("RT_HIT_U");
+pub const HIT_V: usize = HITS_F.index("RT_HIT_V");
+pub const HIT_INST: usize = HITS_U.index("RT_HIT_INST");
+pub const HIT_PRIM: usize = HITS_U.index("RT_HIT_PRIM");
+
+const fn eq(a: &[u8], b: &[u8]) -> bool {
+    if a.len() != b.len() {
+        return false;
+    }
+    let mut i = 0;
+    while i < a.len() {
+        if a[i] != b[i] {
+            return false;
+        }
+        i += 1;
+    }
+    true
+}
+
 /// Pushes per wide level: at most 3 deferred slots, over half the BVH2's depth.
 pub const fn wide_stack(bvh2_depth: usize) -> usize {
     3 * bvh2_depth.div_ceil(2)
@@ -125,7 +220,7 @@ kernel_struct!(RtMaterial as "RtMaterial" {
     "uint flags" => flags,
 });
 kernel_struct!(RtInstance as "RtInstance" {
-    "float4 w2o[3]" => world_to_object, "float4 o2w[3]" => object_to_world,
+    "float4 world_to_object[3]" => world_to_object, "float4 object_to_world[3]" => object_to_world,
     "uint node_offset" => node_offset, "uint tri_offset" => tri_offset,
     "uint model" => model, "uint id" => id, "uint wide_root" => wide_root,
 });
@@ -168,7 +263,7 @@ pub fn kernel_parts() -> Parts {
         .iter()
         .enumerate()
         .fold(Parts::default(), |p, (k, (name, _))| p.define(name, k));
-    counters
+    let parts = counters
         .shared::<RtNode>()
         .shared::<RtTri>()
         .shared::<RtTriAttr>()
@@ -187,7 +282,11 @@ pub fn kernel_parts() -> Parts {
         .define("RT_WIDE_INNER", format!("0x{WIDE_INNER:08X}u"))
         .define("RT_WIDE_HINT_SHIFT", format!("{WIDE_HINT_SHIFT}u"))
         .define("RT_PREFETCH_TRI_BYTES", format!("{PREFETCH_TRI_BYTES}u"))
-        .define("RT_NCOUNT", TRACE_COUNTERS.len().to_string())
+        .define("RT_NCOUNT", TRACE_COUNTERS.len().to_string());
+    let parts = [&RAYS, &HITS_F, &HITS_U]
+        .iter()
+        .fold(parts, |p, l| l.defines(p));
+    parts
         .source("rt_types.cl", include_str!("../../kernels/rt_types.cl"))
         .source("trace.cl", include_str!("../../kernels/trace.cl"))
 }

@@ -11,6 +11,8 @@ use std::fmt::Write;
 pub struct Field {
     /// The OpenCL C declaration, e.g. `float4 w2l[3]`.
     pub decl: &'static str,
+    /// The Rust field it describes (`w2l`, or a path into a nested struct).
+    pub rust: &'static str,
     /// Offset and size in the Rust type.
     pub offset: usize,
     pub size: usize,
@@ -81,6 +83,7 @@ macro_rules! kernel_struct {
                     size: ::std::mem::size_of::<$ty>(),
                     fields: vec![$($crate::cl::layout::Field {
                         decl: $decl,
+                        rust: stringify!($($path).+),
                         offset: ::std::mem::offset_of!($ty, $($path).+),
                         size: $crate::cl::layout::field_size(|s: &$ty| &s.$($path).+),
                     }),+],
@@ -99,6 +102,14 @@ impl StructLayout {
             let c = f
                 .c_size()
                 .ok_or_else(|| format!("{}: unknown OpenCL C type in `{}`", self.rust, f.decl))?;
+            let rust = f.rust.rsplit('.').next().unwrap_or(f.rust).trim();
+            if f.name() != rust {
+                return Err(format!(
+                    "{}: the kernel's field `{}` is `{rust}` on the host; the names must agree",
+                    self.rust,
+                    f.name()
+                ));
+            }
             if c != f.size {
                 return Err(format!(
                     "{}: `{}` takes {c} bytes in OpenCL C, the Rust field {}",
@@ -231,5 +242,13 @@ mod tests {
         assert!(l.check().unwrap_err().contains("8 bytes"));
         l.fields[2].decl = "mystery n";
         assert!(l.check().unwrap_err().contains("unknown"));
+    }
+
+    #[test]
+    fn a_kernel_field_named_otherwise_than_its_rust_field_is_refused() {
+        let mut l = Demo::layout();
+        l.fields[2].decl = "uint count";
+        let e = l.check().unwrap_err();
+        assert!(e.contains("`count` is `n` on the host"), "{e}");
     }
 }

@@ -98,6 +98,9 @@ const PROBE: KernelSig = KernelSig {
     args: &[("out", "uint*")],
 };
 
+/// The kernels of this file, for the registry's signature check (crate::kernels).
+pub(crate) const SIGNATURES: &[&KernelSig] = &[&PROBE];
+
 /// Runs `layout_probe` and compares the device compiler's struct layouts with the host's.
 pub fn check_layouts(
     program: &Program,

@@ -18,6 +18,7 @@ pub mod twin;
 
 use std::sync::Arc;
 
+use crate::accel::layout::{HITS_F, HITS_U, RAYS};
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
@@ -63,6 +64,9 @@ const GATHER: KernelSig = KernelSig::new(
         ("dir", "float*"),
     ],
 );
+
+/// The kernels of this file, for the registry's signature check (crate::kernels).
+pub(crate) const SIGNATURES: &[&KernelSig] = &[&BOUNCE, &GATHER];
 
 /// Russian roulette starts at this bounce: the first bounces carry most of the light.
 pub const RR_DEPTH: u32 = 3;
@@ -382,11 +386,11 @@ impl Paths {
         let n = keys.len();
         let mut b = Paths {
             n,
-            cur: DeviceBuffer::new(ctx, 7 * n)?,
-            next: DeviceBuffer::new(ctx, 7 * n)?,
-            shadow: DeviceBuffer::new(ctx, 7 * n)?,
-            hit_f: DeviceBuffer::new(ctx, 3 * n)?,
-            hit_u: DeviceBuffer::new(ctx, 2 * n)?,
+            cur: DeviceBuffer::new(ctx, RAYS.len(n))?,
+            next: DeviceBuffer::new(ctx, RAYS.len(n))?,
+            shadow: DeviceBuffer::new(ctx, RAYS.len(n))?,
+            hit_f: DeviceBuffer::new(ctx, HITS_F.len(n))?,
+            hit_u: DeviceBuffer::new(ctx, HITS_U.len(n))?,
             occluded: DeviceBuffer::new(ctx, n)?,
             keys: DeviceBuffer::new(ctx, n)?,
             thr: DeviceBuffer::new(ctx, 3 * n)?,

@@ -4,7 +4,10 @@
 use glam::Vec3;
 
 use super::layout::PtParams;
-use crate::accel::layout::{RtMaterial, MAT_LEAF, MAT_TEXTURE};
+use crate::accel::layout::{
+    RtMaterial, HIT_INST, HIT_PRIM, HIT_T, HIT_U, HIT_V, MAT_LEAF, MAT_TEXTURE, RAY_DX, RAY_DY,
+    RAY_DZ, RAY_OX, RAY_OY, RAY_OZ, RAY_TMAX,
+};
 use crate::accel::reference::{GROUND, MISS};
 use crate::accel::textures::texel;
 use crate::accel::Accel;
@@ -70,7 +73,16 @@ fn set3(v: &mut [f32], n: usize, i: usize, x: Vec3) {
 }
 
 fn set_ray(r: &mut [f32], n: usize, i: usize, o: Vec3, d: Vec3, tmax: f32) {
-    for (c, x) in [o.x, o.y, o.z, d.x, d.y, d.z, tmax].into_iter().enumerate() {
+    let fields = [
+        (RAY_OX, o.x),
+        (RAY_OY, o.y),
+        (RAY_OZ, o.z),
+        (RAY_DX, d.x),
+        (RAY_DY, d.y),
+        (RAY_DZ, d.z),
+        (RAY_TMAX, tmax),
+    ];
+    for (c, x) in fields {
         r[c * n + i] = x;
     }
 }
@@ -123,15 +135,16 @@ fn sun_direct(s: &Surface, l: Vec3, d: Vec3, sun: Vec3) -> Vec3 {
 pub fn bounce(a: &Accel, fr: &RtFrame, pp: &PtParams, b: &mut Bounce) {
     let n = b.n;
     for i in 0..n {
-        let o = get3(b.rays, n, i);
-        let d = Vec3::new(b.rays[3 * n + i], b.rays[4 * n + i], b.rays[5 * n + i]);
+        let ray = |c: usize| b.rays[c * n + i];
+        let o = Vec3::new(ray(RAY_OX), ray(RAY_OY), ray(RAY_OZ));
+        let d = Vec3::new(ray(RAY_DX), ray(RAY_DY), ray(RAY_DZ));
         set_ray(b.next, n, i, o, d, 0.0);
         set_ray(b.shadow, n, i, o, d, 0.0);
         set3(b.nee, n, i, Vec3::ZERO);
-        if !(b.rays[6 * n + i] > 0.0) {
+        if !(ray(RAY_TMAX) > 0.0) {
             continue;
         }
-        let (inst, key, depth) = (b.hit_u[i], b.keys[i], pp.depth);
+        let (inst, key, depth) = (b.hit_u[HIT_INST * n + i], b.keys[i], pp.depth);
         let mut w = get3(b.thr, n, i);
         if depth == 0 {
             b.first[i] = match inst {
@@ -155,10 +168,11 @@ pub fn bounce(a: &Accel, fr: &RtFrame, pp: &PtParams, b: &mut Bounce) {
                 leaf: false,
             }
         } else {
-            let k = b.hit_u[n + i] as usize;
-            surface(a, inst as usize, k, b.hit_f[n + i], b.hit_f[2 * n + i], d)
+            let k = b.hit_u[HIT_PRIM * n + i] as usize;
+            let (u, v) = (b.hit_f[HIT_U * n + i], b.hit_f[HIT_V * n + i]);
+            surface(a, inst as usize, k, u, v, d)
         };
-        let p = o + b.hit_f[i] * d;
+        let p = o + b.hit_f[HIT_T * n + i] * d;
         let eps = 1e-4 * (1.0 + p.x.abs() + p.y.abs() + p.z.abs());
         let l = v3(fr.sun_dir);
         if fr.sun_dir[3] > 0.0 {

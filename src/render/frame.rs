@@ -14,6 +14,7 @@ use super::pixels::{Accumulator, Pixels};
 use super::primary::KeptPrimary;
 use super::spec::FrameSpec;
 use super::tracer::{trace_sig, TraceCounts, Tracer, LANES, PACKETS_PER_GROUP, SAMPLES_PER_GROUP};
+use crate::accel::layout::RAYS;
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
@@ -67,6 +68,9 @@ const SHADE: KernelSig = KernelSig {
         ("out", "float*"),
     ],
 };
+
+/// The kernels of this file, for the registry's signature check (crate::kernels).
+pub(crate) const SIGNATURES: &[&KernelSig] = &[&SHADOW, &SUN_OCCLUDED, &SHADE];
 
 /// Seconds spent per stage, and rays traced.
 #[derive(Clone, Copy, Debug, Default)]
@@ -258,7 +262,7 @@ impl Renderer {
         let n = p.n;
         let (fused, separate) = (DeviceBuffer::new(ctx, n)?, DeviceBuffer::new(ctx, n)?);
         self.sun_occluded(&p.rays, n, &p.hit_f, &p.hit_u, &fused)?;
-        let shadow_rays = DeviceBuffer::new(ctx, 7 * n)?;
+        let shadow_rays = DeviceBuffer::new(ctx, RAYS.len(n))?;
         self.shadow_rays(&p.rays, n, &p.hit_f, &p.hit_u, &shadow_rays)?;
         self.tracer.enqueue_occluded(&shadow_rays, n, &separate)?;
         let q = &self.tracer.queue;
@@ -276,7 +280,7 @@ impl Renderer {
         let (p, _) = self.primary.get(&self.tracer, cam, tile, f)?;
         let n = p.n;
         let camera = self.tracer.count_device(&p.rays, n, false)?;
-        let mut shadow_rays = DeviceBuffer::new(&self.tracer.rt.context, 7 * n)?;
+        let mut shadow_rays = DeviceBuffer::new(&self.tracer.rt.context, RAYS.len(n))?;
         // rt_shadow_rays writes every element, but Oclgrind 21.10 reports a fresh buffer
         // allocated after kept ones as uninitialised when the counting kernel reads it; a
         // host write first settles it (docs/platform.md). Counting only: frames never write

@@ -23,6 +23,9 @@ const ACCUMULATE: KernelSig = KernelSig {
     ],
 };
 
+/// The kernels of this file, for the registry's signature check (crate::kernels).
+pub(crate) const SIGNATURES: &[&KernelSig] = &[&ACCUMULATE];
+
 /// Pixels of an image or tile, `SHADE_CHANNELS` floats each: rgb, alpha, direct rgb, indirect
 /// rgb, depth, normal xyz, instance + 1, leaf share.
 #[derive(Clone, Debug, PartialEq)]

@@ -15,6 +15,7 @@ use super::spec::FrameSpec;
 use super::tracer::{RayBatch, Tracer, SAMPLES_PER_GROUP};
 use opencl3::command_queue::CommandQueue;
 
+use crate::accel::layout::{HITS_F, HITS_U, RAYS};
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
 use crate::cl::Runtime;
@@ -34,6 +35,9 @@ const CAMERA_RAYS: KernelSig = KernelSig {
     ],
 };
 
+/// The kernels of this file, for the registry's signature check (crate::kernels).
+pub(crate) const SIGNATURES: &[&KernelSig] = &[&CAMERA_RAYS];
+
 /// Device bytes per kept ray: 7 ray floats, 3 hit floats, 2 hit uints.
 pub const BYTES_PER_RAY: u64 = 12 * 4;
 
@@ -51,9 +55,9 @@ impl Primary {
         let ctx = &rt.context;
         Ok(Primary {
             n,
-            rays: DeviceBuffer::new(ctx, 7 * n)?,
-            hit_f: DeviceBuffer::new(ctx, 3 * n)?,
-            hit_u: DeviceBuffer::new(ctx, 2 * n)?,
+            rays: DeviceBuffer::new(ctx, RAYS.len(n))?,
+            hit_f: DeviceBuffer::new(ctx, HITS_F.len(n))?,
+            hit_u: DeviceBuffer::new(ctx, HITS_U.len(n))?,
         })
     }
 
@@ -196,7 +200,7 @@ pub fn device_rays(
 ) -> Result<RayBatch> {
     let k = checked_kernel(&rt.program, &CAMERA_RAYS)?;
     let n = ray_count(tile, spp);
-    let rays = DeviceBuffer::new(&rt.context, 7 * n)?;
+    let rays = DeviceBuffer::new(&rt.context, RAYS.len(n))?;
     let camera = DeviceBuffer::from_slice(&rt.context, queue, &[cam.to_rt(w, h, spp)])?;
     enqueue_rays(&k, queue, &rays, n, &camera, tile, seed)?;
     Ok(RayBatch {

@@ -21,6 +21,9 @@ const PROBE: KernelSig = KernelSig {
     ],
 };
 
+/// The kernels of this file, for the registry's signature check (crate::kernels).
+pub(crate) const SIGNATURES: &[&KernelSig] = &[&PROBE];
+
 /// Field `field` ([slot][band]) of model `model`'s bake at lattice points `q`, as the kernel
 /// samples it.
 pub fn probe_bake(

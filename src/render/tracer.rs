@@ -9,6 +9,7 @@ use glam::Vec3A;
 use opencl3::command_queue::CommandQueue;
 
 use crate::accel::layout::*;
+use crate::accel::layout::{HITS_F, HITS_U, RAYS};
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
@@ -50,6 +51,9 @@ pub(crate) use trace_sig;
 const CLOSEST: KernelSig = trace_sig!("rt_closest", ("hit_f", "float*"), ("hit_u", "uint*"));
 const OCCLUDED: KernelSig = trace_sig!("rt_occluded", ("occluded", "uint*"));
 const COUNT: KernelSig = trace_sig!("rt_trace_count", ("anyhit", "uint"), ("counts", "uint*"));
+
+/// The kernels of this file, for the registry's signature check (crate::kernels).
+pub(crate) const SIGNATURES: &[&KernelSig] = &[&CLOSEST, &OCCLUDED, &COUNT];
 
 /// What the counting kernel measured over a batch: sums of [`TRACE_COUNTERS`] over its packets.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -101,7 +105,7 @@ impl TraceCounts {
     }
 }
 
-/// Rays in the kernels' SoA layout: `data[c * n + i]`, c = ox, oy, oz, dx, dy, dz, tmax.
+/// Rays in the kernels' SoA layout (accel::layout::RAYS): `data[c * n + i]`, c = RAY_OX .. RAY_TMAX.
 #[derive(Clone, Debug)]
 pub struct RayBatch {
     pub n: usize,
@@ -114,13 +118,22 @@ impl RayBatch {
         let n = count.div_ceil(LANES).max(1) * LANES;
         RayBatch {
             n,
-            data: vec![0.0; 7 * n],
+            data: vec![0.0; RAYS.len(n)],
         }
     }
 
     pub fn set(&mut self, i: usize, o: Vec3A, d: Vec3A, tmax: f32) {
         let n = self.n;
-        for (c, v) in [o.x, o.y, o.z, d.x, d.y, d.z, tmax].into_iter().enumerate() {
+        let fields = [
+            (RAY_OX, o.x),
+            (RAY_OY, o.y),
+            (RAY_OZ, o.z),
+            (RAY_DX, d.x),
+            (RAY_DY, d.y),
+            (RAY_DZ, d.z),
+            (RAY_TMAX, tmax),
+        ];
+        for (c, v) in fields {
             self.data[c * n + i] = v;
         }
     }
@@ -129,9 +142,9 @@ impl RayBatch {
         let n = self.n;
         let c = |k: usize| self.data[k * n + i];
         (
-            Vec3A::new(c(0), c(1), c(2)),
-            Vec3A::new(c(3), c(4), c(5)),
-            c(6),
+            Vec3A::new(c(RAY_OX), c(RAY_OY), c(RAY_OZ)),
+            Vec3A::new(c(RAY_DX), c(RAY_DY), c(RAY_DZ)),
+            c(RAY_TMAX),
         )
     }
 }
@@ -261,18 +274,20 @@ impl Tracer {
         let ctx = &self.rt.context;
         let rb = DeviceBuffer::from_slice(ctx, &self.queue, &rays.data)?;
         let (hf, hu) = (
-            DeviceBuffer::new(ctx, 3 * rays.n)?,
-            DeviceBuffer::new(ctx, 2 * rays.n)?,
+            DeviceBuffer::new(ctx, HITS_F.len(rays.n))?,
+            DeviceBuffer::new(ctx, HITS_U.len(rays.n))?,
         );
         self.enqueue_closest(&rb, rays.n, &hf, &hu)?;
         let (f, u) = (hf.read(&self.queue)?, hu.read(&self.queue)?);
         let n = rays.n;
+        let field = |v: &[f32], k: usize| v[k * n..(k + 1) * n].to_vec();
+        let word = |v: &[u32], k: usize| v[k * n..(k + 1) * n].to_vec();
         Ok(Hits {
-            t: f[..n].to_vec(),
-            u: f[n..2 * n].to_vec(),
-            v: f[2 * n..].to_vec(),
-            inst: u[..n].to_vec(),
-            prim: u[n..].to_vec(),
+            t: field(&f, HIT_T),
+            u: field(&f, HIT_U),
+            v: field(&f, HIT_V),
+            inst: word(&u, HIT_INST),
+            prim: word(&u, HIT_PRIM),
         })
     }
 

@@ -63,6 +63,17 @@ const DENSITY_ODD: KernelSig = KernelSig {
     ],
 };
 
+/// The kernels of this file, for the registry's signature check (crate::kernels).
+pub(crate) const SIGNATURES: &[&KernelSig] = &[
+    &EVEN,
+    &ODD,
+    &EVEN_MIXED,
+    &ODD_MIXED,
+    &HOLD,
+    &GROUND,
+    &DENSITY_ODD,
+];
+
 pub struct InPlaceStepper {
     queue: CommandQueue,
     even: CheckedKernel,

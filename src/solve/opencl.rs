@@ -48,6 +48,15 @@ pub const DENSITY: KernelSig = KernelSig {
     ],
 };
 
+/// The kernels of this file, for the registry's signature check (crate::kernels).
+pub(crate) const SIGNATURES: &[&KernelSig] = &[
+    &STEP_FIXED,
+    &STEP_PERIODIC,
+    &STEP_DENSE_FIXED,
+    &HOLD,
+    &DENSITY,
+];
+
 pub struct ClStepper {
     queue: CommandQueue,
     step_kernel: CheckedKernel,

@@ -18,7 +18,7 @@
 pub mod lines;
 pub mod opencl;
 pub mod reference;
-mod signatures;
+pub(crate) mod signatures;
 
 use std::time::Instant;
 

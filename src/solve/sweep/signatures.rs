@@ -121,3 +121,19 @@ pub(super) const CHANGE: KernelSig = KernelSig::new(
         ("first", "uint"),
     ],
 );
+
+/// The kernels of this file, for the registry's signature check (crate::kernels).
+pub(crate) const SIGNATURES: &[&KernelSig] = &[
+    &SOURCE,
+    &SOURCE_MIXED,
+    &ROWS,
+    &LANES_SIG,
+    &PLANES,
+    &DIAGONALS,
+    &BEAM_PLANES,
+    &BEAM_X,
+    &BEAM_START,
+    &BEAM_GROUND,
+    &GROUND,
+    &CHANGE,
+];
