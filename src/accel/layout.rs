@@ -93,6 +93,22 @@ pub const HIT_V: usize = HITS_F.index("RT_HIT_V");
 pub const HIT_INST: usize = HITS_U.index("RT_HIT_INST");
 pub const HIT_PRIM: usize = HITS_U.index("RT_HIT_PRIM");
 
+/// Writes ray `i` of a batch of `n` in the [`RAYS`] layout (host-made rays, the twins).
+pub fn write_ray(r: &mut [f32], n: usize, i: usize, o: [f32; 3], d: [f32; 3], tmax: f32) {
+    let fields = [
+        (RAY_OX, o[0]),
+        (RAY_OY, o[1]),
+        (RAY_OZ, o[2]),
+        (RAY_DX, d[0]),
+        (RAY_DY, d[1]),
+        (RAY_DZ, d[2]),
+        (RAY_TMAX, tmax),
+    ];
+    for (c, v) in fields {
+        r[c * n + i] = v;
+    }
+}
+
 const fn eq(a: &[u8], b: &[u8]) -> bool {
     if a.len() != b.len() {
         return false;

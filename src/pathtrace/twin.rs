@@ -4,6 +4,7 @@
 use glam::Vec3;
 
 use super::layout::PtParams;
+use crate::accel::layout::write_ray;
 use crate::accel::layout::{
     RtMaterial, HIT_INST, HIT_PRIM, HIT_T, HIT_U, HIT_V, MAT_LEAF, MAT_TEXTURE, RAY_DX, RAY_DY,
     RAY_DZ, RAY_OX, RAY_OY, RAY_OZ, RAY_TMAX,
@@ -73,18 +74,7 @@ fn set3(v: &mut [f32], n: usize, i: usize, x: Vec3) {
 }
 
 fn set_ray(r: &mut [f32], n: usize, i: usize, o: Vec3, d: Vec3, tmax: f32) {
-    let fields = [
-        (RAY_OX, o.x),
-        (RAY_OY, o.y),
-        (RAY_OZ, o.z),
-        (RAY_DX, d.x),
-        (RAY_DY, d.y),
-        (RAY_DZ, d.z),
-        (RAY_TMAX, tmax),
-    ];
-    for (c, x) in fields {
-        r[c * n + i] = x;
-    }
+    write_ray(r, n, i, o.to_array(), d.to_array(), tmax);
 }
 
 fn surface(a: &Accel, inst: usize, k: usize, u: f32, v: f32, d: Vec3) -> Surface {

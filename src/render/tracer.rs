@@ -123,19 +123,7 @@ impl RayBatch {
     }
 
     pub fn set(&mut self, i: usize, o: Vec3A, d: Vec3A, tmax: f32) {
-        let n = self.n;
-        let fields = [
-            (RAY_OX, o.x),
-            (RAY_OY, o.y),
-            (RAY_OZ, o.z),
-            (RAY_DX, d.x),
-            (RAY_DY, d.y),
-            (RAY_DZ, d.z),
-            (RAY_TMAX, tmax),
-        ];
-        for (c, v) in fields {
-            self.data[c * n + i] = v;
-        }
+        write_ray(&mut self.data, self.n, i, o.to_array(), d.to_array(), tmax);
     }
 
     pub fn get(&self, i: usize) -> (Vec3A, Vec3A, f32) {

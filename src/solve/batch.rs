@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use super::inplace::InPlaceStepper;
 use super::problem::Problem;
-use super::steady::{residual, SteadyState};
+use super::state::{residual, SteadyState};
 use super::stepper::{flux_of, Stepper};
 use crate::config::SolverSettings;
 use crate::error::Result;

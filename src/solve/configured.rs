@@ -2,9 +2,8 @@
 //! are kept between solves, so a bake that mixes them still allocates device memory once each.
 
 use super::problem::Problem;
-use super::steady::{Backend, SteadySolver, SteadyState};
+use super::steady::{Backend, SteadySolver, SteadyState, TimeStepping};
 use super::sweep::TransportSweep;
-use super::time_stepping::TimeStepping;
 use crate::config::{Method, SolverSettings};
 use crate::error::Result;
 use crate::progress::Progress;

@@ -11,14 +11,13 @@ pub mod layout;
 pub mod opencl;
 pub mod problem;
 pub mod reference;
+pub mod state;
 pub mod steady;
 pub mod stepper;
 pub mod sweep;
-pub mod time_stepping;
 pub mod uncollided;
 
 pub use configured::ConfiguredSolver;
 pub use problem::{Problem, Start};
-pub use steady::{Backend, SteadySolver, SteadyState};
+pub use steady::{Backend, SteadySolver, SteadyState, TimeStepping};
 pub use stepper::Stepper;
-pub use time_stepping::TimeStepping;

@@ -11,47 +11,18 @@ use std::time::Instant;
 
 use crate::progress::Progress;
 
-use super::inplace::InPlaceStepper;
+use super::batch::run_batch_to_steady;
+use super::inplace::{batchable, InPlaceStepper};
 use super::opencl::ClStepper;
 use super::problem::Problem;
 use super::reference::ReferenceStepper;
+use super::state::residual;
+pub use super::state::{relative_error, relative_error_in, SteadyState, TraceRow};
 use super::stepper::Stepper;
 use crate::cl::Runtime;
 use crate::config::SolverSettings;
 use crate::error::Result;
 use crate::lattice::grid::Boundary;
-
-/// Result of one steady solve.
-#[derive(Clone, Debug)]
-pub struct SteadyState {
-    /// Sampled density per node, compact layout.
-    pub density: Vec<f32>,
-    /// The flux vector `sum_i f_i c_i`, `[axis][node]`, when the problem asked for it.
-    pub moment: Option<Vec<f32>>,
-    /// The start field of the direction [`crate::solve::Start::Uncollided`] keeps, from
-    /// solvers that build the start themselves (the OpenCL sweep, on the device): the beam a
-    /// bake subtracts, exactly as the solve started from it.
-    pub start: Option<Vec<f32>>,
-    pub steps: usize,
-    pub residual: f64,
-    pub converged: bool,
-    /// Seconds spent stepping and checking.
-    pub seconds: f64,
-}
-
-/// One row of an error-against-run-time trace.
-#[derive(Clone, Copy, Debug)]
-pub struct TraceRow {
-    pub step: usize,
-    /// Seconds of stepping so far (read-backs for the trace itself excluded).
-    pub elapsed: f64,
-    pub residual: f64,
-    /// `max |rho - rho_ref| / max |rho_ref|` against a converged run, if one was given, over
-    /// the sampled region (where the residual is judged).
-    pub error: Option<f64>,
-    /// The same over the whole lattice.
-    pub error_all: Option<f64>,
-}
 
 /// Anything that turns a problem into its steady state. Time stepping is one implementation;
 /// a transport-sweep solver is meant to be another.
@@ -114,6 +85,63 @@ pub fn new_stepper(backend: &Backend, problem: &Problem) -> Result<Box<dyn Stepp
     })
 }
 
+/// Time stepping to steady state on a chosen back-end. Keeps its stepper between solves of
+/// the same lattice, so a bake allocates device memory once.
+pub struct TimeStepping {
+    backend: Backend,
+    stepper: Option<Box<dyn Stepper>>,
+    /// The batch stepper, kept between batches of one shape.
+    batch: Option<Box<InPlaceStepper>>,
+}
+
+impl TimeStepping {
+    pub fn new(backend: Backend) -> Self {
+        TimeStepping {
+            backend,
+            stepper: None,
+            batch: None,
+        }
+    }
+}
+
+impl SteadySolver for TimeStepping {
+    fn solve(
+        &mut self,
+        problem: &Problem,
+        settings: &SolverSettings,
+        progress: Option<&Progress>,
+    ) -> Result<SteadyState> {
+        let backend = &self.backend;
+        let stepper = reuse_or_new(
+            &mut self.stepper,
+            |s| s.reset(problem),
+            || new_stepper(backend, problem),
+        )?;
+        run_to_steady(stepper, problem, settings, progress, None).map(|(s, _)| s)
+    }
+
+    fn solve_batch(
+        &mut self,
+        problems: &[Problem],
+        settings: &SolverSettings,
+    ) -> Result<Vec<SteadyState>> {
+        let rt = match &self.backend {
+            Backend::OpenCl(rt)
+                if problems.len() > 1 && problems.iter().all(|p| batchable(&problems[0], p)) =>
+            {
+                rt.clone()
+            }
+            _ => return solve_each(self, problems, settings),
+        };
+        let stepper = reuse_or_new(
+            &mut self.batch,
+            |s| s.reset_batch(problems),
+            || Ok(Box::new(InPlaceStepper::batch(&rt, problems)?)),
+        )?;
+        run_batch_to_steady(stepper, problems, settings)
+    }
+}
+
 /// The back-end in `slot` reset for a new problem, or where it cannot take it a new one (the
 /// old one, and its device memory, freed first).
 pub(crate) fn reuse_or_new<T: ?Sized>(
@@ -130,52 +158,6 @@ pub(crate) fn reuse_or_new<T: ?Sized>(
         *slot = Some(make()?);
     }
     Ok(slot.as_deref_mut().expect("set above"))
-}
-
-pub(crate) fn residual(new: &[f32], old: &[f32], interval: usize, region: Option<&[bool]>) -> f64 {
-    let (diff, scale) = max_diff_and_scale(new, old, region);
-    if scale == 0.0 {
-        return 0.0;
-    }
-    diff / (interval.max(1) as f64 * scale)
-}
-
-/// `(max |a - b|, max |b|)` over the nodes of `region` (all if None), in parallel: this runs
-/// on every convergence check.
-pub(crate) fn max_diff_and_scale(a: &[f32], b: &[f32], region: Option<&[bool]>) -> (f64, f64) {
-    use rayon::prelude::*;
-    const CHUNK: usize = 1 << 16;
-    let (d, s) = a
-        .par_chunks(CHUNK)
-        .zip(b.par_chunks(CHUNK))
-        .enumerate()
-        .map(|(c, (a, b))| {
-            let inside = |k: usize| region.map(|m| m[c * CHUNK + k]).unwrap_or(true);
-            a.iter()
-                .zip(b)
-                .enumerate()
-                .filter(|(k, _)| inside(*k))
-                .fold((0.0f32, 0.0f32), |(d, s), (_, (x, y))| {
-                    (d.max((x - y).abs()), s.max(y.abs()))
-                })
-        })
-        .reduce(|| (0.0, 0.0), |p, q| (p.0.max(q.0), p.1.max(q.1)));
-    (d as f64, s as f64)
-}
-
-/// Relative max-norm error of `rho` against `reference`.
-pub fn relative_error(rho: &[f32], reference: &[f32]) -> f64 {
-    relative_error_in(rho, reference, None)
-}
-
-/// Relative max-norm error over the nodes of `region` (all if None).
-pub fn relative_error_in(rho: &[f32], reference: &[f32], region: Option<&[bool]>) -> f64 {
-    let (diff, scale) = max_diff_and_scale(rho, reference, region);
-    if scale == 0.0 {
-        diff
-    } else {
-        diff / scale
-    }
 }
 
 /// Steps `stepper` until the residual criterion holds or the cap is hit. With `trace`, checks
