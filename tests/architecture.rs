@@ -593,22 +593,56 @@ fn folder_circles(edges: &[Edge]) -> Vec<String> {
             } else {
                 format!("src/{}", folder.join("/"))
             };
-            let mut ties = Vec::new();
-            for a in &scc {
-                for (b, e) in g.get(a).into_iter().flatten() {
-                    if scc.contains(b) {
-                        ties.push(format!("{a} -> {b} at {}:{}", e.file, e.line));
-                    }
-                }
-            }
+            let ties: Vec<String> = shortest_cycle(g, &scc)
+                .iter()
+                .map(|(a, b, e)| format!("{a} -> {b} at {}:{}", e.file, e.line))
+                .collect();
             out.push(format!(
-                "circle in {place} between {}: {}",
+                "circle in {place} between {}, e.g. {}",
                 scc.join(", "),
                 ties.join("; ")
             ));
         }
     }
     out
+}
+
+/// The shortest circle through the members of `scc` (breadth first from each), as its edges.
+fn shortest_cycle<'e>(
+    g: &BTreeMap<String, BTreeMap<String, &'e Edge>>,
+    scc: &[String],
+) -> Vec<(String, String, &'e Edge)> {
+    let mut best: Vec<(String, String, &Edge)> = Vec::new();
+    for start in scc {
+        let mut prev: BTreeMap<&String, (&String, &Edge)> = BTreeMap::new();
+        let mut queue = std::collections::VecDeque::from([start]);
+        'search: while let Some(a) = queue.pop_front() {
+            for (b, e) in g.get(a).into_iter().flatten() {
+                if !scc.contains(b) || prev.contains_key(b) {
+                    continue;
+                }
+                prev.insert(b, (a, *e));
+                if b == start {
+                    break 'search;
+                }
+                queue.push_back(b);
+            }
+        }
+        let mut path = Vec::new();
+        let mut at = start;
+        while let Some(&(from, e)) = prev.get(at) {
+            path.push((from.clone(), at.clone(), e));
+            at = from;
+            if at == start {
+                break;
+            }
+        }
+        path.reverse();
+        if !path.is_empty() && (best.is_empty() || path.len() < best.len()) {
+            best = path;
+        }
+    }
+    best
 }
 
 /// Strongly connected components (Tarjan), each sorted.
@@ -735,7 +769,15 @@ fn a_planted_back_edge_is_named_with_its_file_and_line() {
         "{p:?}"
     );
     // The same planted edge closes a circle of the two files.
-    assert!(p[1].starts_with("circle in src between high, low"), "{p:?}");
+    assert!(
+        p[1].starts_with("circle in src between high, low, e.g. "),
+        "{p:?}"
+    );
+    assert!(
+        p[1].contains("low -> high at src/low.rs:4")
+            && p[1].contains("high -> low at src/high.rs:1"),
+        "{p:?}"
+    );
 }
 
 #[test]
@@ -761,11 +803,9 @@ fn a_circle_between_files_of_one_folder_fails_through_reexports_and_super() {
         ("high.rs", "use crate::low::B;\n"),
     ]);
     assert_eq!(p.len(), 1, "{p:?}");
-    assert!(
-        p[0].starts_with(
-            "circle in src/low between a, b: a -> b at src/low/a.rs:2; b -> a at src/low/b.rs:2"
-        ),
-        "{p:?}"
+    assert_eq!(
+        p[0],
+        "circle in src/low between a, b, e.g. a -> b at src/low/a.rs:2; b -> a at src/low/b.rs:2"
     );
 }
 
