@@ -110,8 +110,8 @@ pub fn unconverged(what: &str, header: &crate::bake::BakeHeader) -> Vec<Unconver
                 .get(s.band)
                 .map_or("grey".to_string(), |b| b.name.clone()),
             method: header.solver.method,
-            steps: s.steps as usize,
-            residual: s.residual as f64,
+            steps: s.steps,
+            residual: s.residual,
             tolerance: match header.solver.method {
                 Method::TimeStepping => header.solver.tolerance,
                 Method::Sweep => header.solver.sweep_tolerance,

@@ -298,6 +298,7 @@ fn frame(scene: &Scene, p: &EvalPlan, el: f64, seed: u64, spp: u32) -> FrameSpec
 
 /// The reference at elevation `el` with path seed `seed`, through the camera samples of a
 /// render at `rpp` rays per pixel (seed 1), rendered or resumed from `dir`.
+#[allow(clippy::too_many_arguments)]
 pub fn reference(
     rt: &Arc<Runtime>,
     scene: &Scene,
