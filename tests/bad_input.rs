@@ -82,6 +82,18 @@ fn obj_cases() -> Vec<Case> {
             ));
         }
     }
+    // Past the f32 range the models are stored in: refused with the file, line and value.
+    for (axis, big) in ["1e39", "-3.5e38", "1e39"].iter().enumerate() {
+        let mut c = ["0", "0", "0"];
+        c[axis] = big;
+        let obj = TRI.replacen("v 0 0 0", &format!("v {} {} {}", c[0], c[1], c[2]), 1);
+        v.push(vox(
+            &format!("obj vertex past the f32 range, axis {axis}"),
+            &obj,
+            MTL,
+            &["m.obj", "line 3", big, "exceeds the f32 range"],
+        ));
+    }
     for (name, obj, needles) in [
         (
             "face cut short",
@@ -587,7 +599,14 @@ fn output_cases() -> Vec<Case> {
                 "bake lattice over the memory budget",
                 &[("s.toml", &s.replace("size = 16", "size = 1024"))],
                 &["render", "s.toml", "-o", "f.exr"],
-                refused(&["model \"a\"", "bake", "budget", "lattice"]),
+                refused(&[
+                    "s.toml",
+                    "line ",
+                    "bake.size = 1024",
+                    "model \"a\"",
+                    "budget",
+                    "lattice",
+                ]),
             )
         },
         Case {

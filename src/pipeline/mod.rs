@@ -24,7 +24,7 @@ use crate::bake::jobs::JobRunner;
 use crate::bake::BakeInput;
 use crate::config::Method;
 use crate::decision::Decision;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::global::{decide, GlobalGrid, GlobalReason};
 use crate::scene::Scene;
 pub use cache::Cache;
@@ -87,6 +87,23 @@ impl fmt::Display for Unconverged {
 /// stages need of it (the global grid's cell): what every command that takes a SCENE loads.
 pub fn load_scene(path: Option<&std::path::Path>) -> Result<Scene> {
     Scene::load_checked(path, crate::global::check_grid_cell)
+}
+
+/// A model's bake refused by the memory budget, as a refusal of the key that sets its lattice
+/// (`model[k].lattice` where the model sets one, else `bake.size`), with the scene file's line.
+fn size_refusal(scene: &Scene, k: usize, e: Error) -> Error {
+    if !matches!(e, Error::OverBudget { .. }) {
+        return e;
+    }
+    let key = match scene.config.models.get(k).and_then(|d| d.lattice) {
+        Some(_) => format!("model[{k}].lattice"),
+        None => "bake.size".to_string(),
+    };
+    scene.locate(Error::Invalid {
+        name: key,
+        value: scene.models[k].bake.size.to_string(),
+        why: e.to_string(),
+    })
 }
 
 /// The coarse solves of `g` that did not converge.
@@ -158,7 +175,8 @@ pub fn scene_bakes(
     let inputs: Vec<BakeInput> = scene
         .models
         .iter()
-        .map(plain::model_input)
+        .enumerate()
+        .map(|(k, m)| plain::model_input(m).map_err(|e| size_refusal(scene, k, e)))
         .collect::<Result<_>>()?;
     let want: Vec<Vec<usize>> = reach
         .per_model(scene)

@@ -78,6 +78,10 @@ pub struct Scene {
     /// What loading noticed and let pass (e.g. unused stem-map species): `scene check` and
     /// `render` print them.
     pub warnings: Vec<String>,
+    /// The file and its text, so that a later stage's refusal of a value names its line
+    /// ([`Scene::locate`]); empty text for scenes built from a `Config` in code.
+    file: PathBuf,
+    text: String,
 }
 
 impl Scene {
@@ -113,9 +117,18 @@ impl Scene {
             ),
         };
         let config = Config::parse(&text, file)?;
-        Self::from_config(config, &source, &dir)
-            .and_then(|scene| check(&scene).map(|()| scene))
-            .map_err(|e| in_file(file, &text, e))
+        let mut scene =
+            Self::from_config(config, &source, &dir).map_err(|e| in_file(file, &text, e))?;
+        scene.file = file.to_path_buf();
+        scene.text = text;
+        check(&scene).map_err(|e| scene.locate(e))?;
+        Ok(scene)
+    }
+
+    /// A refusal of one of the scene's values as an error of its file: `Invalid { name }`
+    /// with the line that sets `name` (a key path such as `bake.size` or `model[1].lattice`).
+    pub fn locate(&self, e: Error) -> Error {
+        in_file(&self.file, &self.text, e)
     }
 
     /// "SOURCE: M models, I instances", for the commands' first line.
@@ -198,6 +211,8 @@ impl Scene {
             config,
             models,
             instances,
+            file: PathBuf::from(source),
+            text: String::new(),
         };
         Ok(scene)
     }

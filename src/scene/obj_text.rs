@@ -22,6 +22,12 @@ fn at(path: &Path, line: usize, detail: String) -> Error {
 
 fn number(path: &Path, line: usize, what: &str, tok: &str) -> Result<f64> {
     match tok.parse::<f64>() {
+        // Models are stored in f32: a value past its range would be read as infinity.
+        Ok(v) if v.is_finite() && v.abs() > f32::MAX as f64 => Err(at(
+            path,
+            line,
+            format!("{what} {tok} exceeds the f32 range (|v| <= {:e})", f32::MAX),
+        )),
         Ok(v) if v.is_finite() => Ok(v),
         Ok(_) => Err(at(
             path,
@@ -220,6 +226,12 @@ mod tests {
         let e = obj("v 0 nan 0\n").err().unwrap().to_string();
         assert!(e.contains("line 1") && e.contains("finite"), "{e}");
         assert!(obj("v 0 inf 0\n").is_err());
+        let e = obj("v 0 1e39 0\n").err().unwrap().to_string();
+        assert!(
+            e.contains("line 1: vertex coordinate 1e39 exceeds the f32 range"),
+            "{e}"
+        );
+        assert!(obj("v 0 -3e38 0\n").is_ok(), "inside the f32 range");
         let e = obj(&format!("{v}f 1 2 4\n")).err().unwrap().to_string();
         assert!(e.contains("index 4"), "{e}");
         assert!(obj(&format!("{v}f -1 -2 -3\n")).is_ok());
