@@ -1,7 +1,8 @@
 //! Platforms, devices and the OpenCL runtime a command creates and hands down.
 //!
 //! The device is chosen once per process: `--device` (which sets `FORESTCL_DEVICE`) or the
-//! environment variable, else the first device that builds the kernels. The selector is a
+//! environment variable, else the first device that builds the kernels, accelerators before
+//! CPU devices. The selector is a
 //! global index from `forestcl info` ("1"), a platform:device pair ("0:1"), or part of the
 //! device name.
 
@@ -79,6 +80,24 @@ pub fn list_devices() -> Result<Vec<DeviceInfo>> {
     Ok(out)
 }
 
+/// The devices without a selector is tried in: accelerators (GPUs) first, each kind in the
+/// listed order, so a GPU node with PoCL installed beside its driver renders on the GPU.
+pub fn in_preference(mut devices: Vec<DeviceInfo>) -> Vec<DeviceInfo> {
+    devices.sort_by_key(|d| d.cpu);
+    devices
+}
+
+/// The devices a node's ranks share out by node-local rank: its accelerators where it has
+/// any, else every device.
+pub fn rank_pool(devices: &[DeviceInfo]) -> Vec<&DeviceInfo> {
+    let accelerators: Vec<&DeviceInfo> = devices.iter().filter(|d| !d.cpu).collect();
+    if accelerators.is_empty() {
+        devices.iter().collect()
+    } else {
+        accelerators
+    }
+}
+
 /// Picks a device by selector (see module docs); `None` or empty picks the first.
 pub fn choose(devices: &[DeviceInfo], selector: Option<&str>) -> Result<DeviceInfo> {
     let sel = selector.map(str::trim).unwrap_or("");
@@ -132,7 +151,7 @@ impl Runtime {
             return Self::on(choose(&devices, selector)?, spec);
         }
         let mut failures = Vec::new();
-        for info in devices {
+        for info in in_preference(devices) {
             let name = info.name.clone();
             match Self::on(info, spec) {
                 Ok(rt) => return Ok(rt),
@@ -164,5 +183,52 @@ impl Runtime {
         #[allow(deprecated)]
         opencl3::command_queue::CommandQueue::create_default(&self.context, 0)
             .map_err(cl_err("creating a command queue"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dev(index: usize, name: &str, cpu: bool) -> DeviceInfo {
+        DeviceInfo {
+            index,
+            platform_index: usize::from(cpu),
+            device_index: index,
+            platform: if cpu {
+                "Portable Computing Language"
+            } else {
+                "NVIDIA CUDA"
+            }
+            .into(),
+            name: name.into(),
+            vendor: String::new(),
+            version: String::new(),
+            compute_units: 1,
+            global_mem_bytes: 1,
+            max_work_group_size: 256,
+            cpu,
+            id: 0,
+        }
+    }
+
+    #[test]
+    fn accelerators_are_tried_first_and_shared_out_by_rank() {
+        let node = vec![
+            dev(0, "pthread-cpu", true),
+            dev(1, "gpu0", false),
+            dev(2, "gpu1", false),
+        ];
+        let order: Vec<String> = in_preference(node.clone())
+            .into_iter()
+            .map(|d| d.name)
+            .collect();
+        assert_eq!(order, ["gpu0", "gpu1", "pthread-cpu"]);
+        let pool: Vec<usize> = rank_pool(&node).iter().map(|d| d.index).collect();
+        assert_eq!(pool, [1, 2], "the CPU device is left out beside GPUs");
+        // A CPU-only node shares out what it has, in the listed order.
+        let cpus = vec![dev(0, "a", true), dev(1, "b", true)];
+        assert_eq!(rank_pool(&cpus).len(), 2);
+        assert_eq!(in_preference(cpus.clone())[0].name, "a");
     }
 }

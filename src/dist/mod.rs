@@ -145,17 +145,17 @@ impl Comm {
 }
 
 /// With several OpenCL devices on a node and no FORESTCL_DEVICE, rank k of the node takes
-/// device k modulo their number. Call before the OpenCL runtime is first used.
+/// device k modulo their number, among the node's accelerators where it has any (a CPU
+/// device beside four GPUs is left out). Call before the OpenCL runtime is first used.
 pub fn choose_device(comm: &Comm) {
     if comm.local_size < 2 || std::env::var_os(crate::cl::runtime::DEVICE_ENV).is_some() {
         return;
     }
     if let Ok(devs) = crate::cl::list_devices() {
-        if devs.len() > 1 {
-            std::env::set_var(
-                crate::cl::runtime::DEVICE_ENV,
-                (comm.local_rank % devs.len()).to_string(),
-            );
+        let pool = crate::cl::runtime::rank_pool(&devs);
+        if pool.len() > 1 {
+            let d = pool[comm.local_rank % pool.len()];
+            std::env::set_var(crate::cl::runtime::DEVICE_ENV, d.index.to_string());
         }
     }
 }
