@@ -68,8 +68,12 @@ fn obj_cases() -> Vec<Case> {
             refused(needles),
         )
     };
-    // Every coordinate of a vertex, each non-finite or not a number.
-    for (k, bad) in ["nan", "inf", "-inf", "1e999", "x"].iter().enumerate() {
+    // Every coordinate of a vertex, each non-finite, not a number, or past the f32 range the
+    // models are stored in (obj_text's tests hold the exact messages).
+    for (k, bad) in ["nan", "inf", "-inf", "1e999", "x", "1e39", "-3.5e38"]
+        .iter()
+        .enumerate()
+    {
         for axis in 0..3 {
             let mut c = ["0", "0", "0"];
             c[axis] = bad;
@@ -81,18 +85,6 @@ fn obj_cases() -> Vec<Case> {
                 &["m.obj", "line 3", "vertex coordinate"],
             ));
         }
-    }
-    // Past the f32 range the models are stored in: refused with the file, line and value.
-    for (axis, big) in ["1e39", "-3.5e38", "1e39"].iter().enumerate() {
-        let mut c = ["0", "0", "0"];
-        c[axis] = big;
-        let obj = TRI.replacen("v 0 0 0", &format!("v {} {} {}", c[0], c[1], c[2]), 1);
-        v.push(vox(
-            &format!("obj vertex past the f32 range, axis {axis}"),
-            &obj,
-            MTL,
-            &["m.obj", "line 3", big, "exceeds the f32 range"],
-        ));
     }
     for (name, obj, needles) in [
         (
