@@ -87,6 +87,20 @@ impl BakeHeader {
         self.slots() * self.solved_bands * self.nodes()
     }
 
+    /// [`BakeHeader::payload_floats`] of a header read from a file, None where its sizes
+    /// overflow (a damaged or hostile header must be refused, not wrap around).
+    pub fn checked_payload_floats(&self) -> Option<usize> {
+        let nodes = self
+            .dims
+            .iter()
+            .try_fold(1usize, |n, &d| n.checked_mul(d))?;
+        self.solutions
+            .len()
+            .checked_mul(if self.moments { 4 } else { 1 })?
+            .checked_mul(self.solved_bands)?
+            .checked_mul(nodes)
+    }
+
     /// Bytes of the uncompressed payload.
     pub fn payload_bytes(&self) -> usize {
         4 * self.payload_floats()
@@ -135,7 +149,10 @@ pub fn read(path: &Path) -> Result<(BakeHeader, Vec<f32>)> {
     let (header, payload) = read_container(path, MAGIC, FORMAT_VERSION, "bake", |json| {
         let h: BakeHeader =
             serde_json::from_slice(json).map_err(|e| format!("corrupt header: {e}"))?;
-        let n = h.payload_floats() * 4;
+        let n = h
+            .checked_payload_floats()
+            .and_then(|f| f.checked_mul(4))
+            .ok_or("corrupt header: its sizes overflow")?;
         Ok((h, n))
     })?;
     let payload: Vec<f32> = payload

@@ -74,8 +74,14 @@ impl CompressedBake {
                 if h.words != h.values.div_ceil(h.codec.precision.per_word()) {
                     return Err(format!("{} words cannot hold {} values", h.words, h.values));
                 }
-                let words = blocks::count(dims) + h.stored_blocks * slots * ENTRY_WORDS + h.words;
-                Ok((h, 4 * words))
+                let words = h
+                    .stored_blocks
+                    .checked_mul(slots * ENTRY_WORDS)
+                    .and_then(|e| e.checked_add(blocks::count(dims)))
+                    .and_then(|w| w.checked_add(h.words))
+                    .and_then(|w| w.checked_mul(4))
+                    .ok_or("corrupt header: its sizes overflow")?;
+                Ok((h, words))
             })?;
         let words: Vec<u32> = payload
             .chunks_exact(4)

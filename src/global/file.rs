@@ -56,8 +56,13 @@ pub fn write(path: &Path, bakes: &[&Bake]) -> Result<()> {
 pub fn read(path: &Path) -> Result<Vec<Bake>> {
     let (header, bytes) = read_container(path, MAGIC, FORMAT_VERSION, "global grid", |json| {
         let h: Header = serde_json::from_slice(json).map_err(|e| format!("corrupt header: {e}"))?;
-        let floats: usize = h.bakes.iter().map(|b| b.payload_floats()).sum();
-        Ok((h, 2 * floats))
+        let floats = h
+            .bakes
+            .iter()
+            .try_fold(0usize, |n, b| n.checked_add(b.checked_payload_floats()?))
+            .and_then(|f| f.checked_mul(2))
+            .ok_or("corrupt header: its sizes overflow")?;
+        Ok((h, floats))
     })?;
     let mut values = bytes
         .chunks_exact(2)

@@ -206,7 +206,10 @@ impl Accum {
         let (h, bytes) = read_container(path, MAGIC, FORMAT_VERSION, "reference state", |json| {
             let h: StateHeader =
                 serde_json::from_slice(json).map_err(|e| format!("corrupt header: {e}"))?;
-            let len = (h.key.width as usize) * (h.key.height as usize) * (VALUES * 8 + 4);
+            let len = (h.key.width as usize)
+                .checked_mul(h.key.height as usize)
+                .and_then(|n| n.checked_mul(VALUES * 8 + 4))
+                .ok_or("corrupt header: its sizes overflow")?;
             Ok((h, len))
         })?;
         if h.key != *key {

@@ -113,7 +113,7 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
                     ),
                     e => e,
                 })
-                .and_then(|t| check_mtl(&mtl, &t).map(|_| t));
+                .and_then(|t| check_mtl(&mtl, &t));
             match read {
                 Ok(t) => tobj::load_mtl_buf(&mut std::io::Cursor::new(t.as_bytes())),
                 Err(e) => {

@@ -162,9 +162,17 @@ pub fn check_obj(path: &Path, text: &str) -> Result<CheckedObj> {
 }
 
 /// Colours (Kd, Ka, Ks, Tf) in [0, 1], Ns >= 0, d and Tr in [0, 1], every number finite.
-pub fn check_mtl(path: &Path, text: &str) -> Result<()> {
+/// Returns the text as tobj is to read it: a colour given as one value (`Ka r`, which the MTL
+/// format allows for a grey) spelt out as three, since tobj's reader panics on it; two values
+/// are refused. Lines keep their numbers.
+pub fn check_mtl(path: &Path, text: &str) -> Result<String> {
+    let mut out = String::with_capacity(text.len() + 16);
     for (k, raw) in text.lines().enumerate() {
         let line = k + 1;
+        if k > 0 {
+            out.push('\n');
+        }
+        out.push_str(raw);
         let mut words = raw.split_whitespace();
         let Some(key) = words.next() else { continue };
         let range: Option<(f64, f64)> = match key {
@@ -188,6 +196,22 @@ pub fn check_mtl(path: &Path, text: &str) -> Result<()> {
         if vals.is_empty() {
             return Err(at(path, line, format!("{key} has no value")));
         }
+        if matches!(key, "Kd" | "Ka" | "Ks" | "Tf") {
+            match vals.len() {
+                3 => {}
+                1 => {
+                    out.truncate(out.len() - raw.len());
+                    out.push_str(&format!("{key} {0} {0} {0}", vals[0]));
+                }
+                n => {
+                    return Err(at(
+                        path,
+                        line,
+                        format!("{key} takes three numbers (r g b) or one (grey), found {n}"),
+                    ))
+                }
+            }
+        }
         for t in vals {
             let v = number(path, line, key, t)?;
             if v < lo || v > hi {
@@ -206,7 +230,8 @@ pub fn check_mtl(path: &Path, text: &str) -> Result<()> {
             }
         }
     }
-    Ok(())
+    out.push('\n');
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -255,5 +280,15 @@ mod tests {
         assert!(m("Kd 1.5 0 0\n").is_err());
         assert!(m("Ns -1\n").is_err());
         assert!(m("Kd spectral leaf.rfl\n").is_ok());
+        // A grey given as one value is spelt out for tobj; two values are refused.
+        assert_eq!(
+            m("newmtl a\nKs 0.5\nNs 4\n").unwrap(),
+            "newmtl a\nKs 0.5 0.5 0.5\nNs 4\n"
+        );
+        let e = m("newmtl a\nKd 0.3 0.1\n").err().unwrap().to_string();
+        assert!(
+            e.contains("line 2") && e.contains("Kd takes three numbers"),
+            "{e}"
+        );
     }
 }

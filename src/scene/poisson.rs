@@ -46,8 +46,9 @@ pub fn poisson_disk(
                 continue;
             }
             let (px, py) = cell_of(p);
-            let near = (px - 2..=px + 2).any(|x| {
-                (py - 2..=py + 2).any(|y| {
+            // Saturating: a point of a vast area far from `lo` has a cell index near i64's end.
+            let near = (px.saturating_sub(2)..=px.saturating_add(2)).any(|x| {
+                (py.saturating_sub(2)..=py.saturating_add(2)).any(|y| {
                     grid.get(&(x, y)).is_some_and(|&i| {
                         let q = pts[i];
                         (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) < r * r
