@@ -162,9 +162,9 @@ pub fn check_obj(path: &Path, text: &str) -> Result<CheckedObj> {
 }
 
 /// Colours (Kd, Ka, Ks, Tf) in [0, 1], Ns >= 0, d and Tr in [0, 1], every number finite.
-/// Returns the text as tobj is to read it: a colour given as one value (`Ka r`, which the MTL
-/// format allows for a grey) spelt out as three, since tobj's reader panics on it; two values
-/// are refused. Lines keep their numbers.
+/// Returns the text as tobj is to read it: a colour (Kd, Ka, Ks, Ke, Tf) given as one value
+/// (`Ka r`, which the MTL format allows for a grey) spelt out as three, since tobj's reader
+/// panics on fewer; two values are refused. Lines keep their numbers.
 pub fn check_mtl(path: &Path, text: &str) -> Result<String> {
     let mut out = String::with_capacity(text.len() + 16);
     for (k, raw) in text.lines().enumerate() {
@@ -196,7 +196,7 @@ pub fn check_mtl(path: &Path, text: &str) -> Result<String> {
         if vals.is_empty() {
             return Err(at(path, line, format!("{key} has no value")));
         }
-        if matches!(key, "Kd" | "Ka" | "Ks" | "Tf") {
+        if matches!(key, "Kd" | "Ka" | "Ks" | "Ke" | "Tf") {
             match vals.len() {
                 3 => {}
                 1 => {
@@ -285,6 +285,7 @@ mod tests {
             m("newmtl a\nKs 0.5\nNs 4\n").unwrap(),
             "newmtl a\nKs 0.5 0.5 0.5\nNs 4\n"
         );
+        assert_eq!(m("Ke 2\n").unwrap(), "Ke 2 2 2\n");
         let e = m("newmtl a\nKd 0.3 0.1\n").err().unwrap().to_string();
         assert!(
             e.contains("line 2") && e.contains("Kd takes three numbers"),
