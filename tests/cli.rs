@@ -28,6 +28,45 @@ fn info_lists_the_pocl_device() {
 }
 
 #[test]
+fn info_prints_the_kernel_shapes_and_their_override() {
+    let dir = tempfile::tempdir().unwrap();
+    let info = |shape: Option<&str>, json: bool| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_forestcl"));
+        c.arg("info")
+            .current_dir(dir.path())
+            .env_remove("FORESTCL_KERNELS");
+        if json {
+            c.arg("--json");
+        }
+        if let Some(s) = shape {
+            c.env("FORESTCL_KERNELS", s);
+        }
+        c.output().unwrap()
+    };
+    // PoCL is a CPU device: the CPU shape, chosen from the device type.
+    let v: serde_json::Value = serde_json::from_slice(&info(None, true).stdout).unwrap();
+    assert_eq!(v["kernels"]["shape"], "cpu");
+    assert_eq!(v["kernels"]["forced"], false);
+    assert_eq!(v["kernels"]["sweep"], "planes");
+    let v: serde_json::Value = serde_json::from_slice(&info(Some("gpu"), true).stdout).unwrap();
+    assert_eq!(
+        (&v["kernels"]["shape"], &v["kernels"]["sweep"]),
+        (&"gpu".into(), &"lines".into())
+    );
+    let t = text(&info(Some("gpu"), false));
+    assert!(
+        t.contains("kernels on ") && t.contains("forced by FORESTCL_KERNELS"),
+        "{t}"
+    );
+    let o = info(Some("fpga"), false);
+    assert!(
+        !o.status.success() && text(&o).contains("FORESTCL_KERNELS"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
 fn no_opencl_platform_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_forestcl"))

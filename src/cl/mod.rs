@@ -9,6 +9,7 @@ pub mod layout;
 pub mod prelude;
 pub mod program;
 pub mod runtime;
+pub mod shape;
 
 pub use runtime::{list_devices, DeviceInfo, Runtime};
 

@@ -13,6 +13,7 @@ use opencl3::program::Program;
 
 use super::cl_err;
 use super::program::{build_source, check_layouts, ProgramSpec};
+use super::shape::Shapes;
 use crate::error::{Error, Result};
 
 /// Environment variable naming the device selector.
@@ -102,7 +103,8 @@ pub fn rank_pool(devices: &[DeviceInfo]) -> Vec<&DeviceInfo> {
 pub fn choose(devices: &[DeviceInfo], selector: Option<&str>) -> Result<DeviceInfo> {
     let sel = selector.map(str::trim).unwrap_or("");
     let found = if sel.is_empty() {
-        devices.first()
+        // As Runtime::create tries them: the first accelerator, else the first device.
+        devices.iter().min_by_key(|d| d.cpu)
     } else if let Ok(k) = sel.parse::<usize>() {
         devices.get(k)
     } else if let Some((p, d)) = sel
@@ -134,6 +136,8 @@ pub fn choose(devices: &[DeviceInfo], selector: Option<&str>) -> Result<DeviceIn
 /// The device, its context and the built program.
 pub struct Runtime {
     pub info: DeviceInfo,
+    /// Each kernel family's shape on this device (super::shape).
+    pub shapes: Shapes,
     pub device: Device,
     pub context: Context,
     pub program: Program,
@@ -169,6 +173,7 @@ impl Runtime {
             .map_err(cl_err(format!("creating a context on {}", info.name)))?;
         let program = build_source(&context, &device, &spec.source(), &spec.file_names())?;
         let rt = Runtime {
+            shapes: Shapes::for_device(info.cpu)?,
             info,
             device,
             context,

@@ -15,10 +15,11 @@ pub fn run(a: InfoArgs) -> anyhow::Result<()> {
     let devices = list_devices()?;
     let sel = std::env::var(DEVICE_ENV).ok();
     let chosen = choose(&devices, sel.as_deref())?;
+    let shapes = forestcl::cl::shape::Shapes::for_device(chosen.cpu)?;
     if a.json {
         println!(
             "{}",
-            serde_json::json!({ "devices": devices, "selected": chosen.index })
+            serde_json::json!({ "devices": devices, "selected": chosen.index, "kernels": shapes })
         );
         return Ok(());
     }
@@ -38,5 +39,6 @@ pub fn run(a: InfoArgs) -> anyhow::Result<()> {
         );
     }
     println!("(* = selected; choose with --device or {DEVICE_ENV})");
+    println!("kernels on {}: {shapes}", chosen.name);
     Ok(())
 }

@@ -10,6 +10,7 @@ use super::signatures::*;
 use super::{Change, Sweeper};
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, Launch};
+use crate::cl::shape::SweepShape;
 use crate::cl::{cl_err, Runtime};
 use crate::error::Result;
 use crate::lattice::collision::{Coefficients, COUNT};
@@ -134,18 +135,13 @@ fn diagonal_key(problem: &Problem) -> [u64; 4] {
 }
 
 impl ClSweeper {
-    /// A sweeper with the line kernels for the device's kind.
+    /// A sweeper with the line kernels of the device's shape (cl::shape).
     pub fn new(rt: &Runtime, problem: &Problem) -> Result<Self> {
-        let cpu = rt.info.cpu;
-        Self::with_kernels(
-            rt,
-            problem,
-            if cpu {
-                LineKernels::Planes
-            } else {
-                LineKernels::Lines
-            },
-        )
+        let kernels = match rt.shapes.sweep {
+            SweepShape::Planes => LineKernels::Planes,
+            SweepShape::Lines => LineKernels::Lines,
+        };
+        Self::with_kernels(rt, problem, kernels)
     }
 
     pub fn with_kernels(rt: &Runtime, problem: &Problem, kernels: LineKernels) -> Result<Self> {
