@@ -13,7 +13,7 @@ use opencl3::program::Program;
 
 use super::cl_err;
 use super::program::{build_source, check_layouts, ProgramSpec};
-use super::shape::Shapes;
+use super::shape::{forced, Shape, Shapes};
 use crate::error::{Error, Result};
 
 /// Environment variable naming the device selector.
@@ -150,14 +150,16 @@ impl Runtime {
     /// a process-wide one.
     pub fn create(selector: Option<&str>, spec: &ProgramSpec) -> Result<Runtime> {
         spec.check()?;
+        // A bad override is refused once, before any program is built.
+        let forced = forced()?;
         let devices = list_devices()?;
         if selector.is_some_and(|s| !s.trim().is_empty()) {
-            return Self::on(choose(&devices, selector)?, spec);
+            return Self::on(choose(&devices, selector)?, spec, forced);
         }
         let mut failures = Vec::new();
         for info in in_preference(devices) {
             let name = info.name.clone();
-            match Self::on(info, spec) {
+            match Self::on(info, spec, forced) {
                 Ok(rt) => return Ok(rt),
                 Err(e) => failures.push(format!("{name}: {e}")),
             }
@@ -167,13 +169,13 @@ impl Runtime {
         })
     }
 
-    fn on(info: DeviceInfo, spec: &ProgramSpec) -> Result<Runtime> {
+    fn on(info: DeviceInfo, spec: &ProgramSpec, forced: Option<Shape>) -> Result<Runtime> {
         let device = Device::new(info.id as _);
         let context = Context::from_device(&device)
             .map_err(cl_err(format!("creating a context on {}", info.name)))?;
         let program = build_source(&context, &device, &spec.source(), &spec.file_names())?;
         let rt = Runtime {
-            shapes: Shapes::for_device(info.cpu)?,
+            shapes: Shapes::choose(info.cpu, forced),
             info,
             device,
             context,

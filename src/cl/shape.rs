@@ -37,37 +37,39 @@ pub struct Shapes {
     pub sweep: SweepShape,
 }
 
+/// The shape `forced` ("cpu" or "gpu", as `FORESTCL_KERNELS` gives it) names; None for none.
+pub fn parse_forced(forced: Option<&str>) -> Result<Option<Shape>> {
+    match forced.map(str::trim).filter(|s| !s.is_empty()) {
+        None => Ok(None),
+        Some("cpu") => Ok(Some(Shape::Cpu)),
+        Some("gpu") => Ok(Some(Shape::Gpu)),
+        Some(other) => Err(Error::invalid(
+            KERNELS_ENV,
+            format!("{other:?}"),
+            "must be cpu or gpu (or unset: chosen from the device)",
+        )),
+    }
+}
+
+/// The shape `FORESTCL_KERNELS` forces, read once by whoever creates a runtime.
+pub fn forced() -> Result<Option<Shape>> {
+    parse_forced(std::env::var(KERNELS_ENV).ok().as_deref())
+}
+
 impl Shapes {
-    /// The shapes for a CPU device (`cpu`) or an accelerator, or as `forced` ("cpu" or
-    /// "gpu") says.
-    pub fn choose(cpu: bool, forced: Option<&str>) -> Result<Self> {
+    /// The shapes for a CPU device (`cpu`) or an accelerator, unless `forced`.
+    pub fn choose(cpu: bool, forced: Option<Shape>) -> Self {
         let by_device = if cpu { Shape::Cpu } else { Shape::Gpu };
-        let (shape, forced) = match forced.map(str::trim).filter(|s| !s.is_empty()) {
-            None => (by_device, false),
-            Some("cpu") => (Shape::Cpu, true),
-            Some("gpu") => (Shape::Gpu, true),
-            Some(other) => {
-                return Err(Error::invalid(
-                    KERNELS_ENV,
-                    format!("{other:?}"),
-                    "must be cpu or gpu (or unset: chosen from the device)",
-                ))
-            }
-        };
+        let shape = forced.unwrap_or(by_device);
         let sweep = match shape {
             Shape::Cpu => SweepShape::Planes,
             Shape::Gpu => SweepShape::Lines,
         };
-        Ok(Shapes {
+        Shapes {
             shape,
-            forced,
+            forced: forced.is_some(),
             sweep,
-        })
-    }
-
-    /// [`Shapes::choose`] with `FORESTCL_KERNELS`.
-    pub fn for_device(cpu: bool) -> Result<Self> {
-        Self::choose(cpu, std::env::var(KERNELS_ENV).ok().as_deref())
+        }
     }
 }
 
@@ -96,22 +98,21 @@ mod tests {
 
     #[test]
     fn the_device_type_chooses_unless_forced() {
-        assert_eq!(
-            Shapes::choose(false, None).unwrap().sweep,
-            SweepShape::Lines
-        );
-        let s = Shapes::choose(true, None).unwrap();
+        assert_eq!(Shapes::choose(false, None).sweep, SweepShape::Lines);
+        let s = Shapes::choose(true, None);
         assert_eq!(
             (s.shape, s.forced, s.sweep),
             (Shape::Cpu, false, SweepShape::Planes)
         );
-        let s = Shapes::choose(true, Some("gpu")).unwrap();
+        let gpu = parse_forced(Some("gpu")).unwrap();
+        let s = Shapes::choose(true, gpu);
         assert_eq!(
             (s.shape, s.forced, s.sweep),
             (Shape::Gpu, true, SweepShape::Lines)
         );
         assert!(s.to_string().contains("forced by FORESTCL_KERNELS"), "{s}");
-        let e = Shapes::choose(true, Some("fpga")).unwrap_err().to_string();
+        assert_eq!(parse_forced(Some(" ")).unwrap(), None);
+        let e = parse_forced(Some("fpga")).unwrap_err().to_string();
         assert!(e.contains("FORESTCL_KERNELS") && e.contains("fpga"), "{e}");
     }
 }

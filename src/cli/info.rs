@@ -15,7 +15,7 @@ pub fn run(a: InfoArgs) -> anyhow::Result<()> {
     let devices = list_devices()?;
     let sel = std::env::var(DEVICE_ENV).ok();
     let chosen = choose(&devices, sel.as_deref())?;
-    let shapes = forestcl::cl::shape::Shapes::for_device(chosen.cpu)?;
+    let shapes = forestcl::cl::shape::Shapes::choose(chosen.cpu, forestcl::cl::shape::forced()?);
     if a.json {
         println!(
             "{}",

@@ -4,10 +4,9 @@
 use glam::Vec3;
 
 use super::layout::PtParams;
-use crate::accel::layout::write_ray;
 use crate::accel::layout::{
-    RtMaterial, HIT_INST, HIT_PRIM, HIT_T, HIT_U, HIT_V, MAT_LEAF, MAT_TEXTURE, RAY_DX, RAY_DY,
-    RAY_DZ, RAY_OX, RAY_OY, RAY_OZ, RAY_TMAX,
+    write_ray, RtMaterial, HIT_INST, HIT_PRIM, HIT_T, HIT_U, HIT_V, MAT_LEAF, MAT_TEXTURE, RAY_DX,
+    RAY_DY, RAY_DZ, RAY_OX, RAY_OY, RAY_OZ, RAY_TMAX,
 };
 use crate::accel::reference::{GROUND, MISS};
 use crate::accel::textures::texel;
