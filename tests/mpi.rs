@@ -1,10 +1,15 @@
 //! MPI runs of the built binary under mpirun (with a timeout): 1, 2 and 3 ranks (the last
 //! oversubscribed on 2 cores) give byte-identical bakes and images; a failing rank ends the
 //! whole job with a message naming it and no output; animate skips existing frames and resumes
-//! after a kill without leaving a half-written frame.
+//! after a kill without leaving a half-written frame; a rank killed in the middle of
+//! `animate`, `render` or `bake SCENE` stops the job, and the rerun redoes no finished work
+//! (mpi/lost_rank.rs).
 
 mod common;
 use common::text;
+
+#[path = "mpi/lost_rank.rs"]
+mod lost_rank;
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -37,6 +42,11 @@ fn have_mpirun() -> bool {
 
 /// `mpirun -np N forestcl ARGS` in `dir`, killed after 300 s.
 fn mpirun(dir: &Path, np: usize, args: &[&str], env: &[(&str, &str)]) -> Output {
+    mpirun_command(dir, np, args, env).output().unwrap()
+}
+
+/// The command [`mpirun`] runs, to spawn it instead.
+fn mpirun_command(dir: &Path, np: usize, args: &[&str], env: &[(&str, &str)]) -> Command {
     let mut c = Command::new("timeout");
     c.arg("300")
         .arg("mpirun")
@@ -60,7 +70,7 @@ fn mpirun(dir: &Path, np: usize, args: &[&str], env: &[(&str, &str)]) -> Output 
     for (k, v) in env {
         c.env(k, v);
     }
-    c.output().unwrap()
+    c
 }
 
 #[test]

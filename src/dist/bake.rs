@@ -1,8 +1,9 @@
 //! Bake units over ranks: every (job, base solution, band) is assigned ahead of time by
 //! longest-processing-time first on an estimated cost (nodes x longest edge), the same on every
-//! rank. Each rank solves its units, then sends them to rank 0, which assembles each job and
-//! writes it: the files are byte-identical to a single-rank bake. Workers send only when done,
-//! so a large message never stalls a rank that still has work.
+//! rank. Each rank solves its units and sends each to rank 0 as it is done (without waiting
+//! for it to arrive); rank 0 writes a job's file as soon as all its units are in. The files are
+//! byte-identical to a single-rank bake, and a run cut short (a lost rank) keeps every job it
+//! finished for the rerun.
 
 use std::sync::Arc;
 
@@ -129,11 +130,6 @@ impl JobRunner for MpiRunner<'_> {
             });
         }
         let plan = assign(jobs, comm.size);
-        let total: usize = plan.iter().map(|p| p.len()).sum();
-        let mut results: Vec<Vec<Option<Solved>>> =
-            jobs.iter().map(|j| vec![None; j.units().len()]).collect();
-        let mut done = 0;
-        let mut outgoing = Vec::new();
         // This rank's units in plan order (equal shapes run together, so small ones batch).
         let mine = &plan[comm.rank];
         let items: Vec<Item> = mine
@@ -143,42 +139,119 @@ impl JobRunner for MpiRunner<'_> {
                 (&job.input, &job.settings, job.quantity, job.units()[u])
             })
             .collect();
-        solve_units(&items, &mut self.solver, &mut |k, r| {
-            let (j, u) = mine[k];
-            done += 1;
-            if comm.is_root() {
-                on_unit(&jobs[j].label, done, total);
-                results[j][u] = Some(r);
-            } else {
-                outgoing.push(encode(j, u, &r.0, &r.1));
-            }
-            Ok(())
-        })?;
         if comm.is_root() {
-            let expected: usize = plan[1..].iter().map(|p| p.len()).sum();
-            for _ in 0..expected {
+            let mut gather = Gather::new(jobs, plan.iter().map(|p| p.len()).sum());
+            solve_units(&items, &mut self.solver, &mut |k, r| {
+                let (j, u) = mine[k];
+                gather.add(j, u, r, on_unit)?;
+                // What workers finished meanwhile, so their jobs complete as early as they can.
+                while let Some((_, msg)) = comm.try_recv_any(TAG_UNIT) {
+                    gather.add_message(&msg, on_unit)?;
+                }
+                Ok(())
+            })?;
+            while gather.done < gather.total {
                 let (_, msg) = comm.recv_any(TAG_UNIT);
-                let (j, u, field, stat) = decode(&msg);
-                done += 1;
-                on_unit(&jobs[j].label, done, total);
-                results[j][u] = Some((field, stat));
-            }
-            for (job, r) in jobs.iter().zip(results) {
-                let r: Vec<_> = r
-                    .into_iter()
-                    .map(|x| x.expect("every unit arrived"))
-                    .collect();
-                job.complete(r)?;
+                gather.add_message(&msg, on_unit)?;
             }
         } else {
-            for m in outgoing {
-                comm.send(0, TAG_UNIT, &m);
-            }
+            send_as_solved(comm, &items, mine, &mut self.solver)?;
         }
         // Files exist for everyone from here on.
         comm.barrier();
         Ok(())
     }
+}
+
+/// Rank 0's units as they arrive: a job's file is written as soon as its last unit is in, so
+/// a job stopped part-way (a lost rank) leaves every finished job in the cache for the rerun.
+struct Gather<'j> {
+    jobs: &'j [Job],
+    results: Vec<Vec<Option<Solved>>>,
+    missing: Vec<usize>,
+    done: usize,
+    total: usize,
+}
+
+impl<'j> Gather<'j> {
+    fn new(jobs: &'j [Job], total: usize) -> Self {
+        let results: Vec<Vec<Option<Solved>>> =
+            jobs.iter().map(|j| vec![None; j.units().len()]).collect();
+        Gather {
+            missing: results.iter().map(|r| r.len()).collect(),
+            results,
+            jobs,
+            done: 0,
+            total,
+        }
+    }
+
+    fn add(
+        &mut self,
+        j: usize,
+        u: usize,
+        r: Solved,
+        on_unit: &mut dyn FnMut(&str, usize, usize),
+    ) -> Result<()> {
+        if self.results[j][u].replace(r).is_some() {
+            return Err(Error::Rank {
+                rank: 0,
+                detail: format!("unit {u} of job {j} arrived twice"),
+            });
+        }
+        self.done += 1;
+        self.missing[j] -= 1;
+        on_unit(&self.jobs[j].label, self.done, self.total);
+        if self.missing[j] == 0 {
+            let r = std::mem::take(&mut self.results[j]);
+            self.jobs[j].complete(r.into_iter().map(|x| x.expect("every unit")).collect())?;
+        }
+        Ok(())
+    }
+
+    fn add_message(
+        &mut self,
+        msg: &[u8],
+        on_unit: &mut dyn FnMut(&str, usize, usize),
+    ) -> Result<()> {
+        let (j, u, field, stat) = decode(msg);
+        self.add(j, u, (field, stat), on_unit)
+    }
+}
+
+/// A worker's units, each sent to rank 0 as soon as it is solved. The sends are non-blocking:
+/// a large field goes by rendezvous, and rank 0 only takes it between its own units, so a
+/// blocking send would idle this rank until then. Every send completes before this returns
+/// (rank 0 receives until it has every unit).
+fn send_as_solved(
+    comm: &Comm,
+    items: &[Item],
+    mine: &[(usize, usize)],
+    solver: &mut ConfiguredSolver,
+) -> Result<()> {
+    // The buffers outlive the scope their sends belong to, as MPI requires.
+    let mut bufs: Vec<Vec<u8>> = vec![Vec::new(); items.len()];
+    mpi::request::scope(|scope| {
+        let mut slots = bufs.iter_mut();
+        let mut sending = Vec::new();
+        let solved = solve_units(items, solver, &mut |k, r| {
+            let (j, u) = mine[k];
+            let slot = slots.next().expect("one buffer per unit");
+            *slot = encode(j, u, &r.0, &r.1);
+            let slot: &Vec<u8> = slot;
+            sending.push(comm.immediate_send(scope, 0, TAG_UNIT, &slot[..]));
+            // Lets the transfers already matched move on while this rank solves.
+            sending = std::mem::take(&mut sending)
+                .into_iter()
+                .filter_map(|s| s.test().err())
+                .collect();
+            Ok(())
+        });
+        for s in sending {
+            s.wait();
+        }
+        solved
+    })
 }
 
 #[cfg(test)]

@@ -113,6 +113,20 @@ impl Comm {
             .send_with_tag(bytes, tag);
     }
 
+    /// Starts sending `bytes` to `to` and returns at once; the send belongs to `scope`, so
+    /// it must be waited for (or found complete) before the scope ends.
+    pub fn immediate_send<'a, S: mpi::request::Scope<'a>>(
+        &self,
+        scope: S,
+        to: usize,
+        tag: i32,
+        bytes: &'a [u8],
+    ) -> mpi::request::Request<'a, [u8], S> {
+        self.w()
+            .process_at_rank(to as i32)
+            .immediate_send_with_tag(scope, bytes, tag)
+    }
+
     pub fn recv_any(&self, tag: i32) -> (usize, Vec<u8>) {
         let (v, st) = self.w().any_process().receive_vec_with_tag::<u8>(tag);
         (st.source_rank() as usize, v)

@@ -42,6 +42,21 @@ fn from_grid(path: &Path, layout: &Layout) -> Vec<Option<Bake>> {
         .collect()
 }
 
+/// `found` (from the grid file) with what the staged files hold beside it: the parts a run
+/// cut short (a lost rank) solved and staged but never merged, so its rerun does not solve
+/// them again. (Both were read under the same key, so they merge.)
+fn with_staged(found: Vec<Option<Bake>>, layout: &Layout, stage: &[PathBuf]) -> Vec<Option<Bake>> {
+    found
+        .into_iter()
+        .zip(&layout.problems)
+        .zip(stage)
+        .map(|((held, (i, s)), p)| match (staged(p, i, s), held) {
+            (Some(n), Some(h)) => n.merge(h).ok(),
+            (n, h) => h.or(n),
+        })
+        .collect()
+}
+
 /// Merges the staged bakes into the grid file (with what it already holds for these
 /// problems), writes it and removes the staged files; under the cache's lock, so processes
 /// sharing a cache lose none of each other's solves.
@@ -101,7 +116,9 @@ pub fn build(
         .iter()
         .map(|(i, s)| cache.coarse(i, s))
         .collect();
-    let mut found = from_grid(&grid, &layout);
+    // Every rank reads the cache before any rank writes to it (the runner's first barrier),
+    // so all plan the same jobs.
+    let mut found = with_staged(from_grid(&grid, &layout), &layout, &stage);
     let mut jobs = Vec::new();
     for (((i, s), p), f) in layout.problems.iter().zip(&stage).zip(&found) {
         let have = f.as_ref().map_or(&[][..], |b| &b.header.solutions[..]);
