@@ -3,9 +3,12 @@
 //! rank. Each rank solves its units and sends each to rank 0 as it is done (without waiting
 //! for it to arrive); rank 0 writes a job's file as soon as all its units are in. The files are
 //! byte-identical to a single-rank bake, and a run cut short (a lost rank) keeps every job it
-//! finished for the rerun.
+//! finished for the rerun. The solves run on a thread beside the main one, which alone calls
+//! MPI (docs/distributed.md says why).
 
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::sync::Arc;
+use std::time::Duration;
 
 use super::{Comm, TAG_UNIT};
 use crate::bake::batch::{solve_units, Item};
@@ -139,24 +142,32 @@ impl JobRunner for MpiRunner<'_> {
                 (&job.input, &job.settings, job.quantity, job.units()[u])
             })
             .collect();
-        if comm.is_root() {
-            let mut gather = Gather::new(jobs, plan.iter().map(|p| p.len()).sum());
-            solve_units(&items, &mut self.solver, &mut |k, r| {
-                let (j, u) = mine[k];
-                gather.add(j, u, r, on_unit)?;
-                // What workers finished meanwhile, so their jobs complete as early as they can.
-                while let Some((_, msg)) = comm.try_recv_any(TAG_UNIT) {
-                    gather.add_message(&msg, on_unit)?;
-                }
-                Ok(())
-            })?;
-            while gather.done < gather.total {
-                let (_, msg) = comm.recv_any(TAG_UNIT);
-                gather.add_message(&msg, on_unit)?;
-            }
-        } else {
-            send_as_solved(comm, &items, mine, &mut self.solver)?;
-        }
+        // The solves run on a thread of their own, so that this (main) thread can keep MPI's
+        // transfers moving while they do: a large field goes by rendezvous, in fragments
+        // that move only while both ends are inside MPI, and a rank that looked only between
+        // its own units would stall its peer or itself for a whole unit.
+        let (tx, rx) = mpsc::channel::<(usize, Solved)>();
+        let (solver, rank) = (&mut self.solver, comm.rank);
+        std::thread::scope(|s| {
+            let solving = s.spawn(move || {
+                solve_units(&items, solver, &mut |k, r| {
+                    // A closed channel means the main thread has stopped; so do we.
+                    tx.send((k, r)).map_err(|_| Error::Rank {
+                        rank,
+                        detail: "the bake stopped on this rank".into(),
+                    })
+                })
+            });
+            let moved = if comm.is_root() {
+                let total = plan.iter().map(|p| p.len()).sum();
+                gather_on_root(comm, jobs, mine, total, &rx, on_unit)
+            } else {
+                send_from_worker(comm, mine, &rx)
+            };
+            drop(rx);
+            let solved = solving.join().expect("the solver thread panicked");
+            solved.and(moved)
+        })?;
         // Files exist for everyone from here on.
         comm.barrier();
         Ok(())
@@ -219,38 +230,101 @@ impl<'j> Gather<'j> {
     }
 }
 
-/// A worker's units, each sent to rank 0 as soon as it is solved. The sends are non-blocking:
-/// a large field goes by rendezvous, and rank 0 only takes it between its own units, so a
-/// blocking send would idle this rank until then. Every send completes before this returns
-/// (rank 0 receives until it has every unit).
-fn send_as_solved(
+/// How often the main thread looks at MPI and the solver thread while both are busy.
+const POLL: Duration = Duration::from_millis(1);
+
+/// Rank 0: its own units from the solver thread and the workers' from MPI, each into the
+/// [`Gather`] as it arrives, until every unit of the plan is in (or this rank's solver failed).
+fn gather_on_root(
     comm: &Comm,
-    items: &[Item],
+    jobs: &[Job],
     mine: &[(usize, usize)],
-    solver: &mut ConfiguredSolver,
+    total: usize,
+    rx: &Receiver<(usize, Solved)>,
+    on_unit: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<()> {
-    // The buffers outlive the scope their sends belong to, as MPI requires.
-    let mut bufs: Vec<Vec<u8>> = vec![Vec::new(); items.len()];
+    let mut gather = Gather::new(jobs, total);
+    // One buffer per unit to come from elsewhere: buffers must outlive their requests' scope.
+    let mut bufs: Vec<Vec<u8>> = vec![Vec::new(); total - mine.len()];
+    mpi::request::scope(|scope| {
+        let mut slots = bufs.iter_mut();
+        let mut receiving = Vec::new();
+        let mut failed: Option<Error> = None;
+        let (mut own, mut solver_done) = (0, false);
+        while failed.is_none() && !(solver_done && gather.done == total) {
+            match rx.recv_timeout(POLL) {
+                Ok((k, r)) => {
+                    own += 1;
+                    let (j, u) = mine[k];
+                    failed = gather.add(j, u, r, on_unit).err();
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => {
+                    solver_done = true;
+                    if own < mine.len() {
+                        break; // the solver's error is returned by the caller
+                    }
+                    std::thread::sleep(POLL);
+                }
+            }
+            while let Some((msg, bytes)) = comm.probe_any(TAG_UNIT) {
+                let slot = slots.next().expect("no more units than planned");
+                slot.resize(bytes, 0);
+                receiving.push(msg.immediate_matched_receive_into(scope, &mut slot[..]));
+            }
+            let mut still = Vec::with_capacity(receiving.len());
+            for r in receiving {
+                match r.test_with_data() {
+                    Ok((_, data)) if failed.is_none() => {
+                        failed = gather.add_message(data, on_unit).err();
+                    }
+                    Ok(_) => {}
+                    Err(r) => still.push(r),
+                }
+            }
+            receiving = still;
+        }
+        // Transfers under way finish before the scope ends (their senders keep going).
+        for r in receiving {
+            r.wait();
+        }
+        failed.map_or(Ok(()), Err)
+    })
+}
+
+/// A worker: each unit the solver thread hands over goes to rank 0 by a non-blocking send at
+/// once, and the sends under way are kept moving while the solver works. Every send completes
+/// before this returns (rank 0 receives until it has every unit).
+fn send_from_worker(
+    comm: &Comm,
+    mine: &[(usize, usize)],
+    rx: &Receiver<(usize, Solved)>,
+) -> Result<()> {
+    let mut bufs: Vec<Vec<u8>> = vec![Vec::new(); mine.len()];
     mpi::request::scope(|scope| {
         let mut slots = bufs.iter_mut();
         let mut sending = Vec::new();
-        let solved = solve_units(items, solver, &mut |k, r| {
-            let (j, u) = mine[k];
-            let slot = slots.next().expect("one buffer per unit");
-            *slot = encode(j, u, &r.0, &r.1);
-            let slot: &Vec<u8> = slot;
-            sending.push(comm.immediate_send(scope, 0, TAG_UNIT, &slot[..]));
-            // Lets the transfers already matched move on while this rank solves.
+        loop {
+            match rx.recv_timeout(POLL) {
+                Ok((k, r)) => {
+                    let (j, u) = mine[k];
+                    let slot = slots.next().expect("one buffer per unit");
+                    *slot = encode(j, u, &r.0, &r.1);
+                    let slot: &Vec<u8> = slot;
+                    sending.push(comm.immediate_send(scope, 0, TAG_UNIT, &slot[..]));
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
             sending = std::mem::take(&mut sending)
                 .into_iter()
                 .filter_map(|s| s.test().err())
                 .collect();
-            Ok(())
-        });
+        }
         for s in sending {
             s.wait();
         }
-        solved
+        Ok(())
     })
 }
 

@@ -139,6 +139,17 @@ impl Comm {
             .0
     }
 
+    /// The next message with `tag` from any rank, if one has arrived, matched (no other
+    /// receive can take it) and with its length in bytes; receive it with
+    /// `Message::immediate_matched_receive_into`.
+    pub fn probe_any(&self, tag: i32) -> Option<(mpi::point_to_point::Message, usize)> {
+        let (msg, st) = self
+            .w()
+            .any_process()
+            .immediate_matched_probe_with_tag(tag)?;
+        Some((msg, st.count(u8::equivalent_datatype()) as usize))
+    }
+
     /// A message with `tag` if one is waiting.
     pub fn try_recv_any(&self, tag: i32) -> Option<(usize, Vec<u8>)> {
         self.w().any_process().immediate_probe_with_tag(tag)?;

@@ -19,7 +19,7 @@ pub fn flux_of(f: &[f32], nodes: usize) -> Vec<f32> {
     j
 }
 
-pub trait Stepper {
+pub trait Stepper: Send {
     /// Advances `steps` synchronous updates of eq. (2).
     fn step(&mut self, steps: usize) -> Result<()>;
     /// Sampled density `sum_{i = first..18} f_i` per node, compact layout.

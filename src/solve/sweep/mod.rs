@@ -38,7 +38,7 @@ use crate::lattice::oblique::edge_density;
 use crate::progress::Progress;
 
 /// A back-end of the sweep: the OpenCL kernels or the plain-Rust reference.
-pub trait Sweeper {
+pub trait Sweeper: Send {
     /// One pass: records the sampled density of the state as it is, then sources, f_0's local
     /// fixed point, and every moving direction swept (the downward ones first, then the
     /// ground's reflection, then the rest).
