@@ -60,8 +60,40 @@ fn check_one(r: &Reader, bytes: &[u8]) -> Option<String> {
         }
         Ok(_) if secs > SLOW => Some(format!("took {:.1} s", secs.as_secs_f64())),
         Ok(_) if rss > (1 << 30) + RSS_MARGIN => Some(format!("resident memory {} MB", rss >> 20)),
-        Ok(_) => None,
+        Ok(Err(msg)) => unplaced(r, &msg).map(|why| format!("a refusal {why}: {msg}")),
+        Ok(Ok(())) => None,
     }
+}
+
+/// Whether a refusal fails to say where its bad value came from: it must name a file of the
+/// reader's folder (the file read, or one it refers to), and a text file's refusal the line,
+/// unless it is about the file as a whole (empty, not UTF-8, no header, a missing file).
+fn unplaced(r: &Reader, msg: &str) -> Option<String> {
+    let dir = r.path.parent().unwrap();
+    let names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .chain([r.path.file_name().unwrap().to_string_lossy().into_owned()])
+        .collect();
+    if !names.iter().any(|n| msg.contains(n.as_str())) {
+        return Some("names no file".into());
+    }
+    let whole = [
+        "empty",
+        "UTF-8",
+        "utf-8",
+        "header",
+        "No such file",
+        "no triangles",
+        "column",
+        "instances = 0",
+        "zero area",
+    ];
+    if r.kind == Kind::Text && !msg.contains("line ") && !whole.iter().any(|w| msg.contains(w)) {
+        return Some("names no line".into());
+    }
+    None
 }
 
 /// `r` fuzzed for `seconds` from `seed`: inputs tried and failures (saved under

@@ -50,6 +50,7 @@ impl Config {
         let cfg: Config = parse_toml(text, path)?;
         cfg.bake
             .validate()
+            .map_err(|e| under_key("bake", text, e))
             .and_then(|_| cfg.compression.validate())
             .map_err(|e| {
                 let line = match &e {
@@ -65,6 +66,25 @@ impl Config {
                 }
             })?;
         Ok(cfg)
+    }
+}
+
+/// A refusal from `table`'s own checks named by its key in the file ("lattice size" is
+/// `bake.size`), where the file sets that key, so that its line is found.
+fn under_key(table: &str, text: &str, e: Error) -> Error {
+    match e {
+        Error::Invalid { name, value, why } => {
+            let key = match name.as_str() {
+                "lattice size" => format!("{table}.size"),
+                n => format!("{table}.{n}"),
+            };
+            let name = match locate::line_of(text, &key) {
+                Some(_) => key,
+                None => name,
+            };
+            Error::Invalid { name, value, why }
+        }
+        e => e,
     }
 }
 

@@ -313,12 +313,33 @@ fn in_file(path: &Path, text: &str, e: Error) -> Error {
                 detail: format!("{line}{e}"),
             }
         }
-        Error::OverBudget { .. } => Error::Config {
-            path: path.into(),
-            detail: e.to_string(),
-        },
+        // A budget refusal of a key's value ("forest[0].poisson: about ...") names its line.
+        Error::OverBudget { ref what, .. } => {
+            let key = what.split(':').next().unwrap_or("");
+            let line = crate::config::locate::line_of(text, key)
+                .map(|l| format!("line {l}: "))
+                .unwrap_or_default();
+            Error::Config {
+                path: path.into(),
+                detail: format!("{line}{e}"),
+            }
+        }
         other => other,
     }
+}
+
+/// A lattice size set by scene key `key`, refused under that key (so that its line is found).
+fn lattice_size(key: &str, n: usize) -> Result<()> {
+    crate::lattice::grid::Dims::cube(n)
+        .map(|_| ())
+        .map_err(|e| match e {
+            Error::Invalid { why, .. } => Error::Invalid {
+                name: key.into(),
+                value: n.to_string(),
+                why,
+            },
+            e => e,
+        })
 }
 
 /// Checks what serde cannot: references between tables and value ranges.
@@ -334,7 +355,7 @@ fn validate(c: &Config) -> Result<()> {
         }
         positive(&format!("model[{k}].scale"), m.scale)?;
         if let Some(n) = m.lattice {
-            crate::lattice::grid::Dims::cube(n)?;
+            lattice_size(&format!("model[{k}].lattice"), n)?;
         }
     }
     let known = |what: String, n: &str| {

@@ -104,16 +104,23 @@ pub fn load_obj(path: &Path, opts: &ObjOptions) -> Result<ModelGeometry> {
             let mtl = dir.join(name);
             let read = read_text(&mtl)
                 .map_err(|e| match e {
-                    Error::Io { source, .. } => Error::bad_file(
-                        &mtl,
-                        format!(
-                            "cannot read the MTL that {} names: {source}",
-                            path.display()
-                        ),
-                    ),
+                    Error::Io { source, .. } => {
+                        let at = checked
+                            .mtllib_line(&name.to_string_lossy())
+                            .map(|l| format!("line {l}: "))
+                            .unwrap_or_default();
+                        Error::bad_file(
+                            path,
+                            format!(
+                                "{at}mtllib {}: cannot read {}: {source}",
+                                name.display(),
+                                mtl.display()
+                            ),
+                        )
+                    }
                     e => e,
                 })
-                .and_then(|t| check_mtl(&mtl, &t));
+                .and_then(|t| check_mtl(&mtl, &t, dir));
             match read {
                 Ok(t) => tobj::load_mtl_buf(&mut std::io::Cursor::new(t.as_bytes())),
                 Err(e) => {

@@ -14,6 +14,19 @@ pub struct CheckedObj {
     pub text: String,
     pub polylines: usize,
     pub points: usize,
+    /// Each `mtllib` name (as tobj reads it) and its line, so that an MTL that cannot be read
+    /// is refused at the line that names it.
+    pub mtllibs: Vec<(String, usize)>,
+}
+
+impl CheckedObj {
+    /// The line of the `mtllib` that names `name`.
+    pub fn mtllib_line(&self, name: &str) -> Option<usize> {
+        self.mtllibs
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|&(_, l)| l)
+    }
 }
 
 fn at(path: &Path, line: usize, detail: String) -> Error {
@@ -63,6 +76,7 @@ fn index(path: &Path, line: usize, what: &str, tok: &str, count: usize) -> Resul
 pub fn check_obj(path: &Path, text: &str) -> Result<CheckedObj> {
     let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
     let (mut polylines, mut points) = (0, 0);
+    let mut mtllibs = Vec::new();
     let mut out = String::with_capacity(text.len());
     for (k, raw) in text.lines().enumerate() {
         let line = k + 1;
@@ -87,6 +101,12 @@ pub fn check_obj(path: &Path, text: &str) -> Result<CheckedObj> {
                     return Err(at(path, line, "vertex weight w = 0".into()));
                 }
                 nv += 1;
+                // Vertex colours are not read; tobj refuses a file where only some vertices
+                // have them, so they are dropped.
+                if v.len() == 6 {
+                    out.push_str(&format!("v {} {} {}\n", v[0], v[1], v[2]));
+                    continue;
+                }
                 true
             }
             Some("vt") => {
@@ -102,6 +122,33 @@ pub fn check_obj(path: &Path, text: &str) -> Result<CheckedObj> {
                     number(path, line, "texture coordinate", t)?;
                 }
                 nvt += 1;
+                // `vt u` (v omitted, as the format allows) spelt out: tobj needs two numbers.
+                if v.len() == 1 {
+                    out.push_str(&format!("vt {} 0\n", v[0]));
+                    continue;
+                }
+                true
+            }
+            Some("mtllib") => {
+                let name = raw
+                    .trim_start()
+                    .split_once(' ')
+                    .map_or("", |(_, n)| n.trim());
+                if name.is_empty() {
+                    return Err(at(path, line, "mtllib names no file".into()));
+                }
+                mtllibs.push((name.to_string(), line));
+                true
+            }
+            Some("usemtl") => {
+                // tobj takes the name after the first space, and refuses an empty one.
+                let name = raw
+                    .trim_start()
+                    .split_once(' ')
+                    .map_or("", |(_, n)| n.trim());
+                if name.is_empty() {
+                    return Err(at(path, line, "usemtl names no material".into()));
+                }
                 true
             }
             Some("vn") => {
@@ -128,6 +175,13 @@ pub fn check_obj(path: &Path, text: &str) -> Result<CheckedObj> {
                     ));
                 }
                 for r in refs {
+                    if r.split('/').count() > 3 {
+                        return Err(at(
+                            path,
+                            line,
+                            format!("face vertex {r:?} has more than 3 indices (v/vt/vn)"),
+                        ));
+                    }
                     let mut parts = r.split('/');
                     index(path, line, "vertex", parts.next().unwrap_or(""), nv)?;
                     if let Some(t) = parts.next().filter(|t| !t.is_empty()) {
@@ -158,6 +212,7 @@ pub fn check_obj(path: &Path, text: &str) -> Result<CheckedObj> {
         text: out,
         polylines,
         points,
+        mtllibs,
     })
 }
 
@@ -165,7 +220,7 @@ pub fn check_obj(path: &Path, text: &str) -> Result<CheckedObj> {
 /// Returns the text as tobj is to read it: a colour (Kd, Ka, Ks, Ke, Tf) given as one value
 /// (`Ka r`, which the MTL format allows for a grey) spelt out as three, since tobj's reader
 /// panics on fewer; two values are refused. Lines keep their numbers.
-pub fn check_mtl(path: &Path, text: &str) -> Result<String> {
+pub fn check_mtl(path: &Path, text: &str, textures: &Path) -> Result<String> {
     let mut out = String::with_capacity(text.len() + 16);
     for (k, raw) in text.lines().enumerate() {
         let line = k + 1;
@@ -175,6 +230,44 @@ pub fn check_mtl(path: &Path, text: &str) -> Result<String> {
         out.push_str(raw);
         let mut words = raw.split_whitespace();
         let Some(key) = words.next() else { continue };
+        // The value after the key, as tobj takes it for names and maps.
+        let rest = raw.trim_start().get(key.len()..).unwrap_or("").trim();
+        match key {
+            "newmtl" if rest.is_empty() => {
+                return Err(at(path, line, "newmtl names no material".into()))
+            }
+            "illum"
+                if rest
+                    .split_whitespace()
+                    .next()
+                    .and_then(|w| w.parse::<u8>().ok())
+                    .is_none() =>
+            {
+                return Err(at(
+                    path,
+                    line,
+                    format!("illum {rest:?} is not an illumination model number (0 to 10)"),
+                ))
+            }
+            "map_Ka" | "map_Kd" | "map_Ks" | "map_Bump" | "map_bump" | "map_Ns" | "map_ns"
+            | "map_NS" | "bump" | "map_d"
+                if rest.is_empty() =>
+            {
+                return Err(at(path, line, format!("{key} names no texture")))
+            }
+            // The two maps forestcl reads: a missing one is refused here, with its line.
+            "map_Kd" | "map_d" if !textures.join(rest).is_file() => {
+                return Err(at(
+                    path,
+                    line,
+                    format!(
+                        "{key} {rest}: no such texture file ({})",
+                        textures.join(rest).display()
+                    ),
+                ))
+            }
+            _ => {}
+        }
         let range: Option<(f64, f64)> = match key {
             "Kd" | "Ka" | "Ks" | "Tf" => Some((0.0, 1.0)),
             "d" | "Tr" => Some((0.0, 1.0)),
@@ -184,14 +277,13 @@ pub fn check_mtl(path: &Path, text: &str) -> Result<String> {
         };
         let Some((lo, hi)) = range else { continue };
         let vals: Vec<&str> = words.collect();
-        // "Kd spectral file.rfl" and "Kd xyz x y z" are other forms; only plain numbers are read.
-        if vals.first().is_some_and(|v| {
-            v.parse::<f64>().is_err()
-                && v.chars().next().is_some_and(char::is_alphabetic)
-                && *v != "nan"
-                && *v != "inf"
-        }) {
-            continue;
+        // "Kd spectral file.rfl" and "Kd xyz x y z" are other forms, which tobj cannot read.
+        if let Some(form @ ("spectral" | "xyz")) = vals.first().copied() {
+            return Err(at(
+                path,
+                line,
+                format!("{key} {form} is not read: give {key} as numbers (r g b)"),
+            ));
         }
         if vals.is_empty() {
             return Err(at(path, line, format!("{key} has no value")));
@@ -264,6 +356,22 @@ mod tests {
             obj(&format!("{v}f 1/1 2 3\n")).is_err(),
             "no texture coordinates read"
         );
+        // OBJ lines tobj would refuse without a line number.
+        for (t, needle) in [
+            ("usemtl\n", "usemtl"),
+            ("mtllib\n", "mtllib"),
+            ("f 1/1/1/1 2 3\n", "more than 3 indices"),
+        ] {
+            let e = obj(&format!("{v}{t}"))
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default();
+            assert!(e.contains("line 4") && e.contains(needle), "{t:?}: {e}");
+        }
+        // What the format allows and tobj does not read is spelt out, line for line.
+        let c = obj("v 0 0 0 1 0 0\nvt 0.5\nmtllib a b.mtl\n").unwrap();
+        assert_eq!(c.text, "v 0 0 0\nvt 0.5 0\nmtllib a b.mtl\n");
+        assert_eq!(c.mtllib_line("a b.mtl"), Some(3));
         let c = obj(&format!("{v}l 1 2 3\np 1\nf 1 2 3\n")).unwrap();
         assert_eq!((c.polylines, c.points), (1, 1));
         assert_eq!(c.text.lines().count(), 6, "lines keep their numbers");
@@ -272,14 +380,29 @@ mod tests {
 
     #[test]
     fn mtl_values_are_checked() {
-        let m = |t: &str| check_mtl(Path::new("m.mtl"), t);
+        let m = |t: &str| check_mtl(Path::new("m.mtl"), t, Path::new("."));
         assert!(m("newmtl a\nKd 0.2 0.5 0.1\nNs 360\nd 1\n").is_ok());
         let e = m("newmtl a\nKd nan 0 0\n").err().unwrap().to_string();
         assert!(e.contains("line 2") && e.contains("Kd"), "{e}");
         assert!(m("Ks inf 0 0\n").is_err());
         assert!(m("Kd 1.5 0 0\n").is_err());
         assert!(m("Ns -1\n").is_err());
-        assert!(m("Kd spectral leaf.rfl\n").is_ok());
+        // Forms tobj cannot read, values it parses as numbers, and maps: refused at their line.
+        for (t, needle) in [
+            ("Kd spectral leaf.rfl\n", "spectral"),
+            ("newmtl a\nNs high\n", "line 2"),
+            ("newmtl a\nillum x\n", "illum"),
+            ("newmtl\n", "newmtl"),
+            ("newmtl a\nmap_Kd\n", "names no texture"),
+            ("newmtl a\nmap_Kd missing.png\n", "no such texture"),
+        ] {
+            let e = m(t).err().map(|e| e.to_string()).unwrap_or_default();
+            assert!(e.contains("line ") && e.contains(needle), "{t:?}: {e}");
+        }
+        assert!(
+            m("newmtl a\nmap_Bump missing.png\nillum 2\n").is_ok(),
+            "maps forestcl does not read"
+        );
         // A grey given as one value is spelt out for tobj; two values are refused.
         assert_eq!(
             m("newmtl a\nKs 0.5\nNs 4\n").unwrap(),

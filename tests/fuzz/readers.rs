@@ -20,17 +20,20 @@ pub enum Kind {
     Container,
 }
 
+/// Reads the file as forestcl does: Ok, or the refusal as the user would read it.
+pub type Read = Box<dyn Fn(&Path) -> Result<(), String> + Sync>;
+
 pub struct Reader {
     pub name: &'static str,
     pub kind: Kind,
     /// The fuzzed file's path (its folder holds what it refers to).
     pub path: PathBuf,
     pub seeds: Vec<Vec<u8>>,
-    pub read: Box<dyn Fn(&Path) -> bool + Sync>,
+    pub read: Read,
 }
 
-fn ok<T>(r: forestcl::Result<T>) -> bool {
-    r.is_ok()
+fn ok<T>(r: forestcl::Result<T>) -> Result<(), String> {
+    r.map(|_| ()).map_err(|e| e.to_string())
 }
 
 const OBJ: &str = "mtllib m.mtl\n\
