@@ -76,6 +76,7 @@ fn under_key(table: &str, text: &str, e: Error) -> Error {
         Error::Invalid { name, value, why } => {
             let key = match name.as_str() {
                 "lattice size" => format!("{table}.size"),
+                n if n.starts_with(&format!("{table}.")) => n.to_string(),
                 n => format!("{table}.{n}"),
             };
             let name = match locate::line_of(text, &key) {
