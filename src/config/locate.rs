@@ -33,6 +33,14 @@ fn matched(want: &[Seg], have: &[Seg]) -> usize {
         .count()
 }
 
+/// "line N: " for the line where `key` is set (as [`line_of`]), or "" when it is not found:
+/// the prefix of a refusal's detail.
+pub fn line_prefix(text: &str, key: &str) -> String {
+    line_of(text, key)
+        .map(|l| format!("line {l}: "))
+        .unwrap_or_default()
+}
+
 /// The 1-based line where `key` is set, else where its nearest enclosing table or inline
 /// table starts; `None` when nothing of it is in the text (a default was refused).
 pub fn line_of(text: &str, key: &str) -> Option<usize> {

@@ -54,15 +54,12 @@ impl Config {
             .and_then(|_| cfg.compression.validate())
             .map_err(|e| {
                 let line = match &e {
-                    Error::Invalid { name, .. } => locate::line_of(text, name),
-                    _ => None,
+                    Error::Invalid { name, .. } => locate::line_prefix(text, name),
+                    _ => String::new(),
                 };
                 Error::Config {
                     path: path.into(),
-                    detail: format!(
-                        "{}{e}",
-                        line.map(|l| format!("line {l}: ")).unwrap_or_default()
-                    ),
+                    detail: format!("{line}{e}"),
                 }
             })?;
         Ok(cfg)

@@ -42,17 +42,21 @@ fn from_grid(path: &Path, layout: &Layout) -> Vec<Option<Bake>> {
         .collect()
 }
 
-/// `found` (from the grid file) with what the staged files hold beside it: the parts a run
-/// cut short (a lost rank) solved and staged but never merged, so its rerun does not solve
-/// them again. (Both were read under the same key, so they merge.)
-fn with_staged(found: Vec<Option<Bake>>, layout: &Layout, stage: &[PathBuf]) -> Vec<Option<Bake>> {
+/// `found` (from the grid file) merged with what the staged files beside it hold: the parts
+/// solved since the last merge, including those of a run cut short (a lost rank), so that a
+/// rerun does not solve them again.
+fn with_staged(
+    found: Vec<Option<Bake>>,
+    layout: &Layout,
+    stage: &[PathBuf],
+) -> Result<Vec<Option<Bake>>> {
     found
         .into_iter()
         .zip(&layout.problems)
         .zip(stage)
         .map(|((held, (i, s)), p)| match (staged(p, i, s), held) {
-            (Some(n), Some(h)) => n.merge(h).ok(),
-            (n, h) => h.or(n),
+            (Some(n), Some(h)) => n.merge(h).map(Some),
+            (n, h) => Ok(h.or(n)),
         })
         .collect()
 }
@@ -62,17 +66,7 @@ fn with_staged(found: Vec<Option<Bake>>, layout: &Layout, stage: &[PathBuf]) -> 
 /// sharing a cache lose none of each other's solves.
 fn merge_into_grid(grid: &Path, layout: &Layout, stage: &[PathBuf]) -> Result<()> {
     let _lock = merge_lock(grid)?;
-    let mut bakes = Vec::with_capacity(stage.len());
-    for ((held, (i, s)), p) in from_grid(grid, layout)
-        .into_iter()
-        .zip(&layout.problems)
-        .zip(stage)
-    {
-        bakes.push(match (held, staged(p, i, s)) {
-            (Some(h), Some(n)) => Some(n.merge(h)?),
-            (h, n) => h.or(n),
-        });
-    }
+    let bakes = with_staged(from_grid(grid, layout), layout, stage)?;
     let all: Vec<&Bake> = bakes.iter().flatten().collect();
     file::write(grid, &all)?;
     for p in stage {
@@ -118,7 +112,7 @@ pub fn build(
         .collect();
     // Every rank reads the cache before any rank writes to it (the runner's first barrier),
     // so all plan the same jobs.
-    let mut found = with_staged(from_grid(&grid, &layout), &layout, &stage);
+    let mut found = with_staged(from_grid(&grid, &layout), &layout, &stage)?;
     let mut jobs = Vec::new();
     for (((i, s), p), f) in layout.problems.iter().zip(&stage).zip(&found) {
         let have = f.as_ref().map_or(&[][..], |b| &b.header.solutions[..]);

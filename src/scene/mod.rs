@@ -303,28 +303,15 @@ fn model_bake_settings(
 
 /// A refused value as an error of the scene file, with the line that sets it.
 fn in_file(path: &Path, text: &str, e: Error) -> Error {
-    match e {
-        Error::Invalid { ref name, .. } => {
-            let line = crate::config::locate::line_of(text, name)
-                .map(|l| format!("line {l}: "))
-                .unwrap_or_default();
-            Error::Config {
-                path: path.into(),
-                detail: format!("{line}{e}"),
-            }
-        }
-        // A budget refusal of a key's value ("forest[0].poisson: about ...") names its line.
-        Error::OverBudget { ref what, .. } => {
-            let key = what.split(':').next().unwrap_or("");
-            let line = crate::config::locate::line_of(text, key)
-                .map(|l| format!("line {l}: "))
-                .unwrap_or_default();
-            Error::Config {
-                path: path.into(),
-                detail: format!("{line}{e}"),
-            }
-        }
-        other => other,
+    let key = match &e {
+        Error::Invalid { name, .. } => name.as_str(),
+        // A budget refusal of a key's value ("forest[0].poisson: about ...").
+        Error::OverBudget { what, .. } => what.split(':').next().unwrap_or(""),
+        _ => return e,
+    };
+    Error::Config {
+        path: path.into(),
+        detail: format!("{}{e}", crate::config::locate::line_prefix(text, key)),
     }
 }
 

@@ -73,6 +73,14 @@ fn index(path: &Path, line: usize, what: &str, tok: &str, count: usize) -> Resul
     }
 }
 
+/// The name an `mtllib` or `usemtl` line gives, as tobj reads it: after the first space
+/// (tobj refuses an empty one).
+fn name_of(raw: &str) -> &str {
+    raw.trim_start()
+        .split_once(' ')
+        .map_or("", |(_, n)| n.trim())
+}
+
 pub fn check_obj(path: &Path, text: &str) -> Result<CheckedObj> {
     let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
     let (mut polylines, mut points) = (0, 0);
@@ -130,10 +138,7 @@ pub fn check_obj(path: &Path, text: &str) -> Result<CheckedObj> {
                 true
             }
             Some("mtllib") => {
-                let name = raw
-                    .trim_start()
-                    .split_once(' ')
-                    .map_or("", |(_, n)| n.trim());
+                let name = name_of(raw);
                 if name.is_empty() {
                     return Err(at(path, line, "mtllib names no file".into()));
                 }
@@ -141,12 +146,7 @@ pub fn check_obj(path: &Path, text: &str) -> Result<CheckedObj> {
                 true
             }
             Some("usemtl") => {
-                // tobj takes the name after the first space, and refuses an empty one.
-                let name = raw
-                    .trim_start()
-                    .split_once(' ')
-                    .map_or("", |(_, n)| n.trim());
-                if name.is_empty() {
+                if name_of(raw).is_empty() {
                     return Err(at(path, line, "usemtl names no material".into()));
                 }
                 true
