@@ -96,6 +96,15 @@ fn kill_rank_one_when(dir: &Path, args: &[&str], ready: impl Fn(&Path) -> bool) 
     signal(0, "-STOP");
     signal(1, "-KILL");
     let st = child.wait().unwrap();
+    // mpirun can return before the rank it killed has gone; a rerun comes after it has.
+    let gone = Instant::now();
+    while !(rank_pids(dir, 0).is_empty() && rank_pids(dir, 1).is_empty()) {
+        assert!(
+            gone.elapsed() < Duration::from_secs(30),
+            "the job's ranks outlived it"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
     let t = std::fs::read_to_string(&log).unwrap();
     assert!(!st.success(), "the job went on without rank 1: {t}");
     assert_ne!(st.code(), Some(124), "the job hung until the timeout: {t}");
@@ -263,10 +272,14 @@ fn animate_after_a_lost_rank_renders_only_the_missing_frames() {
         let p = d.join(format!("f/f.{n:02}.exr"));
         forestcl::render::output::read_exr_rgba(&p).unwrap();
     }
-    let leftovers = std::fs::read_dir(d.join("f"))
+    let leftovers: Vec<_> = std::fs::read_dir(d.join("f"))
         .unwrap()
         .flatten()
-        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
-        .count();
-    assert_eq!(leftovers, 0, "temporary files left behind");
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(
+        leftovers.is_empty(),
+        "temporary files left behind: {leftovers:?}: {t}"
+    );
 }
