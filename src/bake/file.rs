@@ -228,7 +228,7 @@ pub fn read_container<H>(
     if path.is_dir() {
         return Err(bad(format!("is a folder, not a forestcl {what} file")));
     }
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let mut bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     if bytes.len() < 16 || &bytes[..8] != magic {
         return Err(bad(format!("not a forestcl {what} file (bad magic)")));
     }
@@ -260,5 +260,8 @@ pub fn read_container<H>(
     if xxhash_rust::xxh3::xxh3_64(&bytes[..end]) != stored {
         return Err(bad("checksum mismatch: the file is corrupt".into()));
     }
-    Ok((header, bytes[start..end].to_vec()))
+    // The payload in place (no second allocation of a file that may be hundreds of MB).
+    bytes.truncate(end);
+    bytes.drain(..start);
+    Ok((header, bytes))
 }

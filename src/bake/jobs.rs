@@ -102,6 +102,17 @@ pub trait JobRunner {
     /// Waits until every process of the runner gets here (under MPI, a barrier): after the
     /// writer's files are complete, before the others read them.
     fn barrier(&mut self) {}
+
+    /// This process's index among the runner's processes, and their number.
+    fn part(&self) -> (usize, usize) {
+        (0, 1)
+    }
+
+    /// Every process's bytes on every process, in process order: for work other than bake
+    /// units that the processes split (the global grid's layout).
+    fn all_gather(&mut self, mine: Vec<u8>) -> Vec<Vec<u8>> {
+        vec![mine]
+    }
 }
 
 /// Runs every unit here, in order, on one reused OpenCL stepper.

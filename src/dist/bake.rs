@@ -113,6 +113,14 @@ impl JobRunner for MpiRunner<'_> {
         self.comm.barrier();
     }
 
+    fn part(&self) -> (usize, usize) {
+        (self.comm.rank, self.comm.size)
+    }
+
+    fn all_gather(&mut self, mine: Vec<u8>) -> Vec<Vec<u8>> {
+        self.comm.all_gather(&mine)
+    }
+
     fn run(&mut self, jobs: &[Job], on_unit: &mut dyn FnMut(&str, usize, usize)) -> Result<()> {
         let comm = self.comm;
         // No rank writes before every rank has planned, and all must plan the same jobs.

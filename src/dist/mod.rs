@@ -156,6 +156,33 @@ impl Comm {
         Some(self.recv_any(tag))
     }
 
+    /// Every rank's bytes on every rank, in rank order (any lengths).
+    pub fn all_gather(&self, mine: &[u8]) -> Vec<Vec<u8>> {
+        let Some(w) = &self.world else {
+            return vec![mine.to_vec()];
+        };
+        let mut lens = vec![0i32; self.size];
+        let len = i32::try_from(mine.len()).expect("under 2 GB per rank");
+        w.all_gather_into(&len, &mut lens[..]);
+        let displs: Vec<i32> = lens
+            .iter()
+            .scan(0i32, |at, &n| {
+                let d = *at;
+                *at += n;
+                Some(d)
+            })
+            .collect();
+        let mut all = vec![0u8; lens.iter().map(|&n| n as usize).sum()];
+        {
+            let mut part = mpi::datatype::PartitionMut::new(&mut all[..], &lens[..], &displs[..]);
+            w.all_gather_varcount_into(mine, &mut part);
+        }
+        lens.iter()
+            .zip(&displs)
+            .map(|(&n, &d)| all[d as usize..(d + n) as usize].to_vec())
+            .collect()
+    }
+
     /// Rank `root`'s bytes on every rank.
     pub fn broadcast(&self, root: usize, bytes: &mut Vec<u8>) {
         let Some(w) = &self.world else { return };

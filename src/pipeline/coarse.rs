@@ -12,8 +12,20 @@ use crate::bake::jobs::{merge_lock, Job, JobRunner};
 use crate::bake::{key, Bake, BakeInput, Quantity};
 use crate::config::BakeSettings;
 use crate::error::{Error, Result};
-use crate::global::{file, layout, GlobalGrid, Layout};
+use crate::global::{file, layout_shared, GlobalGrid, Layout, Shares};
 use crate::scene::Scene;
+
+/// A job runner's processes as sharers of the layout.
+struct Split<'r>(&'r mut dyn JobRunner);
+
+impl Shares for Split<'_> {
+    fn part(&self) -> (usize, usize) {
+        self.0.part()
+    }
+    fn all(&mut self, mine: Vec<u8>) -> Vec<Vec<u8>> {
+        self.0.all_gather(mine)
+    }
+}
 
 fn staged(path: &Path, input: &BakeInput, s: &BakeSettings) -> Option<Bake> {
     Bake::load_expecting(path, input, s)
@@ -89,7 +101,8 @@ pub fn build(
     on_unit: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<GlobalGrid> {
     let t = Instant::now();
-    let layout = layout(scene, inputs)?;
+    // The ranks split the instances' splats, the layout's one large cost.
+    let layout = layout_shared(scene, inputs, &mut Split(runner))?;
     let g = &layout.grid;
     // Named by the world grid and the models, not by the instances: moving a few trees finds
     // the same file and re-solves only their windows and the forest. (Two scenes of the same
