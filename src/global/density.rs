@@ -2,11 +2,15 @@
 //! area, moved through each instance's transform and splatted trilinearly onto the world grid,
 //! so leaf area is conserved exactly. A coarse node holding area A gets
 //! `nu = 1 - exp(-G A / cell^2)`, the same rule as the fine lattice (voxels::voxelize).
+//! Processes laying out one grid (MPI ranks) split the instances' splats ([`Shares`]).
 
 use glam::{DMat4, DVec3};
+use rayon::prelude::*;
 
 use super::{Region, WorldGrid};
 use crate::bake::BakeInput;
+use crate::error::Result;
+use crate::scene::Scene;
 use crate::voxels::voxelize::{leaf_density, G_FACTOR};
 
 /// A model's leaf area as points in model space (one per fine node holding matter).
@@ -74,6 +78,97 @@ pub fn deposit(
             acc[rd.index(x as usize, y as usize, z as usize)] += w * a * s2;
         }
     }
+}
+
+/// How the instances' splats are shared among the processes laying out one grid: process r of
+/// N splats instances r, r + N, ..., and [`Shares::all`] hands everyone's to everyone, so all
+/// end with the same layout, each splat computed once.
+pub trait Shares {
+    /// This process's index among them, and their number.
+    fn part(&self) -> (usize, usize);
+    /// Every process's bytes, in process order, from this one's.
+    fn all(&mut self, mine: Vec<u8>) -> Vec<Vec<u8>>;
+}
+
+/// One process: it splats every instance.
+pub struct Alone;
+
+impl Shares for Alone {
+    fn part(&self) -> (usize, usize) {
+        (0, 1)
+    }
+    fn all(&mut self, mine: Vec<u8>) -> Vec<Vec<u8>> {
+        vec![mine]
+    }
+}
+
+/// Each instance's leaf area on its own window: this process's share splatted here (in
+/// parallel), the others' received; a splat is the same wherever it is computed.
+pub(super) fn deposits(
+    scene: &Scene,
+    grid: &WorldGrid,
+    points: &[LeafPoints],
+    shares: &mut dyn Shares,
+) -> Result<Vec<(Region, Vec<f64>)>> {
+    let regions: Vec<Region> = scene
+        .instances
+        .iter()
+        .map(|i| grid.window(scene.instance_bounds(i)))
+        .collect::<Result<_>>()?;
+    let (rank, parts) = shares.part();
+    let mine: Vec<(usize, Vec<f64>)> = (rank..regions.len())
+        .step_by(parts)
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .map(|k| {
+            let i = &scene.instances[k];
+            let mut a = vec![0.0f64; regions[k].dims.nodes()];
+            deposit(
+                grid,
+                &regions[k],
+                &points[i.model],
+                i.to_world(),
+                i.scale,
+                &mut a,
+            );
+            (k, a)
+        })
+        .collect();
+    let mut areas: Vec<Option<Vec<f64>>> = vec![None; regions.len()];
+    if parts > 1 {
+        // Each as (instance, values): every process knows the window's size.
+        let mut bytes = Vec::new();
+        for (k, a) in &mine {
+            bytes.extend_from_slice(&(*k as u64).to_le_bytes());
+            bytes.extend_from_slice(bytemuck::cast_slice(a));
+        }
+        for (_, other) in shares
+            .all(bytes)
+            .iter()
+            .enumerate()
+            .filter(|(r, _)| *r != rank)
+        {
+            let mut at = 0;
+            while at < other.len() {
+                let k = u64::from_le_bytes(other[at..at + 8].try_into().unwrap()) as usize;
+                let n = regions[k].dims.nodes();
+                let a = other[at + 8..at + 8 + 8 * n]
+                    .chunks_exact(8)
+                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+                    .collect();
+                areas[k] = Some(a);
+                at += 8 + 8 * n;
+            }
+        }
+    }
+    for (k, a) in mine {
+        areas[k] = Some(a);
+    }
+    Ok(regions
+        .into_iter()
+        .zip(areas)
+        .map(|(r, a)| (r, a.expect("every instance splatted by some process")))
+        .collect())
 }
 
 /// Density per node from leaf area per node.

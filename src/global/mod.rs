@@ -19,7 +19,6 @@ pub mod ratio;
 pub mod share;
 
 use glam::{DMat4, DVec3};
-use rayon::prelude::*;
 
 use crate::bake::{Bake, BakeInput};
 use crate::config::{BakeSettings, Method, SolverSettings};
@@ -28,7 +27,8 @@ use crate::error::{Error, Result};
 use crate::lattice::grid::Dims;
 use crate::scene::optics::Band;
 use crate::scene::Scene;
-use density::{deposit, leaf_points, to_density, LeafPoints};
+use density::{deposits, leaf_points, to_density};
+pub use density::{Alone, Shares};
 
 /// The world lattice: node (0, 0, 0) at `origin`, cubic cells of `cell` metres.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -477,99 +477,6 @@ fn add_region(grid: &WorldGrid, r: &Region, a: &[f64], area: &mut [f64]) {
 /// scene order.
 pub fn layout(scene: &Scene, inputs: &[BakeInput]) -> Result<Layout> {
     layout_shared(scene, inputs, &mut Alone)
-}
-
-/// How the instances' splats are shared among the processes laying out one grid: process r of
-/// N splats instances r, r + N, ..., and [`Shares::all`] hands everyone's to everyone, so all
-/// end with the same layout, each splat computed once.
-pub trait Shares {
-    /// This process's index among them, and their number.
-    fn part(&self) -> (usize, usize);
-    /// Every process's bytes, in process order, from this one's.
-    fn all(&mut self, mine: Vec<u8>) -> Vec<Vec<u8>>;
-}
-
-/// One process: it splats every instance.
-pub struct Alone;
-
-impl Shares for Alone {
-    fn part(&self) -> (usize, usize) {
-        (0, 1)
-    }
-    fn all(&mut self, mine: Vec<u8>) -> Vec<Vec<u8>> {
-        vec![mine]
-    }
-}
-
-/// Each instance's leaf area on its own window: this process's share splatted here (in
-/// parallel), the others' received; a splat is the same wherever it is computed.
-fn deposits(
-    scene: &Scene,
-    grid: &WorldGrid,
-    points: &[LeafPoints],
-    shares: &mut dyn Shares,
-) -> Result<Vec<(Region, Vec<f64>)>> {
-    let regions: Vec<Region> = scene
-        .instances
-        .iter()
-        .map(|i| grid.window(scene.instance_bounds(i)))
-        .collect::<Result<_>>()?;
-    let (rank, parts) = shares.part();
-    let mine: Vec<(usize, Vec<f64>)> = (rank..regions.len())
-        .step_by(parts)
-        .collect::<Vec<_>>()
-        .into_par_iter()
-        .map(|k| {
-            let i = &scene.instances[k];
-            let mut a = vec![0.0f64; regions[k].dims.nodes()];
-            deposit(
-                grid,
-                &regions[k],
-                &points[i.model],
-                i.to_world(),
-                i.scale,
-                &mut a,
-            );
-            (k, a)
-        })
-        .collect();
-    let mut bytes = Vec::new();
-    if parts > 1 {
-        // Each as (instance, values): every process knows the window's size.
-        for (k, a) in &mine {
-            bytes.extend_from_slice(&(*k as u64).to_le_bytes());
-            bytes.extend_from_slice(bytemuck::cast_slice(a));
-        }
-    }
-    let mut areas: Vec<Option<Vec<f64>>> = vec![None; regions.len()];
-    for (k, a) in mine {
-        areas[k] = Some(a);
-    }
-    if parts > 1 {
-        for (_, other) in shares
-            .all(bytes)
-            .iter()
-            .enumerate()
-            .filter(|(r, _)| *r != rank)
-        {
-            let mut at = 0;
-            while at < other.len() {
-                let k = u64::from_le_bytes(other[at..at + 8].try_into().unwrap()) as usize;
-                let n = regions[k].dims.nodes();
-                let a = other[at + 8..at + 8 + 8 * n]
-                    .chunks_exact(8)
-                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
-                    .collect();
-                areas[k] = Some(a);
-                at += 8 + 8 * n;
-            }
-        }
-    }
-    Ok(regions
-        .into_iter()
-        .zip(areas)
-        .map(|(r, a)| (r, a.expect("every instance splatted by some process")))
-        .collect())
 }
 
 /// [`layout`], its instance splats shared out by `shares`.
