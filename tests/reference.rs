@@ -382,7 +382,7 @@ fn reference_command_writes_layers_and_refuses_bad_values() {
 
 #[test]
 fn eval_measures_configurations_against_the_reference_and_writes_its_report() {
-    use forestcl::report::eval::{evaluate, write, EvalConfig, EvalPlan};
+    use forestcl::report::eval::{evaluate, write, EvalConfig, EvalPlan, Light};
     let dir = tempfile::tempdir().unwrap();
     let text = format!("[bake]\nsize = 12\n{TREE}");
     let s = load(&text, dir.path());
@@ -406,29 +406,107 @@ fn eval_measures_configurations_against_the_reference_and_writes_its_report() {
         spp: 4,
         max_depth: 6,
         repeat: 1,
+        lights: Light::ALL.to_vec(),
+        ground_part: true,
     };
+    let steps = forestcl::report::eval::steps(&s, &grid, &plan);
     let out = dir.path().join("eval");
-    let (rows, noise) = evaluate(&common::runtime(), s, &grid, &plan, &out, &mut |_| {}).unwrap();
-    assert_eq!(rows.len(), 4);
-    assert_eq!(noise.len(), 2);
-    for r in &rows {
+    let mut told = 0;
+    let (rows, noise) = evaluate(&common::runtime(), s, &grid, &plan, &out, &mut |_| {
+        told += 1
+    })
+    .unwrap();
+    assert_eq!(told, steps, "the progress bar's length is the steps taken");
+    // Cases: the sun at 30 and 70, the sky once, the mix at 30 and 70. Rows: two
+    // configurations, then the first without the ground and the ground's part.
+    assert_eq!(rows.len(), 2 * 5 + 2 * 5);
+    assert_eq!(noise.len(), 5);
+    for r in rows.iter().filter(|r| !r.split) {
         assert!(
-            r.m.plant_pixels > 20 && r.m.indirect_ratio.is_finite() && r.m.indirect_ratio > 0.0
+            r.m.plant_pixels() > 20
+                && r.m.indirect_ratio().is_finite()
+                && r.m.indirect_ratio() > 0.0,
+            "{}: {:?}",
+            r.config,
+            r.m
         );
         assert!(
             r.bake_measured && r.bake_s > 0.0,
             "each configuration bakes from scratch"
         );
+        assert!(r.m.ground.pixels > 0, "the ground is in view");
+        match r.case.light {
+            Light::Sky => assert_eq!(r.m.lit.pixels, 0, "no direct sun under the sky alone"),
+            _ => assert!((r.m.direct_ratio() - 1.0).abs() < 1e-3, "{:?}", r.m.direct),
+        }
+    }
+    // Light adds: the mix's indirect light is the sun's plus the sky's, exactly in the render
+    // (one bake, scales only) and within the paths' noise in the reference.
+    let find = |c: &str, l: Light, el: f64| {
+        rows.iter()
+            .find(|r| {
+                r.config == c && r.case.light == l && (l == Light::Sky || r.case.elevation == el)
+            })
+            .unwrap()
+    };
+    for el in [30.0, 70.0] {
+        let (sun, sky, mix) = (
+            find("scene", Light::Sun, el),
+            find("scene", Light::Sky, el),
+            find("scene", Light::Mixed, el),
+        );
+        for c in 0..3 {
+            let sum = sun.m.indirect.render[c] + sky.m.indirect.render[c];
+            let got = mix.m.indirect.render[c];
+            assert!(
+                (got - sum).abs() <= 1e-3 * sum,
+                "band {c}: {got} against {sum}"
+            );
+            let sum = sun.m.indirect.reference[c] + sky.m.indirect.reference[c];
+            let got = mix.m.indirect.reference[c];
+            assert!(
+                (got - sum).abs() <= 0.03 * sum,
+                "reference band {c}: {got} against {sum}"
+            );
+        }
+        // The ground lights the plant from below: its part of the reference is positive, and
+        // without the ground there is no ground in view.
+        let part = find("scene (ground part)", Light::Sun, el);
+        assert!(
+            part.m.indirect.reference.iter().all(|&v| v > 0.0),
+            "{:?}",
+            part.m.indirect
+        );
+        assert_eq!(find("scene (no ground)", Light::Sun, el).m.ground.pixels, 0);
     }
     write(&out, "test", &rows, &noise, &plan).unwrap();
     let csv = std::fs::read_to_string(out.join("eval.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 4 + 2, "{csv}");
+    assert_eq!(csv.lines().count(), 1 + 20 + 5, "{csv}");
+    let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert!(
+        csv.lines().all(|l| l.split(',').count() == head.len()),
+        "{csv}"
+    );
+    for col in [
+        "indirect_r",
+        "indirect_b",
+        "ground_near_ratio",
+        "beauty_rmse_noise_out",
+    ] {
+        assert!(head.contains(&col), "{col} in {head:?}");
+    }
     assert!(std::fs::read_to_string(out.join("eval.svg"))
         .unwrap()
         .contains("Pareto"));
-    assert!(std::fs::read_to_string(out.join("eval.md"))
-        .unwrap()
-        .contains("| lattice 16 |"));
+    let md = std::fs::read_to_string(out.join("eval.md")).unwrap();
+    for want in [
+        "| lattice 16 |",
+        "| sun only, elevation 30 |",
+        "| sky only |",
+        "ground's part",
+    ] {
+        assert!(md.contains(want), "{want} in\n{md}");
+    }
     // A second run finds the references and the bakes cached.
     let s = load(&text, dir.path());
     let t = std::time::Instant::now();

@@ -5,7 +5,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use forestcl::report::eval::{default_grid, evaluate, opt3, write, EvalPlan};
+use forestcl::report::eval::write::bands;
+use forestcl::report::eval::{default_grid, evaluate, opt3, steps, write, EvalPlan, Light};
 
 #[derive(Args)]
 pub struct EvalArgs {
@@ -38,6 +39,18 @@ pub struct EvalArgs {
     /// Only these configurations of the grid (labels, comma-separated; default all).
     #[arg(long, value_delimiter = ',')]
     only: Option<Vec<String>>,
+    /// The lights judged, each on its own: sun (the sun alone at every elevation), sky (the
+    /// sky alone), sun+sky (both, as the scene mixes them).
+    #[arg(long, value_delimiter = ',', value_parser = light, default_value = "sun,sky,sun+sky")]
+    lights: Vec<Light>,
+    /// Skip the first configuration's twin without the ground (the ground's part of the
+    /// light, and the plant alone).
+    #[arg(long)]
+    no_ground_part: bool,
+}
+
+fn light(s: &str) -> Result<Light, String> {
+    Light::parse(s).ok_or_else(|| format!("unknown light {s:?}: sun, sky or sun+sky"))
 }
 
 pub fn run(a: EvalArgs) -> anyhow::Result<()> {
@@ -78,23 +91,25 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         spp: a.spp,
         max_depth: a.max_depth,
         repeat: a.repeat.max(1),
+        lights: a.lights.clone(),
+        ground_part: !a.no_ground_part,
     };
+    let cases = plan.cases(&scene);
     println!(
-        "{}: {} configurations x {} sun elevations against a {}-spp reference at {}x{}",
+        "{}: {} configurations x {} cases ({}) against a {}-spp reference at {}x{}",
         scene.headline(),
         grid.len(),
-        plan.elevations.len(),
+        cases.len(),
+        cases
+            .iter()
+            .map(|c| c.label())
+            .collect::<Vec<_>>()
+            .join("; "),
         plan.spp,
         plan.width,
         plan.height
     );
-    // References: two seeds at 1 ray per pixel, one for each other rays-per-pixel count.
-    let mut rpps: Vec<u32> = grid.iter().map(|c| c.spp).filter(|&s| s != 1).collect();
-    rpps.sort();
-    rpps.dedup();
-    let refs = (2 + rpps.len()) * plan.elevations.len();
-    let steps = (refs + grid.len() * (1 + plan.elevations.len())) as u64;
-    let bar = forestcl::progress::bar(steps, "eval");
+    let bar = forestcl::progress::bar(steps(&scene, &grid, &plan) as u64, "eval");
     let title = format!("Error against run time: {}", scene.source);
     let rt = forestcl::kernels::runtime()?;
     let (rows, noise) = evaluate(&rt, scene, &grid, &plan, &a.out, &mut |what| {
@@ -107,55 +122,46 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let csv = write(&a.out, &title, &rows, &noise, &plan)?;
     println!(
-        "{:<20} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "{:<28} {:<8} {:>5} {:>7} {:>7} {:>28} {:>7} {:>15} {:>28} {:>7}",
         "config",
-        "sun el",
+        "light",
+        "el",
         "bake s",
         "frame s",
-        "direct",
-        "ind ratio",
-        "leaf",
-        "bark",
-        "lit",
-        "shaded",
+        "indirect ratio (R / G / B)",
         "ind 8x8",
-        "beauty",
-        "bty 8x8"
+        "lit / shaded",
+        "ground near plants",
+        "beauty"
     );
     for r in &rows {
         println!(
-            "{:<20} {:>6} {:>8.1} {:>8.3} {:>8.3} {:>9.3} {:>9} {:>9} {:>9} {:>9} {:>9.3} {:>9.3} {:>9.3}",
+            "{:<28} {:<8} {:>5} {:>7.1} {:>7.3} {:>28} {:>7.3} {:>15} {:>28} {:>7.3}",
             r.config,
-            r.elevation,
+            r.case.light.label(),
+            r.case.elevation,
             r.bake_s,
             r.frame_s,
-            r.m.direct_ratio,
-            r.m.indirect_ratio,
-            opt3(r.m.leaf_indirect_ratio),
-            opt3(r.m.bark_indirect_ratio),
-            opt3(r.m.lit_indirect_ratio),
-            opt3(r.m.shaded_indirect_ratio),
+            bands(&r.m.indirect),
             r.m.indirect_rmse_8x8,
-            r.m.beauty_rmse,
-            r.m.beauty_rmse_8x8
+            format!("{} / {}", opt3(r.m.lit.ratio()), opt3(r.m.shaded.ratio())),
+            bands(&r.m.ground_near),
+            r.m.beauty_rmse
         );
     }
-    for (el, n) in &noise {
+    for n in &noise {
         println!(
-            "{:<20} {:>6} {:>8} {:>8} {:>8.3} {:>9.3} {:>9} {:>9} {:>9} {:>9} {:>9.3} {:>9.3} {:>9.3}",
+            "{:<28} {:<8} {:>5} {:>7} {:>7} {:>28} {:>7.3} {:>15} {:>28} {:>7.3}",
             "reference noise",
-            el,
+            n.case.light.label(),
+            n.case.elevation,
             "",
             "",
-            n.direct_ratio,
-            n.indirect_ratio,
-            opt3(n.leaf_indirect_ratio),
-            opt3(n.bark_indirect_ratio),
-            opt3(n.lit_indirect_ratio),
-            opt3(n.shaded_indirect_ratio),
-            n.indirect_rmse_8x8,
-            n.beauty_rmse,
-            n.beauty_rmse_8x8
+            bands(&n.m.indirect),
+            n.m.indirect_rmse_8x8,
+            "",
+            bands(&n.m.ground_near),
+            n.m.beauty_rmse
         );
     }
     println!(

@@ -226,6 +226,17 @@ impl Prepared {
         self.renderer.primary.set_enabled(on);
     }
 
+    /// The next frames' light scales: `[lighting] ambient` and `indirect`, and the sun's
+    /// intensity (direct light). The bakes do not depend on them, so one preparation serves a
+    /// scene lit by the sun alone, the sky alone, or both; a term the scene had at zero when it
+    /// was prepared stays out (nothing was baked for it).
+    pub fn set_light_scales(&mut self, ambient: f64, indirect: f64, sun_intensity: f64) {
+        let c = &mut self.scene.config;
+        c.lighting.ambient = ambient;
+        c.lighting.indirect = indirect;
+        c.sun.intensity = sun_intensity;
+    }
+
     /// Frames use the global grid (when it exists) unless this is set false.
     pub fn set_global_enabled(&mut self, on: bool) {
         self.global_enabled = on;
