@@ -495,6 +495,7 @@ fn cli_cases() -> Vec<Case> {
             vec!["eval", "s.toml", "--elevations", "-10"],
             "--elevations",
         ),
+        (vec!["eval", "s.toml", "--lights", "sun,moon"], "moon"),
         (
             vec!["plant", "--preset", "small", "-o", "p.obj", "--seed", "-1"],
             "--seed",

@@ -166,9 +166,10 @@ fn in_place_kernel_matches_the_reference_over_a_ground() {
 
 #[test]
 fn a_bake_over_a_ground_holds_the_open_field_exactly() {
-    // Empty lattice over a ground of albedo a: B_0 (horizon directions at 1/2) has density
-    // 5 + 8/2 + 5a and flux (0, 0, 5a - 5); the scattered part of a downward beam is the
-    // ground's reflection, density a and flux (0, 0, a).
+    // Empty lattice over a ground of albedo a, which the lattice emits with a' = 9/5 a
+    // (bake::GROUND_READ_GAIN): B_0 (horizon directions at 1/2) has density 5 + 8/2 + 5a' and
+    // flux (0, 0, 5a' - 5); the scattered part of a downward beam is the ground's reflection,
+    // density a' and flux (0, 0, a').
     use forestcl::bake::{bake, BakeInput};
     use forestcl::config::BakeSettings;
     use forestcl::solve::TimeStepping;
@@ -188,8 +189,17 @@ fn a_bake_over_a_ground_holds_the_open_field_exactly() {
         |_| {},
     )
     .unwrap();
-    assert_eq!(b.header.ground, Some(vec![a; 3]));
-    let a = a as f32;
+    assert_eq!(
+        b.header.ground,
+        Some(vec![a; 3]),
+        "the header keeps the ground's own albedo"
+    );
+    // What shading reads of the ground's light on either side of a leaf (5/18 of the density)
+    // is what a Lambertian ground of exitance a F puts on either side of a randomly oriented
+    // leaf, a F / 2 (F = 1: a beam of unit density descends one cell per step).
+    let a_lattice = forestcl::bake::lattice_ground_albedo(a);
+    assert!((5.0 / 18.0 * a_lattice - a / 2.0).abs() < 1e-12);
+    let a = a_lattice as f32;
     for (j, rho, jz) in [
         (0usize, 9.0 + 5.0 * a, 5.0 * a - 5.0),
         (6, a, a),

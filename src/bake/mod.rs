@@ -171,8 +171,23 @@ impl<'de> Deserialize<'de> for Hash64 {
 /// The lighting model's version: bumped whenever the code changes what a bake holds for the
 /// same input and settings (boundary values, stored quantity), so that cached bakes of the
 /// old model are made again instead of used. 2: the ground in the lattice; 3: oblique steps
-/// meet sqrt 2 as much matter (lattice/oblique.rs).
-pub const MODEL_VERSION: u32 = 3;
+/// meet sqrt 2 as much matter (lattice/oblique.rs); 4: the ground emits what shading reads of
+/// a Lambertian ground ([`GROUND_READ_GAIN`]).
+pub const MODEL_VERSION: u32 = 4;
+
+/// The lattice ground's emission over the ground's albedo (docs/lighting-model.md, "What
+/// shading reads of the ground's light"). D3Q19's five upward directions all climb at 45
+/// degrees or steeper, so an emission that conserves the ground's flux M carries a density of
+/// only M, where shading reads 5/18 of a node's density on either side of a leaf: 5 M / 18. A
+/// Lambertian ground of exitance M puts M / 2 on either side of a randomly oriented leaf above
+/// it, so the lattice's ground emits 9/5 of its flux. The effective albedo is capped at 1,
+/// so that no ground ever returns more than it receives (albedos above 5/9 read a little dark).
+pub const GROUND_READ_GAIN: f64 = 9.0 / 5.0;
+
+/// The albedo the lattice's ground emits with, for a ground of albedo `a`.
+pub fn lattice_ground_albedo(a: f64) -> f64 {
+    (a * GROUND_READ_GAIN).min(1.0)
+}
 
 /// The cache key: everything that determines a bake's contents.
 pub fn key(input: &BakeInput, settings: &BakeSettings) -> BakeKey {
@@ -359,7 +374,7 @@ pub fn unit_problem(input: &BakeInput, settings: &BakeSettings, u: Unit) -> Resu
     let medium = settings.bands[u.band].medium()?;
     let omega = Omega::new(medium, settings.solver.transport, nu_max)?;
     let boundary = match settings.ground_of(u.band) {
-        Some(a) => Boundary::base_over_ground(u.j, a as f32),
+        Some(a) => Boundary::base_over_ground(u.j, lattice_ground_albedo(a) as f32),
         None => Boundary::base(u.j),
     };
     let mut problem = Problem::from_beams(
