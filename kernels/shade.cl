@@ -161,6 +161,60 @@ inline float2 rt_global_scale(constant RtFrame *fr, global const RtCoarse *coars
                  0.0f, RT_SCALE_MAX);
 }
 
+/* The ground at world point p under a plant's lattice (render::ground: the map's cell lists the
+ * instances whose lattice footprint overlaps it): the first whose lattice interior holds p
+ * lights it from its bake. `sky` (per band, 1 under the open sky) is B_0 just above the
+ * ground over the open field's 9 + 5 a' (5 downward directions, 8 on the horizon at 1/2, the
+ * ground's own reflection; a' the lattice ground's albedo, bake::GROUND_READ_GAIN).
+ * `scattered` is the crown's downward scattered sunlight on the ground, in the sun's units,
+ * from bakes with flux vectors: every non-horizontal D3Q19 direction has |c_z| = 1, so the
+ * downward flux is (rho - J_z) / 2 (the horizon's share left out), the beam already taken out
+ * of both, and 18/5 undoes the 5/18 the blend weights fold in. A density alone cannot tell the
+ * crown's light from the ground's own reflection of it and of the beam: without flux vectors
+ * `scattered` stays 0. With the global grid both take the forest-over-alone scales, as leaves
+ * do. Returns 0 where no lattice holds p. */
+inline int rt_ground_light(constant RtFrame *fr, global const RtInstance *restrict insts,
+                           global const RtLight *restrict lights, global const RtBake *restrict bakes,
+                           global const float *restrict payload, global const uint *restrict ctable,
+                           global const uint *restrict cvals, global const RtCoarse *restrict coarse,
+                           global const float *restrict gpayload, global const uint *restrict gcells,
+                           global const uint *restrict gitems, float3 p, float3 *sky, float3 *scattered) {
+    const float fx = (p.x - fr->gmap.x) * fr->gmap.z, fy = (p.y - fr->gmap.y) * fr->gmap.z;
+    if (!(fx >= 0.0f && fy >= 0.0f && fx < (float)fr->gmap_dims[0] && fy < (float)fr->gmap_dims[1])) return 0;
+    const uint c = (uint)fx + fr->gmap_dims[0] * (uint)fy;
+    for (uint e = gcells[c]; e < gcells[c + 1]; e++) {
+        const uint k = gitems[e];
+        global const RtInstance *in = insts + k;
+        global const RtBake *b = bakes + in->model;
+        if (b->ground[0] < 0.0f) continue;
+        const float3 q = rt_apply(b->m2l, rt_apply(in->world_to_object, p, 1.0f), 1.0f);
+        const float xm = (float)b->dims[0] - 2.0f, ym = (float)b->dims[1] - 2.0f;
+        if (!(q.x >= 1.0f && q.y >= 1.0f && q.x <= xm && q.y <= ym && fabs(q.z - 0.5f) <= 1.0f)) continue;
+        RtCCell cc;
+        RtPCell pc;
+        if (b->codec != RT_CODEC_PLAIN) cc = rt_ccell(b, ctable, q);
+        else pc = rt_pcell(b, q);
+        global const RtLight *li = lights + k;
+        const float3 ag = (float3)(b->ground[0], b->ground[1], b->ground[2]);
+        float3 down = (float3)(0.0f);
+        for (int s = 0; s < 3 && b->moments; s++) {
+            if (li->w[s] == 0.0f || li->slot[s] < 0) continue;
+            const float3 rho = rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, li->slot[s]);
+            const float3 jz = rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, (int)b->moments + 3 * li->slot[s] + 2);
+            down += li->w[s] * max(0.5f * (rho - jz), 0.0f);
+        }
+        *scattered = down * (18.0f / 5.0f);
+        if (li->slot[3] >= 0) *sky = max(rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, li->slot[3]) - 4.0f, 0.0f) / (5.0f + 5.0f * ag);
+        if (fr->flags & RT_FRAME_GLOBAL) {
+            const float2 sc = rt_global_scale(fr, coarse, gpayload, k, p);
+            *scattered *= sc.x;
+            *sky *= sc.y;
+        }
+        return 1;
+    }
+    return 0;
+}
+
 /* How many samples ahead rt_shade requests a hit's triangle and attributes (8 and 16 measured
  * alike; further prefetching the bake's corners gained nothing). */
 #define RT_SHADE_AHEAD 8
@@ -173,7 +227,8 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
                      global const RtLight *restrict lights, global const RtBake *restrict bakes,
                      global const float *restrict payload, global const uint *restrict ctable,
                      global const uint *restrict cvals, global const RtCoarse *restrict coarse,
-                     global const float *restrict gpayload, const uint tw, const uint th, const uint spp,
+                     global const float *restrict gpayload, global const uint *restrict gcells,
+                     global const uint *restrict gitems, const uint tw, const uint th, const uint spp,
                      global float *restrict out) {
     const uint i = get_global_id(0);
     /* A CPU core runs the work-items one after another, each waiting on its hit's triangle
@@ -199,15 +254,18 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
     if (inst == RT_GROUND) {
         nw = (float3)(0.0f, 0.0f, 1.0f);
         const float3 kd = fr->ground_rgb.xyz;
+        const float3 p = o + t * d;
         if (sun) direct = kd * max(l.z, 0.0f) * fr->sun_rgb.xyz;
-        float sky = 1.0f;
-        if (fr->flags & RT_FRAME_GLOBAL) {
+        float3 sky = (float3)(1.0f), scattered = (float3)(0.0f);
+        const int under = (fr->flags & RT_FRAME_GROUND) && (fr->flags & RT_FRAME_BAKED) &&
+                          rt_ground_light(fr, insts, lights, bakes, payload, ctable, cvals, coarse, gpayload, gcells,
+                                          gitems, p, &sky, &scattered);
+        if (!under && (fr->flags & RT_FRAME_GLOBAL)) {
             /* Sky seen from the ground under the forest: coarse B_0 half a cell up, over open sky. */
-            const float3 p = o + t * d;
             const float up = 0.5f / length(coarse->w2l[0].xyz);
-            sky = clamp(rt_coarse_light(fr, coarse, gpayload, 1, p + (float3)(0.0f, 0.0f, up)) / RT_OPEN_SKY, 0.0f, 1.0f);
+            sky = (float3)(clamp(rt_coarse_light(fr, coarse, gpayload, 1, p + (float3)(0.0f, 0.0f, up)) / RT_OPEN_SKY, 0.0f, 1.0f));
         }
-        indirect = kd * fr->ground_rgb.w * fr->sky_rgb.xyz * sky;
+        indirect = kd * (fr->ground_rgb.w * fr->sky_rgb.xyz * sky + fr->sun_rgb.xyz * scattered);
     } else if (inst != RT_MISS) {
         const uint k = hit_u[RT_HIT_PRIM * n + i];
         global const RtTri *tri = tris + k;

@@ -501,3 +501,70 @@ fn flux_vectors_light_the_sky_side_of_a_leaf_more_than_the_ground_side() {
     );
     assert!(c / d > 1.1, "from above {c}, from below {d}");
 }
+
+/// Ground pixels' indirect light (green) of a frame looking at the small tree from 5 m, low
+/// enough to see the ground under its crown, lit by the given (ambient, indirect, sun)
+/// scales; and that of the image's bottom corners, ground outside the tree's lattice.
+fn ground_seen(dir: &Path, extra: &str, scales: (f64, f64, f64)) -> (Vec<f32>, [f32; 2]) {
+    let tree = TREE.replacen("size = 16\n", &format!("size = 16\n{extra}"), 1);
+    let text = format!(
+        "{tree}[[instance]]\nmodel = \"t\"\n[camera]\nposition = [0.0, -5.0, 0.8]\n\
+         look_at = [0.0, 0.0, 0.4]\nfov = 60.0\n"
+    );
+    let mut p = prep(&text, dir);
+    p.set_light_scales(scales.0, scales.1, scales.2);
+    let (w, h) = (40, 40);
+    let img = frame(&mut p, w, h, 1, 200.0, 60.0, 64);
+    let ground: Vec<f32> = img
+        .data
+        .chunks(SHADE_CHANNELS)
+        .filter(|px| px[14] == 0.0 && px[10].is_finite())
+        .map(|px| px[8])
+        .collect();
+    let corner = |x: u32, y: u32| img.pixel(x, y)[8];
+    (ground, [corner(0, h - 1), corner(w - 1, h - 1)])
+}
+
+#[test]
+fn the_ground_under_a_crown_takes_its_sky_and_scattered_sunlight_from_the_bake() {
+    let dir = tempfile::tempdir().unwrap();
+    // Under the sky alone, the open ground is kd x ambient x sky exactly; under the crown the
+    // plant's B_0 takes sky away.
+    let open = 0.10 * 0.5 * 0.62;
+    let (g, corners) = ground_seen(dir.path(), "", (0.5, 0.0, 0.0));
+    for c in corners {
+        assert!(
+            (c as f64 - open).abs() < 1e-6 * open + 1e-7,
+            "corner {c}, open {open}"
+        );
+    }
+    let shaded = g.iter().filter(|&&v| (v as f64) < 0.97 * open).count();
+    let darkest = g.iter().fold(f32::INFINITY, |a, &v| a.min(v)) as f64;
+    assert!(
+        darkest < 0.9 * open,
+        "darkest ground {darkest}, open {open}"
+    );
+    assert!(g
+        .iter()
+        .all(|&v| v.is_finite() && v >= 0.0 && (v as f64) <= 1.05 * open));
+    assert!(
+        shaded * 50 > g.len(),
+        "{shaded} of {} ground pixels under the crown",
+        g.len()
+    );
+    // Under the sun alone, a density cannot tell the crown's scattered light from the ground's
+    // own reflection: without flux vectors the ground gets none; with them it gets some,
+    // under and beside the crown, and none far from it.
+    let (g, corners) = ground_seen(dir.path(), "", (0.0, 1.0, 1.0));
+    assert!(g.iter().all(|&v| v == 0.0));
+    let d3 = tempfile::tempdir().unwrap();
+    let (g, corners3) = ground_seen(d3.path(), "moments = true\n", (0.0, 1.0, 1.0));
+    let lit = g.iter().filter(|&&v| v > 0.0).count();
+    assert!(g.iter().all(|&v| v.is_finite() && v >= 0.0));
+    assert!(
+        lit * 50 > g.len(),
+        "{lit} of {} ground pixels get scattered light",
+        g.len()
+    );
+    assert_eq!((corners, corners3), ([0.0; 2], [0.0; 2]));
+}

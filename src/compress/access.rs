@@ -1,7 +1,9 @@
 //! Which blocks shading can read: a fragment samples the bake only at points on the model's
 //! own triangles, so blocks that no triangle reaches (empty space, the lattice's padding) are
 //! never stored. Conservative: every block overlapping a triangle's lattice-space bounding
-//! box, taken through the same clamping as the samplers.
+//! box, taken through the same clamping as the samplers. A bake with a ground is also read by
+//! the ground under the plant (render::ground: the interior at lattice z 0.5 +- 1), so its
+//! bottom blocks are stored too.
 
 use glam::{DVec3, Mat4};
 
@@ -9,11 +11,22 @@ use super::blocks::{cell, grid, index, of_node};
 use crate::lattice::grid::Dims;
 use crate::voxels::mesh::Mesh;
 
-/// Per block (x fastest): whether a sample on some triangle of `mesh` can fall in it.
-/// `m2l` is the model-to-lattice transform the renderer uses (f32, as the kernels).
-pub fn accessed_blocks(mesh: &Mesh, m2l: Mat4, d: Dims) -> Vec<bool> {
+/// Per block (x fastest): whether a sample on some triangle of `mesh`, or with `ground` one of
+/// the ground under it, can fall in it. `m2l` is the model-to-lattice transform the renderer
+/// uses (f32, as the kernels).
+pub fn accessed_blocks(mesh: &Mesh, m2l: Mat4, d: Dims, ground: bool) -> Vec<bool> {
     let g = grid(d);
     let mut used = vec![false; g[0] * g[1] * g[2]];
+    if ground {
+        let top = of_node(cell([d.nx as f32, d.ny as f32, 1.5], d).0);
+        for z in 0..=top[2] {
+            for y in 0..g[1] {
+                for x in 0..g[0] {
+                    used[index([x, y, z], g)] = true;
+                }
+            }
+        }
+    }
     let m = m2l.as_dmat4();
     for t in 0..mesh.triangles.len() {
         let p = mesh.triangle(t).map(|v| m.transform_point3(v));

@@ -324,7 +324,8 @@ fn f16_bits(v: f32) -> u32 {
 /// The blocks of `b`'s lattice that `mesh`'s triangles can sample.
 pub fn bake_blocks(b: &Bake, mesh: &Mesh) -> Result<Vec<bool>> {
     let m2l = glam::Mat4::from_cols_array(&b.header.model_to_lattice);
-    Ok(accessed_blocks(mesh, m2l, dims_of(&b.header)?))
+    let ground = b.header.ground.is_some();
+    Ok(accessed_blocks(mesh, m2l, dims_of(&b.header)?, ground))
 }
 
 pub fn dims_of(h: &BakeHeader) -> Result<Dims> {

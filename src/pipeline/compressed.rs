@@ -11,9 +11,11 @@ use crate::compress::{Codec, CompressedBake};
 use crate::error::Result;
 use crate::scene::SceneModel;
 
-/// The blocks model `m` can sample, on `input`'s lattice.
+/// The blocks model `m` can sample, on `input`'s lattice (and the ground under it, when its
+/// bake has one).
 pub fn model_blocks(m: &SceneModel, input: &BakeInput) -> Vec<bool> {
-    accessed_blocks(&m.geometry.mesh, input.model_to_lattice, input.dims)
+    let ground = m.bake.ground_albedo.is_some();
+    accessed_blocks(&m.geometry.mesh, input.model_to_lattice, input.dims, ground)
 }
 
 /// A cached compression of any bake `m` may use (tried as plain::plan_model tries them).

@@ -8,6 +8,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use super::camera::{Camera, Tile};
+use super::ground::GroundMap;
 use super::layout::{RtBake, RtCoarse, RtFrame, RtLight, SHADE_CHANNELS};
 use super::lighting::BakeSet;
 use super::pixels::{Accumulator, Pixels};
@@ -62,6 +63,8 @@ const SHADE: KernelSig = KernelSig {
         ("cvals", "uint*"),
         ("coarse", "RtCoarse*"),
         ("gpayload", "float*"),
+        ("gcells", "uint*"),
+        ("gitems", "uint*"),
         ("tw", "uint"),
         ("th", "uint"),
         ("spp", "uint"),
@@ -105,6 +108,9 @@ pub struct Renderer {
     frame: DeviceBuffer<RtFrame>,
     coarse: DeviceBuffer<RtCoarse>,
     gpayload: DeviceBuffer<f32>,
+    /// The ground map's cells and instance lists (render::ground).
+    gcells: DeviceBuffer<u32>,
+    gitems: DeviceBuffer<u32>,
     /// Camera rays and hits kept between frames (they do not depend on the sun).
     pub primary: KeptPrimary,
     scratch: RefCell<Option<Scratch>>,
@@ -140,12 +146,14 @@ impl Scratch {
 }
 
 impl Renderer {
-    /// `coarse`: the global grid's table and payload (empty when it is not used).
+    /// `coarse`: the global grid's table and payload (empty when it is not used); `ground`:
+    /// which instances' lattices lie over the ground (empty: none).
     pub fn new(
         rt: &Arc<Runtime>,
         accel: &Accel,
         set: &BakeSet,
         coarse: (&[RtCoarse], &[f32]),
+        ground: &GroundMap,
     ) -> Result<Self> {
         let tracer = Tracer::new(rt, accel)?;
         let q = &tracer.queue;
@@ -181,6 +189,8 @@ impl Renderer {
                     coarse.1
                 },
             )?,
+            gcells: DeviceBuffer::from_slice(ctx, q, nonempty(&ground.cells))?,
+            gitems: DeviceBuffer::from_slice(ctx, q, nonempty(&ground.items))?,
             primary: KeptPrimary::new(rt, crate::budget::Budget::current()?.bytes / 4)?,
             scratch: RefCell::new(None),
             tracer,
@@ -355,6 +365,8 @@ impl Renderer {
             .buf("cvals", &self.cvals)
             .buf("coarse", &self.coarse)
             .buf("gpayload", &self.gpayload)
+            .buf("gcells", &self.gcells)
+            .buf("gitems", &self.gitems)
             .scalar("tw", &tile.w)
             .scalar("th", &tile.h)
             .scalar("spp", &f.spp)
@@ -380,5 +392,14 @@ impl Renderer {
             rays: traced,
             kept: if traced_now { 0 } else { n as u64 },
         })
+    }
+}
+
+/// `v`, or one unused zero: OpenCL buffers may not be empty.
+fn nonempty(v: &[u32]) -> &[u32] {
+    if v.is_empty() {
+        &[0]
+    } else {
+        v
     }
 }

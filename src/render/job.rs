@@ -9,7 +9,8 @@ use std::time::Instant;
 use super::camera::{Camera, Tile};
 use super::frame::{Renderer, Timing};
 use super::global::{coarse_blend, coarse_buffers, uploaded_slots};
-use super::layout::{RtFrame, FRAME_BAKED, FRAME_GLOBAL};
+use super::ground::GroundMap;
+use super::layout::{RtFrame, FRAME_BAKED, FRAME_GLOBAL, FRAME_GROUND};
 use super::lighting::{bake_set, instance_lights, BakeSet};
 use super::pixels::Pixels;
 pub use super::spec::FrameSpec;
@@ -58,6 +59,9 @@ pub struct Prepared {
     coarse_keep: Vec<usize>,
     /// Frames use the global grid when it exists and this is true (default).
     global_enabled: bool,
+    /// The ground map's place in the frame (RtFrame::gmap, gmap_dims); None: no plant's
+    /// lattice lies on the ground, which then sees the open sky.
+    ground: Option<([f32; 4], [u32; 4])>,
     build_seconds: f64,
     /// Bake tables and data, coarse grid and kernels set up on the device.
     upload_seconds: f64,
@@ -124,7 +128,12 @@ pub fn prepare_for(
         Some(g) => coarse_buffers(g, &accel, &coarse_keep)?,
         None => Default::default(),
     };
-    let renderer = Renderer::new(rt, &accel, &set, (&coarse.0, &coarse.1))?;
+    let ground = if scene.config.ground.enabled {
+        GroundMap::build(&accel.instances, &set.table)?
+    } else {
+        GroundMap::default()
+    };
+    let renderer = Renderer::new(rt, &accel, &set, (&coarse.0, &coarse.1), &ground)?;
     drop(coarse);
     // The device holds the bake data now; the host keeps only the tables and headers.
     let set = set.tables_only();
@@ -142,6 +151,13 @@ pub fn prepare_for(
         camera,
         coarse_keep,
         global_enabled: true,
+        ground: (!ground.is_empty()).then(|| {
+            let g = &ground;
+            (
+                [g.origin[0], g.origin[1], g.inv_cell, 0.0],
+                [g.dims[0], g.dims[1], 0, 0],
+            )
+        }),
         build_seconds,
         upload_seconds,
         spare: None,
@@ -330,9 +346,15 @@ impl Prepared {
                 FRAME_GLOBAL
             } else {
                 0
+            } | if self.ground.is_some() {
+                FRAME_GROUND
+            } else {
+                0
             },
             gslot,
             gw,
+            gmap: self.ground.map_or([0.0; 4], |g| g.0),
+            gmap_dims: self.ground.map_or([0; 4], |g| g.1),
             ..frame_lights(&self.scene, f)
         };
         self.renderer.set_frame(&frame, &lights)?;

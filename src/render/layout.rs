@@ -15,13 +15,17 @@ pub struct RtFrame {
     pub sun_rgb: [f32; 4],
     pub sky_rgb: [f32; 4],
     pub ground_rgb: [f32; 4],
-    /// Bit 0: baked light; bit 1: the global grid.
+    /// Bit 0: baked light; bit 1: the global grid; bit 2: the ground lit from the plants'
+    /// bakes (render::ground).
     pub flags: u32,
     pub _pad: [u32; 3],
     /// Global grid: slots of the three coarse solutions blended for the sun and of B_0, and
     /// their weights (world frame, shared by every instance).
     pub gslot: [i32; 4],
     pub gw: [f32; 4],
+    /// The ground map (render::ground::GroundMap): x0, y0, 1 / cell, unused; nx, ny, 0, 0.
+    pub gmap: [f32; 4],
+    pub gmap_dims: [u32; 4],
 }
 
 /// The camera as kernels/camera.cl makes its rays (render::camera::Camera in f32): the eye,
@@ -40,6 +44,7 @@ pub struct RtCamera {
 
 pub const FRAME_BAKED: u32 = 1;
 pub const FRAME_GLOBAL: u32 = 2;
+pub const FRAME_GROUND: u32 = 4;
 
 /// A coarse lattice in the global payload: world to lattice coordinates, dims, first float.
 /// Entry 0 is the forest's grid; entry 1 + k the window of the instance at TLAS position k.
@@ -82,8 +87,9 @@ pub struct RtBake {
     /// With flux vectors (BakeHeader::moments): the slot of the first, i.e. the number of
     /// density slots; the flux axis k of density slot s is slot `moments + 3 s + k`. 0: none.
     pub moments: u32,
-    /// To the float4 alignment the kernel gives the struct.
-    pub _pad: [u32; 3],
+    /// The albedo its lattice's ground emits with (bake::lattice_ground_albedo) for the red,
+    /// green and blue bands; -1: no ground in the bake.
+    pub ground: [f32; 3],
 }
 
 pub const CODEC_PLAIN: u32 = 0;
@@ -109,7 +115,8 @@ pub const SHADE_CHANNELS: usize = 16;
 kernel_struct!(RtFrame as "RtFrame" {
     "float4 sun_dir" => sun_dir, "float4 sun_rgb" => sun_rgb, "float4 sky_rgb" => sky_rgb,
     "float4 ground_rgb" => ground_rgb, "uint flags" => flags,
-    "int gslot[4]" => gslot, "float gw[4]" => gw,
+    "int gslot[4]" => gslot, "float gw[4]" => gw, "float4 gmap" => gmap,
+    "uint gmap_dims[4]" => gmap_dims,
 });
 kernel_struct!(RtCamera as "RtCamera" {
     "float4 position" => position, "float4 forward" => forward, "float4 right" => right,
@@ -123,7 +130,7 @@ kernel_struct!(RtBake as "RtBake" {
     "float4 m2l[3]" => m2l, "uint dims[4]" => dims, "uint offset" => offset,
     "uint bands" => bands, "uint rgb_band[3]" => rgb_band, "uint codec" => codec,
     "uint blocks[4]" => blocks, "uint entries" => entries, "uint values" => values,
-    "uint moments" => moments,
+    "uint moments" => moments, "float ground[3]" => ground,
 });
 
 /// Sampled density of B_0 under open sky: 18 directions at 1.
@@ -145,6 +152,7 @@ pub fn kernel_parts() -> Parts {
         .shared::<RtBake>()
         .define("RT_FRAME_BAKED", format!("{FRAME_BAKED}u"))
         .define("RT_FRAME_GLOBAL", format!("{FRAME_GLOBAL}u"))
+        .define("RT_FRAME_GROUND", format!("{FRAME_GROUND}u"))
         .define("RT_CODEC_PLAIN", format!("{CODEC_PLAIN}u"))
         .define("RT_CODEC_HAAR32", format!("{CODEC_HAAR32}u"))
         .define("RT_CODEC_HAAR16", format!("{CODEC_HAAR16}u"))

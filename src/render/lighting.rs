@@ -94,7 +94,10 @@ pub fn bake_set(bakes: &[Option<&BakeData>]) -> Result<BakeSet> {
     };
     for b in bakes {
         let Some(b) = b else {
-            set.table.push(RtBake::default());
+            set.table.push(RtBake {
+                ground: [-1.0; 3],
+                ..RtBake::default()
+            });
             set.solutions.push(Vec::new());
             continue;
         };
@@ -133,8 +136,15 @@ pub fn bake_set(bakes: &[Option<&BakeData>]) -> Result<BakeSet> {
             } else {
                 0
             },
+            ground: [-1.0; 3],
             ..RtBake::default()
         };
+        if let Some(g) = &h.ground {
+            for c in 0..3 {
+                let a = g.get(t.rgb_band[c] as usize).copied().unwrap_or(0.0);
+                t.ground[c] = crate::bake::lattice_ground_albedo(a) as f32;
+            }
+        }
         match b {
             BakeData::Plain(p) => {
                 if set.payload.len() + p.payload.len() > u32::MAX as usize {

@@ -5,6 +5,7 @@ pub mod animation;
 pub mod camera;
 pub mod frame;
 pub mod global;
+pub mod ground;
 pub mod job;
 pub mod layout;
 pub mod lighting;
