@@ -206,9 +206,13 @@ inline int rt_ground_light(constant RtFrame *fr, global const RtInstance *restri
         *scattered = down * (18.0f / 5.0f);
         if (li->slot[3] >= 0) *sky = max(rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, li->slot[3]) - 4.0f, 0.0f) / (5.0f + 5.0f * ag);
         if (fr->flags & RT_FRAME_GLOBAL) {
-            const float2 sc = rt_global_scale(fr, coarse, gpayload, k, p);
-            *scattered *= sc.x;
-            *sky *= sc.y;
+            /* The sky's scale on the ground: the two coarse B_0 less what comes from below. */
+            const float up = 0.5f / length(coarse->w2l[0].xyz);
+            const float3 pu = p + (float3)(0.0f, 0.0f, up);
+            const float fa = rt_coarse_light(fr, coarse, gpayload, 1, pu) - RT_COARSE_UNSHADED;
+            const float aa = rt_coarse_light(fr, coarse + 1 + k, gpayload, 1, pu) - RT_COARSE_UNSHADED;
+            *scattered *= rt_global_scale(fr, coarse, gpayload, k, p).x;
+            *sky *= clamp((max(fa, 0.0f) + RT_SCALE_EPS_SKY) / (max(aa, 0.0f) + RT_SCALE_EPS_SKY), 0.0f, RT_SCALE_MAX);
         }
         return 1;
     }
@@ -261,9 +265,11 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
                           rt_ground_light(fr, insts, lights, bakes, payload, ctable, cvals, coarse, gpayload, gcells,
                                           gitems, p, &sky, &scattered);
         if (!under && (fr->flags & RT_FRAME_GLOBAL)) {
-            /* Sky seen from the ground under the forest: coarse B_0 half a cell up, over open sky. */
+            /* Sky seen from the ground under the forest: the coarse B_0 half a cell up less what
+             * comes unshaded from below (RT_COARSE_UNSHADED), over the open sky's value. */
             const float up = 0.5f / length(coarse->w2l[0].xyz);
-            sky = (float3)(clamp(rt_coarse_light(fr, coarse, gpayload, 1, p + (float3)(0.0f, 0.0f, up)) / RT_OPEN_SKY, 0.0f, 1.0f));
+            const float b0 = rt_coarse_light(fr, coarse, gpayload, 1, p + (float3)(0.0f, 0.0f, up));
+            sky = (float3)(clamp((b0 - RT_COARSE_UNSHADED) / (RT_OPEN_SKY - RT_COARSE_UNSHADED), 0.0f, 1.0f));
         }
         indirect = kd * (fr->ground_rgb.w * fr->sky_rgb.xyz * sky + fr->sun_rgb.xyz * scattered);
     } else if (inst != RT_MISS) {

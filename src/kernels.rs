@@ -93,8 +93,8 @@ mod tests {
             l.fields.iter().map(|f| f.name()).collect::<Vec<_>>()
         };
         assert_eq!(fields("RtLight"), ["slot", "w"]);
-        assert!(fields("RtBake").ends_with(&["entries", "values", "moments"]));
-        assert!(fields("RtFrame").contains(&"gw"));
+        assert!(fields("RtBake").ends_with(&["entries", "values", "moments", "ground"]));
+        assert!(fields("RtFrame").ends_with(&["gw", "gmap", "gmap_dims"]));
         assert!(src.contains("#define LB_Q 19"));
         assert!(src.contains("LB_CX[LB_Q] = {0, 1, -1, 0, 0, 0, 0, 1, 1, -1, -1"));
         assert!(src.contains("#define RT_MISS 0xFFFFFFFFu"));

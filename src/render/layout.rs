@@ -136,6 +136,14 @@ kernel_struct!(RtBake as "RtBake" {
 /// Sampled density of B_0 under open sky: 18 directions at 1.
 pub const OPEN_SKY: f64 = 18.0;
 
+/// What B_0 of a coarse lattice (no ground: src/global) holds just above the world's ground
+/// whatever the forest does: its 5 upward directions come unshaded from the empty layers below,
+/// and light no ground. The other 13 (the downward sky, and the horizon's 8, which stand for
+/// the low sky and which trunks and crowns shade like it) are the ground's sky: 13 in the open.
+/// Measured: subtracting the horizon's 8 as well (13) left the dense stand's ground at 0.64 of
+/// the reference under the sky alone, subtracting nothing at 1.32; 5 gives 1.20.
+pub const COARSE_UNSHADED: f64 = 5.0;
+
 /// The shading layer's share of the program (the compressed-bake constants come from
 /// compress::kernel_parts).
 pub fn kernel_parts() -> Parts {
@@ -166,6 +174,7 @@ pub fn kernel_parts() -> Parts {
         .define("RT_CH_LEAF", CH_LEAF)
         .define("RT_SHADE_CHANNELS", SHADE_CHANNELS)
         .define_f32("RT_OPEN_SKY", OPEN_SKY as f32)
+        .define_f32("RT_COARSE_UNSHADED", COARSE_UNSHADED as f32)
         .define_f32("RT_SCALE_EPS_SUN", SCALE_EPS_SUN)
         .define_f32("RT_SCALE_EPS_SKY", SCALE_EPS_SKY)
         .define_f32("RT_SCALE_MAX", SCALE_MAX)
