@@ -118,6 +118,8 @@ pub struct Metrics {
     /// The same of beauty luminance.
     pub beauty_rmse: f64,
     pub beauty_rmse_8x8: f64,
+    /// The reference's beauty luminance summed over plant pixels.
+    pub beauty_reference: f64,
 }
 
 impl Metrics {
@@ -137,6 +139,18 @@ impl Metrics {
 
 /// Compares `img` with `reference` (same size) over the classes `cl` of `img`'s pixels.
 pub fn compare(img: &Pixels, reference: &Pixels, cl: &Classes) -> Metrics {
+    compare_relative(img, reference, cl, None)
+}
+
+/// As [`compare`], with the RMSEs relative to `whole`'s reference means (indirect, beauty)
+/// instead of `reference`'s own: for a part of an image (the ground's, a difference that may
+/// sum to nearly zero), its error as a share of the whole image's light.
+pub fn compare_relative(
+    img: &Pixels,
+    reference: &Pixels,
+    cl: &Classes,
+    whole: Option<&Metrics>,
+) -> Metrics {
     let (w, h) = (img.w as usize, img.h as usize);
     fn at(p: &Pixels, k: usize, c: usize) -> &[f32] {
         &p.data[k * SHADE_CHANNELS + c..][..3]
@@ -179,7 +193,11 @@ pub fn compare(img: &Pixels, reference: &Pixels, cl: &Classes) -> Metrics {
         if cl.lit[k] { &mut m.lit } else { &mut m.shaded }.add(fi, ri);
     }
     let nf = m.indirect.pixels.max(1) as f64;
-    let sr = luminance_of(&m.indirect.reference);
+    m.beauty_reference = sb;
+    let (sr, sb) = match whole {
+        Some(w) => (luminance_of(&w.indirect.reference), w.beauty_reference),
+        None => (luminance_of(&m.indirect.reference), sb),
+    };
     let nb = blocks.len().max(1) as f64;
     let block_rmse = |e2: f64, total: f64| (e2 / nb).sqrt() / (total / nb).max(1e-30);
     let ind_e2: f64 = blocks.values().map(|b| (b[0] - b[1]).powi(2)).sum();
@@ -306,6 +324,34 @@ mod tests {
         let p = d.pixel(3, 5);
         assert!((p[CH_INDIRECT + 1] - 0.15).abs() < 1e-6 && p[CH_INDIRECT] == 0.0);
         assert_eq!(p[CH_INSTANCE], a.pixel(3, 5)[CH_INSTANCE]);
+    }
+
+    #[test]
+    fn a_part_that_sums_to_nothing_has_its_error_relative_to_the_whole() {
+        let whole = image();
+        let cl = classes(&whole);
+        let mut part = whole.clone();
+        let mut part_ref = whole.clone();
+        // A part of +-0.01 per pixel summing to zero in the reference, zero in the render.
+        for (k, (p, q)) in part
+            .data
+            .chunks_mut(SHADE_CHANNELS)
+            .zip(part_ref.data.chunks_mut(SHADE_CHANNELS))
+            .enumerate()
+        {
+            let v = if k % 2 == 0 { 0.01 } else { -0.01 };
+            p[CH_INDIRECT..CH_INDIRECT + 3].fill(0.0);
+            q[CH_INDIRECT..CH_INDIRECT + 3].fill(v);
+        }
+        let m = compare_relative(&part, &part_ref, &cl, Some(&compare(&whole, &whole, &cl)));
+        // Per pixel 0.01 of error against the whole's mean indirect luminance.
+        let mean = 0.2126 * 0.1 + 0.7152 * 0.2 + 0.0722 * 0.3;
+        assert!(
+            (m.indirect_rmse - 0.01 / mean).abs() < 1e-5,
+            "{}",
+            m.indirect_rmse
+        );
+        assert!(m.indirect_rmse_8x8.is_finite() && m.indirect_rmse_8x8 < 1.0);
     }
 
     #[test]

@@ -489,7 +489,7 @@ pub fn evaluate(
     let mut rows = Vec::new();
     // The first configuration's renders and classes per case: the ground's part is theirs
     // minus its no-ground twin's, and the references' noise is judged on their classes.
-    let mut first: Vec<(Pixels, Classes)> = Vec::new();
+    let mut first: Vec<(Pixels, Classes, Metrics)> = Vec::new();
     let mut scene = Some(scene);
     for (ci, c) in grid.iter().enumerate() {
         on_step(&format!("{}: bake", c.label));
@@ -547,12 +547,13 @@ pub fn evaluate(
             if c.no_ground && ci + 1 == grid.len() && !first.is_empty() {
                 // The ground's part: with the ground minus without, in render and reference,
                 // on the classes of the render with the ground.
-                let (with, cl) = &first[k];
+                let (with, cl, whole) = &first[k];
                 let with_ref = &refs[&(false, k, grid[0].spp, 1)];
-                let part = compare(
+                let part = metrics::compare_relative(
                     &metrics::difference(with, &img),
                     &metrics::difference(with_ref, r),
                     cl,
+                    Some(whole),
                 );
                 rows.push(row(
                     c.label.clone(),
@@ -563,9 +564,10 @@ pub fn evaluate(
                 continue;
             }
             let cl = Classes::of(&img, prep.camera(), &feet);
-            rows.push(row(c.label.clone(), c.no_ground, compare(&img, r, &cl)));
+            let m = compare(&img, r, &cl);
+            rows.push(row(c.label.clone(), c.no_ground, m.clone()));
             if ci == 0 {
-                first.push((img, cl));
+                first.push((img, cl, m));
             }
         }
         scene = Some(prep.into_scene());
@@ -579,8 +581,8 @@ pub fn evaluate(
         .enumerate()
         .map(|(k, &case)| {
             let (a, b) = (&refs[&(false, k, 1, 1)], &refs[&(false, k, 1, 2)]);
-            let cl = match (grid[0].spp, first.get(k)) {
-                (1, Some((_, cl))) => cl.clone(),
+            let cl = match (grid.first().map(|c| c.spp), first.get(k)) {
+                (Some(1), Some((_, cl, _))) => cl.clone(),
                 _ => Classes::of(a, &Camera::for_scene(scene.as_ref().expect("kept")), &feet),
             };
             Noise {
