@@ -126,6 +126,18 @@ kernel void rt_sun_occluded(RT_TRACE_ARGS, global const float *restrict hit_f, g
     vstore8(as_uint8(h.inst != (int8)((int)RT_MISS)) & 1u, 0, occluded + ray0);
 }
 
+/* rt_sun_occluded in the GPU shape (trace1.cl): one camera ray's hit per work-item. */
+kernel void rt_sun_occluded1(RT_TRACE_ARGS, global const float *restrict hit_f, global const uint *restrict hit_u,
+                             constant RtFrame *fr, global uint *restrict occluded) {
+    const uint i = get_global_id(0);
+    if (i >= n) return;
+    float s[3];
+    const float tmax = rt_sun_origin(rays, n, i, hit_f, hit_u, tris, insts, fr, s);
+    const RtHit1 h = rt_trace1_ray((float3)(s[0], s[1], s[2]), fr->sun_dir.xyz, tmax, nodes, wide, tris, attrs, mats,
+                                   texels, insts, sc, 1);
+    occluded[i] = h.inst != (int)RT_MISS ? 1u : 0u;
+}
+
 /* Trilinear sample of coarse solution `slot` (one band) of lattice `c` at world point p. */
 inline float rt_coarse_sample(global const RtCoarse *c, global const float *restrict g, int slot, float3 p) {
     const float3 hi = (float3)((float)c->dims[0] - 1.0f, (float)c->dims[1] - 1.0f, (float)c->dims[2] - 1.0f);

@@ -63,8 +63,14 @@ fn attribute(report: &str, kernels: &Path) -> String {
     out.join("\n")
 }
 
-/// Runs forestcl under Oclgrind with `checks` (OCLGRIND_* switches) in `dir`.
+/// Runs forestcl under Oclgrind with `checks` (OCLGRIND_* switches) in `dir`; leading
+/// `NAME=value` arguments are set in its environment instead.
 fn under_oclgrind(dir: &Path, checks: &[&str], args: &[&str]) -> Result<(), String> {
+    let vars: Vec<(&str, &str)> = args
+        .iter()
+        .map_while(|a| a.split_once('=').filter(|(k, _)| !k.starts_with('-')))
+        .collect();
+    let args = &args[vars.len()..];
     let icd = dir.join("icd");
     std::fs::create_dir_all(&icd).unwrap();
     std::fs::write(icd.join("oclgrind.icd"), format!("{RUNTIME}\n")).unwrap();
@@ -77,7 +83,9 @@ fn under_oclgrind(dir: &Path, checks: &[&str], args: &[&str]) -> Result<(), Stri
         // and shade kernels; unoptimised it runs them, and still finds planted faults
         // (docs/platform.md).
         .env("OCLGRIND_BUILD_OPTIONS", "-O0")
-        .env_remove("FORESTCL_DEVICE");
+        .env_remove("FORESTCL_DEVICE")
+        .env_remove("FORESTCL_KERNELS")
+        .envs(vars.iter().copied());
     for c in checks {
         cmd.env(c, "1");
     }
@@ -245,6 +253,10 @@ fn render_kernels_pass_oclgrind() {
             "render s.toml -o og.exr --no-preview --sun 0,-10",
             "render s.toml -o og.exr --no-preview --repeat 3",
             "reference s.toml --spp 2 --size 8x6 --max-depth 3 -o r.exr",
+            // The GPU shape: one ray per work-item (kernels/trace1.cl, rt_sun_occluded1).
+            "FORESTCL_KERNELS=gpu render s.toml -o og.exr --no-preview --repeat 2",
+            "FORESTCL_KERNELS=gpu render s.toml -o og.exr --no-preview --compress on",
+            "FORESTCL_KERNELS=gpu reference s.toml --spp 2 --size 8x6 --max-depth 3 -o r_gpu.exr",
         ],
     );
 }

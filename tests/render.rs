@@ -7,6 +7,7 @@ use common::{forestcl, text};
 
 use std::path::Path;
 
+use forestcl::cl::shape::TraceShape;
 use forestcl::config::Config;
 use forestcl::render::job::{prepare, tiles, FrameSpec, Prepared};
 use forestcl::render::layout::SHADE_CHANNELS;
@@ -229,7 +230,12 @@ fn a_recycled_image_gives_what_a_fresh_one_gives() {
 fn fused_sun_occlusion_equals_shadow_rays_traced_apart() {
     let dir = tempfile::tempdir().unwrap();
     let mut p = prep(&tree(20.0, ([2.0, -6.0, 2.5], [0.0, 0.0, 0.8])), dir.path());
-    for (spp, az, el) in [(1, 120.0, 30.0), (4, 250.0, 70.0), (1, 10.0, 5.0)] {
+    let shapes = [TraceShape::Packets, TraceShape::Rays];
+    for ((spp, az, el), shape) in [(1, 120.0, 30.0), (4, 250.0, 70.0), (1, 10.0, 5.0)]
+        .into_iter()
+        .flat_map(|c| shapes.map(|s| (c, s)))
+    {
+        p.set_trace_shape(shape);
         let spec = FrameSpec {
             width: 40,
             height: 24,
@@ -239,7 +245,7 @@ fn fused_sun_occlusion_equals_shadow_rays_traced_apart() {
             sun_elevation: el,
         };
         let (fused, apart) = p.sun_occlusion_both(&spec).unwrap();
-        assert_eq!(fused, apart, "sun {az}/{el}, {spp} spp");
+        assert_eq!(fused, apart, "sun {az}/{el}, {spp} spp, {shape:?}");
         let shadowed = fused.iter().filter(|&&o| o != 0).count();
         assert!(
             shadowed > 0 && shadowed < fused.len(),
@@ -567,4 +573,26 @@ fn the_ground_under_a_crown_takes_its_sky_and_scattered_sunlight_from_the_bake()
         g.len()
     );
     assert_eq!((corners, corners3), ([0.0; 2], [0.0; 2]));
+}
+
+/// The GPU shape (one ray per work-item, forced on PoCL) renders the image the CPU shape
+/// renders: the same arithmetic per ray, so the same hits and the same shading.
+#[test]
+fn both_trace_shapes_render_the_same_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut p = prep(&tree(35.0, ([2.0, -5.0, 1.8], [0.0, 0.0, 1.0])), dir.path());
+    let mut images = Vec::new();
+    for shape in [TraceShape::Packets, TraceShape::Rays] {
+        p.set_trace_shape(shape);
+        images.push(frame(&mut p, 48, 32, 4, 140.0, 35.0, 16));
+    }
+    let (a, b) = (&images[0], &images[1]);
+    let differ = a
+        .data
+        .chunks(SHADE_CHANNELS)
+        .zip(b.data.chunks(SHADE_CHANNELS))
+        .filter(|(x, y)| x != y)
+        .count();
+    assert!(a.data.iter().any(|&v| v > 0.0));
+    assert_eq!(differ, 0, "{differ} pixels differ");
 }

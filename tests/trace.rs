@@ -1,7 +1,10 @@
-//! The packet trace kernels against obvhs's CPU traversal (accel::reference) and against a
-//! brute-force scan of every triangle, on instanced procedural plants and on the shared OBJ
-//! models (alpha-cut leaf cards). Same instance and triangle, t within 1e-4 relative; a few
-//! rays grazing shared edges may pick the neighbouring triangle (allowed: 0.2 % of rays).
+//! The trace kernels in both shapes (packets of 8 rays per work-item, the CPU shape; one ray
+//! per work-item, the GPU shape, forced here on PoCL) against obvhs's CPU traversal
+//! (accel::reference) and against a brute-force scan of every triangle, on instanced
+//! procedural plants and on the shared OBJ models (alpha-cut leaf cards). Same instance and
+//! triangle, t within 1e-4 relative; a few rays grazing shared edges may pick the
+//! neighbouring triangle (allowed: 0.2 % of rays). The two shapes do the same arithmetic per
+//! ray: they agree bit for bit but for ties.
 
 mod common;
 
@@ -9,11 +12,21 @@ use std::path::Path;
 
 use forestcl::accel::reference::{self, GROUND, MISS};
 use forestcl::accel::{build, Accel};
+use forestcl::cl::shape::TraceShape;
 use forestcl::config::Config;
 use forestcl::random::SplitMix64;
 use forestcl::render::tracer::{RayBatch, Tracer};
 use forestcl::scene::Scene;
 use glam::{DVec3, Vec3A};
+
+const SHAPES: [TraceShape; 2] = [TraceShape::Packets, TraceShape::Rays];
+
+/// A tracer of `a` in `shape`.
+fn tracer(a: &Accel, shape: TraceShape) -> Tracer {
+    let mut t = Tracer::new(&common::runtime(), a).unwrap();
+    t.set_shape(shape);
+    t
+}
 
 fn scene(text: &str, dir: &Path) -> Scene {
     Scene::from_config(Config::parse(text, Path::new("t.toml")).unwrap(), "t", dir).unwrap()
@@ -117,30 +130,70 @@ fn agree(what: &str, got: &[(f32, u32, u32)], want: &[(f64, u32, u32)]) {
 fn closest_hits_match_brute_force_and_obvhs() {
     let s = scene(FOREST, Path::new("."));
     let a = build(&s).unwrap();
-    let tr = Tracer::new(&common::runtime(), &a).unwrap();
     let b = rays(&s, 2000, 5);
-    let h = tr.closest(&b).unwrap();
     let mut want = Vec::new();
     let mut cpu = Vec::new();
-    let mut got = Vec::new();
     for i in 0..2000 {
         let (o, d, tmax) = b.get(i);
         want.push(brute(&s, o.as_dvec3(), d.as_dvec3()));
         let r = reference::closest(&a, o, d, tmax);
         cpu.push((r.t, r.instance, r.prim));
-        got.push(kernel_hit(&a, &h, i));
     }
-    agree("kernel vs brute force", &got, &want);
     agree("obvhs vs brute force", &cpu, &want);
-    // Padding lanes (rays 2000..2008) are inactive.
-    assert!(h.inst[2000..].iter().all(|&k| k == MISS));
+    for shape in SHAPES {
+        let h = tracer(&a, shape).closest(&b).unwrap();
+        let got: Vec<_> = (0..2000).map(|i| kernel_hit(&a, &h, i)).collect();
+        agree(&format!("{shape:?} kernel vs brute force"), &got, &want);
+        // Padding lanes (rays 2000..2008) are inactive.
+        assert!(h.inst[2000..].iter().all(|&k| k == MISS));
+    }
+}
+
+#[test]
+fn both_shapes_give_the_same_hits() {
+    let s = scene(FOREST, Path::new("."));
+    let a = build(&s).unwrap();
+    let b = rays(&s, 4000, 17);
+    let (p, r) = (
+        tracer(&a, TraceShape::Packets).closest(&b).unwrap(),
+        tracer(&a, TraceShape::Rays).closest(&b).unwrap(),
+    );
+    // The same arithmetic per ray: the same t to the bit, and the same triangle unless two lie
+    // at exactly that t (then the traversal order picks).
+    let mut ties = 0;
+    for i in 0..4000 {
+        assert_eq!(
+            (p.t[i].to_bits(), p.inst[i]),
+            (r.t[i].to_bits(), r.inst[i]),
+            "ray {i}"
+        );
+        ties += (p.prim[i] != r.prim[i]) as usize;
+        if p.prim[i] == r.prim[i] {
+            assert_eq!(
+                (p.u[i].to_bits(), p.v[i].to_bits()),
+                (r.u[i].to_bits(), r.v[i].to_bits())
+            );
+        }
+    }
+    assert!(ties * 500 <= 4000, "{ties} rays met another triangle");
+    let (po, ro) = (
+        tracer(&a, TraceShape::Packets).occluded(&b).unwrap(),
+        tracer(&a, TraceShape::Rays).occluded(&b).unwrap(),
+    );
+    assert_eq!(po, ro, "any hits");
 }
 
 #[test]
 fn shadow_rays_match_obvhs_any_hit() {
     let s = scene(FOREST, Path::new("."));
     let a = build(&s).unwrap();
-    let tr = Tracer::new(&common::runtime(), &a).unwrap();
+    for shape in SHAPES {
+        shadow_rays_in(&a, shape);
+    }
+}
+
+fn shadow_rays_in(a: &Accel, shape: TraceShape) {
+    let tr = tracer(a, shape);
     // From points on the ground toward a high sun, and from random points.
     let mut g = SplitMix64(9);
     let mut b = RayBatch::new(3000);
@@ -158,12 +211,12 @@ fn shadow_rays_match_obvhs_any_hit() {
     let mut bad = 0;
     for (i, &o) in occ.iter().enumerate().take(3000) {
         let (ro, rd, tmax) = b.get(i);
-        let want = reference::occluded(&a, ro, rd, tmax);
+        let want = reference::occluded(a, ro, rd, tmax);
         bad += (o != want) as usize;
         blocked += want as usize;
     }
     assert!(blocked > 100 && blocked < 2900, "{blocked} of 3000 blocked");
-    assert!(bad * 500 <= 3000, "{bad} shadow rays disagree");
+    assert!(bad * 500 <= 3000, "{shape:?}: {bad} shadow rays disagree");
 }
 
 /// A card whose left half is transparent (alpha map) beside an opaque one of the same shape:
@@ -187,7 +240,6 @@ fn alpha_cut_cards_let_rays_through_only_where_transparent() {
     let text = "[[model]]\nname = \"c\"\nobj = \"card.obj\"\nup = \"z\"\n[[instance]]\nmodel = \"c\"\n[ground]\nenabled = false\n";
     let s = scene(text, dir.path());
     let a = build(&s).unwrap();
-    let tr = Tracer::new(&common::runtime(), &a).unwrap();
     // Straight down through both cards, on a grid avoiding the alpha edge at x = 1.
     let xs: Vec<f32> = (0..40)
         .map(|k| 0.05 + 0.125 * k as f32)
@@ -208,16 +260,19 @@ fn alpha_cut_cards_let_rays_through_only_where_transparent() {
             want.push(on_card && x >= 1.0);
         }
     }
-    let h = tr.closest(&b).unwrap();
-    let occ = tr.occluded(&b).unwrap();
-    for (i, &stops) in want.iter().enumerate() {
-        let (o, d, tmax) = b.get(i);
-        let r = reference::closest(&a, o, d, tmax);
-        assert_eq!(r.instance != MISS, stops, "obvhs's traversal at {o:?}");
-        assert_eq!(h.inst[i] != MISS, stops, "closest hit at {o:?}");
-        assert_eq!(occ[i], stops, "any hit at {o:?}");
-        if stops {
-            assert!((h.t[i] - 2.0).abs() < 1e-5, "t {} at {o:?}", h.t[i]);
+    for shape in SHAPES {
+        let tr = tracer(&a, shape);
+        let h = tr.closest(&b).unwrap();
+        let occ = tr.occluded(&b).unwrap();
+        for (i, &stops) in want.iter().enumerate() {
+            let (o, d, tmax) = b.get(i);
+            let r = reference::closest(&a, o, d, tmax);
+            assert_eq!(r.instance != MISS, stops, "obvhs's traversal at {o:?}");
+            assert_eq!(h.inst[i] != MISS, stops, "{shape:?} closest hit at {o:?}");
+            assert_eq!(occ[i], stops, "{shape:?} any hit at {o:?}");
+            if stops {
+                assert!((h.t[i] - 2.0).abs() < 1e-5, "t {} at {o:?}", h.t[i]);
+            }
         }
     }
     assert!(want.iter().filter(|&&w| !w).count() > 40 && want.iter().filter(|&&w| w).count() > 100);
@@ -242,18 +297,23 @@ fn shared_alpha_cut_models_trace_like_obvhs() {
         .materials
         .iter()
         .any(|m| m.flags & forestcl::accel::layout::MAT_ALPHA_TEST != 0));
-    let tr = Tracer::new(&common::runtime(), &a).unwrap();
     let b = rays(&s, 3000, 11);
-    let h = tr.closest(&b).unwrap();
-    let mut got = Vec::new();
-    let mut cpu = Vec::new();
-    for i in 0..3000 {
-        let (o, d, tmax) = b.get(i);
-        let r = reference::closest(&a, o, d, tmax);
-        cpu.push((r.t as f64, r.instance, r.prim));
-        got.push(kernel_hit(&a, &h, i));
+    let cpu: Vec<_> = (0..3000)
+        .map(|i| {
+            let (o, d, tmax) = b.get(i);
+            let r = reference::closest(&a, o, d, tmax);
+            (r.t as f64, r.instance, r.prim)
+        })
+        .collect();
+    for shape in SHAPES {
+        let h = tracer(&a, shape).closest(&b).unwrap();
+        let got: Vec<_> = (0..3000).map(|i| kernel_hit(&a, &h, i)).collect();
+        agree(
+            &format!("{shape:?} kernel vs obvhs on shared models"),
+            &got,
+            &cpu,
+        );
     }
-    agree("kernel vs obvhs on shared models", &got, &cpu);
 }
 
 /// The counting kernel (benchmarks' traversal statistics): counts are consistent, a packet of

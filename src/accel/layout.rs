@@ -305,4 +305,5 @@ pub fn kernel_parts() -> Parts {
     parts
         .source("rt_types.cl", include_str!("../../kernels/rt_types.cl"))
         .source("trace.cl", include_str!("../../kernels/trace.cl"))
+        .source("trace1.cl", include_str!("../../kernels/trace1.cl"))
 }

@@ -175,7 +175,7 @@ impl Runtime {
             .map_err(cl_err(format!("creating a context on {}", info.name)))?;
         let program = build_source(&context, &device, &spec.source(), &spec.file_names())?;
         let rt = Runtime {
-            shapes: Shapes::choose(info.cpu, forced),
+            shapes: Shapes::choose(info.cpu, info.max_work_group_size, forced),
             info,
             device,
             context,

@@ -29,12 +29,27 @@ pub enum SweepShape {
     Lines,
 }
 
+/// How rays are traced (closest and any hits, the fused sun occlusion).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TraceShape {
+    /// 8 rays in float8 lanes per work-item (kernels/trace.cl; CPU).
+    Packets,
+    /// One ray per work-item with its own stack (kernels/trace1.cl; GPU).
+    Rays,
+}
+
 /// Each kernel family's shape on one device, and whether it was forced.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct Shapes {
     pub shape: Shape,
     pub forced: bool,
     pub sweep: SweepShape,
+    pub trace: TraceShape,
+    /// Work-items per group of the one-ray kernels: 64 (two warps, one wavefront), or the
+    /// device's largest group if that is smaller; within OpenCL's minimum of 256 and without
+    /// local memory.
+    pub ray_group: usize,
 }
 
 /// The shape `forced` ("cpu" or "gpu", as `FORESTCL_KERNELS` gives it) names; None for none.
@@ -57,18 +72,28 @@ pub fn forced() -> Result<Option<Shape>> {
 }
 
 impl Shapes {
-    /// The shapes for a CPU device (`cpu`) or an accelerator, unless `forced`.
-    pub fn choose(cpu: bool, forced: Option<Shape>) -> Self {
+    /// The shapes for a CPU device (`cpu`) or an accelerator whose work-groups hold at most
+    /// `max_group` work-items (0: unknown), unless `forced`.
+    pub fn choose(cpu: bool, max_group: usize, forced: Option<Shape>) -> Self {
         let by_device = if cpu { Shape::Cpu } else { Shape::Gpu };
         let shape = forced.unwrap_or(by_device);
-        let sweep = match shape {
-            Shape::Cpu => SweepShape::Planes,
-            Shape::Gpu => SweepShape::Lines,
+        let (sweep, trace) = match shape {
+            Shape::Cpu => (SweepShape::Planes, TraceShape::Packets),
+            Shape::Gpu => (SweepShape::Lines, TraceShape::Rays),
         };
+        // The largest power of two within both 64 and the device's limit.
+        let limit = if max_group == 0 {
+            64
+        } else {
+            max_group.min(64)
+        };
+        let ray_group = 1usize << (usize::BITS - 1 - limit.leading_zeros());
         Shapes {
             shape,
             forced: forced.is_some(),
             sweep,
+            trace,
+            ray_group,
         }
     }
 }
@@ -84,9 +109,16 @@ impl fmt::Display for Shapes {
             SweepShape::Planes => "a plane of lines per work-item",
             SweepShape::Lines => "one line per work-item",
         };
+        let trace = match self.trace {
+            TraceShape::Packets => "ray tracing in packets of 8 rays per work-item".to_string(),
+            TraceShape::Rays => format!(
+                "ray tracing one ray per work-item in groups of {}",
+                self.ray_group
+            ),
+        };
         write!(
             f,
-            "{:?} shape ({how}): transport sweep {sweep}; ray tracing in packets of 8 rays per work-item (the only traversal kernel so far)",
+            "{:?} shape ({how}): transport sweep {sweep}; {trace}",
             self.shape
         )
     }
@@ -98,17 +130,29 @@ mod tests {
 
     #[test]
     fn the_device_type_chooses_unless_forced() {
-        assert_eq!(Shapes::choose(false, None).sweep, SweepShape::Lines);
-        let s = Shapes::choose(true, None);
+        let g = Shapes::choose(false, 1024, None);
         assert_eq!(
-            (s.shape, s.forced, s.sweep),
-            (Shape::Cpu, false, SweepShape::Planes)
+            (g.sweep, g.trace, g.ray_group),
+            (SweepShape::Lines, TraceShape::Rays, 64)
+        );
+        let s = Shapes::choose(true, 4096, None);
+        assert_eq!(
+            (s.shape, s.forced, s.sweep, s.trace),
+            (Shape::Cpu, false, SweepShape::Planes, TraceShape::Packets)
         );
         let gpu = parse_forced(Some("gpu")).unwrap();
-        let s = Shapes::choose(true, gpu);
+        let s = Shapes::choose(true, 4096, gpu);
         assert_eq!(
-            (s.shape, s.forced, s.sweep),
-            (Shape::Gpu, true, SweepShape::Lines)
+            (s.shape, s.forced, s.sweep, s.trace),
+            (Shape::Gpu, true, SweepShape::Lines, TraceShape::Rays)
+        );
+        // A device with small groups gets groups it can run.
+        assert_eq!(Shapes::choose(false, 48, None).ray_group, 32);
+        assert_eq!(Shapes::choose(false, 0, None).ray_group, 64);
+        assert!(
+            s.to_string()
+                .contains("one ray per work-item in groups of 64"),
+            "{s}"
         );
         assert!(s.to_string().contains("forced by FORESTCL_KERNELS"), "{s}");
         assert_eq!(parse_forced(Some(" ")).unwrap(), None);

@@ -15,7 +15,11 @@ pub fn run(a: InfoArgs) -> anyhow::Result<()> {
     let devices = list_devices()?;
     let sel = std::env::var(DEVICE_ENV).ok();
     let chosen = choose(&devices, sel.as_deref())?;
-    let shapes = forestcl::cl::shape::Shapes::choose(chosen.cpu, forestcl::cl::shape::forced()?);
+    let shapes = forestcl::cl::shape::Shapes::choose(
+        chosen.cpu,
+        chosen.max_work_group_size,
+        forestcl::cl::shape::forced()?,
+    );
     if a.json {
         println!(
             "{}",

@@ -19,6 +19,7 @@ use crate::accel::layout::RAYS;
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
+use crate::cl::shape::TraceShape;
 use crate::cl::{cl_err, Runtime};
 use crate::error::Result;
 
@@ -37,6 +38,13 @@ const SHADOW: KernelSig = KernelSig {
 };
 const SUN_OCCLUDED: KernelSig = trace_sig!(
     "rt_sun_occluded",
+    ("hit_f", "float*"),
+    ("hit_u", "uint*"),
+    ("fr", "RtFrame*"),
+    ("occluded", "uint*")
+);
+const SUN_OCCLUDED1: KernelSig = trace_sig!(
+    "rt_sun_occluded1",
     ("hit_f", "float*"),
     ("hit_u", "uint*"),
     ("fr", "RtFrame*"),
@@ -73,7 +81,7 @@ const SHADE: KernelSig = KernelSig {
 };
 
 /// The kernels of this file, for the registry's signature check (crate::kernels).
-pub(crate) const SIGNATURES: &[&KernelSig] = &[&SHADOW, &SUN_OCCLUDED, &SHADE];
+pub(crate) const SIGNATURES: &[&KernelSig] = &[&SHADOW, &SUN_OCCLUDED, &SUN_OCCLUDED1, &SHADE];
 
 /// Seconds spent per stage, and rays traced.
 #[derive(Clone, Copy, Debug, Default)]
@@ -98,6 +106,7 @@ pub struct Renderer {
     pub tracer: Tracer,
     shadow: CheckedKernel,
     sun_occluded: CheckedKernel,
+    sun_occluded1: CheckedKernel,
     shade: CheckedKernel,
     accumulate: Accumulator,
     bakes: DeviceBuffer<RtBake>,
@@ -163,6 +172,7 @@ impl Renderer {
         Ok(Renderer {
             shadow: checked_kernel(&rt.program, &SHADOW)?,
             sun_occluded: checked_kernel(&rt.program, &SUN_OCCLUDED)?,
+            sun_occluded1: checked_kernel(&rt.program, &SUN_OCCLUDED1)?,
             shade: checked_kernel(&rt.program, &SHADE)?,
             accumulate: Accumulator::new(rt)?,
             bakes: DeviceBuffer::from_slice(ctx, q, &set.table)?,
@@ -251,12 +261,17 @@ impl Renderer {
         let t = &self.tracer;
         // Camera rays come in whole packets (camera::ray_count); the kernel does not check.
         assert_eq!(n % LANES, 0, "camera rays in whole packets");
-        t.trace_args(&self.sun_occluded, rays, &(n as u32))
+        let n32 = n as u32;
+        let (kernel, items, group) = match t.shape {
+            TraceShape::Packets => (&self.sun_occluded, n / LANES, PACKETS_PER_GROUP),
+            TraceShape::Rays => (&self.sun_occluded1, n, t.rt.shapes.ray_group),
+        };
+        t.trace_args(kernel, rays, &n32)
             .buf("hit_f", hit_f)
             .buf("hit_u", hit_u)
             .buf("fr", &self.frame)
             .buf("occluded", occluded)
-            .run_spread(&t.queue, n / LANES, PACKETS_PER_GROUP)
+            .run_spread(&t.queue, items, group)
     }
 
     /// `tile`'s sun occlusion as rendering computes it (fused) and as shadow rays written

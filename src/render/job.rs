@@ -253,6 +253,13 @@ impl Prepared {
         c.sun.intensity = sun_intensity;
     }
 
+    /// Traces the next frames in `shape` instead of the runtime's choice (cl::shape; tests
+    /// render both shapes on one device). Kept camera hits are dropped.
+    pub fn set_trace_shape(&mut self, shape: crate::cl::shape::TraceShape) {
+        self.renderer.tracer.set_shape(shape);
+        self.renderer.primary.forget();
+    }
+
     /// Frames use the global grid (when it exists) unless this is set false.
     pub fn set_global_enabled(&mut self, on: bool) {
         self.global_enabled = on;

@@ -108,10 +108,15 @@ impl KeptPrimary {
     pub fn set_enabled(&mut self, on: bool) {
         self.enabled = on;
         if !on {
-            let st = self.state.get_mut();
-            st.tiles.clear();
-            st.bytes = 0;
+            self.forget();
         }
+    }
+
+    /// Drops every kept tile (hits traced by another kernel shape, say).
+    pub fn forget(&mut self) {
+        let st = self.state.get_mut();
+        st.tiles.clear();
+        st.bytes = 0;
     }
 
     /// `tile`'s camera rays with their closest hits enqueued on the tracer's queue, and whether

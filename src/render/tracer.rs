@@ -1,7 +1,8 @@
 //! The trace kernels (kernels/trace.cl) on the device: closest hits for camera rays and any
 //! hits for shadow rays, over the buffers of an [`Accel`]. Rays and hits are SoA batches whose
-//! length is a multiple of 8, so each work-item traces one packet of 8 neighbouring rays. A
-//! path tracer can reuse it as is.
+//! length is a multiple of 8: in the CPU shape each work-item traces one packet of 8
+//! neighbouring rays, in the GPU shape one ray (kernels/trace1.cl). A path tracer can reuse it
+//! as is.
 
 use std::sync::Arc;
 
@@ -13,6 +14,7 @@ use crate::accel::layout::{HITS_F, HITS_U, RAYS};
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
+use crate::cl::shape::TraceShape;
 use crate::cl::Runtime;
 use crate::error::Result;
 
@@ -51,9 +53,12 @@ pub(crate) use trace_sig;
 const CLOSEST: KernelSig = trace_sig!("rt_closest", ("hit_f", "float*"), ("hit_u", "uint*"));
 const OCCLUDED: KernelSig = trace_sig!("rt_occluded", ("occluded", "uint*"));
 const COUNT: KernelSig = trace_sig!("rt_trace_count", ("anyhit", "uint"), ("counts", "uint*"));
+/// The GPU shape's (kernels/trace1.cl): one ray per work-item.
+const CLOSEST1: KernelSig = trace_sig!("rt_closest1", ("hit_f", "float*"), ("hit_u", "uint*"));
+const OCCLUDED1: KernelSig = trace_sig!("rt_occluded1", ("occluded", "uint*"));
 
 /// The kernels of this file, for the registry's signature check (crate::kernels).
-pub(crate) const SIGNATURES: &[&KernelSig] = &[&CLOSEST, &OCCLUDED, &COUNT];
+pub(crate) const SIGNATURES: &[&KernelSig] = &[&CLOSEST, &OCCLUDED, &COUNT, &CLOSEST1, &OCCLUDED1];
 
 /// What the counting kernel measured over a batch: sums of [`TRACE_COUNTERS`] over its packets.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -153,6 +158,11 @@ pub struct Tracer {
     pub queue: CommandQueue,
     closest: CheckedKernel,
     occluded: CheckedKernel,
+    closest1: CheckedKernel,
+    occluded1: CheckedKernel,
+    /// Packets of 8 rays per work-item or one ray per work-item: the runtime's choice
+    /// (cl::shape), which [`Tracer::set_shape`] may override.
+    pub shape: TraceShape,
     pub nodes: DeviceBuffer<RtNode>,
     pub wide: DeviceBuffer<RtWide>,
     pub tris: DeviceBuffer<RtTri>,
@@ -177,6 +187,9 @@ impl Tracer {
         Ok(Tracer {
             closest: checked_kernel(&rt.program, &CLOSEST)?,
             occluded: checked_kernel(&rt.program, &OCCLUDED)?,
+            closest1: checked_kernel(&rt.program, &CLOSEST1)?,
+            occluded1: checked_kernel(&rt.program, &OCCLUDED1)?,
+            shape: rt.shapes.trace,
             nodes: DeviceBuffer::from_slice(ctx, &queue, &a.nodes)?,
             wide: DeviceBuffer::from_slice(ctx, &queue, &a.wide)?,
             tris: DeviceBuffer::from_slice(ctx, &queue, &a.tris)?,
@@ -226,7 +239,23 @@ impl Tracer {
         for (name, o) in outs_u {
             k = k.buf(name, o);
         }
-        k.run_spread(&self.queue, n / LANES, PACKETS_PER_GROUP)
+        match self.shape {
+            TraceShape::Packets => k.run_spread(&self.queue, n / LANES, PACKETS_PER_GROUP),
+            TraceShape::Rays => k.run_spread(&self.queue, n, self.rt.shapes.ray_group),
+        }
+    }
+
+    /// Traces in `shape` from now on (tests compare the two shapes on one device).
+    pub fn set_shape(&mut self, shape: TraceShape) {
+        self.shape = shape;
+    }
+
+    /// The closest-hit and any-hit kernels of the current shape.
+    fn kernels(&self) -> (&CheckedKernel, &CheckedKernel) {
+        match self.shape {
+            TraceShape::Packets => (&self.closest, &self.occluded),
+            TraceShape::Rays => (&self.closest1, &self.occluded1),
+        }
     }
 
     /// Enqueues closest-hit tracing of `n` device rays into device hit buffers (3 n floats,
@@ -239,7 +268,7 @@ impl Tracer {
         hit_u: &DeviceBuffer<u32>,
     ) -> Result<()> {
         self.launch(
-            &self.closest,
+            self.kernels().0,
             rays,
             n,
             &[("hit_f", hit_f)],
@@ -254,7 +283,7 @@ impl Tracer {
         n: usize,
         occluded: &DeviceBuffer<u32>,
     ) -> Result<()> {
-        self.launch(&self.occluded, rays, n, &[], &[("occluded", occluded)])
+        self.launch(self.kernels().1, rays, n, &[], &[("occluded", occluded)])
     }
 
     /// Closest hits of a host batch (blocking).
