@@ -157,6 +157,30 @@ inline __attribute__((always_inline)) int rt_leaf(global const RtTri *tris, glob
     return 0;
 }
 
+/* Inserts inner child `c` with sort key `k` among the first `*nn` of (key, next), ascending
+ * (both shapes' wide-node step). */
+inline __attribute__((always_inline)) void rt_insert_child(float *key, uint *next, int *nn, float k, uint c) {
+    int j = (*nn)++;
+    while (j > 0 && key[j - 1] > k) {
+        key[j] = key[j - 1];
+        next[j] = next[j - 1];
+        j--;
+    }
+    key[j] = k;
+    next[j] = c;
+}
+
+/* The next wide node: the first of the `nn` sorted children, the others pushed nearest-last;
+ * without children, the top of the stack (RT_WIDE_EMPTY when it is empty). */
+inline __attribute__((always_inline)) uint rt_descend(uint *stack, int *sp, const uint *next, int nn) {
+    if (nn > 0) {
+        for (int j = nn - 1; j > 0; j--)
+            if (*sp < RT_WIDE_STACK) stack[(*sp)++] = next[j];
+        return next[0];
+    }
+    return *sp > 0 ? stack[--(*sp)] : RT_WIDE_EMPTY;
+}
+
 /* Traverses one BLAS (accel::wide) from wide node `root` with object-space rays, updating `h`
  * (closest hits) or, with `anyhit`, marking hit lanes in `h->inst` and stopping when every
  * active lane is occluded. At each node the packet tests up to four children and descends into
@@ -211,24 +235,11 @@ inline __attribute__((always_inline)) void rt_blas(global const RtWide *wide, gl
             }
             const float kk = anyhit ? (float)s
                                     : (lo[s] + hi[s]) * pd.x + (lo[4 + s] + hi[4 + s]) * pd.y + (lo[8 + s] + hi[8 + s]) * pd.z;
-            int j = nn++;
-            while (j > 0 && key[j - 1] > kk) {
-                key[j] = key[j - 1];
-                next[j] = next[j - 1];
-                j--;
-            }
-            key[j] = kk;
-            next[j] = ch[s];
+            rt_insert_child(key, next, &nn, kk, ch[s]);
         }
         RT_COUNT(RT_C_BLAS_NODES, 1);
         RT_COUNT(RT_C_BLAS_LANES, rt_lanes(any_lane));
-        if (nn > 0) {
-            for (int j = nn - 1; j > 0; j--)
-                if (sp < RT_WIDE_STACK) stack[sp++] = next[j];
-            node = next[0];
-        } else {
-            node = sp > 0 ? stack[--sp] : RT_WIDE_EMPTY;
-        }
+        node = rt_descend(stack, &sp, next, nn);
     }
 }
 

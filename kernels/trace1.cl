@@ -97,25 +97,11 @@ inline int rt_blas1(global const RtWide *wide, global const RtTri *tris, global 
                 leaf_count[leaves++] = ct[s];
                 continue;
             }
-            const float kk = anyhit ? (float)s : dot(blo + bhi, r->d);
-            int j = nn++;
-            while (j > 0 && key[j - 1] > kk) {
-                key[j] = key[j - 1];
-                next[j] = next[j - 1];
-                j--;
-            }
-            key[j] = kk;
-            next[j] = ch[s];
+            rt_insert_child(key, next, &nn, anyhit ? (float)s : dot(blo + bhi, r->d), ch[s]);
         }
         for (int j = 0; j < leaves; j++)
             if (rt_leaf1(tris, attrs, mats, texels, r, leaf_first[j], leaf_count[j], inst, h, anyhit)) return 1;
-        if (nn > 0) {
-            for (int j = nn - 1; j > 0; j--)
-                if (sp < RT_WIDE_STACK) stack[sp++] = next[j];
-            node = next[0];
-        } else {
-            node = sp > 0 ? stack[--sp] : RT_WIDE_EMPTY;
-        }
+        node = rt_descend(stack, &sp, next, nn);
     }
     return 0;
 }
