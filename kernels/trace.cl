@@ -243,6 +243,23 @@ inline __attribute__((always_inline)) void rt_blas(global const RtWide *wide, gl
     }
 }
 
+/* The TLAS's next node below an inner node whose children (first, first + 1) are entered as
+ * a0, a1: the nearer one (near1: the second) now and the other pushed, or the one entered.
+ * 0 when neither is (both shapes). */
+inline __attribute__((always_inline)) int rt_tlas_next(int a0, int a1, int near1, uint first, uint *stack, int *sp,
+                                                       uint *node) {
+    if (a0 && a1) {
+        if (*sp < RT_STACK) stack[(*sp)++] = first + (near1 ? 0 : 1);
+        *node = first + (near1 ? 1 : 0);
+        return 1;
+    }
+    if (a0 || a1) {
+        *node = first + (a0 ? 0 : 1);
+        return 1;
+    }
+    return 0;
+}
+
 /* Two-level traversal of 8 world-space rays (tmax <= 0: inactive lane). */
 inline RtHits8 rt_trace8_rays(float8 ox, float8 oy, float8 oz, float8 dx, float8 dy, float8 dz, float8 tmax,
                               global const RtNode *nodes, global const RtWide *wide, global const RtTri *tris, global const RtTriAttr *attrs,
@@ -268,16 +285,9 @@ inline RtHits8 rt_trace8_rays(float8 ox, float8 oy, float8 oz, float8 dx, float8
                 RT_COUNT(RT_C_TLAS_NODES, 1);
                 RT_COUNT(RT_C_TLAS_LANES, rt_lanes(m0 | m1));
                 const int a0 = rt_any(m0), a1 = rt_any(m1);
-                if (a0 && a1) {
-                    /* Child order as in rt_blas. */
-                    const int near1 = anyhit ? 0 : rt_behind(nodes + nd->first_index, pd);
-                    if (sp < RT_STACK) stack[sp++] = nd->first_index + (near1 ? 0 : 1);
-                    node = nd->first_index + (near1 ? 1 : 0);
-                    continue;
-                } else if (a0 || a1) {
-                    node = nd->first_index + (a0 ? 0 : 1);
-                    continue;
-                }
+                /* Child order as in rt_blas. */
+                const int near1 = (a0 && a1 && !anyhit) ? rt_behind(nodes + nd->first_index, pd) : 0;
+                if (rt_tlas_next(a0, a1, near1, nd->first_index, stack, &sp, &node)) continue;
             } else {
                 for (uint k = nd->first_index; k < nd->first_index + nd->prim_count; k++) {
                     global const RtInstance *in = insts + k;

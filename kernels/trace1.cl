@@ -128,15 +128,8 @@ inline RtHit1 rt_trace1_ray(float3 o, float3 d, float tmax, global const RtNode 
                 global const RtNode *c = nodes + nd->first_index;
                 const int a0 = rt_slab1(c[0].min.xyz, c[0].max.xyz, &w, h.t);
                 const int a1 = rt_slab1(c[1].min.xyz, c[1].max.xyz, &w, h.t);
-                if (a0 && a1) {
-                    const int near1 = anyhit ? 0 : rt_behind(c, d);
-                    if (sp < RT_STACK) stack[sp++] = nd->first_index + (near1 ? 0 : 1);
-                    node = nd->first_index + (near1 ? 1 : 0);
-                    continue;
-                } else if (a0 || a1) {
-                    node = nd->first_index + (a0 ? 0 : 1);
-                    continue;
-                }
+                const int near1 = (a0 && a1 && !anyhit) ? rt_behind(c, d) : 0;
+                if (rt_tlas_next(a0, a1, near1, nd->first_index, stack, &sp, &node)) continue;
             } else {
                 for (uint k = nd->first_index; k < nd->first_index + nd->prim_count && !blocked; k++) {
                     global const RtInstance *in = insts + k;
