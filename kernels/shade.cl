@@ -163,6 +163,20 @@ inline float rt_coarse_light(constant RtFrame *fr, global const RtCoarse *c, glo
     return e;
 }
 
+/* The sky the ground at p sees under coarse lattice c, 1 in the open: its B_0 half a cell up
+ * over the open field's 9 + 5 a' (the coarse lattices stand on the scene's ground, in
+ * luminance). Leaving out the horizon's 4 as the fine ground does over-darkened the dense
+ * stand's ground (0.77 of the reference): at coarse cells the trunks shade the horizon too.
+ * A lattice without a ground lets the lower sky in unshaded: its 5 upward directions are left
+ * out. */
+inline float rt_coarse_ground_sky(constant RtFrame *fr, global const RtCoarse *c, global const float *restrict g,
+                                  float3 p) {
+    const float up = 0.5f / length(c->w2l[0].xyz);
+    const float b0 = rt_coarse_light(fr, c, g, 1, p + (float3)(0.0f, 0.0f, up));
+    if (c->ground < 0.0f) return max(b0 - 5.0f, 0.0f) / (RT_OPEN_SKY - 5.0f);
+    return max(b0, 0.0f) / (9.0f + 5.0f * c->ground);
+}
+
 /* Global scale factors (sun, sky) for instance at TLAS position k at world point p: forest over
  * the instance alone, on the same coarse cells (src/global/mod.rs). */
 inline float2 rt_global_scale(constant RtFrame *fr, global const RtCoarse *coarse, global const float *restrict g,
@@ -216,15 +230,15 @@ inline int rt_ground_light(constant RtFrame *fr, global const RtInstance *restri
             down += li->w[s] * max(0.5f * (rho - jz), 0.0f);
         }
         *scattered = down * (18.0f / 5.0f);
-        if (li->slot[3] >= 0) *sky = max(rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, li->slot[3]) - 4.0f, 0.0f) / (5.0f + 5.0f * ag);
+        if (li->slot[3] >= 0)
+            *sky = max(rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, li->slot[3]) - RT_HORIZON_AT_GROUND, 0.0f) /
+                   (5.0f * (1.0f + ag));
         if (fr->flags & RT_FRAME_GLOBAL) {
-            /* The sky's scale on the ground: the two coarse B_0 less what comes from below. */
-            const float up = 0.5f / length(coarse->w2l[0].xyz);
-            const float3 pu = p + (float3)(0.0f, 0.0f, up);
-            const float fa = rt_coarse_light(fr, coarse, gpayload, 1, pu) - RT_COARSE_UNSHADED;
-            const float aa = rt_coarse_light(fr, coarse + 1 + k, gpayload, 1, pu) - RT_COARSE_UNSHADED;
+            /* The sky's scale on the ground: the two coarse ground skies, forest over alone. */
+            const float fa = rt_coarse_ground_sky(fr, coarse, gpayload, p);
+            const float aa = rt_coarse_ground_sky(fr, coarse + 1 + k, gpayload, p);
             *scattered *= rt_global_scale(fr, coarse, gpayload, k, p).x;
-            *sky *= clamp((max(fa, 0.0f) + RT_SCALE_EPS_SKY) / (max(aa, 0.0f) + RT_SCALE_EPS_SKY), 0.0f, RT_SCALE_MAX);
+            *sky *= clamp((fa + RT_SCALE_EPS_SKY / RT_OPEN_SKY) / (aa + RT_SCALE_EPS_SKY / RT_OPEN_SKY), 0.0f, RT_SCALE_MAX);
         }
         return 1;
     }
@@ -276,13 +290,8 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
         const int under = (fr->flags & RT_FRAME_GROUND) && (fr->flags & RT_FRAME_BAKED) &&
                           rt_ground_light(fr, insts, lights, bakes, payload, ctable, cvals, coarse, gpayload, gcells,
                                           gitems, p, &sky, &scattered);
-        if (!under && (fr->flags & RT_FRAME_GLOBAL)) {
-            /* Sky seen from the ground under the forest: the coarse B_0 half a cell up less what
-             * comes unshaded from below (RT_COARSE_UNSHADED), over the open sky's value. */
-            const float up = 0.5f / length(coarse->w2l[0].xyz);
-            const float b0 = rt_coarse_light(fr, coarse, gpayload, 1, p + (float3)(0.0f, 0.0f, up));
-            sky = (float3)(clamp((b0 - RT_COARSE_UNSHADED) / (RT_OPEN_SKY - RT_COARSE_UNSHADED), 0.0f, 1.0f));
-        }
+        if (!under && (fr->flags & RT_FRAME_GLOBAL))
+            sky = (float3)(clamp(rt_coarse_ground_sky(fr, coarse, gpayload, p), 0.0f, 1.0f));
         indirect = kd * (fr->ground_rgb.w * fr->sky_rgb.xyz * sky + fr->sun_rgb.xyz * scattered);
     } else if (inst != RT_MISS) {
         const uint k = hit_u[RT_HIT_PRIM * n + i];

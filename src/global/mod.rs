@@ -118,7 +118,10 @@ impl WorldGrid {
         }
     }
 
-    /// The nodes around world box `b`, grown by the window padding, clipped to the grid.
+    /// The nodes around world box `b`, grown by the window padding, clipped to the grid, and
+    /// down to the grid's bottom face: there the coarse lattices have their ground, so an
+    /// instance alone stands on the same ground as the forest (an isolated instance's ratio is
+    /// then 1 exactly).
     pub fn window(&self, b: (DVec3, DVec3)) -> Result<Region> {
         let m = self.world_to_lattice();
         let (lo, hi) = (m.transform_point3(b.0), m.transform_point3(b.1));
@@ -126,7 +129,10 @@ impl WorldGrid {
         let mut off = [0; 3];
         let mut ext = [0; 3];
         for a in 0..3 {
-            let l = (lo[a].floor() as i64 - WINDOW_PAD as i64).max(0) as usize;
+            let l = match a {
+                2 => 0,
+                _ => (lo[a].floor() as i64 - WINDOW_PAD as i64).max(0) as usize,
+            };
             let h = ((hi[a].ceil() as i64 + WINDOW_PAD as i64) as usize).min(d[a] - 1);
             off[a] = l;
             ext[a] = h - l + 1;
@@ -343,11 +349,15 @@ fn coarse_settings(scene: &Scene, dims: Dims) -> BakeSettings {
             method: coarse_method(dims),
             ..scene.config.bake.solver.clone()
         },
-        // The coarse grid's ratios compare the forest with each instance alone on the same
-        // cells; neither has a ground (docs/global.md).
-        ground: false,
+        // The coarse lattices (forest and alone windows alike) stand on the scene's ground, in
+        // luminance, at their bottom face: without it both let the whole lower sky in
+        // unshaded, which squeezed every forest-over-alone sky ratio toward 1 (docs/global.md).
+        ground: scene.config.ground.enabled,
         moments: false,
-        ground_albedo: None,
+        ground_albedo: scene.config.ground.enabled.then(|| {
+            let a = scene.config.ground.albedo;
+            vec![0.2126 * a[0] + 0.7152 * a[1] + 0.0722 * a[2]]
+        }),
     }
 }
 

@@ -24,7 +24,13 @@ fn entry(b: &Bake, w2l: glam::Mat4, offset: usize) -> RtCoarse {
             b.header.nodes() as u32,
         ],
         offset: offset as u32,
-        _pad: [0; 3],
+        ground: b
+            .header
+            .ground
+            .as_ref()
+            .and_then(|g| g.first())
+            .map_or(-1.0, |&a| crate::bake::lattice_ground_albedo(a) as f32),
+        _pad: [0; 2],
     }
 }
 

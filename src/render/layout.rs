@@ -54,7 +54,10 @@ pub struct RtCoarse {
     pub w2l: [[f32; 4]; 3],
     pub dims: [u32; 4],
     pub offset: u32,
-    pub _pad: [u32; 3],
+    /// The albedo its lattice's ground emits with (bake::lattice_ground_albedo, luminance);
+    /// -1: no ground.
+    pub ground: f32,
+    pub _pad: [u32; 2],
 }
 
 /// Per instance (TLAS order): payload slots of the three blended base solutions and of B_0
@@ -124,6 +127,7 @@ kernel_struct!(RtCamera as "RtCamera" {
 });
 kernel_struct!(RtCoarse as "RtCoarse" {
     "float4 w2l[3]" => w2l, "uint dims[4]" => dims, "uint offset" => offset,
+    "float ground" => ground,
 });
 kernel_struct!(RtLight as "RtLight" { "int slot[4]" => slot, "float w[4]" => w });
 kernel_struct!(RtBake as "RtBake" {
@@ -136,13 +140,11 @@ kernel_struct!(RtBake as "RtBake" {
 /// Sampled density of B_0 under open sky: 18 directions at 1.
 pub const OPEN_SKY: f64 = 18.0;
 
-/// What B_0 of a coarse lattice (no ground: src/global) holds just above the world's ground
-/// whatever the forest does: its 5 upward directions come unshaded from the empty layers below,
-/// and light no ground. The other 13 (the downward sky, and the horizon's 8, which stand for
-/// the low sky and which trunks and crowns shade like it) are the ground's sky: 13 in the open.
-/// Measured: subtracting the horizon's 8 as well (13) left the dense stand's ground at 0.64 of
-/// the reference under the sky alone, subtracting nothing at 1.32; 5 gives 1.20.
-pub const COARSE_UNSHADED: f64 = 5.0;
+/// B_0 just above a plant lattice's ground holds the downward sky F (5 directions, each with
+/// |c_z| = 1), the horizon's 8 directions at 1/2, which light no horizontal surface and which
+/// no crown shades at the ground's height, and the ground's reflection a' F. The ground's sky
+/// is (rho_0 - HORIZON_AT_GROUND) / (5 (1 + a')): 1 in the open.
+pub const HORIZON_AT_GROUND: f64 = 4.0;
 
 /// The shading layer's share of the program (the compressed-bake constants come from
 /// compress::kernel_parts).
@@ -174,7 +176,7 @@ pub fn kernel_parts() -> Parts {
         .define("RT_CH_LEAF", CH_LEAF)
         .define("RT_SHADE_CHANNELS", SHADE_CHANNELS)
         .define_f32("RT_OPEN_SKY", OPEN_SKY as f32)
-        .define_f32("RT_COARSE_UNSHADED", COARSE_UNSHADED as f32)
+        .define_f32("RT_HORIZON_AT_GROUND", HORIZON_AT_GROUND as f32)
         .define_f32("RT_SCALE_EPS_SUN", SCALE_EPS_SUN)
         .define_f32("RT_SCALE_EPS_SKY", SCALE_EPS_SKY)
         .define_f32("RT_SCALE_MAX", SCALE_MAX)
