@@ -593,3 +593,58 @@ pub fn evaluate(
         .collect();
     Ok((rows, noise))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(lights: &[Light]) -> EvalPlan {
+        EvalPlan {
+            width: 8,
+            height: 8,
+            elevations: vec![20.0, 50.0],
+            spp: 2,
+            max_depth: 2,
+            repeat: 1,
+            lights: lights.to_vec(),
+            ground_part: true,
+        }
+    }
+
+    #[test]
+    fn cases_are_the_lights_a_scene_has_the_sky_once() {
+        let text = "[[model]]\nname = \"t\"\npreset = \"small\"\n[[instance]]\nmodel = \"t\"\n";
+        let mut c = crate::config::Config::parse(text, std::path::Path::new("t.toml")).unwrap();
+        let scene_with = |c: &crate::config::Config| {
+            Scene::from_config(c.clone(), "t", std::path::Path::new(".")).unwrap()
+        };
+        let s = scene_with(&c);
+        let labels: Vec<String> = plan(&Light::ALL)
+            .cases(&s)
+            .iter()
+            .map(|k| k.label())
+            .collect();
+        assert_eq!(
+            labels,
+            [
+                "sun, elevation 20",
+                "sun, elevation 50",
+                "sky",
+                "sun+sky, elevation 20",
+                "sun+sky, elevation 50"
+            ]
+        );
+        // Without ambient light there is no sky case, and the mix is the sun alone.
+        c.lighting.ambient = 0.0;
+        let s = scene_with(&c);
+        assert_eq!(plan(&Light::ALL).cases(&s).len(), 2);
+        assert!(plan(&[Light::Sky]).cases(&s).is_empty());
+        assert_eq!(Light::parse("mixed"), Some(Light::Mixed));
+        assert_eq!(Light::parse("moon"), None);
+        assert_eq!(
+            Light::Sky.scales(&c).2,
+            0.0,
+            "no direct sun under the sky alone"
+        );
+    }
+}
