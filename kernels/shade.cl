@@ -167,24 +167,29 @@ inline float rt_coarse_light(constant RtFrame *fr, global const RtCoarse *c, glo
  * over the open field's 9 + 5 a' (the coarse lattices stand on the scene's ground, in
  * luminance). Leaving out the horizon's 4 as the fine ground does over-darkened the dense
  * stand's ground (0.77 of the reference): at coarse cells the trunks shade the horizon too.
- * A lattice without a ground lets the lower sky in unshaded: its 5 upward directions are left
- * out. */
+ * The coarse lattices have a ground whenever the scene has one (src/global), and only then is
+ * there a ground to shade. */
 inline float rt_coarse_ground_sky(constant RtFrame *fr, global const RtCoarse *c, global const float *restrict g,
                                   float3 p) {
     const float up = 0.5f / length(c->w2l[0].xyz);
     const float b0 = rt_coarse_light(fr, c, g, 1, p + (float3)(0.0f, 0.0f, up));
-    if (c->ground < 0.0f) return max(b0 - 5.0f, 0.0f) / (RT_OPEN_SKY - 5.0f);
-    return max(b0, 0.0f) / (9.0f + 5.0f * c->ground);
+    return max(b0, 0.0f) / (9.0f + 5.0f * max(c->ground, 0.0f));
 }
 
-/* Global scale factors (sun, sky) for instance at TLAS position k at world point p: forest over
+/* The sun's global scale factor for instance at TLAS position k at world point p: forest over
  * the instance alone, on the same coarse cells (src/global/mod.rs). */
+inline float rt_global_sun_scale(constant RtFrame *fr, global const RtCoarse *coarse, global const float *restrict g,
+                                 uint k, float3 p) {
+    const float fs = rt_coarse_light(fr, coarse, g, 0, p), as = rt_coarse_light(fr, coarse + 1 + k, g, 0, p);
+    return clamp((fs + RT_SCALE_EPS_SUN) / (as + RT_SCALE_EPS_SUN), 0.0f, RT_SCALE_MAX);
+}
+
+/* Global scale factors (sun, sky), as rt_global_sun_scale for the sun and likewise from B_0. */
 inline float2 rt_global_scale(constant RtFrame *fr, global const RtCoarse *coarse, global const float *restrict g,
                               uint k, float3 p) {
-    const float fs = rt_coarse_light(fr, coarse, g, 0, p), as = rt_coarse_light(fr, coarse + 1 + k, g, 0, p);
     const float fa = rt_coarse_light(fr, coarse, g, 1, p), aa = rt_coarse_light(fr, coarse + 1 + k, g, 1, p);
-    return clamp((float2)((fs + RT_SCALE_EPS_SUN) / (as + RT_SCALE_EPS_SUN), (fa + RT_SCALE_EPS_SKY) / (aa + RT_SCALE_EPS_SKY)),
-                 0.0f, RT_SCALE_MAX);
+    return (float2)(rt_global_sun_scale(fr, coarse, g, k, p),
+                    clamp((fa + RT_SCALE_EPS_SKY) / (aa + RT_SCALE_EPS_SKY), 0.0f, RT_SCALE_MAX));
 }
 
 /* The ground at world point p under a plant's lattice (render::ground: the map's cell lists the
@@ -237,7 +242,7 @@ inline int rt_ground_light(constant RtFrame *fr, global const RtInstance *restri
             /* The sky's scale on the ground: the two coarse ground skies, forest over alone. */
             const float fa = rt_coarse_ground_sky(fr, coarse, gpayload, p);
             const float aa = rt_coarse_ground_sky(fr, coarse + 1 + k, gpayload, p);
-            *scattered *= rt_global_scale(fr, coarse, gpayload, k, p).x;
+            *scattered *= rt_global_sun_scale(fr, coarse, gpayload, k, p);
             *sky *= clamp((fa + RT_SCALE_EPS_SKY / RT_OPEN_SKY) / (aa + RT_SCALE_EPS_SKY / RT_OPEN_SKY), 0.0f, RT_SCALE_MAX);
         }
         return 1;

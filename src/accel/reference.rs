@@ -32,7 +32,9 @@ impl Hit {
     };
 }
 
-fn apply(rows: &[[f32; 4]; 3], p: Vec3A, w: f32) -> Vec3A {
+/// `rows` (a 3 x 4 affine matrix, as RtInstance holds it) applied to `p` with weight `w` (1: a
+/// point, 0: a direction): kernels/rt_types.cl's rt_apply.
+pub fn apply(rows: &[[f32; 4]; 3], p: Vec3A, w: f32) -> Vec3A {
     let r = |k: usize| rows[k][0] * p.x + rows[k][1] * p.y + rows[k][2] * p.z + rows[k][3] * w;
     Vec3A::new(r(0), r(1), r(2))
 }

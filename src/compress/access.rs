@@ -18,7 +18,8 @@ pub fn accessed_blocks(mesh: &Mesh, m2l: Mat4, d: Dims, ground: bool) -> Vec<boo
     let g = grid(d);
     let mut used = vec![false; g[0] * g[1] * g[2]];
     if ground {
-        let top = of_node(cell([d.nx as f32, d.ny as f32, 1.5], d).0);
+        // The ground's samples reach lattice z 1.5 (render::ground).
+        let top = of_node(cell([0.0, 0.0, 1.5], d).0);
         for z in 0..=top[2] {
             for y in 0..g[1] {
                 for x in 0..g[0] {

@@ -41,6 +41,14 @@ pub struct Config {
 }
 
 impl Config {
+    /// Sets the scales of the three lights: `[lighting] ambient` (skylight), `indirect`
+    /// (scattered sunlight) and the sun's intensity (its direct light).
+    pub fn set_light_scales(&mut self, ambient: f64, indirect: f64, sun_intensity: f64) {
+        self.lighting.ambient = ambient;
+        self.lighting.indirect = indirect;
+        self.sun.intensity = sun_intensity;
+    }
+
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         Self::parse(&text, path)

@@ -120,8 +120,7 @@ impl WorldGrid {
 
     /// The nodes around world box `b`, grown by the window padding, clipped to the grid, and
     /// down to the grid's bottom face: there the coarse lattices have their ground, so an
-    /// instance alone stands on the same ground as the forest (an isolated instance's ratio is
-    /// then 1 exactly).
+    /// instance alone stands on the same ground as the forest.
     pub fn window(&self, b: (DVec3, DVec3)) -> Result<Region> {
         let m = self.world_to_lattice();
         let (lo, hi) = (m.transform_point3(b.0), m.transform_point3(b.1));
@@ -354,10 +353,11 @@ fn coarse_settings(scene: &Scene, dims: Dims) -> BakeSettings {
         // unshaded, which squeezed every forest-over-alone sky ratio toward 1 (docs/global.md).
         ground: scene.config.ground.enabled,
         moments: false,
-        ground_albedo: scene.config.ground.enabled.then(|| {
-            let a = scene.config.ground.albedo;
-            vec![0.2126 * a[0] + 0.7152 * a[1] + 0.0722 * a[2]]
-        }),
+        ground_albedo: scene
+            .config
+            .ground
+            .enabled
+            .then(|| vec![crate::io::srgb::luminance_rgb(scene.config.ground.albedo)]),
     }
 }
 

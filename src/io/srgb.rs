@@ -13,7 +13,12 @@ pub fn srgb(v: f32) -> u8 {
 
 /// Rec. 709 luminance of linear `rgb`.
 pub fn luminance(rgb: &[f32]) -> f64 {
-    0.2126 * rgb[0] as f64 + 0.7152 * rgb[1] as f64 + 0.0722 * rgb[2] as f64
+    luminance_rgb([rgb[0] as f64, rgb[1] as f64, rgb[2] as f64])
+}
+
+/// [`luminance`] of f64 values (sums, albedos).
+pub fn luminance_rgb(rgb: [f64; 3]) -> f64 {
+    0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
 }
 
 #[cfg(test)]

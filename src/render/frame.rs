@@ -14,7 +14,7 @@ use super::lighting::BakeSet;
 use super::pixels::{Accumulator, Pixels};
 use super::primary::KeptPrimary;
 use super::spec::FrameSpec;
-use super::tracer::{trace_sig, TraceCounts, Tracer, LANES, PACKETS_PER_GROUP, SAMPLES_PER_GROUP};
+use super::tracer::{trace_sig, TraceCounts, Tracer, LANES, SAMPLES_PER_GROUP};
 use crate::accel::layout::RAYS;
 use crate::accel::Accel;
 use crate::cl::buffer::DeviceBuffer;
@@ -262,10 +262,11 @@ impl Renderer {
         // Camera rays come in whole packets (camera::ray_count); the kernel does not check.
         assert_eq!(n % LANES, 0, "camera rays in whole packets");
         let n32 = n as u32;
-        let (kernel, items, group) = match t.shape {
-            TraceShape::Packets => (&self.sun_occluded, n / LANES, PACKETS_PER_GROUP),
-            TraceShape::Rays => (&self.sun_occluded1, n, t.rt.shapes.ray_group),
+        let kernel = match t.shape {
+            TraceShape::Packets => &self.sun_occluded,
+            TraceShape::Rays => &self.sun_occluded1,
         };
+        let (items, group) = t.spread(n);
         t.trace_args(kernel, rays, &n32)
             .buf("hit_f", hit_f)
             .buf("hit_u", hit_u)

@@ -4,6 +4,7 @@
 //! skylight its crown leaves, the light it scatters down), instead of from the open sky.
 
 use crate::accel::layout::RtInstance;
+use crate::accel::reference::apply;
 use crate::error::{Error, Result};
 
 use super::layout::RtBake;
@@ -29,10 +30,6 @@ pub fn footprint(inst: &RtInstance, bake: &RtBake) -> Option<([f32; 2], [f32; 2]
     if bake.dims[0] < 3 || bake.ground[0] < 0.0 {
         return None;
     }
-    let o2w = |p: [f32; 3]| -> [f32; 3] {
-        let m = &inst.object_to_world;
-        std::array::from_fn(|r| m[r][0] * p[0] + m[r][1] * p[1] + m[r][2] * p[2] + m[r][3])
-    };
     // The model's z axis must stay the world's (yaw, scale and shifts only) and its base at 0.
     let m = &inst.object_to_world;
     let tilt = m[0][2].abs() + m[1][2].abs() + (m[2][0].abs() + m[2][1].abs());
@@ -63,7 +60,7 @@ pub fn footprint(inst: &RtInstance, bake: &RtBake) -> Option<([f32; 2], [f32; 2]
             },
             0.5,
         );
-        let w = o2w(l2m.transform_point3(q).to_array());
+        let w = apply(&inst.object_to_world, l2m.transform_point3a(q.into()), 1.0);
         for k in 0..2 {
             lo[k] = lo[k].min(w[k]);
             hi[k] = hi[k].max(w[k]);
@@ -149,6 +146,17 @@ impl GroundMap {
 
     pub fn is_empty(&self) -> bool {
         self.items.is_empty()
+    }
+
+    /// The map's place as the frame carries it (RtFrame::gmap: x0, y0, 1 / cell, 0;
+    /// gmap_dims: nx, ny, 0, 0); None for an empty map.
+    pub fn frame(&self) -> Option<([f32; 4], [u32; 4])> {
+        (!self.is_empty()).then(|| {
+            (
+                [self.origin[0], self.origin[1], self.inv_cell, 0.0],
+                [self.dims[0], self.dims[1], 0, 0],
+            )
+        })
     }
 
     /// The instances listed at world point (x, y), as the kernel finds them

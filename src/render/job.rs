@@ -151,13 +151,7 @@ pub fn prepare_for(
         camera,
         coarse_keep,
         global_enabled: true,
-        ground: (!ground.is_empty()).then(|| {
-            let g = &ground;
-            (
-                [g.origin[0], g.origin[1], g.inv_cell, 0.0],
-                [g.dims[0], g.dims[1], 0, 0],
-            )
-        }),
+        ground: ground.frame(),
         build_seconds,
         upload_seconds,
         spare: None,
@@ -247,10 +241,9 @@ impl Prepared {
     /// scene lit by the sun alone, the sky alone, or both; a term the scene had at zero when it
     /// was prepared stays out (nothing was baked for it).
     pub fn set_light_scales(&mut self, ambient: f64, indirect: f64, sun_intensity: f64) {
-        let c = &mut self.scene.config;
-        c.lighting.ambient = ambient;
-        c.lighting.indirect = indirect;
-        c.sun.intensity = sun_intensity;
+        self.scene
+            .config
+            .set_light_scales(ambient, indirect, sun_intensity);
     }
 
     /// Traces the next frames in `shape` instead of the runtime's choice (cl::shape; tests

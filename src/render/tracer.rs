@@ -239,9 +239,15 @@ impl Tracer {
         for (name, o) in outs_u {
             k = k.buf(name, o);
         }
+        let (items, group) = self.spread(n);
+        k.run_spread(&self.queue, items, group)
+    }
+
+    /// Work-items and group size of a trace kernel over `n` rays in the current shape.
+    pub fn spread(&self, n: usize) -> (usize, usize) {
         match self.shape {
-            TraceShape::Packets => k.run_spread(&self.queue, n / LANES, PACKETS_PER_GROUP),
-            TraceShape::Rays => k.run_spread(&self.queue, n, self.rt.shapes.ray_group),
+            TraceShape::Packets => (n / LANES, PACKETS_PER_GROUP),
+            TraceShape::Rays => (n, self.rt.shapes.ray_group),
         }
     }
 

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use glam::DVec3;
 
-use crate::io::srgb::luminance;
+use crate::io::srgb::{luminance, luminance_rgb};
 use crate::render::camera::Camera;
 use crate::render::layout::{
     CH_DEPTH, CH_DIRECT, CH_INDIRECT, CH_INSTANCE, CH_LEAF, CH_RGB, SHADE_CHANNELS,
@@ -33,7 +33,7 @@ impl Sums {
     /// Render over reference in luminance; None where the class has no pixel or the reference
     /// sums to zero. Differences of images (the ground's part) may be negative in both.
     pub fn ratio(&self) -> Option<f64> {
-        let (f, r) = (luminance_of(&self.render), luminance_of(&self.reference));
+        let (f, r) = (luminance_rgb(self.render), luminance_rgb(self.reference));
         (self.pixels > 0 && r != 0.0).then(|| f / r)
     }
 
@@ -195,8 +195,8 @@ pub fn compare_relative(
     let nf = m.indirect.pixels.max(1) as f64;
     m.beauty_reference = sb;
     let (sr, sb) = match whole {
-        Some(w) => (luminance_of(&w.indirect.reference), w.beauty_reference),
-        None => (luminance_of(&m.indirect.reference), sb),
+        Some(w) => (luminance_rgb(w.indirect.reference), w.beauty_reference),
+        None => (luminance_rgb(m.indirect.reference), sb),
     };
     let nb = blocks.len().max(1) as f64;
     let block_rmse = |e2: f64, total: f64| (e2 / nb).sqrt() / (total / nb).max(1e-30);
@@ -207,10 +207,6 @@ pub fn compare_relative(
     m.beauty_rmse = (e2b / nf).sqrt() / (sb / nf).max(1e-30);
     m.beauty_rmse_8x8 = block_rmse(beauty_e2, sb);
     m
-}
-
-fn luminance_of(v: &[f64; 3]) -> f64 {
-    0.2126 * v[0] + 0.7152 * v[1] + 0.0722 * v[2]
 }
 
 /// A relative RMSE with a reference's own noise taken out: `noise` is the RMSE of a second

@@ -232,9 +232,7 @@ impl Light {
 
     fn set(self, s: &mut Scene, base: &crate::config::Config) {
         let (a, i, sun) = self.scales(base);
-        s.config.lighting.ambient = a;
-        s.config.lighting.indirect = i;
-        s.config.sun.intensity = sun;
+        s.config.set_light_scales(a, i, sun);
     }
 }
 
@@ -544,7 +542,12 @@ pub fn evaluate(
                 split,
                 m,
             };
-            if c.no_ground && ci + 1 == grid.len() && !first.is_empty() {
+            let cl = Classes::of(&img, prep.camera(), &feet);
+            let m = compare(&img, r, &cl);
+            rows.push(row(c.label.clone(), c.no_ground, m.clone()));
+            if ci == 0 {
+                first.push((img, cl, m));
+            } else if c.no_ground && ci + 1 == grid.len() && !first.is_empty() {
                 // The ground's part: with the ground minus without, in render and reference,
                 // on the classes of the render with the ground.
                 let (with, cl, whole) = &first[k];
@@ -555,19 +558,7 @@ pub fn evaluate(
                     cl,
                     Some(whole),
                 );
-                rows.push(row(
-                    c.label.clone(),
-                    true,
-                    compare(&img, r, &Classes::of(&img, prep.camera(), &feet)),
-                ));
                 rows.push(row(format!("{} (ground part)", grid[0].label), true, part));
-                continue;
-            }
-            let cl = Classes::of(&img, prep.camera(), &feet);
-            let m = compare(&img, r, &cl);
-            rows.push(row(c.label.clone(), c.no_ground, m.clone()));
-            if ci == 0 {
-                first.push((img, cl, m));
             }
         }
         scene = Some(prep.into_scene());

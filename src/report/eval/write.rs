@@ -50,6 +50,12 @@ fn noise_of<'a>(noise: &'a [Noise], c: &Case) -> Option<&'a Metrics> {
     noise.iter().find(|n| n.case == *c).map(|n| &n.m)
 }
 
+/// Error `f` of `m` with the reference noise `nz` (the same error of a second seed) taken out;
+/// None without a noise measurement.
+fn noise_out(m: &Metrics, nz: Option<&Metrics>, f: fn(&Metrics) -> f64) -> Option<f64> {
+    nz.map(|z| without_noise(f(m), f(z)))
+}
+
 /// Writes eval.csv, instances.csv, eval.svg and eval.md into `dir`.
 pub fn write(
     dir: &Path,
@@ -68,10 +74,7 @@ pub fn write(
     csv.push('\n');
     let mut inst = String::from("config,light,elevation,instance,indirect_ratio,r,g,b,pixels\n");
     let line = |csv: &mut String, head: String, m: &Metrics, nz: Option<&Metrics>| {
-        let out = |v: f64, n: fn(&Metrics) -> f64| {
-            nz.map(|z| format!("{:.4}", without_noise(v, n(z))))
-                .unwrap_or_default()
-        };
+        let out = |f: fn(&Metrics) -> f64| opt4(noise_out(m, nz, f));
         let _ = write!(
             csv,
             "{head},{:.4},{:.4},{:.4},{:.4},{},{},{}",
@@ -79,9 +82,9 @@ pub fn write(
             m.indirect_rmse_8x8,
             m.beauty_rmse,
             m.beauty_rmse_8x8,
-            out(m.indirect_rmse_8x8, |z| z.indirect_rmse_8x8),
-            out(m.beauty_rmse, |z| z.beauty_rmse),
-            out(m.beauty_rmse_8x8, |z| z.beauty_rmse_8x8),
+            out(|z| z.indirect_rmse_8x8),
+            out(|z| z.beauty_rmse),
+            out(|z| z.beauty_rmse_8x8),
         );
         let below_ratio =
             nz.map(|n| (m.indirect_ratio() - 1.0).abs() <= (n.indirect_ratio() - 1.0).abs());
@@ -186,23 +189,23 @@ fn markdown(
     );
     for r in rows.iter().filter(|r| r.config == first) {
         let nz = noise_of(noise, &r.case);
-        let out = |v: f64, f: fn(&Metrics) -> f64| {
-            nz.map(|z| format!("{v:.3} ({:.3})", without_noise(v, f(z))))
-                .unwrap_or_else(|| format!("{v:.3}"))
+        let out = |f: fn(&Metrics) -> f64| match noise_out(&r.m, nz, f) {
+            Some(o) => format!("{:.3} ({o:.3})", f(&r.m)),
+            None => format!("{:.3}", f(&r.m)),
         };
         let _ = writeln!(
             md,
             "| {} | {} | {} | {} / {} | {} / {} | {} | {} | {} |",
             light_name(&r.case),
             bands(&r.m.indirect),
-            out(r.m.indirect_rmse_8x8, |z| z.indirect_rmse_8x8),
+            out(|z| z.indirect_rmse_8x8),
             opt3(r.m.lit.ratio()),
             opt3(r.m.shaded.ratio()),
             opt3(r.m.leaf.ratio()),
             opt3(r.m.bark.ratio()),
             bands(&r.m.ground_near),
             bands(&r.m.ground),
-            out(r.m.beauty_rmse, |z| z.beauty_rmse),
+            out(|z| z.beauty_rmse),
         );
     }
     let part = format!("{first} (ground part)");
@@ -252,7 +255,7 @@ fn markdown(
                 .collect();
             let band = |c: usize| avg(&|r| r.m.indirect.band_ratios().map_or(0.0, |b| b[c]));
             let out = |f: fn(&Metrics) -> f64| {
-                avg(&|r| noise_of(noise, &r.case).map_or(f(&r.m), |z| without_noise(f(&r.m), f(z))))
+                avg(&|r| noise_out(&r.m, noise_of(noise, &r.case), f).unwrap_or(f(&r.m)))
             };
             let _ = writeln!(
                 md,
