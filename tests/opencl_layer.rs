@@ -131,3 +131,32 @@ fn rows_read_into_place_leave_the_rest_untouched() {
     }
     assert_eq!(img, want);
 }
+
+#[test]
+fn lattice_blocks_read_the_same_gathered_on_the_host_or_as_rectangles() {
+    use forestcl::cl::buffer::Blocks;
+    let rt = common::runtime();
+    let queue = rt.queue().unwrap();
+    // Three fields of 5 x 3 x 2 inside blocks of 8 x 5 x 4 with the data one node in.
+    let b = Blocks {
+        fields: 3,
+        extent: [5, 3, 2],
+        pitch: [8, 5, 4],
+        origin: [1, 1, 1],
+    };
+    let device: Vec<f32> = (0..3 * 8 * 5 * 4).map(|v| v as f32).collect();
+    let mut buf = DeviceBuffer::<f32>::new(&rt.context, device.len()).unwrap();
+    buf.write(&queue, &device).unwrap();
+    let mut want = Vec::new();
+    for k in 0..3 {
+        for z in 0..2 {
+            for y in 0..3 {
+                for x in 0..5 {
+                    want.push(device[(x + 1) + 8 * ((y + 1) + 5 * (z + 1 + 4 * k))]);
+                }
+            }
+        }
+    }
+    assert_eq!(buf.read_blocks(&queue, &b).unwrap(), want);
+    assert_eq!(buf.read_blocks_rects(&queue, &b).unwrap(), want);
+}

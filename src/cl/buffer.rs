@@ -155,6 +155,33 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
     pub fn read_blocks(&self, queue: &CommandQueue, b: &Blocks) -> Result<Vec<T>> {
         assert!(self.len >= b.device_len());
         let mut out = vec![T::zeroed(); b.host_len()];
+        let span = b.span();
+        if span <= self.len && span * std::mem::size_of::<T>() <= GATHER_ON_HOST_BYTES {
+            // One read and a gather here: a batch of small lattices is one block per member,
+            // and each blocking rectangle read cost PoCL a wake-up of its threads (64 per
+            // check of a batch of windows took most of the batch's time).
+            let mut raw = vec![T::zeroed(); span];
+            if !raw.is_empty() {
+                unsafe { queue.enqueue_read_buffer(&self.buf, CL_BLOCKING, 0, &mut raw, &[]) }
+                    .map_err(cl_err("reading lattice blocks"))?;
+            }
+            b.gather(&raw, &mut out);
+            return Ok(out);
+        }
+        self.read_rects_into(queue, b, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`DeviceBuffer::read_blocks`] as one rectangle read per block, whatever the size (what
+    /// it does for large layouts).
+    pub fn read_blocks_rects(&self, queue: &CommandQueue, b: &Blocks) -> Result<Vec<T>> {
+        assert!(self.len >= b.device_len());
+        let mut out = vec![T::zeroed(); b.host_len()];
+        self.read_rects_into(queue, b, &mut out)?;
+        Ok(out)
+    }
+
+    fn read_rects_into(&self, queue: &CommandQueue, b: &Blocks, out: &mut [T]) -> Result<()> {
         for r in b.rects::<T>() {
             unsafe {
                 queue.enqueue_read_buffer_rect(
@@ -173,7 +200,7 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
             }
             .map_err(cl_err("reading a lattice block"))?;
         }
-        Ok(out)
+        Ok(())
     }
 
     /// Sets the whole buffer to `value`, as one blocking write from the host rather than
@@ -191,6 +218,11 @@ impl<T: bytemuck::Pod> DeviceBuffer<T> {
         &self.buf
     }
 }
+
+/// Reads of lattice blocks up to this size copy the whole device layout once and gather the
+/// blocks on the host; larger ones (a big lattice's state) read rectangles, so the host never
+/// holds the ghost padding of gigabytes.
+const GATHER_ON_HOST_BYTES: usize = 256 << 20;
 
 /// `fields` stacked 3D blocks of `extent` (x fastest), compact on the host, and on the device
 /// blocks of `pitch` with the data at `origin` inside each: the lattice's ghost padding is added
@@ -218,6 +250,37 @@ impl Blocks {
 
     fn device_len(&self) -> usize {
         self.fields * self.pitch.iter().product::<usize>()
+    }
+
+    /// Where row (y, z) of field k starts on the device, in elements (what [`Blocks::rects`]
+    /// address).
+    fn row(&self, k: usize, y: usize, z: usize) -> usize {
+        let (p, o) = (self.pitch, self.origin);
+        o[0] + p[0] * ((o[1] + y) + p[1] * (o[2] + z + k * p[2]))
+    }
+
+    /// Elements from the device buffer's start to the end of the last block's last row.
+    fn span(&self) -> usize {
+        let e = self.extent;
+        if self.fields == 0 || e.contains(&0) {
+            return 0;
+        }
+        self.row(self.fields - 1, e[1] - 1, e[2] - 1) + e[0]
+    }
+
+    /// The compact blocks of `device` (the device buffer from its start) into `host`.
+    fn gather<T: Copy>(&self, device: &[T], host: &mut [T]) {
+        let e = self.extent;
+        let mut at = 0;
+        for k in 0..self.fields {
+            for z in 0..e[2] {
+                for y in 0..e[1] {
+                    let from = self.row(k, y, z);
+                    host[at..at + e[0]].copy_from_slice(&device[from..from + e[0]]);
+                    at += e[0];
+                }
+            }
+        }
     }
 
     fn rects<T>(&self) -> impl Iterator<Item = Rect> + '_ {

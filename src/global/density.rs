@@ -38,6 +38,40 @@ pub fn leaf_points(input: &BakeInput) -> LeafPoints {
     LeafPoints { pos, area }
 }
 
+impl LeafPoints {
+    /// The points merged into cubes of `spacing` model units, each cube's area at its
+    /// area-weighted centre: total area and first moments are kept, so a splat onto cells
+    /// several cubes wide moves by second-order terms only, while a forest of 100,000
+    /// instances splats some 50 times fewer points (docs/global.md, "Merged leaf points").
+    pub fn merged(&self, spacing: f64) -> LeafPoints {
+        if self.pos.is_empty() || !(spacing > 0.0 && spacing.is_finite()) {
+            return LeafPoints {
+                pos: self.pos.clone(),
+                area: self.area.clone(),
+            };
+        }
+        let key = |p: DVec3| {
+            let q = (p / spacing).floor();
+            (q.x as i64, q.y as i64, q.z as i64)
+        };
+        let mut cubes: std::collections::BTreeMap<(i64, i64, i64), (DVec3, f64)> =
+            Default::default();
+        for (p, &a) in self.pos.iter().zip(&self.area) {
+            let c = cubes.entry(key(*p)).or_insert((DVec3::ZERO, 0.0));
+            c.0 += *p * a;
+            c.1 += a;
+        }
+        let (mut pos, mut area) = (Vec::with_capacity(cubes.len()), Vec::new());
+        for (_, (m, a)) in cubes {
+            if a > 0.0 {
+                pos.push(m / a);
+                area.push(a);
+            }
+        }
+        LeafPoints { pos, area }
+    }
+}
+
 /// Adds the points of one instance (model to world `to_world`, uniform `scale`) to `acc`, the
 /// leaf area per node of `region` of `grid`.
 pub fn deposit(
@@ -174,4 +208,60 @@ pub(super) fn deposits(
 /// Density per node from leaf area per node.
 pub fn to_density(area: &[f64], cell: f64) -> Vec<f32> {
     area.iter().map(|&a| leaf_density(a, cell) as f32).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A cloud of points (a crown of about 2 m) with areas.
+    fn cloud() -> LeafPoints {
+        let mut g = crate::random::SplitMix64(7);
+        let (mut pos, mut area) = (Vec::new(), Vec::new());
+        for _ in 0..20_000 {
+            pos.push(DVec3::new(g.uniform(), g.uniform(), g.uniform()) * 2.0 + DVec3::Z);
+            area.push(1e-3 * (0.5 + g.uniform()));
+        }
+        LeafPoints { pos, area }
+    }
+
+    #[test]
+    fn merged_points_keep_area_and_centre_and_splat_close_to_the_fine_ones() {
+        let fine = cloud();
+        let merged = fine.merged(0.5);
+        assert!(
+            merged.pos.len() <= 64 + 27 && merged.pos.len() >= 8,
+            "{}",
+            merged.pos.len()
+        );
+        let moments = |p: &LeafPoints| {
+            let a: f64 = p.area.iter().sum();
+            let m: DVec3 = p.pos.iter().zip(&p.area).map(|(x, w)| *x * *w).sum();
+            (a, m / a)
+        };
+        let ((a0, c0), (a1, c1)) = (moments(&fine), moments(&merged));
+        assert!((a1 / a0 - 1.0).abs() < 1e-12 && (c1 - c0).length() < 1e-9);
+        // Cells 8 cubes wide, as the grid merges them: each node's area within 0.3 % of the
+        // fine splat's where it holds a tenth of the largest node's area or more (under 0.1 %
+        // measured).
+        let grid = WorldGrid::fit((DVec3::ZERO, DVec3::splat(4.0)), 4.0).unwrap();
+        let to_world =
+            DMat4::from_rotation_z(0.3) * DMat4::from_translation(DVec3::new(0.7, 0.2, 0.0));
+        let splat = |p: &LeafPoints| {
+            let mut acc = vec![0.0; grid.dims.nodes()];
+            deposit(&grid, &grid.whole(), p, to_world, 1.0, &mut acc);
+            acc
+        };
+        let (f, m) = (splat(&fine), splat(&merged));
+        let top = f.iter().cloned().fold(0.0, f64::max);
+        for (a, b) in f.iter().zip(&m) {
+            if *a > 0.1 * top {
+                assert!((b / a - 1.0).abs() < 0.003, "fine {a}, merged {b}");
+            }
+        }
+        let sum = |v: &[f64]| v.iter().sum::<f64>();
+        assert!((sum(&m) / sum(&f) - 1.0).abs() < 1e-9);
+        // A spacing that is not positive merges nothing.
+        assert_eq!(fine.merged(0.0).pos.len(), fine.pos.len());
+    }
 }

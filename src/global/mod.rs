@@ -468,6 +468,34 @@ pub struct Layout {
     pub problems: Vec<(BakeInput, BakeSettings)>,
 }
 
+/// Leaf points are merged into cubes of 1/8 of a cell (at the model's largest instance scale):
+/// where a coarse cell spans tens of fine nodes, splatting each of them cost a 100,000-tree
+/// landscape about 25 s of its 133 s grid. On the 2,251-tree plot at 3 m cells merging moved
+/// the instances' mean ratios by 0.8 % at worst; at its default 1.08 m it merges nothing
+/// (docs/global.md).
+const MERGE_PER_CELL: f64 = 8.0;
+
+/// Each model's leaf points, merged for cells of `cell` metres ([`MERGE_PER_CELL`]).
+fn merged_points(scene: &Scene, inputs: &[BakeInput], cell: f64) -> Vec<density::LeafPoints> {
+    inputs
+        .iter()
+        .enumerate()
+        .map(|(m, input)| {
+            let scale = scene
+                .instances
+                .iter()
+                .filter(|i| i.model == m)
+                .map(|i| i.scale)
+                .fold(0.0f64, f64::max);
+            let fine = leaf_points(input);
+            match scale > 0.0 {
+                true => fine.merged(cell / (MERGE_PER_CELL * scale)),
+                false => fine,
+            }
+        })
+        .collect()
+}
+
 /// Adds window `r`'s leaf area `a` to the whole grid's `area`.
 fn add_region(grid: &WorldGrid, r: &Region, a: &[f64], area: &mut [f64]) {
     let (g, d) = (grid.dims, r.dims);
@@ -505,7 +533,7 @@ pub fn layout_shared(
         (BYTES_PER_CELL * grid.dims.nodes() as u64) as f64,
         "use larger cells (lighting.grid_cell) or turn the grid off (lighting.global = false)",
     )?;
-    let points: Vec<_> = inputs.iter().map(leaf_points).collect();
+    let points = merged_points(scene, inputs, cell);
     let problem = |name: String, dims: Dims, nu: Vec<f32>, m: DMat4| {
         let input = BakeInput {
             model: name,
