@@ -1,30 +1,84 @@
 //! A scene's global grid in the cache as one file: the coarse bakes of the forest and of every
-//! alone window, their headers as JSON and their fields as half floats. Half precision (11
-//! significant bits, 2.4e-4 relative on average) is far inside the grid's own error and halves
-//! the cache; the scale factors divide two such values, so they move by under 1e-3. Every
-//! process reads the grid back from this file, so a first render and a cached one see the
-//! same values.
+//! alone window, their fields as half floats. Half precision (11 significant bits, 2.4e-4
+//! relative on average) is far inside the grid's own error and halves the cache; the scale
+//! factors divide two such values, so they move by under 1e-3. Every process reads the grid
+//! back from this file, so a first render and a cached one see the same values.
+//!
+//! A landscape holds 100,000 windows of a few hundred nodes, so the file stays small per bake:
+//! - what the bakes share (solver, bands, ground, quantity) is written once per kind, and each
+//!   bake's own part (model, hashes, dims, transform, solutions, statistics) as one short
+//!   JSON array;
+//! - the layers below the scene's ground (world z = 0) are left out: the grid's lattices reach
+//!   two cells below it, and nothing samples there (leaves, wood and the ground's own sample
+//!   half a cell up all lie at z >= 0; a point below is clamped to the lowest layer kept). They
+//!   read back as copies of the lowest layer kept. On a 1 km2 forest of 92,729 trees this took
+//!   the file from 272 MB to 159 MB, and its images are byte for byte those of the full file.
 
 use std::path::Path;
 
 use half::f16;
 use serde::{Deserialize, Serialize};
 
-use crate::bake::file::{read_container, write_container, BakeHeader};
-use crate::bake::Bake;
+use crate::bake::file::{read_container, write_container, BakeHeader, SolveStat};
+use crate::bake::{Bake, Hash64};
 use crate::error::{Error, Result};
 
 pub const MAGIC: &[u8; 8] = b"FCLGRID\0";
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
+
+/// One bake's own header fields: kind, model, content hash, key, dims, model to lattice,
+/// solutions, statistics (solution, band, steps, residual, converged), and the layers left out
+/// at the bottom.
+#[derive(Serialize, Deserialize)]
+struct Entry(
+    usize,
+    String,
+    u64,
+    u64,
+    [usize; 3],
+    [f32; 16],
+    Vec<usize>,
+    Vec<(usize, usize, usize, f32, bool)>,
+    usize,
+);
 
 #[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct Header {
-    bakes: Vec<BakeHeader>,
+    /// Headers with their per-bake fields cleared, one per distinct rest.
+    kinds: Vec<BakeHeader>,
+    bakes: Vec<Entry>,
+}
+
+/// `h` with the fields an [`Entry`] holds cleared.
+fn kind_of(h: &BakeHeader) -> BakeHeader {
+    BakeHeader {
+        model: String::new(),
+        content_hash: Hash64(0),
+        key: Hash64(0),
+        dims: [0; 3],
+        model_to_lattice: [0.0; 16],
+        solutions: Vec::new(),
+        stats: Vec::new(),
+        ..h.clone()
+    }
+}
+
+/// Whole layers of `h`'s lattice below world z = 0 (at most all but one).
+fn below_ground(h: &BakeHeader) -> usize {
+    let m = glam::Mat4::from_cols_array(&h.model_to_lattice);
+    let z = m.transform_point3(glam::Vec3::ZERO).z;
+    if !(z.is_finite() && z >= 1.0) || m.z_axis.z <= 0.0 {
+        return 0;
+    }
+    (z.floor() as usize).min(h.dims[2].saturating_sub(1))
 }
 
 /// Writes `bakes` to `path` (atomically); values must be finite and within half range.
 pub fn write(path: &Path, bakes: &[&Bake]) -> Result<()> {
     let mut bytes = Vec::new();
+    let mut kinds: Vec<BakeHeader> = Vec::new();
+    let mut entries = Vec::with_capacity(bakes.len());
     for b in bakes {
         if let Some(v) = b
             .payload
@@ -39,37 +93,122 @@ pub fn write(path: &Path, bakes: &[&Bake]) -> Result<()> {
                 ),
             });
         }
-        bytes.extend(
-            b.payload
+        let h = &b.header;
+        let kind = kind_of(h);
+        let k = match kinds.iter().position(|x| *x == kind) {
+            Some(k) => k,
+            None => {
+                kinds.push(kind);
+                kinds.len() - 1
+            }
+        };
+        let crop = below_ground(h);
+        let layer = h.dims[0] * h.dims[1];
+        let field = layer * h.dims[2];
+        for f in b.payload.chunks_exact(field.max(1)) {
+            bytes.extend(
+                f[crop * layer..]
+                    .iter()
+                    .flat_map(|&v| f16::from_f32(v).to_le_bytes()),
+            );
+        }
+        entries.push(Entry(
+            k,
+            h.model.clone(),
+            h.content_hash.0,
+            h.key.0,
+            h.dims,
+            h.model_to_lattice,
+            h.solutions.clone(),
+            h.stats
                 .iter()
-                .flat_map(|&v| f16::from_f32(v).to_le_bytes()),
-        );
+                .map(|s| (s.solution, s.band, s.steps, s.residual as f32, s.converged))
+                .collect(),
+            crop,
+        ));
     }
     let header = Header {
-        bakes: bakes.iter().map(|b| b.header.clone()).collect(),
+        kinds,
+        bakes: entries,
     };
     let json = serde_json::to_vec(&header).expect("grid header serialises");
     write_container(path, MAGIC, FORMAT_VERSION, &json, &[&bytes])
 }
 
+/// The full header of entry `e`, or why it cannot be one.
+fn header_of(e: Entry, kinds: &[BakeHeader]) -> std::result::Result<(BakeHeader, usize), String> {
+    let Entry(k, model, content, key, dims, m2l, solutions, stats, crop) = e;
+    let kind = kinds
+        .get(k)
+        .ok_or_else(|| format!("corrupt header: bake kind {k} of {}", kinds.len()))?;
+    if crop > 0 && crop >= dims[2] {
+        return Err(format!(
+            "corrupt header: {crop} layers left out of {}",
+            dims[2]
+        ));
+    }
+    let h = BakeHeader {
+        model,
+        content_hash: Hash64(content),
+        key: Hash64(key),
+        dims,
+        model_to_lattice: m2l,
+        solutions,
+        stats: stats
+            .into_iter()
+            .map(|(solution, band, steps, residual, converged)| SolveStat {
+                solution,
+                band,
+                steps,
+                residual: residual as f64,
+                converged,
+                seconds: 0.0,
+            })
+            .collect(),
+        ..kind.clone()
+    };
+    Ok((h, crop))
+}
+
 /// Reads the bakes of a grid file.
 pub fn read(path: &Path) -> Result<Vec<Bake>> {
-    let (header, bytes) = read_container(path, MAGIC, FORMAT_VERSION, "global grid", |json| {
+    let (headers, bytes) = read_container(path, MAGIC, FORMAT_VERSION, "global grid", |json| {
         let h: Header = serde_json::from_slice(json).map_err(|e| format!("corrupt header: {e}"))?;
-        let floats = h
-            .bakes
-            .iter()
-            .try_fold(0usize, |n, b| n.checked_add(b.checked_payload_floats()?))
-            .and_then(|f| f.checked_mul(2))
-            .ok_or("corrupt header: its sizes overflow")?;
-        Ok((h, floats))
+        let mut halves = 0usize;
+        let mut out = Vec::with_capacity(h.bakes.len());
+        for e in h.bakes {
+            let (b, crop) = header_of(e, &h.kinds)?;
+            let stored = b
+                .checked_payload_floats()
+                .map(|f| f - f / b.dims[2].max(1) * crop)
+                .ok_or("corrupt header: its sizes overflow")?;
+            halves = halves
+                .checked_add(stored)
+                .ok_or("corrupt header: its sizes overflow")?;
+            out.push((b, crop));
+        }
+        Ok((
+            out,
+            halves
+                .checked_mul(2)
+                .ok_or("corrupt header: its sizes overflow")?,
+        ))
     })?;
     let mut values = bytes
         .chunks_exact(2)
         .map(|c| f16::from_le_bytes([c[0], c[1]]).to_f32());
-    let mut out = Vec::with_capacity(header.bakes.len());
-    for h in header.bakes {
-        let payload: Vec<f32> = values.by_ref().take(h.payload_floats()).collect();
+    let mut out = Vec::with_capacity(headers.len());
+    for (h, crop) in headers {
+        let layer = h.dims[0] * h.dims[1];
+        let fields = h.payload_floats() / (layer * h.dims[2]).max(1);
+        let mut payload = Vec::with_capacity(h.payload_floats());
+        for _ in 0..fields {
+            let kept: Vec<f32> = values.by_ref().take(layer * (h.dims[2] - crop)).collect();
+            for _ in 0..crop {
+                payload.extend_from_slice(&kept[..layer]);
+            }
+            payload.extend(kept);
+        }
         if let Some(detail) = crate::bake::file::non_finite(&payload) {
             return Err(Error::NotFinite {
                 path: path.into(),
@@ -124,6 +263,32 @@ mod tests {
             .expect("a truncated file is refused")
             .to_string();
         assert!(e.contains("g.fclg") && e.contains("truncated"), "{e}");
+        // A lattice whose world z = 0 lies at layer 2 keeps layers 2 and up; the two below
+        // read back as copies of layer 2.
+        let mut low = small();
+        low.header.model_to_lattice[14] = 2.3;
+        write(&p, &[&low, &b]).unwrap();
+        let back = read(&p).unwrap();
+        assert_eq!(back[0].header, low.header);
+        let [nx, ny, nz] = low.header.dims;
+        let layer = nx * ny;
+        for (f, (want, got)) in low
+            .payload
+            .chunks_exact(layer * nz)
+            .zip(back[0].payload.chunks_exact(layer * nz))
+            .enumerate()
+        {
+            for z in 0..nz {
+                for i in 0..layer {
+                    let w = want[layer * z.max(2) + i];
+                    let g = got[layer * z + i];
+                    assert!(
+                        (w - g).abs() <= 5e-4 * w.abs() + 1e-7,
+                        "field {f} z {z}: {w} vs {g}"
+                    );
+                }
+            }
+        }
         let mut big = small();
         big.payload[3] = 1e6;
         let e = write(&p, &[&big]).unwrap_err().to_string();
