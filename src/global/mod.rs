@@ -383,12 +383,17 @@ pub struct GridCost {
 }
 
 /// Per stepped coarse solve, on this project's 2-core reference machine with PoCL: its share
-/// of a batch's launches, checks and read-backs. Fitted to a 2,251-tree plot's windows (about
-/// 2.7K nodes, in batches of up to 64): 9,004 solves for one sun in 11 s (benches/grid.rs),
-/// 24,772 for its 24-sun path in 44 s (`forestcl bake scenes/plot2251.toml`).
-pub const SECONDS_PER_COARSE_SOLVE: f64 = 1e-3;
-/// Bytes per coarse problem in the grid file beside its half-float fields (its JSON header).
-const GRID_FILE_BYTES_PER_PROBLEM: u64 = 1024;
+/// of a batch's launches, checks and read-backs. Fitted with [`COARSE_UPDATES_PER_SECOND`] to
+/// two scenes' windows in batches of up to 64: a 2,251-tree plot's (about 2.7K nodes; 9,004
+/// solves for one sun in about 9 s of its 12 s grid, benches/grid.rs) and a 92,729-tree 1 km2
+/// forest's (about 240 nodes; 370,916 solves in 70 s of its 82 s grid).
+pub const SECONDS_PER_COARSE_SOLVE: f64 = 1.5e-4;
+/// Per coarse problem, whatever it solves: its layout, the staged file its job writes, and
+/// merging and reading it back (about 10 s of the 92,729-tree forest's grid).
+const SECONDS_PER_COARSE_PROBLEM: f64 = 1.1e-4;
+/// Bytes per coarse problem in the grid file beside its half-float fields (its header entry,
+/// global::file).
+const GRID_FILE_BYTES_PER_PROBLEM: u64 = 300;
 /// Lattice updates per second of the time-stepping kernel on that machine (19 directions).
 pub const COARSE_UPDATES_PER_SECOND: f64 = 2.7e8;
 
@@ -429,6 +434,8 @@ pub fn predict(scene: &Scene, keep: &[usize]) -> Result<GridCost> {
     }
     let (mut solves, mut solves_all, mut nodes, mut seconds, mut bytes) = (0, 0, 0, 0.0, 0u64);
     let mut fields = 0u64;
+    // The file leaves out the layers below the ground (global::file).
+    let below = ((-grid.origin.z / cell).floor().max(0.0) as usize).min(grid.dims.nz - 1);
     for d in &dims {
         let all = crate::bake::plan(&coarse_settings(scene, *d));
         solves_all += all.solutions.len() * all.bands;
@@ -436,9 +443,10 @@ pub fn predict(scene: &Scene, keep: &[usize]) -> Result<GridCost> {
         let n = p.solutions.len() * p.bands;
         solves += n;
         nodes += d.nodes();
-        seconds += n as f64 * coarse_seconds_per_solve(*d);
-        // Half floats in one file (file.rs).
-        bytes += p.bytes(d.nodes()) as u64 / 2 + GRID_FILE_BYTES_PER_PROBLEM;
+        seconds += n as f64 * coarse_seconds_per_solve(*d) + SECONDS_PER_COARSE_PROBLEM;
+        // Half floats in one file (file.rs), the layers below the ground left out.
+        let kept = d.nx * d.ny * (d.nz - below.min(d.nz - 1));
+        bytes += p.bytes(kept) as u64 / 2 + GRID_FILE_BYTES_PER_PROBLEM;
         fields += p.bytes(d.nodes()) as u64;
     }
     Ok(GridCost {
