@@ -239,11 +239,12 @@ fn builtin_and_example_scenes_load_and_summarise() {
         let s = Scene::load(&scenes.join(name)).unwrap();
         assert!(summarize(&s).unwrap().warnings.is_empty(), "{name}");
     }
-    // The benchmark canopy (>= 100 M instanced triangles from at most ten models) and the
-    // 2,251-tree plot.
+    // The benchmark canopy (>= 100 M instanced triangles from at most ten models), the
+    // 2,251-tree plot and the 1 km2 landscape.
     for (name, trees, at_least) in [
         ("canopy100m.toml", 410, 100e6),
         ("plot2251.toml", 2251, 500e6),
+        ("landscape100k.toml", 100_337, 10e9),
     ] {
         let s = Scene::load(&scenes.join(name)).unwrap();
         let sum = summarize(&s).unwrap();

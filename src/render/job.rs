@@ -325,6 +325,11 @@ impl Prepared {
         self.renderer.sun_occlusion_both(&self.camera, tile, f)
     }
 
+    /// Frames from now on are seen by `camera` (another view of the same prepared scene).
+    pub fn set_camera(&mut self, camera: Camera) {
+        self.camera = camera;
+    }
+
     /// Loads the frame's sun and per-instance lighting.
     pub fn set_frame(&mut self, f: &FrameSpec) -> Result<bool> {
         let c = &self.scene.config;
