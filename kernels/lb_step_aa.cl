@@ -58,6 +58,44 @@ LB_AA_KERNEL(lb_aa_even_mixed, LB_AA_LOAD_EVEN, LB_AA_EMIT_EVEN, LB_WOOD_ARG, LB
 LB_AA_KERNEL(lb_aa_odd_mixed, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD, LB_WOOD_ARG, LB_WOOD_SHIFT,
              LB_WOOD_LOAD, LB_K_MIXED)
 
+/* The GPU shape (cl::shape::StepShape::Nodes): the same update, one node per work-item, so
+ * neighbouring work-items read neighbouring floats of each direction's SoA run. Its global x
+ * covers the padded lanes as the float8 kernels' lanes do, so both write the same nodes. */
+#define LB_AA1_LOAD_EVEN(i) a[(i) * S + s]
+#define LB_AA1_EMIT_EVEN(i, v) a[LB_OPP[i] * S + s] = (v)
+#define LB_AA1_LOAD_ODD(i) a[LB_OPP[i] * S + s - LB_OFF(i)]
+#define LB_AA1_EMIT_ODD(i, v) a[(i) * S + s + LB_OFF(i)] = (v)
+#define LB_WOOD1_LOAD const float wood = wood_share[s];
+#define LB_AA1_KERNEL(NAME, LOAD, EMIT, WOOD_ARG, WOOD_SHIFT, WOOD_LOAD, KF)                      \
+    kernel void NAME(global float *a, global const float *restrict nu WOOD_ARG,                  \
+                     constant float *restrict k, constant LbParams *p,                           \
+                     global float *restrict rho, const uint rho_first) {                         \
+        const long m = get_global_id(2) / (long)p->nz;                                           \
+        const long x = get_global_id(0), y = get_global_id(1);                                   \
+        const long z = get_global_id(2) - m * (long)p->nz;                                       \
+        const long S = p->stride, px = p->px, py = p->py;                                        \
+        p += m;                                                                                  \
+        a += m * LB_Q * S;                                                                       \
+        nu += m * S;                                                                             \
+        rho += m * S;                                                                            \
+        WOOD_SHIFT                                                                               \
+        const long s = lb_store(p, x, y, z);                                                     \
+        if (rho_first < LB_Q) {                                                                  \
+            float r = 0.0f;                                                                      \
+            for (uint i = rho_first; i < LB_Q; i++) r += LOAD(i);                                \
+            rho[s] = r;                                                                          \
+        }                                                                                        \
+        const float n = nu[s];                                                                   \
+        WOOD_LOAD                                                                                \
+        LB_COLLIDE(float, LOAD, n, KF, EMIT)                                                     \
+    }
+LB_AA1_KERNEL(lb_aa1_even, LB_AA1_LOAD_EVEN, LB_AA1_EMIT_EVEN, , , , LB_K_UNIFORM)
+LB_AA1_KERNEL(lb_aa1_odd, LB_AA1_LOAD_ODD, LB_AA1_EMIT_ODD, , , , LB_K_UNIFORM)
+LB_AA1_KERNEL(lb_aa1_even_mixed, LB_AA1_LOAD_EVEN, LB_AA1_EMIT_EVEN, LB_WOOD_ARG, LB_WOOD_SHIFT,
+              LB_WOOD1_LOAD, LB_K_MIXED)
+LB_AA1_KERNEL(lb_aa1_odd_mixed, LB_AA1_LOAD_ODD, LB_AA1_EMIT_ODD, LB_WOOD_ARG, LB_WOOD_SHIFT,
+              LB_WOOD1_LOAD, LB_K_MIXED)
+
 /* After an odd step: on the two faces normal to `axis`, set each boundary node's own slots and
  * the slots it streams into (i, b + c_i) to the held values. */
 kernel void lb_aa_hold(global float *restrict a, constant LbParams *p, const uint axis) {

@@ -112,3 +112,40 @@ fn members_that_differ_are_refused_as_one_batch() {
         .unwrap();
     assert_eq!(got.len(), problems.len());
 }
+
+/// The GPU shape of time stepping (one node per work-item, cl::shape::StepShape::Nodes) runs
+/// the same arithmetic as the CPU shape's float8 lanes, on PoCL here: each member's steady
+/// density agrees with the CPU shape's to 1e-6 of its largest value (scalar and vector code
+/// may contract multiply-adds differently: up to 1.8e-7 measured), with and without a ground
+/// and a second material, and it stops at the same step.
+#[test]
+fn the_gpu_step_shape_solves_batches_as_the_cpu_shape_does() {
+    use forestcl::cl::shape::StepShape;
+    let d = Dims::new(13, 11, 20).unwrap();
+    let settings = SolverSettings {
+        tolerance: 2e-5,
+        check_every: 1,
+        ..SolverSettings::default()
+    };
+    let rt = common::runtime();
+    for (ground, wood) in [(None, false), (Some(0.3), false), (None, true)] {
+        let problems = members(d, ground, wood);
+        let solve = |shape| {
+            let mut s = InPlaceStepper::batch_shaped(&rt, &problems, shape).unwrap();
+            run_batch_to_steady(&mut s, &problems, &settings).unwrap()
+        };
+        let (cpu, gpu) = (solve(StepShape::Lanes), solve(StepShape::Nodes));
+        for (m, (c, g)) in cpu.iter().zip(&gpu).enumerate() {
+            let what = format!("ground {ground:?}, wood {wood}, member {m}");
+            assert_eq!(c.steps, g.steps, "{what}");
+            let top = c.density.iter().cloned().fold(0.0f32, f32::max);
+            let worst = c
+                .density
+                .iter()
+                .zip(&g.density)
+                .map(|(a, b)| (a - b).abs() / top)
+                .fold(0.0f32, f32::max);
+            assert!(worst <= 1e-6, "{what}: the shapes differ by {worst:.2e}");
+        }
+    }
+}

@@ -158,7 +158,8 @@ fn harness_sees_planted_faults() {
 }
 
 /// Both lattice layouts (in place: even and odd steps, the held faces, the ground, leaf+wood
-/// nodes, the density sums; push: periodic, fixed with its face hold, and the dense baseline).
+/// nodes, the density sums, in both step shapes; push: periodic, fixed with its face hold, and
+/// the dense baseline).
 #[test]
 fn lattice_kernels_pass_oclgrind() {
     if !installed() {
@@ -176,6 +177,11 @@ fn lattice_kernels_pass_oclgrind() {
             &format!("{base} --boundary periodic --steps 3"),
             &format!("{base} --g 0.5 --source beam:3 --layout push --steps 3"),
             &format!("{base} --g 0.5 --source beam:3 --layout push-dense --steps 3"),
+            // The GPU shape of in-place stepping: one node per work-item.
+            &format!("FORESTCL_KERNELS=gpu {base} --steps 5"),
+            &format!(
+                "FORESTCL_KERNELS=gpu {base} --g 0.5 --source ambient --ground 0.3 --wood 0.2,0.6 --steps 4"
+            ),
         ],
     );
 }

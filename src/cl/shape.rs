@@ -39,6 +39,17 @@ pub enum TraceShape {
     Rays,
 }
 
+/// How in-place time stepping (kernels/lb_step_aa.cl) maps nodes onto work-items.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StepShape {
+    /// 8 nodes along x in float8 lanes per work-item (CPU).
+    Lanes,
+    /// One node per work-item, neighbours along x in neighbouring work-items, so a group's
+    /// loads of one direction are one contiguous run of the SoA array (GPU).
+    Nodes,
+}
+
 /// Each kernel family's shape on one device, and whether it was forced.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct Shapes {
@@ -46,6 +57,7 @@ pub struct Shapes {
     pub forced: bool,
     pub sweep: SweepShape,
     pub trace: TraceShape,
+    pub step: StepShape,
     /// Work-items per group of the one-ray kernels: 64 (two warps, one wavefront), or the
     /// device's largest group if that is smaller; within OpenCL's minimum of 256 and without
     /// local memory.
@@ -77,9 +89,9 @@ impl Shapes {
     pub fn choose(cpu: bool, max_group: usize, forced: Option<Shape>) -> Self {
         let by_device = if cpu { Shape::Cpu } else { Shape::Gpu };
         let shape = forced.unwrap_or(by_device);
-        let (sweep, trace) = match shape {
-            Shape::Cpu => (SweepShape::Planes, TraceShape::Packets),
-            Shape::Gpu => (SweepShape::Lines, TraceShape::Rays),
+        let (sweep, trace, step) = match shape {
+            Shape::Cpu => (SweepShape::Planes, TraceShape::Packets, StepShape::Lanes),
+            Shape::Gpu => (SweepShape::Lines, TraceShape::Rays, StepShape::Nodes),
         };
         // The largest power of two within both 64 and the device's limit.
         let limit = if max_group == 0 {
@@ -93,6 +105,7 @@ impl Shapes {
             forced: forced.is_some(),
             sweep,
             trace,
+            step,
             ray_group,
         }
     }
@@ -116,9 +129,13 @@ impl fmt::Display for Shapes {
                 self.ray_group
             ),
         };
+        let step = match self.step {
+            StepShape::Lanes => "time stepping 8 nodes per work-item",
+            StepShape::Nodes => "time stepping one node per work-item",
+        };
         write!(
             f,
-            "{:?} shape ({how}): transport sweep {sweep}; {trace}",
+            "{:?} shape ({how}): transport sweep {sweep}; {step}; {trace}",
             self.shape
         )
     }
@@ -143,9 +160,16 @@ mod tests {
         let gpu = parse_forced(Some("gpu")).unwrap();
         let s = Shapes::choose(true, 4096, gpu);
         assert_eq!(
-            (s.shape, s.forced, s.sweep, s.trace),
-            (Shape::Gpu, true, SweepShape::Lines, TraceShape::Rays)
+            (s.shape, s.forced, s.sweep, s.trace, s.step),
+            (
+                Shape::Gpu,
+                true,
+                SweepShape::Lines,
+                TraceShape::Rays,
+                StepShape::Nodes
+            )
         );
+        assert_eq!(Shapes::choose(true, 4096, None).step, StepShape::Lanes);
         // A device with small groups gets groups it can run.
         assert_eq!(Shapes::choose(false, 48, None).ray_group, 32);
         assert_eq!(Shapes::choose(false, 0, None).ray_group, 64);

@@ -18,11 +18,12 @@ use super::problem::Problem;
 use super::stepper::Stepper;
 use crate::cl::buffer::DeviceBuffer;
 use crate::cl::kernel::{checked_kernel, CheckedKernel, KernelSig, Launch};
+use crate::cl::shape::StepShape;
 use crate::cl::{cl_err, Runtime};
 use crate::error::{Error, Result};
 use crate::lattice::collision::{Coefficients, COUNT};
 use crate::lattice::d3q19::{C, OPP, Q};
-use crate::lattice::grid::{for_each_boundary_node, Dims};
+use crate::lattice::grid::{for_each_boundary_node, Dims, LANES};
 
 const STEP_ARGS: &[(&str, &str)] = &[
     ("a", "float*"),
@@ -45,6 +46,11 @@ const EVEN: KernelSig = KernelSig::new("lb_aa_even", STEP_ARGS);
 const ODD: KernelSig = KernelSig::new("lb_aa_odd", STEP_ARGS);
 const EVEN_MIXED: KernelSig = KernelSig::new("lb_aa_even_mixed", MIXED_ARGS);
 const ODD_MIXED: KernelSig = KernelSig::new("lb_aa_odd_mixed", MIXED_ARGS);
+// The GPU shape (StepShape::Nodes): one node per work-item.
+const EVEN1: KernelSig = KernelSig::new("lb_aa1_even", STEP_ARGS);
+const ODD1: KernelSig = KernelSig::new("lb_aa1_odd", STEP_ARGS);
+const EVEN1_MIXED: KernelSig = KernelSig::new("lb_aa1_even_mixed", MIXED_ARGS);
+const ODD1_MIXED: KernelSig = KernelSig::new("lb_aa1_odd_mixed", MIXED_ARGS);
 const HOLD: KernelSig = KernelSig {
     name: "lb_aa_hold",
     args: &[("a", "float*"), ("p", "LbParams*"), ("axis", "uint")],
@@ -69,6 +75,10 @@ pub(crate) const SIGNATURES: &[&KernelSig] = &[
     &ODD,
     &EVEN_MIXED,
     &ODD_MIXED,
+    &EVEN1,
+    &ODD1,
+    &EVEN1_MIXED,
+    &ODD1_MIXED,
     &HOLD,
     &GROUND,
     &DENSITY_ODD,
@@ -97,6 +107,8 @@ pub struct InPlaceStepper {
     rho: DeviceBuffer<f32>,
     rho_padded: DeviceBuffer<f32>,
     local: [usize; 3],
+    /// Nodes per work-item of the step kernels (the device's StepShape).
+    shape: StepShape,
     steps: usize,
 }
 
@@ -111,15 +123,25 @@ impl InPlaceStepper {
         problem: &Problem,
         local: Option<[usize; 2]>,
     ) -> Result<Self> {
-        Self::build(rt, std::slice::from_ref(problem), local)
+        Self::build(rt, std::slice::from_ref(problem), local, rt.shapes.step)
     }
 
     /// A batch of problems stepped together; see [`batchable`] for what they must share.
     pub fn batch(rt: &Runtime, problems: &[Problem]) -> Result<Self> {
-        Self::build(rt, problems, None)
+        Self::build(rt, problems, None, rt.shapes.step)
     }
 
-    fn build(rt: &Runtime, problems: &[Problem], local: Option<[usize; 2]>) -> Result<Self> {
+    /// A batch stepped in `shape` whatever the device's (tests compare the two).
+    pub fn batch_shaped(rt: &Runtime, problems: &[Problem], shape: StepShape) -> Result<Self> {
+        Self::build(rt, problems, None, shape)
+    }
+
+    fn build(
+        rt: &Runtime,
+        problems: &[Problem],
+        local: Option<[usize; 2]>,
+        shape: StepShape,
+    ) -> Result<Self> {
         let problem = problems.first().expect("a batch has a member");
         if problem.boundary.values().is_none() {
             return Err(Error::invalid(
@@ -150,10 +172,11 @@ impl InPlaceStepper {
             true => Some(DeviceBuffer::new(ctx, members * stride)?),
             false => None,
         };
-        let (even, odd) = if mixed {
-            (&EVEN_MIXED, &ODD_MIXED)
-        } else {
-            (&EVEN, &ODD)
+        let (even, odd) = match (mixed, shape) {
+            (true, StepShape::Lanes) => (&EVEN_MIXED, &ODD_MIXED),
+            (false, StepShape::Lanes) => (&EVEN, &ODD),
+            (true, StepShape::Nodes) => (&EVEN1_MIXED, &ODD1_MIXED),
+            (false, StepShape::Nodes) => (&EVEN1, &ODD1),
         };
         let mut st = InPlaceStepper {
             even: checked_kernel(&rt.program, even)?,
@@ -176,6 +199,7 @@ impl InPlaceStepper {
             rho: DeviceBuffer::new(ctx, members * d.nodes())?,
             rho_padded: DeviceBuffer::new(ctx, members * stride)?,
             local: [lx, ly, 1],
+            shape,
             steps: 0,
             queue,
         };
@@ -241,8 +265,13 @@ impl InPlaceStepper {
     }
 
     fn launch(&mut self, sample: Option<usize>) -> Result<()> {
-        let (mut global, local) = lane_range(self.dims, self.local);
+        let (mut global, mut local) = lane_range(self.dims, self.local);
         global[2] *= self.members;
+        if self.shape == StepShape::Nodes {
+            // Every lane a work-item: the same nodes, padding lanes included.
+            global[0] *= LANES;
+            local[0] *= LANES;
+        }
         let odd = self.steps % 2 == 1;
         let rho_first = sample.map(|f| f as u32).unwrap_or(u32::MAX);
         CollisionArgs {
