@@ -32,11 +32,30 @@ pub struct DeviceInfo {
     pub compute_units: u32,
     pub global_mem_bytes: u64,
     pub max_work_group_size: usize,
+    /// Preferred multiple of a work-group's size (OpenCL 3.0's device query; otherwise a
+    /// built kernel's, filled in by the runtime); 0: unknown.
+    pub group_multiple: usize,
+    pub local_mem_bytes: u64,
+    pub float_vector_width: u32,
     /// A CPU device (PoCL's pthread driver): kernels that stream whole rows per work-item
     /// beat wide launches there (solve/sweep/opencl.rs).
     pub cpu: bool,
     #[serde(skip)]
     id: usize,
+}
+
+impl DeviceInfo {
+    /// What the kernel shapes are chosen from (cl::shape).
+    pub fn facts(&self) -> crate::cl::shape::Facts {
+        crate::cl::shape::Facts {
+            cpu: self.cpu,
+            compute_units: self.compute_units,
+            max_group: self.max_work_group_size,
+            group_multiple: self.group_multiple,
+            local_mem_bytes: self.local_mem_bytes,
+            float_width: self.float_vector_width,
+        }
+    }
 }
 
 /// Lists every device of every platform. No platform at all is an error, not an empty list.
@@ -66,6 +85,9 @@ pub fn list_devices() -> Result<Vec<DeviceInfo>> {
                 compute_units: d.max_compute_units().unwrap_or(0),
                 global_mem_bytes: d.global_mem_size().unwrap_or(0),
                 max_work_group_size: d.max_work_group_size().unwrap_or(0),
+                group_multiple: d.preferred_work_group_size_multiple().unwrap_or(0),
+                local_mem_bytes: d.local_mem_size().unwrap_or(0),
+                float_vector_width: d.native_vector_width_float().unwrap_or(0),
                 cpu: d
                     .dev_type()
                     .is_ok_and(|t| t & opencl3::device::CL_DEVICE_TYPE_CPU != 0),
@@ -174,8 +196,15 @@ impl Runtime {
         let context = Context::from_device(&device)
             .map_err(cl_err(format!("creating a context on {}", info.name)))?;
         let program = build_source(&context, &device, &spec.source(), &spec.file_names())?;
+        let mut info = info;
+        if info.group_multiple == 0 {
+            // Before OpenCL 3.0 only a kernel tells: the one-ray trace kernel's.
+            info.group_multiple = opencl3::kernel::Kernel::create(&program, "rt_closest1")
+                .and_then(|k| k.get_work_group_size_multiple(device.id()))
+                .unwrap_or(0);
+        }
         let rt = Runtime {
-            shapes: Shapes::choose(info.cpu, info.max_work_group_size, forced),
+            shapes: Shapes::choose(info.facts(), forced),
             info,
             device,
             context,
@@ -214,6 +243,9 @@ mod tests {
             compute_units: 1,
             global_mem_bytes: 1,
             max_work_group_size: 256,
+            group_multiple: 0,
+            local_mem_bytes: 0,
+            float_vector_width: 0,
             cpu,
             id: 0,
         }

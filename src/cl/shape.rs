@@ -58,10 +58,28 @@ pub struct Shapes {
     pub sweep: SweepShape,
     pub trace: TraceShape,
     pub step: StepShape,
-    /// Work-items per group of the one-ray kernels: 64 (two warps, one wavefront), or the
-    /// device's largest group if that is smaller; within OpenCL's minimum of 256 and without
-    /// local memory.
+    /// Work-items per group of the one-ray kernels: the largest multiple of the device's
+    /// preferred multiple within 64 (two warps, one wavefront) and its largest group, else a
+    /// power of two; within OpenCL's minimum of 256. No shape uses local memory, so any
+    /// device's (OpenCL's minimum is 32 KB) suffices.
     pub ray_group: usize,
+    /// What they were chosen from.
+    pub facts: Facts,
+}
+
+/// What the shapes are chosen from: the device's type and limits as OpenCL reports them (0:
+/// not reported).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Facts {
+    pub cpu: bool,
+    pub compute_units: u32,
+    /// Largest work-group.
+    pub max_group: usize,
+    /// Preferred multiple of a work-group's size (the warp or wavefront on GPUs).
+    pub group_multiple: usize,
+    pub local_mem_bytes: u64,
+    /// Native float vector width.
+    pub float_width: u32,
 }
 
 /// The shape `forced` ("cpu" or "gpu", as `FORESTCL_KERNELS` gives it) names; None for none.
@@ -84,9 +102,11 @@ pub fn forced() -> Result<Option<Shape>> {
 }
 
 impl Shapes {
-    /// The shapes for a CPU device (`cpu`) or an accelerator whose work-groups hold at most
-    /// `max_group` work-items (0: unknown), unless `forced`.
-    pub fn choose(cpu: bool, max_group: usize, forced: Option<Shape>) -> Self {
+    /// The shapes for the device `facts` describe, unless `forced`: the CPU shape for CPU
+    /// devices (PoCL's driver runs a group's work-items in turn, vectorised in float8 lanes
+    /// where the device has vector units), the GPU shape for the rest.
+    pub fn choose(facts: Facts, forced: Option<Shape>) -> Self {
+        let (cpu, max_group) = (facts.cpu, facts.max_group);
         let by_device = if cpu { Shape::Cpu } else { Shape::Gpu };
         let shape = forced.unwrap_or(by_device);
         let (sweep, trace, step) = match shape {
@@ -99,7 +119,11 @@ impl Shapes {
         } else {
             max_group.min(64)
         };
-        let ray_group = 1usize << (usize::BITS - 1 - limit.leading_zeros());
+        let m = facts.group_multiple;
+        let ray_group = match m > 0 && m <= limit {
+            true => limit / m * m,
+            false => 1usize << (usize::BITS - 1 - limit.leading_zeros()),
+        };
         Shapes {
             shape,
             forced: forced.is_some(),
@@ -107,6 +131,7 @@ impl Shapes {
             trace,
             step,
             ray_group,
+            facts,
         }
     }
 }
@@ -133,10 +158,20 @@ impl fmt::Display for Shapes {
             StepShape::Lanes => "time stepping 8 nodes per work-item",
             StepShape::Nodes => "time stepping one node per work-item",
         };
+        let d = &self.facts;
+        let known = |v: u64, unit: &str| match v {
+            0 => "unreported".to_string(),
+            v => format!("{v}{unit}"),
+        };
         write!(
             f,
-            "{:?} shape ({how}): transport sweep {sweep}; {step}; {trace}",
-            self.shape
+            "{:?} shape ({how}): transport sweep {sweep}; {step}; {trace} (device: {} compute units, work-groups up to {} in multiples of {}, {} local memory unused, float vectors of {})",
+            self.shape,
+            known(d.compute_units as u64, ""),
+            known(d.max_group as u64, ""),
+            known(d.group_multiple as u64, ""),
+            known(d.local_mem_bytes / 1024, " KB"),
+            known(d.float_width as u64, ""),
         )
     }
 }
@@ -145,20 +180,32 @@ impl fmt::Display for Shapes {
 mod tests {
     use super::*;
 
+    fn device(cpu: bool, max_group: usize, group_multiple: usize) -> Facts {
+        Facts {
+            cpu,
+            compute_units: 8,
+            max_group,
+            group_multiple,
+            local_mem_bytes: 48 << 10,
+            float_width: if cpu { 8 } else { 1 },
+        }
+    }
+
     #[test]
     fn the_device_type_chooses_unless_forced() {
-        let g = Shapes::choose(false, 1024, None);
+        let choose = |cpu, max_group, forced| Shapes::choose(device(cpu, max_group, 0), forced);
+        let g = choose(false, 1024, None);
         assert_eq!(
             (g.sweep, g.trace, g.ray_group),
             (SweepShape::Lines, TraceShape::Rays, 64)
         );
-        let s = Shapes::choose(true, 4096, None);
+        let s = choose(true, 4096, None);
         assert_eq!(
             (s.shape, s.forced, s.sweep, s.trace),
             (Shape::Cpu, false, SweepShape::Planes, TraceShape::Packets)
         );
         let gpu = parse_forced(Some("gpu")).unwrap();
-        let s = Shapes::choose(true, 4096, gpu);
+        let s = choose(true, 4096, gpu);
         assert_eq!(
             (s.shape, s.forced, s.sweep, s.trace, s.step),
             (
@@ -169,10 +216,26 @@ mod tests {
                 StepShape::Nodes
             )
         );
-        assert_eq!(Shapes::choose(true, 4096, None).step, StepShape::Lanes);
+        assert_eq!(choose(true, 4096, None).step, StepShape::Lanes);
         // A device with small groups gets groups it can run.
-        assert_eq!(Shapes::choose(false, 48, None).ray_group, 32);
-        assert_eq!(Shapes::choose(false, 0, None).ray_group, 64);
+        assert_eq!(choose(false, 48, None).ray_group, 32);
+        assert_eq!(choose(false, 0, None).ray_group, 64);
+        // Groups are whole warps or wavefronts where the device names its multiple.
+        let group = |max, m| Shapes::choose(device(false, max, m), None).ray_group;
+        assert_eq!(
+            (group(1024, 32), group(256, 64), group(256, 48)),
+            (64, 64, 48)
+        );
+        assert_eq!(
+            (group(48, 32), group(1024, 128), group(1024, 0)),
+            (32, 64, 64)
+        );
+        assert!(s.to_string().contains("multiples of unreported"), "{s}");
+        let nv = Shapes::choose(device(false, 1024, 32), None).to_string();
+        assert!(
+            nv.contains("in multiples of 32, 48 KB local memory unused"),
+            "{nv}"
+        );
         assert!(
             s.to_string()
                 .contains("one ray per work-item in groups of 64"),

@@ -15,11 +15,10 @@ pub fn run(a: InfoArgs) -> anyhow::Result<()> {
     let devices = list_devices()?;
     let sel = std::env::var(DEVICE_ENV).ok();
     let chosen = choose(&devices, sel.as_deref())?;
-    let shapes = forestcl::cl::shape::Shapes::choose(
-        chosen.cpu,
-        chosen.max_work_group_size,
-        forestcl::cl::shape::forced()?,
-    );
+    // Without a program only OpenCL 3.0 devices report their group multiple; a runtime also
+    // asks a built kernel (cl::runtime).
+    let shapes =
+        forestcl::cl::shape::Shapes::choose(chosen.facts(), forestcl::cl::shape::forced()?);
     if a.json {
         println!(
             "{}",
