@@ -168,6 +168,7 @@ fn a_reset_stepper_equals_a_fresh_one() {
 
 #[test]
 fn in_place_update_matches_the_reference_at_odd_and_even_steps() {
+    use forestcl::cl::shape::StepShape;
     use forestcl::solve::inplace::InPlaceStepper;
     let dims = Dims::new(13, 8, 7).unwrap(); // nx not a multiple of the 8 lanes
     for transport in [Transport::Seed, Transport::Absorbing] {
@@ -176,6 +177,21 @@ fn in_place_update_matches_the_reference_at_odd_and_even_steps() {
             let p = random_problem(dims, o.clone(), Boundary::base(j), 300 + j as u64);
             let mut ip = InPlaceStepper::new(&common::runtime(), &p).unwrap();
             let mut rf = ReferenceStepper::new(&p);
+            // The GPU shape (one node per work-item) against the reference too.
+            let mut gpu = InPlaceStepper::batch_shaped(
+                &common::runtime(),
+                std::slice::from_ref(&p),
+                StepShape::Nodes,
+            )
+            .unwrap();
+            gpu.step(8).unwrap();
+            let mut rf8 = ReferenceStepper::new(&p);
+            rf8.step(8).unwrap();
+            let d = rel_max_diff(&gpu.state().unwrap(), &rf8.state().unwrap());
+            assert!(
+                d < TOL,
+                "{transport:?} B_{j}, GPU shape: state differs by {d:.3e}"
+            );
             for steps in [1, 2, 5] {
                 ip.step(steps).unwrap();
                 rf.step(steps).unwrap();
