@@ -23,55 +23,35 @@
 /* With rho_first < LB_Q the step also writes rho = sum_{i >= rho_first} f_i of the state it
  * reads (storage layout). After an odd step's read, boundary nodes' sums are meaningless (they
  * gathered from the ghost shell); the host replaces them with the held values.
- * WOOD_ARG/WOOD_LOAD/KF: empty/empty/LB_K_UNIFORM for one material; for leaf and wood, the
+ * T, XW, LD, ST: the value type, nodes per work-item along x, and its load and store (float8 in
+ * LB_LANES lanes: the CPU shape; float, one node per work-item: the GPU shape, whose global x
+ * covers the padded lanes as the float8 kernels' do, so both write the same nodes and
+ * neighbouring work-items read neighbouring floats of each direction's SoA run).
+ * WOOD_ARG/WOOD_LOAD/KF: LB_NO_ARG/LB_NO_WOOD/LB_K_UNIFORM for one material; for leaf and wood, the
  * node's wood share of interactions and LB_K_MIXED (k holds 2 x LB_NCOEF coefficients). */
-#define LB_WOOD_ARG , global const float *restrict wood_share
-#define LB_WOOD_LOAD const float8 wood = vload8(0, wood_share + s);
-#define LB_WOOD_SHIFT wood_share += m * S;
-#define LB_AA_KERNEL(NAME, LOAD, EMIT, WOOD_ARG, WOOD_SHIFT, WOOD_LOAD, KF)                       \
-    kernel void NAME(global float *a, global const float *restrict nu WOOD_ARG,                  \
-                     constant float *restrict k, constant LbParams *p,                           \
-                     global float *restrict rho, const uint rho_first) {                         \
-        const long m = get_global_id(2) / (long)p->nz;                                           \
-        const long x = get_global_id(0) * LB_LANES, y = get_global_id(1);                        \
-        const long z = get_global_id(2) - m * (long)p->nz;                                       \
-        const long S = p->stride, px = p->px, py = p->py;                                        \
-        p += m;                                                                                  \
-        a += m * LB_Q * S;                                                                       \
-        nu += m * S;                                                                             \
-        rho += m * S;                                                                            \
-        WOOD_SHIFT                                                                               \
-        const long s = lb_store(p, x, y, z);                                                     \
-        if (rho_first < LB_Q) {                                                                  \
-            float8 r = (float8)(0.0f);                                                           \
-            for (uint i = rho_first; i < LB_Q; i++) r += LOAD(i);                                \
-            vstore8(r, 0, rho + s);                                                              \
-        }                                                                                        \
-        const float8 n = vload8(0, nu + s);                                                      \
-        WOOD_LOAD                                                                                \
-        LB_COLLIDE(float8, LOAD, n, KF, EMIT)                                                    \
-    }
-LB_AA_KERNEL(lb_aa_even, LB_AA_LOAD_EVEN, LB_AA_EMIT_EVEN, , , , LB_K_UNIFORM)
-LB_AA_KERNEL(lb_aa_odd, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD, , , , LB_K_UNIFORM)
-LB_AA_KERNEL(lb_aa_even_mixed, LB_AA_LOAD_EVEN, LB_AA_EMIT_EVEN, LB_WOOD_ARG, LB_WOOD_SHIFT,
-             LB_WOOD_LOAD, LB_K_MIXED)
-LB_AA_KERNEL(lb_aa_odd_mixed, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD, LB_WOOD_ARG, LB_WOOD_SHIFT,
-             LB_WOOD_LOAD, LB_K_MIXED)
-
-/* The GPU shape (cl::shape::StepShape::Nodes): the same update, one node per work-item, so
- * neighbouring work-items read neighbouring floats of each direction's SoA run. Its global x
- * covers the padded lanes as the float8 kernels' lanes do, so both write the same nodes. */
+#define LB_LD8(ptr) vload8(0, (ptr))
+#define LB_ST8(v, ptr) vstore8((v), 0, (ptr))
+#define LB_LD1(ptr) (*(ptr))
+#define LB_ST1(v, ptr) (*(ptr) = (v))
+#define LB_AA_LOAD_EVEN(i) vload8(0, a + (i) * S + s)
+#define LB_AA_EMIT_EVEN(i, v) vstore8((v), 0, a + LB_OPP[i] * S + s)
+#define LB_AA_LOAD_ODD(i) vload8(0, a + LB_OPP[i] * S + s - LB_OFF(i))
+#define LB_AA_EMIT_ODD(i, v) vstore8((v), 0, a + (i) * S + s + LB_OFF(i))
 #define LB_AA1_LOAD_EVEN(i) a[(i) * S + s]
 #define LB_AA1_EMIT_EVEN(i, v) a[LB_OPP[i] * S + s] = (v)
 #define LB_AA1_LOAD_ODD(i) a[LB_OPP[i] * S + s - LB_OFF(i)]
 #define LB_AA1_EMIT_ODD(i, v) a[(i) * S + s + LB_OFF(i)] = (v)
-#define LB_WOOD1_LOAD const float wood = wood_share[s];
-#define LB_AA1_KERNEL(NAME, LOAD, EMIT, WOOD_ARG, WOOD_SHIFT, WOOD_LOAD, KF)                      \
-    kernel void NAME(global float *a, global const float *restrict nu WOOD_ARG,                  \
+#define LB_WOOD_ARG() , global const float *restrict wood_share
+#define LB_NO_ARG()
+#define LB_WOOD_LOAD(T, LD) const T wood = LD(wood_share + s);
+#define LB_NO_WOOD(T, LD)
+#define LB_WOOD_SHIFT wood_share += m * S;
+#define LB_AA_KERNEL(NAME, T, XW, LD, ST, LOAD, EMIT, WOOD_ARG, WOOD_SHIFT, WOOD_LOAD, KF)        \
+    kernel void NAME(global float *a, global const float *restrict nu WOOD_ARG(),                \
                      constant float *restrict k, constant LbParams *p,                           \
                      global float *restrict rho, const uint rho_first) {                         \
         const long m = get_global_id(2) / (long)p->nz;                                           \
-        const long x = get_global_id(0), y = get_global_id(1);                                   \
+        const long x = get_global_id(0) * (XW), y = get_global_id(1);                            \
         const long z = get_global_id(2) - m * (long)p->nz;                                       \
         const long S = p->stride, px = p->px, py = p->py;                                        \
         p += m;                                                                                  \
@@ -81,20 +61,30 @@ LB_AA_KERNEL(lb_aa_odd_mixed, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD, LB_WOOD_ARG, LB_WO
         WOOD_SHIFT                                                                               \
         const long s = lb_store(p, x, y, z);                                                     \
         if (rho_first < LB_Q) {                                                                  \
-            float r = 0.0f;                                                                      \
+            T r = (T)(0.0f);                                                                     \
             for (uint i = rho_first; i < LB_Q; i++) r += LOAD(i);                                \
-            rho[s] = r;                                                                          \
+            ST(r, rho + s);                                                                      \
         }                                                                                        \
-        const float n = nu[s];                                                                   \
-        WOOD_LOAD                                                                                \
-        LB_COLLIDE(float, LOAD, n, KF, EMIT)                                                     \
+        const T n = LD(nu + s);                                                                  \
+        WOOD_LOAD(T, LD)                                                                         \
+        LB_COLLIDE(T, LOAD, n, KF, EMIT)                                                         \
     }
-LB_AA1_KERNEL(lb_aa1_even, LB_AA1_LOAD_EVEN, LB_AA1_EMIT_EVEN, , , , LB_K_UNIFORM)
-LB_AA1_KERNEL(lb_aa1_odd, LB_AA1_LOAD_ODD, LB_AA1_EMIT_ODD, , , , LB_K_UNIFORM)
-LB_AA1_KERNEL(lb_aa1_even_mixed, LB_AA1_LOAD_EVEN, LB_AA1_EMIT_EVEN, LB_WOOD_ARG, LB_WOOD_SHIFT,
-              LB_WOOD1_LOAD, LB_K_MIXED)
-LB_AA1_KERNEL(lb_aa1_odd_mixed, LB_AA1_LOAD_ODD, LB_AA1_EMIT_ODD, LB_WOOD_ARG, LB_WOOD_SHIFT,
-              LB_WOOD1_LOAD, LB_K_MIXED)
+#define LB_AA8(NAME, LOAD, EMIT, WA, WS, WL, KF) \
+    LB_AA_KERNEL(NAME, float8, LB_LANES, LB_LD8, LB_ST8, LOAD, EMIT, WA, WS, WL, KF)
+#define LB_AA1(NAME, LOAD, EMIT, WA, WS, WL, KF) \
+    LB_AA_KERNEL(NAME, float, 1, LB_LD1, LB_ST1, LOAD, EMIT, WA, WS, WL, KF)
+LB_AA8(lb_aa_even, LB_AA_LOAD_EVEN, LB_AA_EMIT_EVEN, LB_NO_ARG, , LB_NO_WOOD, LB_K_UNIFORM)
+LB_AA8(lb_aa_odd, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD, LB_NO_ARG, , LB_NO_WOOD, LB_K_UNIFORM)
+LB_AA8(lb_aa_even_mixed, LB_AA_LOAD_EVEN, LB_AA_EMIT_EVEN, LB_WOOD_ARG, LB_WOOD_SHIFT, LB_WOOD_LOAD,
+       LB_K_MIXED)
+LB_AA8(lb_aa_odd_mixed, LB_AA_LOAD_ODD, LB_AA_EMIT_ODD, LB_WOOD_ARG, LB_WOOD_SHIFT, LB_WOOD_LOAD,
+       LB_K_MIXED)
+LB_AA1(lb_aa1_even, LB_AA1_LOAD_EVEN, LB_AA1_EMIT_EVEN, LB_NO_ARG, , LB_NO_WOOD, LB_K_UNIFORM)
+LB_AA1(lb_aa1_odd, LB_AA1_LOAD_ODD, LB_AA1_EMIT_ODD, LB_NO_ARG, , LB_NO_WOOD, LB_K_UNIFORM)
+LB_AA1(lb_aa1_even_mixed, LB_AA1_LOAD_EVEN, LB_AA1_EMIT_EVEN, LB_WOOD_ARG, LB_WOOD_SHIFT,
+       LB_WOOD_LOAD, LB_K_MIXED)
+LB_AA1(lb_aa1_odd_mixed, LB_AA1_LOAD_ODD, LB_AA1_EMIT_ODD, LB_WOOD_ARG, LB_WOOD_SHIFT,
+       LB_WOOD_LOAD, LB_K_MIXED)
 
 /* After an odd step: on the two faces normal to `axis`, set each boundary node's own slots and
  * the slots it streams into (i, b + c_i) to the held values. */

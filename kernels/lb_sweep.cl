@@ -19,7 +19,7 @@
  * the wood arguments are lb_step_aa.cl's (LB_WOOD_ARG, LB_WOOD_LOAD; one lattice, no shift). */
 #define LB_SWEEP_SOURCE(NAME, WOOD_ARG, WOOD_LOAD, KF)                                           \
     kernel void NAME(global float *restrict f, global float *restrict src,                       \
-                     global const float *restrict nu WOOD_ARG, constant float *restrict k,       \
+                     global const float *restrict nu WOOD_ARG(), constant float *restrict k,     \
                      constant LbParams *p, global float *restrict rho, const uint rho_first) {   \
         const long x = get_global_id(0) * LB_LANES, y = get_global_id(1), z = get_global_id(2);  \
         const long S = p->stride;                                                                \
@@ -28,10 +28,10 @@
         for (uint i = rho_first; i < LB_Q; i++) r += LB_SW_LOAD(i);                              \
         vstore8(r, 0, rho + s);                                                                  \
         const float8 n = vload8(0, nu + s);                                                      \
-        WOOD_LOAD                                                                                \
+        WOOD_LOAD(float8, LB_LD8)                                                                \
         LB_SCATTER(float8, LB_SW_LOAD, n, KF, LB_SW_EMIT)                                        \
     }
-LB_SWEEP_SOURCE(lb_sweep_source, , , LB_K_UNIFORM)
+LB_SWEEP_SOURCE(lb_sweep_source, LB_NO_ARG, LB_NO_WOOD, LB_K_UNIFORM)
 LB_SWEEP_SOURCE(lb_sweep_source_mixed, LB_WOOD_ARG, LB_WOOD_LOAD, LB_K_MIXED)
 
 /* What a node passes on along an axial and an edge direction, a_i = 1 + n Omega_ii (n: nu,
