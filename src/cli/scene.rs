@@ -114,6 +114,14 @@ pub fn run(c: SceneCommand) -> anyhow::Result<()> {
             forestcl::budget::gb(g.cache_bytes as f64)
         );
     }
+    if let Some(g) = &s.global_render_cost {
+        println!(
+            "  a render of the [sun] alone: {} solves, about {:.0} s, {} of cache",
+            g.solves,
+            g.seconds,
+            forestcl::budget::gb(g.cache_bytes as f64)
+        );
+    }
     println!(
         "bake plan (the base solutions the scene's [sun] and [animation] path reach; render bakes only its own sun's): {} of {} solves, {:.0} % left out",
         s.solves,

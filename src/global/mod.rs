@@ -384,26 +384,29 @@ pub struct GridCost {
 
 /// Per stepped coarse solve, on this project's 2-core reference machine with PoCL: its share
 /// of a batch's launches, checks and read-backs. Fitted with [`COARSE_UPDATES_PER_SECOND`] to
-/// two scenes' windows in batches of up to 64: a 2,251-tree plot's (about 2.7K nodes; 9,004
-/// solves for one sun in about 9 s of its 12 s grid, benches/grid.rs) and a 92,729-tree 1 km2
-/// forest's (about 240 nodes; 370,916 solves in 70 s of its 82 s grid).
+/// two scenes' windows in batches of up to 64: a 2,251-tree plot's (about 2.7K nodes, 16-24
+/// steps; 9,004 solves for one sun, 12.1-12.6 s for its grid, benches/grid.rs) and a 100,337-tree
+/// 1 km2 landscape's (about 240 nodes, 16 steps; 401,348 solves, 92 s for its grid,
+/// benches/landscape.rs).
 pub const SECONDS_PER_COARSE_SOLVE: f64 = 1.5e-4;
 /// Per coarse problem, whatever it solves: its layout, the staged file its job writes, and
-/// merging and reading it back (about 10 s of the 92,729-tree forest's grid).
+/// merging and reading it back (about 10 s of the landscape's grid).
 const SECONDS_PER_COARSE_PROBLEM: f64 = 1.1e-4;
 /// Bytes per coarse problem in the grid file beside its half-float fields (its header entry,
 /// global::file).
 const GRID_FILE_BYTES_PER_PROBLEM: u64 = 300;
-/// Lattice updates per second of the time-stepping kernel on that machine (19 directions).
-pub const COARSE_UPDATES_PER_SECOND: f64 = 2.7e8;
+/// Node updates per second of a batch of windows stepping on that machine (19 directions, the
+/// padding lanes, held faces and checks included).
+pub const COARSE_UPDATES_PER_SECOND: f64 = 6.4e7;
 
 /// Predicted seconds of one coarse solve on `d` with its [`coarse_method`].
 fn coarse_seconds_per_solve(d: Dims) -> f64 {
     match coarse_method(d) {
         Method::Sweep => crate::bake::cost::seconds_per_solve(d, Method::Sweep),
         Method::TimeStepping => {
-            // Steady state after a few crossings of the lattice.
-            let steps = 4 * d.nx.max(d.ny).max(d.nz);
+            // Steady state after about one and a half crossings of the window (16-24 steps
+            // measured on windows 7-15 nodes across; checks every 8 steps).
+            let steps = (3 * d.nx.max(d.ny).max(d.nz)).div_ceil(2).max(16);
             SECONDS_PER_COARSE_SOLVE + (steps * d.nodes()) as f64 / COARSE_UPDATES_PER_SECOND
         }
     }

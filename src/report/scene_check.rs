@@ -44,6 +44,8 @@ pub struct Summary {
     pub global_reason: String,
     /// The grid's predicted cost (when it is used): cells, solves, seconds, cache bytes.
     pub global_cost: Option<crate::global::GridCost>,
+    /// The same for a `render` of the scene's `[sun]` alone (what a first render pays).
+    pub global_render_cost: Option<crate::global::GridCost>,
     /// The memory budget (bytes) everything the scene sizes is checked against, and the
     /// largest single estimate among them.
     pub memory_budget: u64,
@@ -158,6 +160,14 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
         )?),
         false => None,
     };
+    let sun = (cfg.sun.azimuth, cfg.sun.elevation);
+    let global_render_cost = match global.used {
+        true => Some(crate::global::predict(
+            scene,
+            &crate::pipeline::Reach::Suns(vec![sun]).coarse(scene),
+        )?),
+        false => None,
+    };
     if let Some(g) = global_cost.as_ref().filter(|g| g.seconds > 600.0) {
         warnings.push(format!(
             "the global grid is predicted to take about {:.0} min ({} solves): larger cells (lighting.grid_cell) or lighting.global = false",
@@ -189,6 +199,7 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
         global_grid: global.used,
         global_reason: global.to_string(),
         global_cost,
+        global_render_cost,
         memory_budget: budget.bytes,
         memory_largest: largest,
         source: scene.source.clone(),
