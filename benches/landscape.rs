@@ -2,7 +2,8 @@
 //! 1 km2) from an empty cache, as a new user's first `render` meets it: the first frame (scene
 //! load, BVH, the four plant bakes, the global grid, and a 960 x 540 frame at 1 spp, the
 //! scene's sun), then relit frames (suns that select the same coarse solutions, after baking
-//! the plant solutions they add) from the forest edge and from above the canopy, and the
+//! the plant solutions they add) from the forest edge and from above the canopy (the scene's
+//! `[views.above]`), and the
 //! process's peak resident memory and grid cache. Targets (issue 32): first frame <= 120 s,
 //! relit frame <= 1 s, peak resident <= 4 GB, grid cache <= 200 MB.
 //!
@@ -17,7 +18,6 @@ use std::time::Instant;
 
 use common::median;
 use forestcl::bake::jobs::LocalRunner;
-use forestcl::config::CameraDef;
 use forestcl::io::svg::{log_plot, Series};
 use forestcl::lattice::sun::sun_direction;
 use forestcl::pipeline::{Cache, Reach};
@@ -126,13 +126,8 @@ fn main() {
     let relight_prepare = t.elapsed().as_secs_f64();
     p.render(&frame(SUN), &list, |_| {}).unwrap();
     let mut views = Vec::new();
-    let above = CameraDef {
-        position: [0.0, -160.0, 90.0],
-        look_at: [0.0, -60.0, 0.0],
-        up: [0.0, 0.0, 1.0],
-        fov: 55.0,
-    };
-    for (name, camera) in [("edge", None), ("above", Some(Camera::from_def(&above)))] {
+    let above = Camera::from_def(&p.scene().config.views["above"]);
+    for (name, camera) in [("edge", None), ("above", Some(above))] {
         if let Some(c) = camera {
             p.set_camera(c);
         }

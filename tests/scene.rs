@@ -442,3 +442,34 @@ fn leaf_colour_follows_the_optics_unless_the_scene_says_otherwise() {
         .to_string();
     assert!(e.contains("line 5") && e.contains("colour"), "{e}");
 }
+
+#[test]
+fn views_are_checked_and_chosen_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = "[[model]]\nname = \"a\"\npreset = \"small\"\n[[instance]]\nmodel = \"a\"\n\
+                [camera]\nposition = [0, -9, 2]\nlook_at = [0, 0, 1]\n";
+    let good =
+        format!("{base}[views.top]\nposition = [0, 0, 20]\nlook_at = [0, 0, 0]\nup = [0, 1, 0]\n");
+    let p = write(dir.path(), "v.toml", &good);
+    let mut s = Scene::load(&p).unwrap();
+    s.config.use_view("top").unwrap();
+    assert_eq!(s.config.camera.as_ref().unwrap().position, [0.0, 0.0, 20.0]);
+    let e = s.config.use_view("side").unwrap_err().to_string();
+    assert!(e.contains("side") && e.contains("views are top"), "{e}");
+    // A view looking along its up vector is refused at load, by its key.
+    let bad = format!("{base}[views.top]\nposition = [0, 0, 20]\nlook_at = [0, 0, 0]\n");
+    let p = write(dir.path(), "bad.toml", &bad);
+    let e = Scene::load(&p).err().expect("refused").to_string();
+    assert!(
+        e.contains("views.top") && e.contains("parallel to up"),
+        "{e}"
+    );
+    let bin = env!("CARGO_BIN_EXE_forestcl");
+    let o = std::process::Command::new(bin)
+        .args(["render", "--view", "top"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let t = String::from_utf8_lossy(&o.stderr);
+    assert!(t.contains("--view") && t.contains("top"), "{t}");
+}

@@ -31,6 +31,9 @@ pub struct RenderArgs {
     /// Output EXR; a PNG preview is written beside it (default: the scene's [output] path).
     #[arg(short, long)]
     pub out: Option<PathBuf>,
+    /// The scene's view NAME (`[views.NAME]`) instead of its [camera].
+    #[arg(long)]
+    pub view: Option<String>,
     /// Extra EXR layers, comma-separated: direct, indirect, depth, normal.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub layers: Option<Vec<Layer>>,
@@ -108,6 +111,9 @@ fn render(a: RenderArgs, comm: &Comm) -> anyhow::Result<()> {
     }
     if let Some(m) = a.compress {
         scene.config.compression.mode = m;
+    }
+    if let Some(v) = &a.view {
+        scene.config.use_view(v)?;
     }
     let request = FrameRequest {
         size: a.size,

@@ -32,6 +32,9 @@ pub struct Config {
     pub ground: GroundDef,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub camera: Option<CameraDef>,
+    /// `[views.NAME]`: other cameras of the scene, chosen with `render --view NAME`.
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub views: std::collections::BTreeMap<String, CameraDef>,
     pub sun: SunDef,
     pub sky: SkyDef,
     pub lighting: LightingDef,
@@ -47,6 +50,30 @@ impl Config {
         self.lighting.ambient = ambient;
         self.lighting.indirect = indirect;
         self.sun.intensity = sun_intensity;
+    }
+
+    /// Makes view `name` (`[views.NAME]`) the camera; an unknown name is refused with the
+    /// names there are.
+    pub fn use_view(&mut self, name: &str) -> Result<()> {
+        match self.views.get(name) {
+            Some(v) => {
+                self.camera = Some(v.clone());
+                Ok(())
+            }
+            None if self.views.is_empty() => Err(Error::invalid(
+                "--view",
+                name,
+                "the scene defines no [views.NAME] tables",
+            )),
+            None => Err(Error::invalid(
+                "--view",
+                name,
+                &format!(
+                    "the scene's views are {}",
+                    self.views.keys().cloned().collect::<Vec<_>>().join(", ")
+                ),
+            )),
+        }
     }
 
     pub fn load(path: &Path) -> Result<Self> {

@@ -423,24 +423,10 @@ fn validate(c: &Config) -> Result<()> {
         ));
     }
     if let Some(cam) = &c.camera {
-        finite("camera.position", &cam.position)?;
-        finite("camera.look_at", &cam.look_at)?;
-        finite("camera.up", &cam.up)?;
-        let view = DVec3::from(cam.look_at) - DVec3::from(cam.position);
-        if view.length() == 0.0 || view.cross(DVec3::from(cam.up)).length() < 1e-9 * view.length() {
-            return Err(Error::invalid(
-                "camera",
-                format!("{:?} -> {:?}, up {:?}", cam.position, cam.look_at, cam.up),
-                "look_at must differ from position and the view must not be parallel to up",
-            ));
-        }
-        if !(cam.fov > 0.0 && cam.fov < 180.0) {
-            return Err(Error::invalid(
-                "camera.fov",
-                cam.fov,
-                "must lie in (0, 180) degrees",
-            ));
-        }
+        check_camera("camera", cam)?;
+    }
+    for (name, cam) in &c.views {
+        check_camera(&format!("views.{name}"), cam)?;
     }
     let a = &c.animation;
     if a.frames == 0 {
@@ -492,6 +478,29 @@ fn num(x: f64) -> String {
     } else {
         x.to_string()
     }
+}
+
+/// A camera table (`key`: `camera` or `views.NAME`) that gives a view.
+fn check_camera(key: &str, cam: &crate::config::CameraDef) -> Result<()> {
+    finite(&format!("{key}.position"), &cam.position)?;
+    finite(&format!("{key}.look_at"), &cam.look_at)?;
+    finite(&format!("{key}.up"), &cam.up)?;
+    let view = DVec3::from(cam.look_at) - DVec3::from(cam.position);
+    if view.length() == 0.0 || view.cross(DVec3::from(cam.up)).length() < 1e-9 * view.length() {
+        return Err(Error::invalid(
+            key,
+            format!("{:?} -> {:?}, up {:?}", cam.position, cam.look_at, cam.up),
+            "look_at must differ from position and the view must not be parallel to up",
+        ));
+    }
+    if !(cam.fov > 0.0 && cam.fov < 180.0) {
+        return Err(Error::invalid(
+            &format!("{key}.fov"),
+            cam.fov,
+            "must lie in (0, 180) degrees",
+        ));
+    }
+    Ok(())
 }
 
 fn finite(name: &str, v: &[f64]) -> Result<()> {
