@@ -271,9 +271,28 @@ fn concurrent_suns_into_one_cache_keep_each_others_solutions() {
         want.iter().all(|j| have.contains(j)),
         "{want:?} in {have:?}"
     );
-    let world = &p.global().unwrap().world.header.solutions;
+    // The grid file holds every sun's coarse solutions (a render loads only its own).
+    let grid = std::fs::read_dir(dir.path().join("cache"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|x| x == "fclg"))
+        .expect("a grid file");
+    let bakes = forestcl::global::file::read(&grid).unwrap();
+    let world = &bakes
+        .iter()
+        .find(|b| b.header.model == "coarse:forest")
+        .expect("the forest's bake")
+        .header
+        .solutions;
     assert!(
         coarse.iter().all(|j| world.contains(j)),
         "{coarse:?} in {world:?}"
+    );
+    let loaded = &p.global().unwrap().world.header.solutions;
+    let need = Reach::Suns(vec![(135.0, 40.0)]).coarse(&scene);
+    assert!(
+        loaded.iter().all(|j| need.contains(j)) && need.iter().all(|j| loaded.contains(j)),
+        "loaded {loaded:?}, the sun needs {need:?}"
     );
 }

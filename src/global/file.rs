@@ -172,6 +172,13 @@ fn header_of(e: Entry, kinds: &[BakeHeader]) -> std::result::Result<(BakeHeader,
 
 /// Reads the bakes of a grid file.
 pub fn read(path: &Path) -> Result<Vec<Bake>> {
+    read_solutions(path, None)
+}
+
+/// Reads the bakes of a grid file with only the base solutions in `keep` (all of them where
+/// None, or where a bake has flux vectors): what a render samples, without decoding the rest
+/// (a scene's day path stores 11 solutions per window where one sun samples 4).
+pub fn read_solutions(path: &Path, keep: Option<&[usize]>) -> Result<Vec<Bake>> {
     let (headers, bytes) = read_container(path, MAGIC, FORMAT_VERSION, "global grid", |json| {
         let h: Header = serde_json::from_slice(json).map_err(|e| format!("corrupt header: {e}"))?;
         let mut halves = 0usize;
@@ -194,20 +201,44 @@ pub fn read(path: &Path) -> Result<Vec<Bake>> {
                 .ok_or("corrupt header: its sizes overflow")?,
         ))
     })?;
-    let mut values = bytes
-        .chunks_exact(2)
-        .map(|c| f16::from_le_bytes([c[0], c[1]]).to_f32());
+    let mut at = 0usize;
     let mut out = Vec::with_capacity(headers.len());
-    for (h, crop) in headers {
+    for (mut h, crop) in headers {
         let layer = h.dims[0] * h.dims[1];
-        let fields = h.payload_floats() / (layer * h.dims[2]).max(1);
-        let mut payload = Vec::with_capacity(h.payload_floats());
-        for _ in 0..fields {
-            let kept: Vec<f32> = values.by_ref().take(layer * (h.dims[2] - crop)).collect();
-            for _ in 0..crop {
-                payload.extend_from_slice(&kept[..layer]);
+        let stored = layer * (h.dims[2] - crop);
+        let nodes = layer * h.dims[2];
+        let fields = h.payload_floats() / nodes.max(1);
+        // Fields per solution, in payload order [solution][band] (flux slots follow all the
+        // densities, so a bake with them is read whole).
+        let per = match h.moments || h.solutions.is_empty() {
+            true => fields.max(1),
+            false => fields / h.solutions.len(),
+        };
+        let mut payload = Vec::new();
+        let mut kept = Vec::new();
+        for f in 0..fields {
+            let j = (f / per).min(h.solutions.len().saturating_sub(1));
+            let take =
+                h.moments || keep.is_none_or(|k| h.solutions.get(j).is_some_and(|s| k.contains(s)));
+            if take {
+                let values: Vec<f32> = bytes[2 * at..2 * (at + stored)]
+                    .chunks_exact(2)
+                    .map(|c| f16::from_le_bytes([c[0], c[1]]).to_f32())
+                    .collect();
+                for _ in 0..crop {
+                    payload.extend_from_slice(&values[..layer]);
+                }
+                payload.extend(values);
+                if f % per == 0 {
+                    kept.push(j);
+                }
             }
-            payload.extend(kept);
+            at += stored;
+        }
+        if !h.moments && keep.is_some() {
+            let sols: Vec<usize> = kept.iter().map(|&j| h.solutions[j]).collect();
+            h.stats.retain(|s| sols.contains(&s.solution));
+            h.solutions = sols;
         }
         if let Some(detail) = crate::bake::file::non_finite(&payload) {
             return Err(Error::NotFinite {
@@ -289,6 +320,14 @@ mod tests {
                 }
             }
         }
+        // Only some solutions: the others are not decoded, and the header says which remain.
+        let want = [b.header.solutions[1]];
+        let part = read_solutions(&p, Some(&want)).unwrap();
+        assert_eq!(part[1].header.solutions, want);
+        let nodes = b.header.nodes() * b.header.solved_bands;
+        assert_eq!(part[1].payload.len(), nodes);
+        assert_eq!(part[1].payload, back[1].payload[nodes..2 * nodes]);
+        assert!(part[1].header.stats.iter().all(|s| s.solution == want[0]));
         let mut big = small();
         big.payload[3] = 1e6;
         let e = write(&p, &[&big]).unwrap_err().to_string();

@@ -34,10 +34,11 @@ fn staged(path: &Path, input: &BakeInput, s: &BakeSettings) -> Option<Bake> {
 }
 
 /// Per problem of `layout`, its bake in the grid file at `path`, if the file holds one under
-/// the problem's key.
-fn from_grid(path: &Path, layout: &Layout) -> Vec<Option<Bake>> {
+/// the problem's key; with only the solutions in `keep` where given (what frames sample; a
+/// merge reads everything, so that nothing is lost when the file is rewritten).
+fn from_grid(path: &Path, layout: &Layout, keep: Option<&[usize]>) -> Vec<Option<Bake>> {
     let mut held: Vec<Bake> = if path.exists() {
-        file::read(path).unwrap_or_default()
+        file::read_solutions(path, keep).unwrap_or_default()
     } else {
         Vec::new()
     };
@@ -78,7 +79,7 @@ fn with_staged(
 /// sharing a cache lose none of each other's solves.
 fn merge_into_grid(grid: &Path, layout: &Layout, stage: &[PathBuf]) -> Result<()> {
     let _lock = merge_lock(grid)?;
-    let bakes = with_staged(from_grid(grid, layout), layout, stage)?;
+    let bakes = with_staged(from_grid(grid, layout, None), layout, stage)?;
     let all: Vec<&Bake> = bakes.iter().flatten().collect();
     file::write(grid, &all)?;
     for p in stage {
@@ -125,7 +126,7 @@ pub fn build(
         .collect();
     // Every rank reads the cache before any rank writes to it (the runner's first barrier),
     // so all plan the same jobs.
-    let mut found = with_staged(from_grid(&grid, &layout), &layout, &stage)?;
+    let mut found = with_staged(from_grid(&grid, &layout, Some(need)), &layout, &stage)?;
     let mut jobs = Vec::new();
     for (((i, s), p), f) in layout.problems.iter().zip(&stage).zip(&found) {
         let have = f.as_ref().map_or(&[][..], |b| &b.header.solutions[..]);
@@ -161,7 +162,7 @@ pub fn build(
         };
         runner.barrier();
         merged?;
-        found = from_grid(&grid, &layout);
+        found = from_grid(&grid, &layout, Some(need));
     }
     let mut bakes = Vec::with_capacity(found.len());
     for f in found {
