@@ -43,7 +43,20 @@ fn owner(file_name: &str) -> Option<(u32, &str)> {
 }
 
 fn alive(pid: u32) -> bool {
-    Path::new("/proc").join(pid.to_string()).exists() || !Path::new("/proc/self").exists()
+    if !Path::new("/proc/self").exists() {
+        return true;
+    }
+    // A killed writer can linger as a zombie until it is reaped (a container's init may be
+    // slow to): it writes nothing more, so it counts as gone. The state follows the last ')'
+    // of /proc/PID/stat (the command name may hold spaces and parentheses).
+    match fs::read_to_string(Path::new("/proc").join(pid.to_string()).join("stat")) {
+        Ok(stat) => !matches!(
+            stat.rsplit_once(')')
+                .and_then(|(_, rest)| rest.trim_start().chars().next()),
+            Some('Z' | 'X')
+        ),
+        Err(_) => false,
+    }
 }
 
 /// Removes the temporaries in `dir` whose writer was a process of this host that is no longer
@@ -182,6 +195,26 @@ impl Drop for Outputs {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_finished_writer_not_yet_reaped_counts_as_gone() {
+        assert!(alive(std::process::id()));
+        // Not waited for, the child stays a zombie after it exits.
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let pid = child.id();
+        let t = std::time::Instant::now();
+        while fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| !s.contains(") Z")) {
+            assert!(t.elapsed().as_secs() < 10, "the child never exited");
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        assert!(
+            Path::new(&format!("/proc/{pid}")).exists(),
+            "a zombie is still listed"
+        );
+        assert!(!alive(pid));
+        child.wait().unwrap();
+        assert!(!alive(pid));
+    }
 
     #[test]
     fn temporaries_name_their_writer() {
