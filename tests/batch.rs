@@ -53,15 +53,20 @@ fn members(d: Dims, ground: Option<f32>, wood: bool) -> Vec<Problem> {
         .collect()
 }
 
-#[test]
-fn a_batch_solves_each_member_as_it_would_be_solved_alone() {
-    // x not a whole number of lanes; members converging at different steps.
-    let d = Dims::new(13, 11, 20).unwrap();
+/// The batch tests' lattice (x not a whole number of lanes) and tight stopping rules checked
+/// every step, so that members converge at different steps.
+fn case() -> (Dims, SolverSettings) {
     let settings = SolverSettings {
         tolerance: 2e-5,
         check_every: 1,
         ..SolverSettings::default()
     };
+    (Dims::new(13, 11, 20).unwrap(), settings)
+}
+
+#[test]
+fn a_batch_solves_each_member_as_it_would_be_solved_alone() {
+    let (d, settings) = case();
     for (ground, wood) in [(None, false), (Some(0.3), false), (None, true)] {
         let problems = members(d, ground, wood);
         let mut alone = TimeStepping::new(common::opencl());
@@ -121,12 +126,7 @@ fn members_that_differ_are_refused_as_one_batch() {
 #[test]
 fn the_gpu_step_shape_solves_batches_as_the_cpu_shape_does() {
     use forestcl::cl::shape::StepShape;
-    let d = Dims::new(13, 11, 20).unwrap();
-    let settings = SolverSettings {
-        tolerance: 2e-5,
-        check_every: 1,
-        ..SolverSettings::default()
-    };
+    let (d, settings) = case();
     let rt = common::runtime();
     for (ground, wood) in [(None, false), (Some(0.3), false), (None, true)] {
         let problems = members(d, ground, wood);
