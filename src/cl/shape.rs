@@ -113,7 +113,8 @@ impl Shapes {
             Shape::Cpu => (SweepShape::Planes, TraceShape::Packets, StepShape::Lanes),
             Shape::Gpu => (SweepShape::Lines, TraceShape::Rays, StepShape::Nodes),
         };
-        // The largest power of two within both 64 and the device's limit.
+        // Within both 64 and the device's limit: whole multiples of its preferred multiple,
+        // else the largest power of two.
         let limit = if max_group == 0 {
             64
         } else {

@@ -64,14 +64,18 @@ fn kind_of(h: &BakeHeader) -> BakeHeader {
     }
 }
 
-/// Whole layers of `h`'s lattice below world z = 0 (at most all but one).
-fn below_ground(h: &BakeHeader) -> usize {
-    let m = glam::Mat4::from_cols_array(&h.model_to_lattice);
+/// Whole layers of a lattice of `nz` layers (world to lattice `m`, axis-aligned) below world
+/// z = 0, at most all but one: what the file leaves out (global::predict counts the same).
+pub fn layers_below_ground(m: &glam::Mat4, nz: usize) -> usize {
     let z = m.transform_point3(glam::Vec3::ZERO).z;
     if !(z.is_finite() && z >= 1.0) || m.z_axis.z <= 0.0 {
         return 0;
     }
-    (z.floor() as usize).min(h.dims[2].saturating_sub(1))
+    (z.floor() as usize).min(nz.saturating_sub(1))
+}
+
+fn below_ground(h: &BakeHeader) -> usize {
+    layers_below_ground(&glam::Mat4::from_cols_array(&h.model_to_lattice), h.dims[2])
 }
 
 /// Writes `bakes` to `path` (atomically); values must be finite and within half range.
@@ -208,19 +212,12 @@ pub fn read_solutions(path: &Path, keep: Option<&[usize]>) -> Result<Vec<Bake>> 
         let stored = layer * (h.dims[2] - crop);
         let nodes = layer * h.dims[2];
         let fields = h.payload_floats() / nodes.max(1);
-        // Fields per solution, in payload order [solution][band] (flux slots follow all the
-        // densities, so a bake with them is read whole).
-        let per = match h.moments || h.solutions.is_empty() {
-            true => fields.max(1),
-            false => fields / h.solutions.len(),
-        };
+        // Payload order [solution][band]; flux slots follow all the densities, so a bake with
+        // them is read whole.
+        let keep = keep.filter(|_| !h.moments);
         let mut payload = Vec::new();
-        let mut kept = Vec::new();
         for f in 0..fields {
-            let j = (f / per).min(h.solutions.len().saturating_sub(1));
-            let take =
-                h.moments || keep.is_none_or(|k| h.solutions.get(j).is_some_and(|s| k.contains(s)));
-            if take {
+            if keep.is_none_or(|k| k.contains(&h.solutions[f / h.solved_bands])) {
                 let values: Vec<f32> = bytes[2 * at..2 * (at + stored)]
                     .chunks_exact(2)
                     .map(|c| f16::from_le_bytes([c[0], c[1]]).to_f32())
@@ -229,16 +226,12 @@ pub fn read_solutions(path: &Path, keep: Option<&[usize]>) -> Result<Vec<Bake>> 
                     payload.extend_from_slice(&values[..layer]);
                 }
                 payload.extend(values);
-                if f % per == 0 {
-                    kept.push(j);
-                }
             }
             at += stored;
         }
-        if !h.moments && keep.is_some() {
-            let sols: Vec<usize> = kept.iter().map(|&j| h.solutions[j]).collect();
-            h.stats.retain(|s| sols.contains(&s.solution));
-            h.solutions = sols;
+        if let Some(k) = keep {
+            h.solutions.retain(|s| k.contains(s));
+            h.stats.retain(|s| k.contains(&s.solution));
         }
         if let Some(detail) = crate::bake::file::non_finite(&payload) {
             return Err(Error::NotFinite {

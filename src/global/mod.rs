@@ -425,8 +425,12 @@ fn scene_grid(scene: &Scene) -> Result<WorldGrid> {
 /// The grid's cost for `scene`, whether or not it is used, solving the coarse solutions
 /// `keep` (Reach::coarse) of each problem.
 pub fn predict(scene: &Scene, keep: &[usize]) -> Result<GridCost> {
+    Ok(predict_each(scene, &[keep])?.remove(0))
+}
+
+/// [`predict`] for each of `keeps`, the windows laid out once.
+pub fn predict_each(scene: &Scene, keeps: &[&[usize]]) -> Result<Vec<GridCost>> {
     let grid = scene_grid(scene)?;
-    let cell = grid.cell;
     let mut dims = vec![grid.dims];
     let classes = share::classes(scene, &grid, &scene.config.lighting.alone_windows());
     for &k in &classes.reps {
@@ -435,14 +439,32 @@ pub fn predict(scene: &Scene, keep: &[usize]) -> Result<GridCost> {
                 .dims,
         );
     }
+    // The file leaves out the layers below the ground; windows share the grid's bottom face.
+    let below = file::layers_below_ground(&grid.world_to_lattice().as_mat4(), grid.dims.nz);
+    let plans: Vec<_> = dims
+        .iter()
+        .map(|d| crate::bake::plan(&coarse_settings(scene, *d)))
+        .collect();
+    Ok(keeps
+        .iter()
+        .map(|keep| cost_of(&grid, &dims, &plans, below, keep, scene.instances.len()))
+        .collect())
+}
+
+/// The cost of solving `keep` of each problem of `dims` (their full plans `plans`).
+fn cost_of(
+    grid: &WorldGrid,
+    dims: &[Dims],
+    plans: &[crate::bake::Plan],
+    below: usize,
+    keep: &[usize],
+    instances: usize,
+) -> GridCost {
     let (mut solves, mut solves_all, mut nodes, mut seconds, mut bytes) = (0, 0, 0, 0.0, 0u64);
     let mut fields = 0u64;
-    // The file leaves out the layers below the ground (global::file).
-    let below = ((-grid.origin.z / cell).floor().max(0.0) as usize).min(grid.dims.nz - 1);
-    for d in &dims {
-        let all = crate::bake::plan(&coarse_settings(scene, *d));
+    for (d, all) in dims.iter().zip(plans) {
         solves_all += all.solutions.len() * all.bands;
-        let p = all.only(keep);
+        let p = all.clone().only(keep);
         let n = p.solutions.len() * p.bands;
         solves += n;
         nodes += d.nodes();
@@ -452,11 +474,11 @@ pub fn predict(scene: &Scene, keep: &[usize]) -> Result<GridCost> {
         bytes += p.bytes(kept) as u64 / 2 + GRID_FILE_BYTES_PER_PROBLEM;
         fields += p.bytes(d.nodes()) as u64;
     }
-    Ok(GridCost {
+    GridCost {
         cells: grid.dims.as_array(),
-        cell_m: cell,
+        cell_m: grid.cell,
         problems: dims.len(),
-        instances: scene.instances.len(),
+        instances,
         solves,
         solves_all,
         nodes,
@@ -464,7 +486,7 @@ pub fn predict(scene: &Scene, keep: &[usize]) -> Result<GridCost> {
         cache_bytes: bytes,
         // The fields in f32 on the host while they load.
         memory_bytes: BYTES_PER_CELL * grid.dims.nodes() as u64 + fields,
-    })
+    }
 }
 
 /// The grid's layout and its coarse problems: the forest's, then each window's alone.

@@ -153,20 +153,16 @@ pub fn summarize(scene: &Scene) -> crate::error::Result<Summary> {
         }
     }
     let global = crate::global::decide(scene);
-    let global_cost = match global.used {
-        true => Some(crate::global::predict(
-            scene,
-            &crate::pipeline::Reach::Scene.coarse(scene),
-        )?),
-        false => None,
-    };
+    // The scene's whole path (`bake SCENE`) and a render of its [sun] alone.
     let sun = (cfg.sun.azimuth, cfg.sun.elevation);
-    let global_render_cost = match global.used {
-        true => Some(crate::global::predict(
-            scene,
-            &crate::pipeline::Reach::Suns(vec![sun]).coarse(scene),
-        )?),
-        false => None,
+    let (global_cost, global_render_cost) = match global.used {
+        true => {
+            let path = crate::pipeline::Reach::Scene.coarse(scene);
+            let render = crate::pipeline::Reach::Suns(vec![sun]).coarse(scene);
+            let mut c = crate::global::predict_each(scene, &[&path, &render])?.into_iter();
+            (c.next(), c.next())
+        }
+        false => (None, None),
     };
     if let Some(g) = global_cost.as_ref().filter(|g| g.seconds > 600.0) {
         warnings.push(format!(
