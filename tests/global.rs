@@ -8,7 +8,7 @@ use common::{forestcl, text};
 
 use std::path::Path;
 
-use forestcl::bake::{bake_quantity, BakeInput, Quantity};
+use forestcl::bake::{bake_quantity, BakeInput};
 use forestcl::config::{BakeSettings, Config};
 use forestcl::global::{density, luminance_band, WorldGrid};
 use forestcl::lattice::grid::Dims;
@@ -19,7 +19,7 @@ use forestcl::scene::Scene;
 use forestcl::solve::TimeStepping;
 
 #[test]
-fn the_coarse_solution_of_an_empty_world_is_the_boundary_value() {
+fn the_coarse_solution_of_an_empty_world_is_the_sky_and_no_scattered_sunlight() {
     let dims = Dims::new(12, 9, 7).unwrap();
     let input = BakeInput::empty(dims);
     let s = BakeSettings {
@@ -31,12 +31,13 @@ fn the_coarse_solution_of_an_empty_world_is_the_boundary_value() {
         &input,
         &s,
         &mut TimeStepping::new(common::opencl()),
-        Quantity::Total,
+        forestcl::global::COARSE_QUANTITY,
         |_| {},
     )
     .unwrap();
-    // B_0: all 18 moving directions at 1; B_j: the one beam at 1.
-    for (j, want) in [(0usize, 18.0f32), (3, 1.0), (6, 1.0), (15, 1.0)] {
+    // B_0: all 18 moving directions at 1; B_j: its beam, which coarse bakes leave out, and no
+    // scattered light.
+    for (j, want) in [(0usize, 18.0f32), (3, 0.0), (6, 0.0), (15, 0.0)] {
         let f = b.field(j, 0).unwrap();
         assert!(
             f.iter().all(|v| (v - want).abs() < 1e-5),
@@ -160,9 +161,11 @@ fn a_neighbour_between_tree_and_sun_takes_indirect_light_and_follows_the_sun() {
     let r_east: Vec<f64> = east.iter().zip(&local).map(|(g, l)| g / l).collect();
     let r_west: Vec<f64> = west_g.iter().zip(&west).map(|(g, l)| g / l).collect();
     eprintln!("indirect global/local per tree: sun east {r_east:.3?}, sun west {r_west:.3?}");
-    // Sun from the east (+x): tree 0 is behind tree 1.
+    // Sun from the east (+x): tree 0 is behind tree 1. S scales scattered light (the neighbour
+    // also scatters some towards it), so the loss is a few percent (0.95 measured), not the
+    // beam's shadow.
     assert!(
-        r_east[0] < 0.9 && r_east[0] > 0.0 && east[0] > 0.0,
+        r_east[0] < 0.97 && r_east[0] > 0.0 && east[0] > 0.0,
         "tree 0 behind tree 1: ratio {}",
         r_east[0]
     );

@@ -430,7 +430,7 @@ pub(crate) fn finish_unit(
     // sweep marches it on the device), else as the host builds it.
     let beam = (j > 0 && quantity == Quantity::Scattered).then(|| match state.start.take() {
         Some(b) => b,
-        None => problem.initial()[j * n..(j + 1) * n].to_vec(),
+        None => problem.initial_direction(j),
     });
     let mut field: Vec<f32> = match &beam {
         Some(b) => state

@@ -10,8 +10,9 @@
 //! counted twice, and an isolated instance gets S = 1 exactly. C_alone_i is solved on a window
 //! of the world grid around the instance (its bounds plus one node): with empty nodes around,
 //! the window's fixed boundary is exactly what the world grid would deliver there.
-//! Coarse solves use luminance optics (the paper's choice) and store total density (the ratio
-//! scales the light arriving at a plant, beam and scattered alike). Wood counts as leaf area.
+//! Coarse solves use luminance optics (the paper's choice) and store what the fine term they
+//! scale holds: scattered light, B_j minus its beam ([`COARSE_QUANTITY`]). Wood counts as leaf
+//! area.
 
 pub mod density;
 pub mod file;
@@ -20,7 +21,7 @@ pub mod share;
 
 use glam::{DMat4, DVec3};
 
-use crate::bake::{Bake, BakeInput};
+use crate::bake::{Bake, BakeInput, Quantity};
 use crate::config::{BakeSettings, Method, SolverSettings};
 use crate::decision::Decision;
 use crate::error::{Error, Result};
@@ -44,6 +45,14 @@ pub struct Region {
     pub offset: [usize; 3],
     pub dims: Dims,
 }
+
+/// What coarse bakes store: B_0 whole, B_j (j > 0) minus its uncollided beam, like plant
+/// bakes. The sun's S then divides the forest's scattered light by the instance's alone, the
+/// quantity of the fine term it scales, so on cells as fine as the bake's it would give that
+/// term the forest's scattered light exactly. Stored with the beam (total density), S was
+/// the beam's shadowing at the fragment's own cell, blended over three lattice directions: on
+/// the default glade the grid then darkened sunlight at low suns (docs/global.md).
+pub const COARSE_QUANTITY: Quantity = Quantity::Scattered;
 
 /// Regularisers of the scale factor S, in coarse density: they keep S finite where the instance
 /// alone is dark. The sky's is 18 times the sun's because B_0 under open sky has density 18

@@ -9,10 +9,10 @@ use std::time::Instant;
 use super::cache::Cache;
 use super::plain::holds;
 use crate::bake::jobs::{merge_lock, Job, JobRunner};
-use crate::bake::{key, Bake, BakeInput, Quantity};
+use crate::bake::{key, Bake, BakeInput};
 use crate::config::BakeSettings;
 use crate::error::{Error, Result};
-use crate::global::{file, layout_shared, GlobalGrid, Layout, Shares};
+use crate::global::{file, layout_shared, GlobalGrid, Layout, Shares, COARSE_QUANTITY};
 use crate::scene::Scene;
 
 /// A job runner's processes as sharers of the layout.
@@ -30,7 +30,7 @@ impl Shares for Split<'_> {
 fn staged(path: &Path, input: &BakeInput, s: &BakeSettings) -> Option<Bake> {
     Bake::load_expecting(path, input, s)
         .ok()
-        .filter(|b| b.header.quantity == Quantity::Total)
+        .filter(|b| b.header.quantity == COARSE_QUANTITY)
 }
 
 /// Per problem of `layout`, its bake in the grid file at `path`, if the file holds one under
@@ -49,7 +49,7 @@ fn from_grid(path: &Path, layout: &Layout, keep: Option<&[usize]>) -> Vec<Option
             let k = key(i, s);
             let at = held
                 .iter()
-                .position(|b| b.header.key == k && b.header.quantity == Quantity::Total)?;
+                .position(|b| b.header.key == k && b.header.quantity == COARSE_QUANTITY)?;
             Some(held.swap_remove(at))
         })
         .collect()
@@ -141,7 +141,7 @@ pub fn build(
                 label: "global grid".into(),
                 input: i.clone(),
                 settings: s.clone(),
-                quantity: Quantity::Total,
+                quantity: COARSE_QUANTITY,
                 path: p.clone(),
                 solutions: missing,
                 durable: false,

@@ -4,9 +4,11 @@ use std::borrow::Cow;
 
 use crate::error::{Error, Result};
 use crate::lattice::d3q19::Q;
-use crate::lattice::grid::{effective_density, impose_boundary, Boundary, Dims};
+use crate::lattice::grid::{
+    effective_density, for_each_boundary_node, ground_held, impose_boundary, Boundary, Dims,
+};
 use crate::lattice::omega::{Omega, Transport};
-use crate::solve::uncollided::uncollided_start;
+use crate::solve::uncollided::{beam, uncollided_start};
 
 /// Where a solve starts.
 #[derive(Clone, Debug)]
@@ -126,6 +128,34 @@ impl Problem {
         }
     }
 
+    /// Direction `j`'s slice of [`Problem::initial`], built alone: one march instead of every
+    /// held direction's (what a bake subtracts from each solution).
+    pub fn initial_direction(&self, j: usize) -> Vec<f32> {
+        let n = self.dims.nodes();
+        let (sigma_t, bc) = match (&self.start, self.boundary.values()) {
+            (Start::State(f), _) => return f[j * n..(j + 1) * n].to_vec(),
+            (Start::Uncollided { sigma_t, .. }, Some(bc)) => (*sigma_t, bc),
+            (Start::Uncollided { .. }, None) => unreachable!("from_beams needs a fixed boundary"),
+        };
+        let mut u = if j > 0 && bc[j] != 0.0 {
+            let mut u = beam(self.dims, &self.nu, sigma_t, j, &self.boundary);
+            u.iter_mut().for_each(|v| *v *= bc[j]);
+            u
+        } else {
+            vec![0.0; n]
+        };
+        let reflected = ground_held(&self.boundary);
+        let d = self.dims;
+        for_each_boundary_node(d, |k| {
+            let [x, y, z] = d.coords(k);
+            u[k] = match &reflected {
+                Some(r) if self.boundary.is_ground_node(d, x, y, z) => r[j],
+                _ => bc[j],
+            };
+        });
+        u
+    }
+
     /// Adds a second material: node k's interactions meet it with chance `share[k]`, so its
     /// collision is `(1 - share) Omega + share second` (lattice/collision.rs, `K_MIXED`).
     pub fn with_mixture(mut self, share: Vec<f32>, second: Omega) -> Result<Self> {
@@ -239,6 +269,37 @@ pub fn density_of(f: &[f32], nodes: usize, first: usize) -> Vec<f32> {
 mod tests {
     use super::*;
     use crate::lattice::omega::Medium;
+
+    #[test]
+    fn one_directions_start_is_that_slice_of_the_whole_start() {
+        let d = Dims::new(7, 6, 5).unwrap();
+        let mut g = crate::random::SplitMix64(9);
+        let nu: Vec<f32> = (0..d.nodes()).map(|_| (0.5 * g.uniform()) as f32).collect();
+        let omega = Omega::new(
+            Medium::new(0.3, 0.7, 0.0).unwrap(),
+            Transport::Absorbing,
+            0.5,
+        )
+        .unwrap();
+        let n = d.nodes();
+        for j in [0, 1, 6, 9, 12, 17] {
+            for boundary in [
+                Boundary::base(j.max(1)),
+                Boundary::base_over_ground(j.max(1), 0.4),
+            ] {
+                let p =
+                    Problem::from_beams(d, nu.clone(), omega.clone(), boundary, 1.0, None).unwrap();
+                let all = p.initial();
+                for i in [0, j, 5, 13] {
+                    assert_eq!(
+                        p.initial_direction(i),
+                        &all[i * n..(i + 1) * n],
+                        "{i} of {j}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn sampled_region_is_matter_grown_by_one_node() {

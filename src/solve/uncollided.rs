@@ -17,7 +17,13 @@ pub fn uncollided(dims: Dims, nu: &[f32], sigma_t: f64, j: usize) -> Vec<f32> {
 }
 
 /// [`uncollided`] under `boundary`: a ground's nodes (Boundary::is_ground_node) send no beam.
-fn beam(dims: Dims, nu: &[f32], sigma_t: f64, j: usize, boundary: &Boundary) -> Vec<f32> {
+pub(crate) fn beam(
+    dims: Dims,
+    nu: &[f32],
+    sigma_t: f64,
+    j: usize,
+    boundary: &Boundary,
+) -> Vec<f32> {
     assert!((1..Q).contains(&j));
     let c = C[j];
     let oblique = !is_axial(j);
