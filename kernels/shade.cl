@@ -194,16 +194,12 @@ inline float2 rt_global_scale(constant RtFrame *fr, global const RtCoarse *coars
 
 /* The ground at world point p under a plant's lattice (render::ground: the map's cell lists the
  * instances whose lattice footprint overlaps it): the first whose lattice interior holds p
- * lights it from its bake. `sky` (per band, 1 under the open sky) is B_0 just above the
- * ground over the open field's 9 + 5 a' (5 downward directions, 8 on the horizon at 1/2, the
- * ground's own reflection; a' the lattice ground's albedo, bake::GROUND_READ_GAIN).
- * `scattered` is the crown's downward scattered sunlight on the ground, in the sun's units,
- * from bakes with flux vectors: every non-horizontal D3Q19 direction has |c_z| = 1, so the
- * downward flux is (rho - J_z) / 2 (the horizon's share left out), the beam already taken out
- * of both, and 18/5 undoes the 5/18 the blend weights fold in. A density alone cannot tell the
- * crown's light from the ground's own reflection of it and of the beam: without flux vectors
- * `scattered` stays 0. With the global grid both take the forest-over-alone scales, as leaves
- * do. Returns 0 where no lattice holds p. */
+ * lights it from its bake's bottom layer, the downward flux the ground received there
+ * (src/bake/ground.rs). `sky` (per band, 1 under the open sky) is B_0's over the open sky's 5
+ * (five downward directions at 1). `scattered` is the crown's scattered sunlight that reached
+ * the ground, in the sun's units (the beam is left out: the ground's direct sun is traced);
+ * 18/5 undoes the 5/18 of shading's read that the blend weights fold in. With the global grid
+ * both take the forest-over-alone scales, as leaves do. Returns 0 where no lattice holds p. */
 inline int rt_ground_light(constant RtFrame *fr, global const RtInstance *restrict insts,
                            global const RtLight *restrict lights, global const RtBake *restrict bakes,
                            global const float *restrict payload, global const uint *restrict ctable,
@@ -221,23 +217,20 @@ inline int rt_ground_light(constant RtFrame *fr, global const RtInstance *restri
         const float3 q = rt_apply(b->m2l, rt_apply(in->world_to_object, p, 1.0f), 1.0f);
         const float xm = (float)b->dims[0] - 2.0f, ym = (float)b->dims[1] - 2.0f;
         if (!(q.x >= 1.0f && q.y >= 1.0f && q.x <= xm && q.y <= ym && fabs(q.z - 0.5f) <= 1.0f)) continue;
+        const float3 q0 = (float3)(q.x, q.y, 0.0f);
         RtCCell cc;
         RtPCell pc;
-        if (b->codec != RT_CODEC_PLAIN) cc = rt_ccell(b, ctable, q);
-        else pc = rt_pcell(b, q);
+        if (b->codec != RT_CODEC_PLAIN) cc = rt_ccell(b, ctable, q0);
+        else pc = rt_pcell(b, q0);
         global const RtLight *li = lights + k;
-        const float3 ag = (float3)(b->ground[0], b->ground[1], b->ground[2]);
         float3 down = (float3)(0.0f);
-        for (int s = 0; s < 3 && b->moments; s++) {
+        for (int s = 0; s < 3; s++) {
             if (li->w[s] == 0.0f || li->slot[s] < 0) continue;
-            const float3 rho = rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, li->slot[s]);
-            const float3 jz = rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, (int)b->moments + 3 * li->slot[s] + 2);
-            down += li->w[s] * max(0.5f * (rho - jz), 0.0f);
+            down += li->w[s] * max(rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, li->slot[s]), 0.0f);
         }
         *scattered = down * (18.0f / 5.0f);
         if (li->slot[3] >= 0)
-            *sky = max(rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, li->slot[3]) - RT_HORIZON_AT_GROUND, 0.0f) /
-                   (5.0f * (1.0f + ag));
+            *sky = max(rt_bake_rgb(b, payload, ctable, cvals, &pc, &cc, li->slot[3]), 0.0f) / 5.0f;
         if (fr->flags & RT_FRAME_GLOBAL) {
             /* The sky's scale on the ground: the two coarse ground skies, forest over alone. */
             const float fa = rt_coarse_ground_sky(fr, coarse, gpayload, p);
@@ -312,7 +305,10 @@ kernel void rt_shade(global const float *restrict rays, const uint n, global con
             global const RtLight *li = lights + inst;
             global const RtBake *b = bakes + in->model;
             const float3 po = tri->v0.xyz + u * tri->e1.xyz + v * tri->e2.xyz;
-            const float3 q = rt_apply(b->m2l, po, 1.0f);
+            float3 q = rt_apply(b->m2l, po, 1.0f);
+            /* A bake with a ground keeps what the ground received below the floor
+             * (src/bake/ground.rs): fragments read from the first layer up. */
+            if (b->ground[0] >= 0.0f) q.z = max(q.z, 1.0f);
             RtCCell cc;
             RtPCell pc;
             if (b->codec != RT_CODEC_PLAIN) cc = rt_ccell(b, ctable, q);

@@ -558,21 +558,23 @@ fn the_ground_under_a_crown_takes_its_sky_and_scattered_sunlight_from_the_bake()
         "{shaded} of {} ground pixels under the crown",
         g.len()
     );
-    // Under the sun alone, a density cannot tell the crown's scattered light from the ground's
-    // own reflection: without flux vectors the ground gets none; with them it gets some,
-    // under and beside the crown, and none far from it.
-    let (g, corners) = ground_seen(dir.path(), "", (0.0, 1.0, 1.0));
-    assert!(g.iter().all(|&v| v == 0.0));
+    // Under the sun alone the ground gets the crown's scattered light (the flux it received in
+    // the bake, bake::ground), with or without flux vectors: under and beside the crown, and
+    // none far from it.
     let d3 = tempfile::tempdir().unwrap();
-    let (g, corners3) = ground_seen(d3.path(), "moments = true\n", (0.0, 1.0, 1.0));
-    let lit = g.iter().filter(|&&v| v > 0.0).count();
-    assert!(g.iter().all(|&v| v.is_finite() && v >= 0.0));
-    assert!(
-        lit * 50 > g.len(),
-        "{lit} of {} ground pixels get scattered light",
-        g.len()
-    );
-    assert_eq!((corners, corners3), ([0.0; 2], [0.0; 2]));
+    let mut corners_seen = Vec::new();
+    for (d, extra) in [(dir.path(), ""), (d3.path(), "moments = true\n")] {
+        let (g, corners) = ground_seen(d, extra, (0.0, 1.0, 1.0));
+        let lit = g.iter().filter(|&&v| v > 0.0).count();
+        assert!(g.iter().all(|&v| v.is_finite() && v >= 0.0));
+        assert!(
+            lit * 50 > g.len(),
+            "{extra}: {lit} of {} ground pixels get scattered light",
+            g.len()
+        );
+        corners_seen.push(corners);
+    }
+    assert_eq!(corners_seen, [[0.0; 2], [0.0; 2]]);
 }
 
 /// The GPU shape (one ray per work-item, forced on PoCL) renders the image the CPU shape

@@ -20,6 +20,7 @@
 pub mod batch;
 pub mod cost;
 pub mod file;
+pub mod ground;
 pub mod jobs;
 pub mod preview;
 
@@ -172,8 +173,9 @@ impl<'de> Deserialize<'de> for Hash64 {
 /// same input and settings (boundary values, stored quantity), so that cached bakes of the
 /// old model are made again instead of used. 2: the ground in the lattice; 3: oblique steps
 /// meet sqrt 2 as much matter (lattice/oblique.rs); 4: the ground emits what shading reads of
-/// a Lambertian ground ([`GROUND_READ_GAIN`]).
-pub const MODEL_VERSION: u32 = 4;
+/// a Lambertian ground ([`GROUND_READ_GAIN`]); 5: the bottom layer holds what the ground
+/// received (bake::ground).
+pub const MODEL_VERSION: u32 = 5;
 
 /// The lattice ground's emission over the ground's albedo (docs/lighting-model.md, "What
 /// shading reads of the ground's light"). D3Q19's five upward directions all climb at 45
@@ -425,13 +427,14 @@ pub(crate) fn finish_unit(
     seconds: f64,
 ) -> (Vec<f32>, SolveStat) {
     let (dims, n, j) = (input.dims, input.dims.nodes(), u.j);
-    let boundary = problem.boundary;
     // The beam the solve started from: direction j's start field as the solver kept it (the
     // sweep marches it on the device), else as the host builds it.
     let beam = (j > 0 && quantity == Quantity::Scattered).then(|| match state.start.take() {
         Some(b) => b,
         None => problem.initial_direction(j),
     });
+    // What the ground received, from the solved density before the beam is taken out of it.
+    let ground = ground::received(problem, &state.density, beam.as_deref().map(|b| (j, b)));
     let mut field: Vec<f32> = match &beam {
         Some(b) => state
             .density
@@ -451,10 +454,15 @@ pub(crate) fn finish_unit(
         }
         field.extend_from_slice(&m);
     }
-    if boundary.ground().is_some() {
-        // The ground layer is below the floor: fragments just above it see the first layer.
+    if let Some(g) = ground {
+        // The bottom layer lies below the floor: it holds what the ground received
+        // (bake::ground), and the flux vector's copies the first layer's.
         let plane = dims.nx * dims.ny;
-        for f in field.chunks_exact_mut(n) {
+        let mut fields = field.chunks_exact_mut(n);
+        if let Some(f) = fields.next() {
+            f[..plane].copy_from_slice(&g);
+        }
+        for f in fields {
             f.copy_within(plane..2 * plane, 0);
         }
     }

@@ -140,12 +140,6 @@ kernel_struct!(RtBake as "RtBake" {
 /// Sampled density of B_0 under open sky: 18 directions at 1.
 pub const OPEN_SKY: f64 = 18.0;
 
-/// B_0 just above a plant lattice's ground holds the downward sky F (5 directions, each with
-/// |c_z| = 1), the horizon's 8 directions at 1/2, which light no horizontal surface and which
-/// no crown shades at the ground's height, and the ground's reflection a' F. The ground's sky
-/// is (rho_0 - HORIZON_AT_GROUND) / (5 (1 + a')): 1 in the open.
-pub const HORIZON_AT_GROUND: f64 = 4.0;
-
 /// The shading layer's share of the program (the compressed-bake constants come from
 /// compress::kernel_parts).
 pub fn kernel_parts() -> Parts {
@@ -176,7 +170,6 @@ pub fn kernel_parts() -> Parts {
         .define("RT_CH_LEAF", CH_LEAF)
         .define("RT_SHADE_CHANNELS", SHADE_CHANNELS)
         .define_f32("RT_OPEN_SKY", OPEN_SKY as f32)
-        .define_f32("RT_HORIZON_AT_GROUND", HORIZON_AT_GROUND as f32)
         .define_f32("RT_SCALE_EPS_SUN", SCALE_EPS_SUN)
         .define_f32("RT_SCALE_EPS_SKY", SCALE_EPS_SKY)
         .define_f32("RT_SCALE_MAX", SCALE_MAX)

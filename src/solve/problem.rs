@@ -273,8 +273,9 @@ mod tests {
     #[test]
     fn one_directions_start_is_that_slice_of_the_whole_start() {
         let d = Dims::new(7, 6, 5).unwrap();
-        let mut g = crate::random::SplitMix64(9);
-        let nu: Vec<f32> = (0..d.nodes()).map(|_| (0.5 * g.uniform()) as f32).collect();
+        let nu: Vec<f32> = (0..d.nodes())
+            .map(|k| ((k * 37) % 11) as f32 * 0.045)
+            .collect();
         let omega = Omega::new(
             Medium::new(0.3, 0.7, 0.0).unwrap(),
             Transport::Absorbing,
