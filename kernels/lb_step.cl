@@ -111,3 +111,29 @@ kernel void lb_density(global const float *restrict f, global float *restrict rh
     }
 }
 
+/* The flux vector J = sum_i f_i c_i of one lattice, as lb_density sums its density (same
+ * layout and global size, one lattice): rho3 holds [axis][node], compact. A bake with flux
+ * vectors reads 3 fields back instead of the 19 of the whole state (stepper::flux_of is the
+ * plain-Rust twin). */
+kernel void lb_flux(global const float *restrict f, global float *restrict rho3, constant LbParams *p) {
+    const long x = get_global_id(0) * LB_LANES, y = get_global_id(1), z = get_global_id(2);
+    const long S = p->stride, nx = p->nx, n = nx * (long)p->ny * (long)p->nz;
+    const long s = lb_store(p, x, y, z);
+    float8 j[3] = {(float8)(0.0f), (float8)(0.0f), (float8)(0.0f)};
+    for (uint i = 1; i < LB_Q; i++) {
+        const float8 v = vload8(0, f + i * S + s);
+        j[0] += (float)LB_CX[i] * v;
+        j[1] += (float)LB_CY[i] * v;
+        j[2] += (float)LB_CZ[i] * v;
+    }
+    for (int a = 0; a < 3; a++) {
+        global float *out = rho3 + a * n + x + nx * (y + (long)p->ny * z);
+        if (x + LB_LANES <= nx) {
+            vstore8(j[a], 0, out);
+        } else {
+            const float v[LB_LANES] = {j[a].s0, j[a].s1, j[a].s2, j[a].s3, j[a].s4, j[a].s5, j[a].s6, j[a].s7};
+            for (long k = 0; k < nx - x; k++) out[k] = v[k];
+        }
+    }
+}
+

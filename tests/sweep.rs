@@ -369,3 +369,35 @@ fn the_device_marches_the_uncollided_start_the_host_builds() {
         }
     }
 }
+
+#[test]
+fn the_device_flux_vector_is_the_states_own() {
+    // lb_flux against stepper::flux_of on the state it reads, after some passes: a lattice
+    // whose x extent is not a whole number of lanes, over a ground, B_0 and an edge beam.
+    let d = Dims::new(21, 13, 11).unwrap();
+    let leaf = omega(0.35, 0.55, 0.6, Transport::Absorbing);
+    for j in [0usize, 12] {
+        let nu = ball(d, 0.9, 40 + j as u64);
+        let p = Problem::from_beams(
+            d,
+            nu,
+            leaf.clone(),
+            Boundary::base_over_ground(j, 0.4),
+            1.0,
+            None,
+        )
+        .unwrap();
+        let mut sw = ClSweeper::new(&common::runtime(), &p).unwrap();
+        for _ in 0..5 {
+            sw.pass().unwrap();
+        }
+        let f = sw.state().unwrap();
+        let want = forestcl::solve::stepper::flux_of(&f, d.nodes());
+        let got = sw.flux().unwrap();
+        let e = rel_max_diff(&got, &want);
+        assert!(
+            e < 1e-6 && want.iter().any(|&v| v.abs() > 0.1),
+            "B_{j}: {e:.2e}"
+        );
+    }
+}

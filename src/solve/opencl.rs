@@ -48,6 +48,11 @@ pub const DENSITY: KernelSig = KernelSig {
     ],
 };
 
+pub const FLUX: KernelSig = KernelSig {
+    name: "lb_flux",
+    args: &[("f", "float*"), ("rho3", "float*"), ("p", "LbParams*")],
+};
+
 /// The kernels of this file, for the registry's signature check (crate::kernels).
 pub(crate) const SIGNATURES: &[&KernelSig] = &[
     &STEP_FIXED,
@@ -55,6 +60,7 @@ pub(crate) const SIGNATURES: &[&KernelSig] = &[
     &STEP_DENSE_FIXED,
     &HOLD,
     &DENSITY,
+    &FLUX,
 ];
 
 pub struct ClStepper {

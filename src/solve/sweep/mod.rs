@@ -50,6 +50,11 @@ pub trait Sweeper: Send {
     fn density(&mut self, first: usize) -> Result<Vec<f32>>;
     /// The full state, compact SoA.
     fn state(&mut self) -> Result<Vec<f32>>;
+    /// The flux vector of the state as it is, compact `[axis][node]` (stepper::flux_of).
+    fn flux(&mut self) -> Result<Vec<f32>> {
+        let f = self.state()?;
+        Ok(flux_of(&f, f.len() / Q))
+    }
     /// The start field of the direction [`Start::Uncollided`] keeps, as loaded (compact);
     /// taken, so a second call returns None.
     fn kept_start(&mut self) -> Option<Vec<f32>>;
@@ -295,10 +300,7 @@ pub fn run_sweeps(
     let t = Instant::now();
     let density = sweeper.density(first)?;
     let moment = match problem.moment {
-        true => {
-            let f = sweeper.state()?;
-            Some(flux_of(&f, f.len() / Q))
-        }
+        true => Some(sweeper.flux()?),
         false => None,
     };
     let start = sweeper.kept_start();

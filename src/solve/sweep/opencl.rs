@@ -20,6 +20,7 @@ use crate::lattice::oblique::edge_density;
 use crate::solve::layout::LbParams;
 use crate::solve::opencl::{
     default_local, density_range, lane_range, lattice_blocks, lb_params, CollisionArgs, DENSITY,
+    FLUX,
 };
 use crate::solve::problem::{Problem, Start};
 
@@ -38,6 +39,7 @@ pub struct ClSweeper {
     ground: Option<CheckedKernel>,
     change: CheckedKernel,
     density: CheckedKernel,
+    flux: CheckedKernel,
     dims: Dims,
     first: usize,
     f: DeviceBuffer<f32>,
@@ -65,6 +67,8 @@ pub struct ClSweeper {
     mask: DeviceBuffer<u8>,
     row_out: DeviceBuffer<f32>,
     compact: DeviceBuffer<f32>,
+    /// The flux vector, [axis][node] (flux vectors' bakes).
+    flux_out: DeviceBuffer<f32>,
     local: [usize; 3],
     /// Host staging copy of the state's device layout, kept between loads.
     staging: Vec<f32>,
@@ -184,6 +188,7 @@ impl ClSweeper {
             },
             change: checked_kernel(&rt.program, &CHANGE)?,
             density: checked_kernel(&rt.program, &DENSITY)?,
+            flux: checked_kernel(&rt.program, &FLUX)?,
             dims: d,
             first: problem.first_sampled_direction(),
             f: DeviceBuffer::new(ctx, Q * stride)?,
@@ -210,6 +215,7 @@ impl ClSweeper {
             mask: DeviceBuffer::new(ctx, stride)?,
             row_out: DeviceBuffer::new(ctx, 3 * d.ny * d.nz)?,
             compact: DeviceBuffer::new(ctx, d.nodes())?,
+            flux_out: DeviceBuffer::new(ctx, 3 * d.nodes())?,
             local: [lx, ly, 1],
             staging: Vec::new(),
             matter: None,
@@ -514,6 +520,15 @@ impl Sweeper for ClSweeper {
     fn state(&mut self) -> Result<Vec<f32>> {
         self.f
             .read_blocks(&self.queue, &lattice_blocks(self.dims, Q))
+    }
+
+    fn flux(&mut self) -> Result<Vec<f32>> {
+        Launch::new(&self.flux)
+            .buf("f", &self.f)
+            .buf("rho3", &self.flux_out)
+            .buf("p", &self.params)
+            .run(&self.queue, &density_range(self.dims, 1))?;
+        self.flux_out.read(&self.queue)
     }
 
     fn kept_start(&mut self) -> Option<Vec<f32>> {
