@@ -136,7 +136,7 @@ fn finish(
                 (Some(f), true) => Some(flux_of(&f[m * Q * n..(m + 1) * Q * n], n)),
                 _ => None,
             },
-            start: None,
+            start: stepper.kept_start(m),
             steps,
             residual: if steps == 0 { 0.0 } else { o.residual },
             converged,

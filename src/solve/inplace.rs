@@ -98,6 +98,9 @@ pub struct InPlaceStepper {
     members: usize,
     /// Held values per member.
     bc: Vec<[f32; Q]>,
+    /// Per member, the start field of the direction its problem keeps (Start::Uncollided),
+    /// the beam a bake subtracts: taken from the start this stepper builds anyway.
+    kept: Vec<Option<Vec<f32>>>,
     a: DeviceBuffer<f32>,
     nu: DeviceBuffer<f32>,
     /// Second material's share per node, when the problem has one (the `_mixed` kernels).
@@ -191,6 +194,7 @@ impl InPlaceStepper {
             dims: d,
             members,
             bc: Vec::new(),
+            kept: Vec::new(),
             a,
             nu,
             share,
@@ -235,13 +239,23 @@ impl InPlaceStepper {
             .iter()
             .map(|p| *p.boundary.values().expect("fixed"))
             .collect();
-        let mut start = Vec::with_capacity(b * Q * d.nodes());
+        let n = d.nodes();
+        let mut start = Vec::with_capacity(b * Q * n);
+        self.kept.clear();
         for p in problems {
-            start.extend_from_slice(&p.initial());
+            let f = p.initial();
+            self.kept
+                .push(p.kept_direction().map(|j| f[j * n..(j + 1) * n].to_vec()));
+            start.extend_from_slice(&f);
         }
         self.a.write_blocks(q, &start, &lattice_blocks(d, b * Q))?;
         self.steps = 0;
         Ok(())
+    }
+
+    /// Member `m`'s kept start field (see `kept`); taken, so a second call returns None.
+    pub fn kept_start(&mut self, m: usize) -> Option<Vec<f32>> {
+        self.kept.get_mut(m).and_then(Option::take)
     }
 
     /// Starts over on a new batch of as many members of the same kind; `false` if this

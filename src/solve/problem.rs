@@ -128,6 +128,14 @@ impl Problem {
         }
     }
 
+    /// The direction whose start field a solve hands back (Start::Uncollided's `keep`).
+    pub fn kept_direction(&self) -> Option<usize> {
+        match self.start {
+            Start::Uncollided { keep, .. } => keep,
+            Start::State(_) => None,
+        }
+    }
+
     /// Direction `j`'s slice of [`Problem::initial`], built alone: one march instead of every
     /// held direction's (what a bake subtracts from each solution).
     pub fn initial_direction(&self, j: usize) -> Vec<f32> {
