@@ -222,3 +222,47 @@ fn a_bake_over_a_ground_holds_the_open_field_exactly() {
         }
     }
 }
+
+#[test]
+fn a_bakes_bottom_layer_holds_what_the_open_ground_received() {
+    // bake::ground: under open sky every ground node receives the five downward directions
+    // at 1 (F = 5), and of a downward beam nothing but the beam itself, which a bake of
+    // scattered light leaves out (F = 0); both transports, both steady solvers.
+    use forestcl::bake::{bake, BakeInput};
+    use forestcl::config::{BakeSettings, Method, SolverSettings};
+    use forestcl::solve::steady::SteadySolver;
+    use forestcl::solve::sweep::TransportSweep;
+    use forestcl::solve::TimeStepping;
+    let dims = Dims::new(13, 11, 9).unwrap();
+    for transport in [Transport::Absorbing, Transport::Seed] {
+        for method in [Method::TimeStepping, Method::Sweep] {
+            let settings = BakeSettings {
+                size: 13,
+                ground_albedo: Some(vec![0.25; 3]),
+                solver: SolverSettings {
+                    method,
+                    transport,
+                    ..SolverSettings::default()
+                },
+                ..BakeSettings::default()
+            };
+            let mut solver: Box<dyn SteadySolver> = match method {
+                Method::TimeStepping => Box::new(TimeStepping::new(common::opencl())),
+                Method::Sweep => Box::new(TransportSweep::new(common::opencl())),
+            };
+            let b = bake(&BakeInput::empty(dims), &settings, solver.as_mut(), |_| {}).unwrap();
+            for (j, want) in [(0usize, 5.0f32), (6, 0.0), (12, 0.0), (3, 0.0)] {
+                let f = b.field(j, 1).unwrap();
+                for y in 0..dims.ny {
+                    for x in 0..dims.nx {
+                        let got = f[dims.index(x, y, 0)];
+                        assert!(
+                            (got - want).abs() < 1e-4,
+                            "{transport:?}, {method:?}: B_{j} at ({x}, {y}, 0) received {got}, exact {want}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
