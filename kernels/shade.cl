@@ -141,7 +141,10 @@ kernel void rt_sun_occluded1(RT_TRACE_ARGS, global const float *restrict hit_f, 
 /* Trilinear sample of coarse solution `slot` (one band) of lattice `c` at world point p. */
 inline float rt_coarse_sample(global const RtCoarse *c, global const float *restrict g, int slot, float3 p) {
     const float3 hi = (float3)((float)c->dims[0] - 1.0f, (float)c->dims[1] - 1.0f, (float)c->dims[2] - 1.0f);
-    const float3 q = clamp(rt_apply(c->w2l, p, 1.0f), (float3)(0.0f), hi);
+    float3 q = clamp(rt_apply(c->w2l, p, 1.0f), (float3)(0.0f), hi);
+    /* Over a ground the bottom layer holds what the ground received (src/bake/ground.rs; the
+     * grid file stores a copy of the first layer there): sample from the first layer up. */
+    if (c->ground >= 0.0f) q.z = max(q.z, 1.0f);
     const float3 f0 = floor(q), f = q - f0;
     const uint x0 = (uint)f0.x, y0 = (uint)f0.y, z0 = (uint)f0.z;
     const uint x1 = min(x0 + 1, c->dims[0] - 1), y1 = min(y0 + 1, c->dims[1] - 1), z1 = min(z0 + 1, c->dims[2] - 1);

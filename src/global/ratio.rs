@@ -17,7 +17,11 @@ use crate::scene::Scene;
 pub fn sample(b: &Bake, j: usize, w2l: &DMat4, p: DVec3) -> Option<f64> {
     let [nx, ny, nz] = b.header.dims;
     let d = Dims::new(nx, ny, nz).ok()?;
-    let q = w2l.transform_point3(p).as_vec3().to_array();
+    let mut q = w2l.transform_point3(p).as_vec3().to_array();
+    // As the kernel: over a ground the bottom layer is not light at a point (bake::ground).
+    if b.header.ground.is_some() {
+        q[2] = q[2].max(1.0);
+    }
     Some(sample_plain(b.field(j, 0)?, d, q) as f64)
 }
 
