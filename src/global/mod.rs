@@ -56,7 +56,8 @@ pub const COARSE_QUANTITY: Quantity = Quantity::Scattered;
 
 /// Regularisers of the scale factor S, in coarse density: they keep S finite where the instance
 /// alone is dark. The sky's is 18 times the sun's because B_0 under open sky has density 18
-/// (every moving direction at 1) where a unit sun beam has about 1.
+/// (every moving direction at 1) where a unit sun beam has 1. The sun's S divides scattered
+/// light, a tenth of that or less, yet 1e-4 moved the glade's eval by 0.001 at most.
 pub const SCALE_EPS_SUN: f32 = 1e-3;
 pub const SCALE_EPS_SKY: f32 = 18e-3;
 /// S is clamped to [0, SCALE_MAX]: neighbours may brighten a fragment (light they scatter
