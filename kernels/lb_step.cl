@@ -86,6 +86,17 @@ kernel void lb_hold_faces(global float *restrict g, constant LbParams *p, const 
         for (int i = 0; i < LB_Q; i++) g[i * p->stride + b[side]] = p->bc[i];
 }
 
+/* Stores a node group's 8 lanes to a compact row at `out`, only the first `left` where the
+ * row ends inside the group. */
+inline void lb_put_lanes(float8 v, global float *out, long left) {
+    if (left >= LB_LANES) {
+        vstore8(v, 0, out);
+    } else {
+        const float a[LB_LANES] = {v.s0, v.s1, v.s2, v.s3, v.s4, v.s5, v.s6, v.s7};
+        for (long k = 0; k < left; k++) out[k] = a[k];
+    }
+}
+
 /* rho(r) = sum_{i = first..LB_Q-1} f_i(r) into a compact (ghost-free) field, LB_LANES nodes
  * along x per work-item (a scalar sum costs 19 strided loads a node: 27 against 12 ms on
  * 128^3); batch members as in lb_step_aa.cl (global z = m nz + z). Global size
@@ -102,13 +113,7 @@ kernel void lb_density(global const float *restrict f, global float *restrict rh
     const long s = lb_store(p, x, y, z);
     float8 r = (float8)(0.0f);
     for (uint i = first; i < LB_Q; i++) r += vload8(0, f + i * S + s);
-    global float *out = rho + x + nx * (y + (long)p->ny * z);
-    if (x + LB_LANES <= nx) {
-        vstore8(r, 0, out);
-    } else {
-        const float v[LB_LANES] = {r.s0, r.s1, r.s2, r.s3, r.s4, r.s5, r.s6, r.s7};
-        for (long k = 0; k < nx - x; k++) out[k] = v[k];
-    }
+    lb_put_lanes(r, rho + x + nx * (y + (long)p->ny * z), nx - x);
 }
 
 /* The flux vector J = sum_i f_i c_i of one lattice, as lb_density sums its density (same
@@ -126,14 +131,6 @@ kernel void lb_flux(global const float *restrict f, global float *restrict rho3,
         j[1] += (float)LB_CY[i] * v;
         j[2] += (float)LB_CZ[i] * v;
     }
-    for (int a = 0; a < 3; a++) {
-        global float *out = rho3 + a * n + x + nx * (y + (long)p->ny * z);
-        if (x + LB_LANES <= nx) {
-            vstore8(j[a], 0, out);
-        } else {
-            const float v[LB_LANES] = {j[a].s0, j[a].s1, j[a].s2, j[a].s3, j[a].s4, j[a].s5, j[a].s6, j[a].s7};
-            for (long k = 0; k < nx - x; k++) out[k] = v[k];
-        }
-    }
+    for (int a = 0; a < 3; a++) lb_put_lanes(j[a], rho3 + a * n + x + nx * (y + (long)p->ny * z), nx - x);
 }
 

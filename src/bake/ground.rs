@@ -15,10 +15,10 @@
 //! `(1 + a) F + H`, H the held values summed: F follows exactly from the density a solve
 //! returns.
 
-use crate::lattice::d3q19::{is_axial, C, Q};
+use crate::lattice::d3q19::{C, Q};
 use crate::lattice::grid::{ground_held, Dims};
-use crate::lattice::oblique::edge_density;
-use crate::solve::problem::{first_sampled, Problem, Start};
+use crate::solve::problem::{first_sampled, Problem};
+use crate::solve::uncollided::transmitted;
 
 /// The bottom layer (nx * ny values) of a solution of `problem` whose solved density is
 /// `density`: per ground node the downward flux it received, minus, where `beam` is given
@@ -37,10 +37,7 @@ pub fn received(
         .filter(|&i| C[i][2] == 0)
         .map(|i| held[i] as f64)
         .sum();
-    let sigma_t = match problem.start {
-        Start::Uncollided { sigma_t, .. } => sigma_t,
-        Start::State(_) => 1.0,
-    };
+    let sigma_t = problem.omega.medium.sigma_t();
     let mut out = vec![0.0f32; d.nx * d.ny];
     for y in 1..d.ny - 1 {
         for x in 1..d.nx - 1 {
@@ -65,18 +62,16 @@ pub fn received(
 }
 
 /// The uncollided beam along `j` (downward) arriving at ground node (x, y, 0): its start field
-/// `u` at the node it comes from, less what that node's matter takes (the march's own rule,
-/// solve/uncollided.rs). Every downward direction has |c_z| = 1, so this is its flux.
+/// `u` at the node it comes from, less what that node's matter takes (the march's own step).
+/// Every downward direction has |c_z| = 1, so this is its flux.
 fn arriving(d: Dims, nu: &[f32], sigma_t: f64, j: usize, u: &[f32], x: usize, y: usize) -> f64 {
     let c = C[j];
-    let (sx, sy) = (x as i64 - c[0] as i64, y as i64 - c[1] as i64);
-    let s = d.index(sx as usize, sy as usize, 1);
-    let v = if is_axial(j) {
-        nu[s]
-    } else {
-        edge_density(nu[s])
-    } as f64;
-    u[s] as f64 * (1.0 - v * sigma_t).max(0.0)
+    let s = d.index(
+        (x as i64 - c[0] as i64) as usize,
+        (y as i64 - c[1] as i64) as usize,
+        1,
+    );
+    transmitted(u[s], nu[s], sigma_t, j)
 }
 
 #[cfg(test)]

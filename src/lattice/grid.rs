@@ -244,17 +244,24 @@ pub fn ground_held(boundary: &Boundary) -> Option<[f32; Q]> {
     }))
 }
 
-/// Overwrites boundary nodes of `f` with the fixed values (no-op for periodic).
-pub fn impose_boundary(dims: Dims, boundary: &Boundary, f: &mut [f32]) {
+/// Visits every boundary node with the values it holds: the ground's reflection on a ground's
+/// nodes ([`ground_held`]), the fixed values elsewhere (nothing for periodic).
+pub fn for_each_held(dims: Dims, boundary: &Boundary, mut visit: impl FnMut(usize, &[f32; Q])) {
     let Some(bc) = boundary.values() else { return };
-    let n = dims.nodes();
     let reflected = ground_held(boundary);
     for_each_boundary_node(dims, |k| {
         let [x, y, z] = dims.coords(k);
-        let v = match &reflected {
-            Some(r) if boundary.is_ground_node(dims, x, y, z) => r,
-            _ => bc,
-        };
+        match &reflected {
+            Some(r) if boundary.is_ground_node(dims, x, y, z) => visit(k, r),
+            _ => visit(k, bc),
+        }
+    });
+}
+
+/// Overwrites boundary nodes of `f` with the fixed values (no-op for periodic).
+pub fn impose_boundary(dims: Dims, boundary: &Boundary, f: &mut [f32]) {
+    let n = dims.nodes();
+    for_each_held(dims, boundary, |k, v| {
         for i in 0..Q {
             f[i * n + k] = v[i];
         }

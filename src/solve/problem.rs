@@ -4,9 +4,7 @@ use std::borrow::Cow;
 
 use crate::error::{Error, Result};
 use crate::lattice::d3q19::Q;
-use crate::lattice::grid::{
-    effective_density, for_each_boundary_node, ground_held, impose_boundary, Boundary, Dims,
-};
+use crate::lattice::grid::{effective_density, for_each_held, impose_boundary, Boundary, Dims};
 use crate::lattice::omega::{Omega, Transport};
 use crate::solve::uncollided::{beam, uncollided_start};
 
@@ -152,15 +150,7 @@ impl Problem {
         } else {
             vec![0.0; n]
         };
-        let reflected = ground_held(&self.boundary);
-        let d = self.dims;
-        for_each_boundary_node(d, |k| {
-            let [x, y, z] = d.coords(k);
-            u[k] = match &reflected {
-                Some(r) if self.boundary.is_ground_node(d, x, y, z) => r[j],
-                _ => bc[j],
-            };
-        });
+        for_each_held(self.dims, &self.boundary, |k, v| u[k] = v[j]);
         u
     }
 

@@ -16,6 +16,13 @@ pub fn uncollided(dims: Dims, nu: &[f32], sigma_t: f64, j: usize) -> Vec<f32> {
     beam(dims, nu, sigma_t, j, &Boundary::vacuum())
 }
 
+/// What is left of beam `u` along direction `j` after one step from a node of density `nu`:
+/// `u (1 - nu_j sigma_t)`, nu_j the chance that the step meets the node's matter.
+pub(crate) fn transmitted(u: f32, nu: f32, sigma_t: f64, j: usize) -> f64 {
+    let nu_j = if is_axial(j) { nu } else { edge_density(nu) } as f64;
+    (u as f64 * (1.0 - nu_j * sigma_t)).max(0.0)
+}
+
 /// [`uncollided`] under `boundary`: a ground's nodes (Boundary::is_ground_node) send no beam.
 pub(crate) fn beam(
     dims: Dims,
@@ -26,7 +33,6 @@ pub(crate) fn beam(
 ) -> Vec<f32> {
     assert!((1..Q).contains(&j));
     let c = C[j];
-    let oblique = !is_axial(j);
     let mut u = vec![0.0f32; dims.nodes()];
     // Visit nodes so that r - c_j comes before r: each axis runs along the sign of c_j.
     let order = |n: usize, s: i32| -> Box<dyn Iterator<Item = usize>> {
@@ -50,14 +56,11 @@ pub(crate) fn beam(
                 }
                 let (sx, sy, sz) = (x as i32 - c[0], y as i32 - c[1], z as i32 - c[2]);
                 let s = dims.index(sx as usize, sy as usize, sz as usize);
-                let nu_s = if dims.is_boundary(sx as usize, sy as usize, sz as usize) {
-                    0.0
-                } else if oblique {
-                    edge_density(nu[s]) as f64
-                } else {
-                    nu[s] as f64
+                let nu_s = match dims.is_boundary(sx as usize, sy as usize, sz as usize) {
+                    true => 0.0,
+                    false => nu[s],
                 };
-                u[k] = (u[s] as f64 * (1.0 - nu_s * sigma_t)).max(0.0) as f32;
+                u[k] = transmitted(u[s], nu_s, sigma_t, j) as f32;
             }
         }
     }
